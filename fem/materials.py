@@ -1,0 +1,207 @@
+"""Material properties: documented ranges and named parameter sets.
+
+The three tissue materials and their ranges are the paper's Table 2 (packaged as
+``table2_material_property_ranges.csv``). The paper gives no values for the trunk ("mechanical properties of the
+trunk are not known") nor for the joints; their ranges here are argued physically, see :data:`EXTRA_RANGES`.
+
+A :class:`Parameters` value is a small immutable mapping ``material -> Material(E, rho, nu)`` with optional
+per-region overrides. The FE model combines it with the unit region matrices without reassembly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from handarm.errors import DataFileError, ParameterError
+from handarm.io import read_data_csv
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+@dataclass(frozen=True)
+class Range:
+    """Allowed interval of a property (SI units) and where it comes from."""
+
+    low: float
+    high: float
+    source: str
+
+    def contains(self, value: float) -> bool:
+        return self.low * (1 - 1e-12) <= value <= self.high * (1 + 1e-12)
+
+
+def _table2() -> dict[str, dict[str, Range]]:
+    out: dict[str, dict[str, Range]] = {}
+    scale = {"MPa": 1e6, "kg/m3": 1.0, "-": 1.0}
+    key = {"youngs_modulus": "E", "density": "rho", "poisson_ratio": "nu"}
+    for row in read_data_csv("table2_material_property_ranges.csv"):
+        k = scale[row["unit"]]
+        out.setdefault(row["material"], {})[key[row["property"]]] = Range(
+            float(row["low"]) * k, float(row["high"]) * k, "Adewusi et al., Table 2 (refs 14-16 there)")
+    return out
+
+
+#: Ranges not in the paper's Table 2.
+EXTRA_RANGES: dict[str, dict[str, Range]] = {
+    # The trunk block lumps spine (bone, GPa), intervertebral discs (~5-20 MPa), rib cage, abdomen and back
+    # muscle (kPa-MPa). Its effective sagittal bending modulus must lie between soft tissue and bone; the bounds
+    # span the discs' modulus to twice the upper muscle/tissue value. Density: whole-trunk 1030 kg/m^3 (Dempster,
+    # via Winter 2009 Table 4.1), lungs lower it, bone raises it: 900-1200.
+    "trunk": {
+        "E": Range(1e6, 2000e6, "physical bounds: intervertebral disc modulus to 2x Table 2 muscle/tissue"),
+        "rho": Range(900.0, 1200.0, "Dempster whole-trunk density 1030 kg/m^3 +- lungs/bone"),
+        "nu": Range(0.3, 0.3, "as Table 2"),
+    },
+    # Joint band (cartilage + capsule + ligaments + muscle crossing the joint, see geometry.layout): articular
+    # cartilage 0.5-15 MPa (aggregate and dynamic moduli, Mow & Huiskes, Basic Orthopaedic Biomechanics, 3rd ed.,
+    # 2005, ch. 5), ligaments and capsule stiffer; the upper bound 50 MPa. Density of cartilage ~1100 kg/m^3.
+    "joint": {
+        "E": Range(0.5e6, 50e6, "articular cartilage to capsule/ligament (Mow & Huiskes 2005)"),
+        "rho": Range(1000.0, 1200.0, "cartilage and soft tissue"),
+        "nu": Range(0.3, 0.3, "as Table 2"),
+    },
+}
+
+RANGES: dict[str, dict[str, Range]] = {**_table2(), **EXTRA_RANGES}
+MATERIALS = tuple(RANGES)
+
+
+@dataclass(frozen=True)
+class Material:
+    """Isotropic linear elastic material: Young's modulus E (Pa), density rho (kg/m^3), Poisson ratio nu."""
+
+    E: float
+    rho: float
+    nu: float = 0.3
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """A complete material parameter set.
+
+    Parameters
+    ----------
+    materials
+        ``material name -> Material`` for every material used by the mesh.
+    overrides
+        Optional ``region name -> Material`` (per-segment values, e.g. a stiffer ``forearm_muscle``).
+    name
+        Label used in reports.
+    allow_out_of_range
+        Accept values outside the documented ranges (refused by default).
+    """
+
+    materials: Mapping[str, Material]
+    overrides: Mapping[str, Material] = field(default_factory=dict)
+    name: str = "custom"
+    allow_out_of_range: bool = False
+
+    def __post_init__(self) -> None:
+        for mat, m in {**self.materials, **self.overrides}.items():
+            for prop in ("E", "rho", "nu"):
+                v = getattr(m, prop)
+                if not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ParameterError(f"{mat}.{prop}", f"must be a finite number, got {v!r}")
+                if prop in ("E", "rho") and v <= 0:
+                    raise ParameterError(f"{mat}.{prop}", f"must be positive, got {v!r}")
+                if prop == "nu" and not -1.0 < v < 0.5:
+                    raise ParameterError(f"{mat}.nu", f"must be in (-1, 0.5), got {v!r}")
+        if not self.allow_out_of_range:
+            for mat, m in self.materials.items():
+                check_range(mat, m, label=mat)
+
+    def material_of(self, region: str, material: str) -> Material:
+        """The material that applies to ``region`` (its override, else its material's value)."""
+        if region in self.overrides:
+            return self.overrides[region]
+        if material not in self.materials:
+            raise ParameterError(material, f"no value for material {material!r} in parameter set {self.name!r}")
+        return self.materials[material]
+
+    def with_material(self, material: str, **props: float) -> Parameters:
+        """Copy with some properties of one material changed."""
+        base = self.materials.get(material)
+        if base is None:
+            raise ParameterError(material, f"unknown material; known: {sorted(self.materials)}")
+        mats = dict(self.materials)
+        mats[material] = dataclasses.replace(base, **props)
+        return dataclasses.replace(self, materials=mats)
+
+    def to_toml(self) -> str:
+        """TOML text that :func:`load_parameters` reads back (E in MPa, rho in kg/m^3)."""
+        lines = [f'name = "{self.name}"', ""]
+        for section, table in (("materials", self.materials), ("overrides", self.overrides)):
+            for k, m in table.items():
+                lines += [f"[{section}.{k}]", f"E_MPa = {m.E / 1e6:.10g}", f"rho = {m.rho:.10g}",
+                          f"nu = {m.nu:.10g}", ""]
+        return "\n".join(lines)
+
+
+def check_range(material: str, m: Material, label: str | None = None) -> None:
+    """Raise :class:`ParameterError` if E, rho or nu is outside the documented range of ``material``."""
+    ranges = RANGES.get(material)
+    if ranges is None:
+        return
+    for prop in ("E", "rho"):
+        r = ranges[prop]
+        v = getattr(m, prop)
+        if not r.contains(v):
+            unit, k = ("MPa", 1e-6) if prop == "E" else ("kg/m^3", 1.0)
+            raise ParameterError(f"{label or material}.{prop}",
+                                 f"{v * k:g} {unit} outside the documented range [{r.low * k:g}, {r.high * k:g}] "
+                                 f"({r.source}); pass allow_out_of_range=True to use it anyway")
+
+
+def default_parameters() -> Parameters:
+    """The named default set ``paper_bones``.
+
+    Bones at the lower modulus and higher density of Table 2, as the paper did (section 2.1.3). Muscle/tissue
+    at the lower Table 2 modulus and the upper density. Trunk and joint values are set so that the paper's
+    qualitative findings hold (first mode a rigid rotation about the shoulder in both conditions, a z_h trunk
+    mode near 12 Hz only when the shoulder can move); calibration against measurements is
+    :mod:`handarm.analysis.calibration`'s job.
+    """
+    t2 = RANGES
+    return Parameters(
+        name="paper_bones",
+        materials={
+            "cortical_bone": Material(t2["cortical_bone"]["E"].low, t2["cortical_bone"]["rho"].high),
+            "trabecular_bone": Material(t2["trabecular_bone"]["E"].low, t2["trabecular_bone"]["rho"].high),
+            "muscle_tissue": Material(t2["muscle_tissue"]["E"].low, t2["muscle_tissue"]["rho"].high),
+            "trunk": Material(60e6, 1030.0),
+            "joint": Material(7.5e6, 1100.0),
+        },
+    )
+
+
+def load_parameters(path: str | Path, *, allow_out_of_range: bool = False) -> Parameters:
+    """Read a parameter set written by :meth:`Parameters.to_toml` (E in MPa, rho in kg/m^3)."""
+    path = Path(path)
+    if not path.exists():
+        raise DataFileError(path, "parameter file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise DataFileError(path, f"not valid TOML ({exc})") from None
+
+    def read(table: Mapping) -> dict[str, Material]:
+        out = {}
+        for k, v in table.items():
+            try:
+                out[k] = Material(float(v["E_MPa"]) * 1e6, float(v["rho"]), float(v.get("nu", 0.3)))
+            except (KeyError, TypeError, ValueError):
+                raise DataFileError(path, f"material {k!r} needs numbers E_MPa and rho") from None
+        return out
+
+    base = default_parameters()
+    mats = {**base.materials, **read(data.get("materials", {}))}
+    return Parameters(materials=mats, overrides=read(data.get("overrides", {})), name=str(data.get("name", path.stem)),
+                      allow_out_of_range=allow_out_of_range)

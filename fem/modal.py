@@ -1,0 +1,190 @@
+"""Modal analysis: the first modes of a :class:`~handarm.fem.system.LinearSystem`, and what each mode is.
+
+Eigenproblem ``K phi = lambda M phi`` by ``scipy.sparse.linalg.eigsh`` in shift-invert mode. The shift is slightly
+negative (``sigma = -(2 pi f_shift)^2``), so ``K - sigma M`` is positive definite even if a boundary condition
+leaves a rigid-body mode, and the modes nearest zero come out first. One SuperLU factorisation of
+``K - sigma M`` serves all iterations. The start vector is fixed, so runs are deterministic.
+
+The "Remarks" column of the paper's Table 3 came from watching animations; here it is computed from each mode
+(:func:`describe_modes`): the substructure with the largest share of kinetic energy, the dominant axis, and whether
+the arm moves as a rigid body rotating about the shoulder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from handarm.errors import ParameterError
+from handarm.fem.system import LinearSystem
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Mass-normalised modes (``phi.T M phi = I``), ascending frequency."""
+
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    residuals: np.ndarray
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.sqrt(np.maximum(self.eigenvalues, 0.0)) / (2 * np.pi)
+
+    @property
+    def omega(self) -> np.ndarray:
+        return np.sqrt(np.maximum(self.eigenvalues, 0.0))
+
+    def __len__(self) -> int:
+        return self.eigenvalues.size
+
+
+def shift_invert_operator(K, M, sigma: float) -> spla.LinearOperator:
+    """``(K - sigma M)^-1`` as a LinearOperator from one SuperLU factorisation."""
+    lu = spla.splu(sp.csc_matrix(K - sigma * M))
+    return spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+
+
+def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float = 0.5,
+                   tol: float = 1e-10) -> Modes:
+    """First ``n_modes`` modes of ``system``.
+
+    Parameters
+    ----------
+    system
+        The (condensed) linear system.
+    n_modes
+        Number of modes (>= 1, < system size).
+    shift_hz
+        The shift is ``-(2 pi shift_hz)^2``.
+    tol
+        ARPACK relative tolerance.
+
+    Returns
+    -------
+    Modes
+        Eigenvalues (rad^2/s^2), mass-normalised shapes and relative residuals ``||K phi - lambda M phi|| /
+        ||K phi||``.
+    """
+    if int(n_modes) != n_modes or not 1 <= n_modes < system.n - 1:
+        raise ParameterError("n_modes", f"must be an integer in [1, {system.n - 2}], got {n_modes!r}")
+    K, M = system.K, system.M
+    sigma = -((2 * np.pi * shift_hz) ** 2)
+    if sp.issparse(K):
+        v0 = np.ones(system.n) / np.sqrt(system.n)
+        lam, phi = spla.eigsh(K, k=int(n_modes), M=M, sigma=sigma, which="LM", v0=v0, tol=tol,
+                              OPinv=shift_invert_operator(K, M, sigma))
+    else:
+        import scipy.linalg as sla
+
+        lam, phi = sla.eigh(K, M)
+        lam, phi = lam[:n_modes], phi[:, :n_modes]
+    order = np.argsort(lam)
+    lam, phi = lam[order], phi[:, order]
+    phi = phi / np.sqrt(np.einsum("ik,ik->k", phi, M @ phi))
+    # Deterministic sign: the largest component of each mode is positive.
+    idx = np.argmax(np.abs(phi), axis=0)
+    phi = phi * np.sign(phi[idx, np.arange(phi.shape[1])])
+    Kphi = K @ phi
+    res = np.linalg.norm(Kphi - (M @ phi) * lam, axis=0) / np.linalg.norm(Kphi, axis=0)
+    return Modes(eigenvalues=lam, shapes=phi, residuals=res)
+
+
+@dataclass(frozen=True)
+class ModeDescription:
+    """What a mode is, computed from its shape."""
+
+    region: str
+    region_share: float
+    segment: str
+    segment_share: float
+    axis: str
+    axis_share: float
+    rigid_rotation: bool
+    rigid_fit: float
+    remark: str
+
+
+def describe_modes(model, params, condition: str, modes: Modes, *, rigid_threshold: float = 0.9,
+                   centre_tolerance: float = 0.25) -> list[ModeDescription]:
+    """Kinetic-energy description of each mode of the FE arm.
+
+    - **region**: the physical region (segment and tissue, e.g. ``forearm_muscle``) with the largest share of
+      kinetic energy ``rho_r phi^T M_r phi`` (the shares sum to one for a mass-normalised mode).
+    - **segment**: the same for whole segments (trunk, upper arm, forearm, palm, joints).
+    - **axis**: ``z_h`` if more than half of the kinetic energy is in x (the model's z_h), else ``y_h``.
+    - **rigid rotation about the shoulder**: the arm's displacement (all regions except the trunk) is fitted in
+      the mass-weighted least-squares sense by a planar rigid-body motion ``u = t + theta e_z x (r - r_s)``.
+      The mode is a rigid rotation about the shoulder if the fit carries at least ``rigid_threshold`` of the
+      arm's kinetic energy and the fitted motion's displacement at the shoulder point ``|t|`` is at most
+      ``centre_tolerance`` times its displacement at the palm end (the instantaneous centre is near the shoulder).
+
+    The remark names the segments holding >= 25 % of the kinetic energy ("All parts" when there are more than
+    two), the axis when one axis holds >= 75 %, and "rigid rotation about the shoulder" when that test passes.
+    """
+    free = model.free_dofs(condition)
+    full = model.expand(modes.shapes, condition)
+    E, rho = model.weights(params)
+    unit = model.unit
+    n_r = len(unit.regions)
+    energy = np.empty((n_r, len(modes)))
+    energy_x = np.zeros(len(modes))
+    xdofs = model.components[0]
+    for i in range(n_r):
+        Mi = unit.M_region(i) * rho[i]
+        Mf = Mi @ full
+        energy[i] = np.einsum("ik,ik->k", full, Mf)
+        energy_x += np.einsum("ik,ik->k", full[xdofs], Mf[xdofs])
+    total = energy.sum(axis=0)
+    shares = energy / total
+    x_share = energy_x / total
+
+    segments = sorted({model.regions[r]["segment"] for r in unit.regions})
+    seg_of = np.array([segments.index(model.regions[r]["segment"]) for r in unit.regions])
+    seg_shares = np.zeros((len(segments), len(modes)))
+    np.add.at(seg_shares, seg_of, shares)
+
+    # Rigid-body fit on the arm (every region but the trunk), mass-weighted.
+    arm = [i for i, r in enumerate(unit.regions) if model.regions[r]["segment"] != "trunk"]
+    M_arm = sum(unit.M_region(i) * rho[i] for i in arm)
+    xs, ys = model.meta["shoulder_point"]
+    loc = model.basis.doflocs
+    rx, ry = loc[0] - xs, loc[1] - ys
+    N = model.basis.N
+    basis_rb = np.zeros((N, 3))
+    basis_rb[xdofs, 0] = 1.0
+    basis_rb[model.components[1], 1] = 1.0
+    basis_rb[xdofs, 2] = -ry[xdofs]
+    basis_rb[model.components[1], 2] = rx[model.components[1]]
+    G = basis_rb.T @ (M_arm @ basis_rb)
+    palm = np.mean(np.array(model.meta["palm_edge"]), axis=0) - (xs, ys)
+    lever = float(np.hypot(*palm))
+
+    out = []
+    for k in range(len(modes)):
+        phi = full[:, k]
+        Mphi = M_arm @ phi
+        e_arm = float(phi @ Mphi)
+        c = np.linalg.solve(G, basis_rb.T @ Mphi)
+        fit = float(c @ G @ c) / e_arm if e_arm > 0 else 0.0
+        t_norm = float(np.hypot(c[0], c[1]))
+        tip = float(np.hypot(c[0] - c[2] * palm[1], c[1] + c[2] * palm[0]))
+        rigid = fit >= rigid_threshold and t_norm <= centre_tolerance * max(tip, 1e-300) and abs(c[2]) * lever > 0
+        r_i = int(np.argmax(shares[:, k]))
+        s_i = int(np.argmax(seg_shares[:, k]))
+        axis = "z_h" if x_share[k] > 0.5 else "y_h"
+        axis_share = float(max(x_share[k], 1 - x_share[k]))
+        big = [segments[j] for j in np.argsort(-seg_shares[:, k]) if seg_shares[j, k] >= 0.25]
+        words = "All parts" if len(big) > 2 else " and ".join(s.replace("_", " ") for s in big) or segments[s_i]
+        words = words[0].upper() + words[1:]
+        if axis_share >= 0.75:
+            words += f" ({axis}-axis)"
+        if rigid:
+            words = "Rigid rotation about the shoulder; " + words
+        out.append(ModeDescription(region=unit.regions[r_i], region_share=float(shares[r_i, k]),
+                                   segment=segments[s_i], segment_share=float(seg_shares[s_i, k]), axis=axis,
+                                   axis_share=axis_share, rigid_rotation=bool(rigid), rigid_fit=fit, remark=words))
+    return out

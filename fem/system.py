@@ -1,0 +1,100 @@
+"""One linear second-order system type for every model in handarm.
+
+``M x'' + C x' + K x = B u``,  ``y = S x``
+
+The FE arm (for a given parameter set and boundary condition) and the lumped glove-hand-arm model both produce a
+:class:`LinearSystem`; modal analysis, harmonic response and the virtual laboratory work on either through the same
+code. Damping is either an explicit matrix ``C`` or Rayleigh coefficients (``C = alpha M + beta K``), kept symbolic
+so that modal solvers can use the exact modal damping ratios.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from handarm.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class Rayleigh:
+    """Rayleigh damping ``C = alpha M + beta K``: modal damping ``zeta(w) = alpha / (2 w) + beta w / 2``."""
+
+    alpha: float = 0.0
+    beta: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("alpha", "beta"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise ParameterError(name, f"Rayleigh coefficient must be finite and >= 0, got {v!r}")
+
+    def zeta(self, f_hz: np.ndarray | float) -> np.ndarray:
+        """Damping ratio at frequency ``f_hz``."""
+        w = 2 * np.pi * np.asarray(f_hz, float)
+        return self.alpha / (2 * w) + self.beta * w / 2
+
+
+@dataclass(frozen=True)
+class LinearSystem:
+    """``M x'' + C x' + K x = B u``, ``y = S x`` with named inputs (columns of B) and outputs (rows of S).
+
+    Attributes
+    ----------
+    M, K
+        Symmetric mass and stiffness matrices (sparse or dense, n x n), boundary conditions already applied.
+    inputs
+        ``name -> load vector`` (n,) for a unit input (a unit force distributed over its surface).
+    outputs
+        ``name -> row vector`` (n,) (sparse or dense) reading one displacement.
+    damping
+        :class:`Rayleigh` coefficients, or None when ``C`` is given.
+    C
+        Explicit damping matrix (n x n), or None.
+    meta
+        Free-form labels (model family, condition, ...).
+    """
+
+    M: sp.spmatrix | np.ndarray
+    K: sp.spmatrix | np.ndarray
+    inputs: Mapping[str, np.ndarray] = field(default_factory=dict)
+    outputs: Mapping[str, np.ndarray] = field(default_factory=dict)
+    damping: Rayleigh | None = None
+    C: sp.spmatrix | np.ndarray | None = None
+    meta: Mapping[str, object] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return self.M.shape[0]
+
+    def damping_matrix(self) -> sp.spmatrix | np.ndarray:
+        """The damping matrix ``C`` (explicit, Rayleigh, or zero)."""
+        if self.C is not None:
+            return self.C
+        r = self.damping or Rayleigh()
+        return r.alpha * self.M + r.beta * self.K
+
+    def with_damping(self, damping: Rayleigh | None = None, C=None) -> LinearSystem:
+        """Copy with other damping."""
+        return dataclasses.replace(self, damping=damping, C=C)
+
+    def output_matrix(self, names: list[str] | None = None) -> sp.csr_matrix:
+        """Stack the output rows ``names`` (all by default) into a sparse matrix S."""
+        names = list(self.outputs) if names is None else names
+        rows = []
+        for name in names:
+            if name not in self.outputs:
+                raise ParameterError("output", f"unknown probe {name!r}; known: {', '.join(self.outputs)}")
+            rows.append(sp.csr_matrix(np.asarray(self.outputs[name]).reshape(1, -1))
+                        if not sp.issparse(self.outputs[name]) else sp.csr_matrix(self.outputs[name]))
+        return sp.vstack(rows, format="csr")
+
+    def input_vector(self, name: str) -> np.ndarray:
+        """The load vector of input ``name``."""
+        if name not in self.inputs:
+            raise ParameterError("input", f"unknown input {name!r}; known: {', '.join(self.inputs)}")
+        return np.asarray(self.inputs[name], float)

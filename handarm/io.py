@@ -1,0 +1,68 @@
+"""Small I/O helpers shared by every pipeline step: packaged data and atomic writes.
+
+Results are always written to a temporary file in the destination folder and renamed into place, so an
+interrupted run never leaves a half-written file that a later step (or ``make``) would trust.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from importlib import resources
+from pathlib import Path
+
+from handarm.errors import DataFileError
+
+DATA = resources.files("handarm") / "data"
+
+
+def read_data_csv(name: str) -> list[dict[str, str]]:
+    """Read one of the packaged reference tables (copied from the source papers) as a list of rows."""
+    with resources.as_file(DATA / name) as path:
+        if not path.exists():
+            raise DataFileError(path, "packaged reference table not found")
+        with open(path, newline="") as fh:
+            return list(csv.DictReader(fh))
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically and return the path."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def write_json(path: str | os.PathLike, obj: object) -> Path:
+    """Write ``obj`` as indented JSON atomically."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+def write_csv(path: str | os.PathLike, rows: list[dict], columns: list[str] | None = None) -> Path:
+    """Write rows (dicts) as CSV atomically; floats keep 6 significant digits."""
+    columns = columns or (list(rows[0]) if rows else [])
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return Path(path)
