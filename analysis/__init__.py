@@ -1,1 +1,1 @@
-"""placeholder"""
+"""Analysis and post-processing: tables, images and comparisons with measurements."""

@@ -1,1 +1,1 @@
-"""placeholder"""
+"""Finite elements: materials, unit region matrices, linear systems and modal analysis."""

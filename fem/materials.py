@@ -176,8 +176,8 @@ def default_parameters() -> Parameters:
             "cortical_bone": Material(t2["cortical_bone"]["E"].low, t2["cortical_bone"]["rho"].high),
             "trabecular_bone": Material(t2["trabecular_bone"]["E"].low, t2["trabecular_bone"]["rho"].high),
             "muscle_tissue": Material(t2["muscle_tissue"]["E"].low, t2["muscle_tissue"]["rho"].high),
-            "trunk": Material(60e6, 1030.0),
-            "joint": Material(7.5e6, 1100.0),
+            "trunk": Material(25e6, 1030.0),
+            "joint": Material(4.5e6, 1100.0),
         },
     )
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from handarm.fem.system import LinearSystem
 
 from handarm.errors import ParameterError
-from handarm.fem.system import LinearSystem
 
 
 @dataclass(frozen=True)
@@ -125,7 +125,6 @@ def describe_modes(model, params, condition: str, modes: Modes, *, rigid_thresho
     The remark names the segments holding >= 25 % of the kinetic energy ("All parts" when there are more than
     two), the axis when one axis holds >= 75 %, and "rigid rotation about the shoulder" when that test passes.
     """
-    free = model.free_dofs(condition)
     full = model.expand(modes.shapes, condition)
     E, rho = model.weights(params)
     unit = model.unit

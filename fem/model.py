@@ -22,13 +22,13 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, FacetBasis, LinearForm, MeshTri, asm
-from skfem.helpers import dot
-from skfem.models.elasticity import lame_parameters, linear_elasticity, plane_stress
-
-from handarm.errors import DataFileError, ParameterError
 from handarm.fem.materials import Parameters
 from handarm.fem.system import LinearSystem, Rayleigh
+from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, FacetBasis, LinearForm, MeshTri, asm
+from skfem.helpers import dot
+from skfem.models.elasticity import linear_elasticity
+
+from handarm.errors import DataFileError, ParameterError
 
 CONDITIONS = ("fixed_shoulder", "shoulder_motion")
 #: Model axes: x is ISO 5349-1 z_h (along the extended arm), y is y_h.
@@ -71,8 +71,18 @@ class UnitMatrices:
         return self.matrix(self.M_data[i])
 
 
+def plane_stress_lame(E: float, nu: float) -> tuple[float, float]:
+    """Plane-stress Lame parameters ``(lambda*, mu) = (E nu / (1 - nu^2), E / (2 (1 + nu)))``.
+
+    Written out rather than taken from ``skfem.models.elasticity``: the meaning of its ``plane_stress`` helper
+    changed between releases (in 12.0 it returns these Lame parameters; older notes feed its result to
+    ``lame_parameters``, which then gives a material ~2.6x too soft). The strip verification test pins this.
+    """
+    return E * nu / (1.0 - nu**2), E / (2.0 * (1.0 + nu))
+
+
 def _unit_stiffness(nu: float) -> BilinearForm:
-    return linear_elasticity(*lame_parameters(*plane_stress(1.0, nu)))
+    return linear_elasticity(*plane_stress_lame(1.0, nu))
 
 
 def assemble_unit(mesh, basis, regions: dict[str, dict], nu: dict[str, float]) -> UnitMatrices:
@@ -125,9 +135,12 @@ class ArmModel:
             self.meta = json.loads(meta_path.read_text())
         except json.JSONDecodeError as exc:
             raise DataFileError(meta_path, f"not valid JSON ({exc})") from None
+        with open(mesh_path, "rb") as fh:
+            if not fh.read(64).lstrip().startswith(b"$MeshFormat"):
+                raise DataFileError(mesh_path, "not a gmsh .msh file (no $MeshFormat header)")
         try:
             self.mesh = MeshTri.load(str(mesh_path))
-        except Exception as exc:  # meshio raises many types for a wrong format
+        except (Exception, SystemExit) as exc:  # meshio raises many types (and exits) for a wrong format
             raise DataFileError(mesh_path, f"cannot be read as a gmsh mesh ({exc})") from None
         self.path = mesh_path
         self.regions: dict[str, dict] = self.meta["regions"]
@@ -167,8 +180,10 @@ class ArmModel:
         The handle force is spread as a uniform traction over the palm contact edge (the distal face of the
         palm, where the handle sits in the paper's extended-arm grip), so that its resultant is 1 N.
         """
-        fb = FacetBasis(self.mesh, self.basis.elem, facets=self.mesh.boundaries["palm_contact"])
-        length = float(asm(LinearForm(lambda v, w: 1.0 + 0 * v), fb.with_element(ElementTriP2())).sum())
+        facets = self.mesh.boundaries["palm_contact"]
+        fb = FacetBasis(self.mesh, self.basis.elem, facets=facets)
+        ends = self.mesh.p[:, self.mesh.facets[:, facets]]
+        length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
         out = {}
         for axis, comp in AXES.items():
             d = np.zeros(2)

@@ -1,0 +1,49 @@
+# handarm pipeline: mesh -> modal -> images -> report (each step calls the CLI; make skips up-to-date steps).
+# Every step writes its outputs atomically, so an interrupted run leaves no half-written file behind.
+PY      ?= .venv/bin/python
+HANDARM ?= .venv/bin/handarm
+SUBJECT ?= mean
+MESH_SIZE ?= 0.006
+SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
+M := results/mesh/arm.msh
+
+.PHONY: all results install test lint bench mesh modal images report clean
+
+all: results
+results: report
+
+install: .venv/.installed
+.venv/.installed: pyproject.toml
+	python3 -m venv .venv
+	.venv/bin/pip install --quiet --upgrade pip
+	.venv/bin/pip install --quiet -e '.[test]'
+	touch $@
+
+mesh: $(M)
+$(M): .venv/.installed geometry/*.py handarm/data/table1_anthropometry_six_subjects.csv
+	$(HANDARM) mesh --subject $(SUBJECT) --mesh-size $(MESH_SIZE) --out $@
+
+modal: results/modal/table3_comparison.md
+results/modal/table3_comparison.md: $(M) fem/*.py analysis/modal_tables.py analysis/render.py
+	$(HANDARM) modal --mesh $(M) --out results/modal
+
+images: results/modal/shoulder_motion/mode_08.png
+results/modal/shoulder_motion/mode_08.png: results/modal/table3_comparison.md analysis/render.py
+	$(HANDARM) images --mesh $(M) --modal results/modal --n-images 8
+
+report: results/REPORT.md
+results/REPORT.md: results/modal/shoulder_motion/mode_08.png handarm/report.py handarm/report_sections.py
+	$(HANDARM) report --results results
+
+test: .venv/.installed
+	.venv/bin/ruff check .
+	PYVISTA_OFF_SCREEN=true .venv/bin/python -m pytest -q
+
+lint: .venv/.installed
+	.venv/bin/ruff check .
+
+bench: .venv/.installed
+	$(PY) -m benchmarks.run
+
+clean:
+	rm -rf results/mesh results/modal results/REPORT.md

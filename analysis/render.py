@@ -1,0 +1,81 @@
+"""Mode shapes as VTU (meshio) and as off-screen PNGs (pyvista).
+
+The P2 displacement field is written on a ``triangle6`` mesh built from the scalar P2 basis: skfem's local edge
+order for triangles, (0,1), (1,2), (0,2), is the VTK/gmsh quadratic-triangle midside order, so the element
+DOF table is the VTK connectivity as it is.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from handarm.io import atomic_path
+
+
+def _p2_grid(model) -> tuple[np.ndarray, np.ndarray]:
+    """Points (N, 3) and triangle6 connectivity (nelem, 6) of the scalar P2 basis."""
+    sb = model.basis.split_bases()[0]
+    pts = np.c_[sb.doflocs.T, np.zeros(sb.doflocs.shape[1])]
+    return pts, sb.element_dofs.T
+
+
+def _components(model, full: np.ndarray) -> np.ndarray:
+    """(N, 3) displacement at the scalar P2 nodes from a full DOF vector."""
+    ux, uy = full[model.components[0]], full[model.components[1]]
+    return np.c_[ux, uy, np.zeros_like(ux)]
+
+
+def write_modes_vtu(model, full_shapes: np.ndarray, frequencies: np.ndarray, path: str | Path) -> Path:
+    """All mode shapes in one VTU (point data ``mode_01`` ...) plus the region id as cell data."""
+    import meshio
+
+    pts, cells = _p2_grid(model)
+    region_id = np.zeros(model.mesh.nelements, int)
+    for i, r in enumerate(model.unit.regions):
+        region_id[model.mesh.subdomains[r]] = i
+    point_data = {f"mode_{k + 1:02d}_{frequencies[k]:.1f}Hz": _components(model, full_shapes[:, k])
+                  for k in range(full_shapes.shape[1])}
+    mesh = meshio.Mesh(pts, [("triangle6", cells)], point_data=point_data, cell_data={"region": [region_id]})
+    with atomic_path(path) as tmp:
+        meshio.write(str(tmp), mesh, file_format="vtu")
+    return Path(path)
+
+
+def render_mode(model, full_shape: np.ndarray, path: str | Path, *, title: str,
+                window_size: tuple[int, int] = (1400, 800), amplitude: float = 0.08) -> Path:
+    """Off-screen PNG of one mode: undeformed outline (black) and deformed shape coloured by |u|.
+
+    The shape is scaled so that its largest displacement is ``amplitude`` times the model's largest dimension.
+    """
+    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    pts, cells = _p2_grid(model)
+    n = cells.shape[0]
+    grid = pv.UnstructuredGrid(np.c_[np.full(n, 6), cells].ravel(),
+                               np.full(n, pv.CellType.QUADRATIC_TRIANGLE, dtype=np.uint8), pts)
+    u = _components(model, full_shape)
+    size = float(np.ptp(pts[:, :2], axis=0).max())
+    scale = amplitude * size / max(float(np.linalg.norm(u, axis=1).max()), 1e-300)
+    grid.point_data["displacement"] = u * scale
+    grid.point_data["|u|"] = np.linalg.norm(u, axis=1) / max(float(np.linalg.norm(u, axis=1).max()), 1e-300)
+    warped = grid.warp_by_vector(vectors="displacement", factor=1.0)
+    outline = grid.extract_surface(algorithm="dataset_surface").extract_feature_edges(
+        boundary_edges=True, feature_edges=False, manifold_edges=False, non_manifold_edges=False)
+
+    pl = pv.Plotter(off_screen=True, window_size=list(window_size))
+    pl.set_background("white")
+    pl.add_mesh(warped, scalars="|u|", cmap="viridis", show_edges=False,
+                scalar_bar_args={"title": "|u| (normalised)", "color": "black"})
+    pl.add_mesh(outline, color="black", line_width=1.5)
+    pl.add_text(title, position="upper_left", font_size=12, color="black")
+    pl.view_xy()
+    pl.camera.zoom(1.25)
+    with atomic_path(path) as tmp:
+        pl.screenshot(str(tmp))
+    pl.close()
+    return Path(path)

@@ -1,0 +1,78 @@
+"""``handarm``: one console script, one subcommand per pipeline step (``handarm <step> --help``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from handarm.errors import HandarmError
+
+
+def _mesh(a: argparse.Namespace) -> None:
+    from handarm.pipeline import mesh_step
+
+    print(mesh_step(a.out, subject=a.subject, elbow_angle_deg=a.elbow_angle, mesh_size=a.mesh_size))
+
+
+def _modal(a: argparse.Namespace) -> None:
+    from handarm.pipeline import modal_step
+
+    t = modal_step(a.mesh, a.out, params=a.params, n_modes=a.n_modes)
+    print(", ".join(f"{k}={v:.2f}" if isinstance(v, float) else f"{k}={v}" for k, v in t.items()))
+
+
+def _images(a: argparse.Namespace) -> None:
+    from handarm.pipeline import images_step
+
+    for p in images_step(a.mesh, a.modal, n_images=a.n_images):
+        print(p)
+
+
+def _report(a: argparse.Namespace) -> None:
+    from handarm.report import write_report
+
+    print(write_report(a.results))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="handarm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("mesh", help="build the gmsh mesh of a subject's hand-arm from the anthropometric table")
+    p.add_argument("--subject", default="mean", help="mean | low | high (Table 1) or a TOML file of measurements")
+    p.add_argument("--elbow-angle", type=float, default=180.0, help="included elbow angle in deg, 90..180")
+    p.add_argument("--mesh-size", type=float, default=0.006, help="element size in the limb (m)")
+    p.add_argument("--out", default="results/mesh/arm.msh", help="output .msh (a .json with the layout beside it)")
+    p.set_defaults(func=_mesh)
+
+    p = sub.add_parser("modal", help="first modes for fixed_shoulder and shoulder_motion, Table 3 comparison")
+    p.add_argument("--mesh", default="results/mesh/arm.msh")
+    p.add_argument("--params", default=None, help="material parameter TOML (default: the paper_bones set)")
+    p.add_argument("--n-modes", type=int, default=20)
+    p.add_argument("--out", default="results/modal")
+    p.set_defaults(func=_modal)
+
+    p = sub.add_parser("images", help="off-screen PNGs of the first mode shapes of each condition")
+    p.add_argument("--mesh", default="results/mesh/arm.msh")
+    p.add_argument("--modal", default="results/modal")
+    p.add_argument("--n-images", type=int, default=8)
+    p.set_defaults(func=_images)
+
+    p = sub.add_parser("report", help="write results/REPORT.md from the tables the other steps wrote")
+    p.add_argument("--results", default="results")
+    p.set_defaults(func=_report)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except HandarmError as exc:
+        print(f"handarm {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

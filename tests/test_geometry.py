@@ -1,0 +1,119 @@
+"""Geometry: layout dimensions, gmsh physical groups, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from handarm.geometry.anthropometry import load_subject, resolve_subject, subject
+from handarm.geometry.arm import build_mesh
+from handarm.geometry.layout import Anatomy, build_layout
+
+from handarm.errors import DataFileError, ParameterError
+
+EXPECTED_REGIONS = {
+    "trunk", "shoulder_joint", "elbow_joint", "wrist_joint",
+    "upper_arm_cortical", "upper_arm_trabecular", "upper_arm_marrow", "upper_arm_muscle",
+    "forearm_cortical", "forearm_trabecular", "forearm_marrow", "forearm_muscle",
+    "palm_trabecular", "palm_muscle",
+}
+SENSORS = {f"{loc}_{t}" for loc in ("Palm", "Wrist", "Elbow", "Shoulder") for t in ("b", "m")}
+
+
+def test_mean_subject_is_table1_mean():
+    s = subject("mean")
+    assert s.forearm_length == pytest.approx(0.26)
+    assert s.upper_arm_length == pytest.approx(0.285)
+    assert s.wrist_width == pytest.approx(0.055)
+
+
+def test_layout_lengths_follow_table1(layout):
+    s = layout.subject
+    xs = np.concatenate([r.polygon[:, 0] for r in layout.regions if r.segment != "trunk"])
+    palm = 0.56 * s.hand_length
+    assert xs.max() == pytest.approx(s.upper_arm_length + s.forearm_length + palm, rel=1e-12)
+    # widths at the elbow and wrist
+    fa = layout.region("forearm_muscle").polygon
+    assert np.ptp(fa[:, 1]) == pytest.approx(s.forearm_width)
+    assert set(layout.sensors) == SENSORS
+
+
+def test_segment_thickness_gives_dempster_mass(layout):
+    """Thickness x area x Dempster density = Dempster's segment mass (Winter 2009, Table 4.1)."""
+    ua = layout.region("upper_arm_muscle")
+    assert layout.thickness["upper_arm"] * ua.area * 1070 == pytest.approx(0.028 * layout.subject.weight)
+
+
+def test_mesh_has_every_named_group(arm_mesh):
+    import meshio
+
+    m = meshio.read(arm_mesh)
+    names = set(m.cell_sets)
+    assert EXPECTED_REGIONS <= names
+    assert {"pelvis", "palm_contact"} <= names
+    assert SENSORS <= names
+
+
+def test_bent_arm_meshes(tmp_path):
+    layout = build_layout(subject("mean"), elbow_angle_deg=90)
+    path = build_mesh(layout, tmp_path / "bent.msh", mesh_size=0.02, wall_elements=1)
+    from handarm.fem.model import ArmModel
+
+    model = ArmModel(path)  # checks the partition and that all sensors are mesh nodes
+    # At 90 deg the palm end is above the elbow: the forearm points along +y.
+    palm = np.array(layout.palm_edge).mean(axis=0)
+    assert palm[1] > 0.2 and abs(palm[0] - layout.subject.upper_arm_length) < 0.1
+    assert set(model.sensor_dofs) == SENSORS
+
+
+@pytest.mark.parametrize("field", ["upper_arm_length", "forearm_length", "wrist_width"])
+def test_negative_length_is_refused(field):
+    with pytest.raises(ParameterError, match=field):
+        subject("mean").replace(**{field: -0.1})
+
+
+def test_bone_wider_than_limb_is_refused():
+    with pytest.raises(ParameterError, match="humerus_diameter"):
+        build_layout(subject("mean"), anatomy=Anatomy(humerus_diameter=0.09))
+    with pytest.raises(ParameterError, match="radius_diameter"):
+        build_layout(subject("mean").replace(wrist_width=0.03))
+
+
+@pytest.mark.parametrize("angle", [45.0, 200.0, float("nan")])
+def test_elbow_angle_out_of_range(angle):
+    with pytest.raises(ParameterError, match="elbow_angle_deg"):
+        build_layout(subject("mean"), elbow_angle_deg=angle)
+
+
+def test_unknown_subject():
+    with pytest.raises(ParameterError, match="subject"):
+        resolve_subject("giant")
+
+
+def test_subject_toml(tmp_path):
+    p = tmp_path / "me.toml"
+    p.write_text('name = "me"\nforearm_length = 27.0\n')
+    s = load_subject(p)
+    assert s.forearm_length == pytest.approx(0.27) and s.upper_arm_length == pytest.approx(0.285)
+    p.write_text("forearm_length = -3\n")
+    with pytest.raises(ParameterError, match="forearm_length"):
+        load_subject(p)
+    p.write_text("shoe_size = 44\n")
+    with pytest.raises(DataFileError, match="shoe_size"):
+        load_subject(p)
+
+
+def test_bad_mesh_size_writes_nothing(tmp_path, layout):
+    with pytest.raises(ParameterError, match="mesh_size"):
+        build_mesh(layout, tmp_path / "x.msh", mesh_size=-1.0)
+    with pytest.raises(ParameterError, match="mesh_size"):
+        build_mesh(layout, tmp_path / "x.msh", mesh_size=0.0)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_anatomy_fractions_checked():
+    with pytest.raises(ParameterError, match="trabecular_end_fraction"):
+        Anatomy(trabecular_end_fraction=0.6)
+    with pytest.raises(ParameterError, match="joint_band"):
+        dataclasses.replace(Anatomy(), joint_band=0.0)

@@ -1,0 +1,65 @@
+"""Modal analysis of the arm: residuals, ordering, the paper's qualitative findings, mesh convergence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from handarm.fem.modal import modal_analysis
+
+from handarm.errors import ParameterError
+
+
+@pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])
+def test_modes_are_accurate_and_ascending(arm_modes, condition):
+    modes, _ = arm_modes[condition]
+    f = modes.frequencies_hz
+    assert len(f) == 20
+    assert np.all(np.diff(f) > 0)
+    assert modes.residuals.max() < 1e-6
+
+
+def test_fixing_more_raises_every_frequency(arm_modes):
+    """Clamping the trunk restricts the admissible space: lambda_i(fixed) >= lambda_i(motion) for all i."""
+    f_fix = arm_modes["fixed_shoulder"][0].frequencies_hz
+    f_mot = arm_modes["shoulder_motion"][0].frequencies_hz
+    assert np.all(f_fix >= f_mot * (1 - 1e-9))
+
+
+@pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])
+def test_mode_1_is_rigid_rotation_about_shoulder(arm_modes, condition):
+    _, desc = arm_modes[condition]
+    assert desc[0].rigid_rotation
+    assert desc[0].axis == "y_h"
+    assert not any(d.rigid_rotation for d in desc[2:])
+
+
+def test_paper_main_finding_12hz_mode_needs_shoulder_motion(arm_modes):
+    """Paper section 3.1: a z_h mode near 13 Hz with shoulder motion, none below 20 Hz with a fixed shoulder."""
+    fm, dm = arm_modes["shoulder_motion"]
+    ff, df = arm_modes["fixed_shoulder"]
+    z_motion = [f for f, d in zip(fm.frequencies_hz, dm) if d.axis == "z_h" and 8 <= f <= 18]
+    z_fixed = [f for f, d in zip(ff.frequencies_hz, df) if d.axis == "z_h" and f < 20]
+    assert z_motion and not z_fixed
+
+
+def test_energy_shares_sum_to_one(arm_modes):
+    for _modes, desc in arm_modes.values():
+        for d in desc:
+            assert 0 < d.region_share <= d.segment_share <= 1 + 1e-12
+            assert 0.5 <= d.axis_share <= 1 + 1e-12
+
+
+def test_mesh_refinement_changes_first_10_by_less_than_1_percent(tmp_path, layout, arm_modes, params):
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.arm import build_mesh
+
+    fine = ArmModel(build_mesh(layout, tmp_path / "fine.msh", mesh_size=0.0075, wall_elements=2))
+    for condition in ("fixed_shoulder", "shoulder_motion"):
+        f_fine = modal_analysis(fine.system(params, condition), 10).frequencies_hz
+        f_coarse = arm_modes[condition][0].frequencies_hz[:10]
+        assert np.max(np.abs(f_coarse / f_fine - 1)) < 0.01
+
+
+def test_bad_mode_count(arm_model, params):
+    with pytest.raises(ParameterError, match="n_modes"):
+        modal_analysis(arm_model.system(params, "fixed_shoulder"), 0)
