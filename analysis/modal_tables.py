@@ -7,14 +7,15 @@ from pathlib import Path
 from handarm.io import read_data_csv, write_csv, write_text
 
 MODE_COLUMNS = ["mode", "frequency_hz", "region", "region_share", "segment", "axis", "axis_share",
-                "rigid_rotation", "rigid_fit", "residual", "remark"]
+                "rigid_rotation", "rigid_fit", "strain_region", "strain_share", "residual", "remark"]
 
 
 def mode_rows(frequencies, descriptions, residuals) -> list[dict]:
     """One row per mode, in the ``modes.csv`` layout."""
     return [{"mode": k + 1, "frequency_hz": float(f), "region": d.region, "region_share": d.region_share,
              "segment": d.segment, "axis": d.axis, "axis_share": d.axis_share,
-             "rigid_rotation": d.rigid_rotation, "rigid_fit": d.rigid_fit, "residual": float(r), "remark": d.remark}
+             "rigid_rotation": d.rigid_rotation, "rigid_fit": d.rigid_fit, "strain_region": d.strain_region,
+             "strain_share": d.strain_share, "residual": float(r), "remark": d.remark}
             for k, (f, d, r) in enumerate(zip(frequencies, descriptions, residuals))]
 
 

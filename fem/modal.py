@@ -105,6 +105,8 @@ class ModeDescription:
     axis_share: float
     rigid_rotation: bool
     rigid_fit: float
+    strain_region: str
+    strain_share: float
     remark: str
 
 
@@ -122,8 +124,12 @@ def describe_modes(model, params, condition: str, modes: Modes, *, rigid_thresho
       arm's kinetic energy and the fitted motion's displacement at the shoulder point ``|t|`` is at most
       ``centre_tolerance`` times its displacement at the palm end (the instantaneous centre is near the shoulder).
 
+    - **strain region**: the region with the largest share of strain energy ``E_r phi^T K_r phi`` (they sum to
+      ``lambda``): where the mode deforms most, the paper's "highest at".
+
     The remark names the segments holding >= 25 % of the kinetic energy ("All parts" when there are more than
-    two), the axis when one axis holds >= 75 %, and "rigid rotation about the shoulder" when that test passes.
+    two), the axis when one axis holds >= 75 %, the strain region, and "rigid rotation about the shoulder" when
+    that test passes.
     """
     full = model.expand(modes.shapes, condition)
     E, rho = model.weights(params)
@@ -139,6 +145,9 @@ def describe_modes(model, params, condition: str, modes: Modes, *, rigid_thresho
         energy_x += np.einsum("ik,ik->k", full[xdofs], Mf[xdofs])
     total = energy.sum(axis=0)
     shares = energy / total
+    # Strain energy E_r phi^T K_r phi sums to lambda: where the mode deforms ("highest at" in the paper).
+    strain = np.array([E[i] * np.einsum("ik,ik->k", full, unit.K_region(i) @ full) for i in range(n_r)])
+    strain_shares = strain / strain.sum(axis=0)
     x_share = energy_x / total
 
     segments = sorted({model.regions[r]["segment"] for r in unit.regions})
@@ -181,9 +190,13 @@ def describe_modes(model, params, condition: str, modes: Modes, *, rigid_thresho
         words = words[0].upper() + words[1:]
         if axis_share >= 0.75:
             words += f" ({axis}-axis)"
+        k_i = int(np.argmax(strain_shares[:, k]))
+        words += f"; deforms most in {unit.regions[k_i].replace('_', ' ')}"
         if rigid:
             words = "Rigid rotation about the shoulder; " + words
         out.append(ModeDescription(region=unit.regions[r_i], region_share=float(shares[r_i, k]),
                                    segment=segments[s_i], segment_share=float(seg_shares[s_i, k]), axis=axis,
-                                   axis_share=axis_share, rigid_rotation=bool(rigid), rigid_fit=fit, remark=words))
+                                   axis_share=axis_share, rigid_rotation=bool(rigid), rigid_fit=fit,
+                                   strain_region=unit.regions[k_i], strain_share=float(strain_shares[k_i, k]),
+                                   remark=words))
     return out

@@ -47,6 +47,17 @@ def test_energy_shares_sum_to_one(arm_modes):
         for d in desc:
             assert 0 < d.region_share <= d.segment_share <= 1 + 1e-12
             assert 0.5 <= d.axis_share <= 1 + 1e-12
+            assert 0 < d.strain_share <= 1 + 1e-12
+
+
+def test_strain_energy_identity(arm_model, params, arm_modes):
+    """sum_r E_r phi^T K_r phi = lambda for a mass-normalised mode (the basis of the sensitivities)."""
+    modes, _ = arm_modes["shoulder_motion"]
+    full = arm_model.expand(modes.shapes, "shoulder_motion")
+    E, _ = arm_model.weights(params)
+    total = sum(E[i] * np.einsum("ik,ik->k", full, arm_model.unit.K_region(i) @ full)
+                for i in range(len(E)))
+    np.testing.assert_allclose(total, modes.eigenvalues, rtol=1e-8)
 
 
 def test_mesh_refinement_changes_first_10_by_less_than_1_percent(tmp_path, layout, arm_modes, params):
