@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from handarm.fem.system import LinearSystem
 
 from handarm.errors import ParameterError
+from handarm.fem.system import LinearSystem
 
 
 @dataclass(frozen=True)

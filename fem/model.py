@@ -22,13 +22,13 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from handarm.fem.materials import Parameters
-from handarm.fem.system import LinearSystem, Rayleigh
 from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, FacetBasis, LinearForm, MeshTri, asm
 from skfem.helpers import dot
 from skfem.models.elasticity import linear_elasticity
 
 from handarm.errors import DataFileError, ParameterError
+from handarm.fem.materials import Parameters
+from handarm.fem.system import LinearSystem, Rayleigh
 
 CONDITIONS = ("fixed_shoulder", "shoulder_motion")
 #: Model axes: x is ISO 5349-1 z_h (along the extended arm), y is y_h.

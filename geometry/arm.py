@@ -24,9 +24,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-from handarm.geometry.layout import Layout
 
 from handarm.errors import ParameterError, require_positive
+from handarm.geometry.layout import Layout
 from handarm.io import atomic_path, write_text
 
 TRUNK_SIZE_FACTOR = 2.0

@@ -39,9 +39,9 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
-from handarm.geometry.anthropometry import Subject
 
 from handarm.errors import ParameterError, require_positive
+from handarm.geometry.anthropometry import Subject
 
 #: Dempster's segment mass fractions of body mass and segment densities (kg/m^3), as tabulated by
 #: D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed., Wiley 2009, Table 4.1.

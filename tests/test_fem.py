@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
-from handarm.fem.materials import Material, Parameters, default_parameters, load_parameters
-from handarm.fem.model import CONDITIONS, ArmModel
 
 from handarm.errors import DataFileError, ParameterError
+from handarm.fem.materials import Material, Parameters, default_parameters, load_parameters
+from handarm.fem.model import CONDITIONS, ArmModel
 
 
 def test_matrices_symmetric(arm_model, params):

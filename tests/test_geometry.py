@@ -6,11 +6,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+
+from handarm.errors import DataFileError, ParameterError
 from handarm.geometry.anthropometry import load_subject, resolve_subject, subject
 from handarm.geometry.arm import build_mesh
 from handarm.geometry.layout import Anatomy, build_layout
-
-from handarm.errors import DataFileError, ParameterError
 
 EXPECTED_REGIONS = {
     "trunk", "shoulder_joint", "elbow_joint", "wrist_joint",

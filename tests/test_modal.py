@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from handarm.fem.modal import modal_analysis
 
 from handarm.errors import ParameterError
+from handarm.fem.modal import modal_analysis
 
 
 @pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from handarm.fem.beam import euler_bernoulli_cantilever, rod_axial_cantilever, timoshenko_cantilever
 from handarm.fem.materials import Material, Parameters
 from handarm.fem.modal import modal_analysis
