@@ -3,11 +3,15 @@
 ``(K - w^2 M + i w C) X(w) = F``, read at the system's outputs.
 
 - ``direct``: one sparse complex LU (SuperLU) per frequency; exact, no truncation; cost per frequency constant.
-- ``modal``: modal superposition over the modes up to ``cutoff_factor x fmax`` with their exact Rayleigh modal
-  damping ``zeta_i = alpha / (2 w_i) + beta w_i / 2`` (Rayleigh damping is classical, so the modes decouple), plus
-  the static residual of the truncated modes, ``(K^-1 - Phi Lambda^-1 Phi^T) F``, from one real factorisation.
-  The truncated modes are then represented by their static flexibility, which is exact as w -> 0 and errs by
-  about ``(w / w_cut)^2`` of their (small) contribution.
+- ``modal``: modal superposition over the modes up to ``cutoff_factor x fmax``, augmented by the static
+  response of the truncated modes. The retained modes ``Phi`` are extended by ``n_krylov`` Krylov vectors of
+  the load, ``K^-1 F, (K^-1 M) K^-1 F, ...``, made M-orthogonal to ``Phi`` (modal truncation augmentation;
+  Dickens, Nakagawa & Wittbrodt, Comput. Struct. 62, 1997). The first is exactly the static residual
+  correction ``(K^-1 - Phi Lambda^-1 Phi^T) F``; the others carry the truncated modes' mass and damping to
+  higher order in ``(w / w_cut)^2``. The pencil projected on ``V = [Phi, krylov]`` is diagonalised (a few dozen
+  DOFs), and since Rayleigh damping stays proportional on any basis, the FRF is a closed-form sum over the
+  reduced modes with their exact damping ``zeta = alpha / (2 w) + beta w / 2``: vectorised over frequencies.
+  One real factorisation of K serves all Krylov vectors.
 
 Rayleigh coefficients come from two (frequency, damping ratio) pairs exactly (:func:`rayleigh_from_pairs`) or from
 many by non-negative least squares (:func:`rayleigh_fit`), as the paper took them from measured half-power
@@ -19,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.optimize as so
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -138,54 +143,74 @@ def direct_frf(system: LinearSystem, f_hz, input_name: str, outputs=None, *, pro
 
 @dataclass(frozen=True)
 class ModalBasis:
-    """Modes and static residual flexibility of one system and input, reusable for many frequency grids."""
+    """Reduced modes (retained + Krylov augmentation) of one system and input, for any frequency grid."""
 
-    modes: Modes
+    modes: Modes  # the retained eigenmodes of the full system
+    omega: np.ndarray  # frequencies (rad/s) of the reduced modes
     zeta: np.ndarray
-    participation: np.ndarray  # Phi^T F
-    S_phi: np.ndarray  # S Phi (n_out, n_modes)
-    residual: np.ndarray  # S (K^-1 - Phi Lambda^-1 Phi^T) F (n_out,)
+    participation: np.ndarray  # psi^T F
+    S_psi: np.ndarray  # S psi (n_out, n_reduced)
     outputs: tuple[str, ...]
 
 
 def modal_basis(system: LinearSystem, input_name: str, outputs=None, *, fmax: float = 500.0,
-                cutoff_factor: float = 4.0, n_modes: int | None = None, modes: Modes | None = None) -> ModalBasis:
-    """Modes up to ``cutoff_factor * fmax`` (or ``n_modes``) and the static residual of the rest.
+                cutoff_factor: float = 1.5, n_krylov: int = 6, n_modes: int | None = None,
+                modes: Modes | None = None) -> ModalBasis:
+    """Modes up to ``cutoff_factor * fmax`` (or ``n_modes``) plus ``n_krylov`` load-dependent Krylov vectors.
 
     Requires Rayleigh (or no) damping: an explicit non-proportional ``C`` needs :func:`direct_frf`.
     """
     if system.C is not None:
         raise ParameterError("damping", "modal superposition needs Rayleigh damping; use solver='direct'")
+    if int(n_krylov) != n_krylov or n_krylov < 1:
+        raise ParameterError("n_krylov", f"must be an integer >= 1, got {n_krylov!r}")
     names = list(system.outputs) if outputs is None else list(outputs)
     S = system.output_matrix(names)
     F = system.input_vector(input_name)
+    K, M = sp.csc_matrix(system.K), sp.csc_matrix(system.M)
     if modes is None:
         k = n_modes or 20
+        top = system.n if system.n <= 200 else system.n - 2
         while True:
-            modes = modal_analysis(system, min(k, system.n - 2))
-            if n_modes or modes.frequencies_hz[-1] >= cutoff_factor * fmax or k >= system.n - 2:
+            modes = modal_analysis(system, min(k, top))
+            if n_modes or modes.frequencies_hz[-1] >= cutoff_factor * fmax or k >= top:
                 break
             k = int(k * 1.6)
         if not n_modes:
             keep = max(1, int(np.searchsorted(modes.frequencies_hz, cutoff_factor * fmax)))
             modes = Modes(modes.eigenvalues[:keep], modes.shapes[:, :keep], modes.residuals[:keep])
-    damping = system.damping or Rayleigh()
-    zeta = damping.alpha / (2 * modes.omega) + damping.beta * modes.omega / 2
     phi = modes.shapes
-    part = phi.T @ F
-    S_phi = np.asarray(S @ phi)
-    static = spla.splu(sp.csc_matrix(system.K)).solve(F)
-    residual = np.asarray(S @ static).ravel() - S_phi @ (part / modes.eigenvalues)
-    return ModalBasis(modes, zeta, part, S_phi, residual, tuple(names))
+    lu = spla.splu(K)
+    vecs = [phi]
+    v = lu.solve(F)
+    for _ in range(int(n_krylov)):
+        for _ in range(2):  # M-orthogonalise against everything so far (twice, for round-off)
+            for B in vecs:
+                v = v - B @ (B.T @ (M @ v))
+        norm = np.sqrt(v @ (M @ v))
+        if norm <= 1e-14 * np.sqrt(abs(F @ lu.solve(F))) or not np.isfinite(norm):
+            break
+        v = v / norm
+        vecs.append(v[:, None])
+        v = lu.solve(M @ v)
+    V = np.hstack(vecs)
+    Kr = V.T @ (K @ V)
+    Mr = V.T @ (M @ V)
+    lam, psi_r = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
+    psi = V @ psi_r
+    omega = np.sqrt(np.maximum(lam, 0.0))
+    damping = system.damping or Rayleigh()
+    zeta = damping.alpha / (2 * omega) + damping.beta * omega / 2
+    return ModalBasis(modes, omega, zeta, psi.T @ F, np.asarray(S @ psi), tuple(names))
 
 
 def modal_frf(basis: ModalBasis, f_hz) -> FRF:
-    """FRF by modal superposition plus the static residual correction (vectorised over frequencies)."""
+    """FRF by superposition of the reduced modes (vectorised over frequencies)."""
     f = np.asarray(f_hz, float).ravel()
     w = 2 * np.pi * f[:, None]
-    wi = basis.modes.omega[None, :]
+    wi = basis.omega[None, :]
     denom = wi**2 - w**2 + 2j * basis.zeta[None, :] * wi * w
-    H = (basis.participation[None, :] / denom) @ basis.S_phi.T + basis.residual[None, :]
+    H = (basis.participation[None, :] / denom) @ basis.S_psi.T
     return FRF(f, basis.outputs, H)
 
 

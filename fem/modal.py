@@ -69,9 +69,13 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
         Eigenvalues (rad^2/s^2), mass-normalised shapes and relative residuals ``||K phi - lambda M phi|| /
         ||K phi||``.
     """
-    if int(n_modes) != n_modes or not 1 <= n_modes < system.n - 1:
-        raise ParameterError("n_modes", f"must be an integer in [1, {system.n - 2}], got {n_modes!r}")
     K, M = system.K, system.M
+    small = system.n <= 200  # small (lumped) systems: dense eigh, every mode available
+    top = system.n if small else system.n - 2
+    if int(n_modes) != n_modes or not 1 <= n_modes <= top:
+        raise ParameterError("n_modes", f"must be an integer in [1, {top}], got {n_modes!r}")
+    if small and sp.issparse(K):
+        K, M = K.toarray(), M.toarray()
     sigma = -((2 * np.pi * shift_hz) ** 2)
     if sp.issparse(K):
         v0 = np.ones(system.n) / np.sqrt(system.n)

@@ -28,6 +28,14 @@ def _images(a: argparse.Namespace) -> None:
         print(p)
 
 
+def _harmonic(a: argparse.Namespace) -> None:
+    from handarm.analysis.harmonic_step import harmonic_step
+
+    r = harmonic_step(a.mesh, a.out, params=a.params, fmin=a.band[0], fmax=a.band[1], n=a.n)
+    for k, v in r["scores"].items():
+        print(f"{k}: {v['matched']} of 21 matched, RMS {100 * v['rms_relative_error']:.2f} %")
+
+
 def _report(a: argparse.Namespace) -> None:
     from handarm.report import write_report
 
@@ -57,6 +65,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modal", default="results/modal")
     p.add_argument("--n-images", type=int, default=8)
     p.set_defaults(func=_images)
+
+    p = sub.add_parser("harmonic", help="50 N harmonic response at X1-X4, resonances, Tables 4/5, Wh weighting")
+    p.add_argument("--mesh", default="results/mesh/arm.msh")
+    p.add_argument("--params", default=None, help="material parameter TOML (default: the paper_bones set)")
+    p.add_argument("--band", type=float, nargs=2, default=(1.0, 500.0), metavar=("FMIN", "FMAX"))
+    p.add_argument("--n", type=int, default=1000, help="log-spaced frequencies before peak refinement")
+    p.add_argument("--out", default="results/harmonic")
+    p.set_defaults(func=_harmonic)
 
     p = sub.add_parser("report", help="write results/REPORT.md from the tables the other steps wrote")
     p.add_argument("--results", default="results")

@@ -1,0 +1,133 @@
+"""Harmonic analysis: analytic 2-DOF system, Rayleigh fits, peak extraction, Wh, modal vs direct on the arm."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from handarm.analysis.resonances import find_resonances, match_frequencies
+from handarm.analysis.weighting import wh
+from handarm.errors import ParameterError
+from handarm.fem.harmonic import (
+    default_damping,
+    direct_frf,
+    frequency_grid,
+    harmonic_response,
+    modal_basis,
+    modal_frf,
+    rayleigh_fit,
+    rayleigh_from_pairs,
+)
+from handarm.fem.system import LinearSystem, Rayleigh
+from handarm.io import read_data_csv
+
+
+def two_dof(zeta_pairs=((5.0, 0.01), (20.0, 0.01))):
+    """m1 = m2 = 1 kg, k1 = k2 = k: chain grounded at DOF 1, force and output at DOF 2."""
+    k = 4000.0
+    K = sp.csc_matrix(np.array([[2 * k, -k], [-k, k]]))
+    M = sp.csc_matrix(np.eye(2))
+    lam = np.array([(3 - np.sqrt(5)) / 2, (3 + np.sqrt(5)) / 2]) * k  # eigenvalues of [[2,-1],[-1,1]] k
+    f_n = np.sqrt(lam) / (2 * np.pi)
+    (fa, za), (fb, zb) = zeta_pairs
+    damping = rayleigh_from_pairs(f_n[0], za, f_n[1], zb)
+    sys = LinearSystem(M=M, K=K, inputs={"f": np.array([0.0, 1.0])},
+                       outputs={"x1": np.array([1.0, 0.0]), "x2": np.array([0.0, 1.0])}, damping=damping)
+    return sys, f_n
+
+
+@pytest.mark.parametrize("solver", ["direct", "modal"])
+def test_two_dof_resonances_and_half_power_damping(solver):
+    system, f_n = two_dof()
+    f = frequency_grid(1.0, 40.0, 4000)
+    kw = {"n_modes": 2, "n_krylov": 1} if solver == "modal" else {}
+    frf = harmonic_response(system, f, "f", ["x1"], solver=solver, **kw)
+    res = find_resonances(f, frf.column("x1"))
+    assert len(res) == 2
+    np.testing.assert_allclose([r.frequency_hz for r in res], f_n, rtol=0.005)
+    # Light damping: the half-power bandwidth gives the modal damping ratio.
+    np.testing.assert_allclose([r.damping_ratio for r in res], [0.01, 0.01], rtol=0.005)
+
+
+def test_two_dof_modal_equals_direct():
+    system, _ = two_dof(((5.0, 0.1), (20.0, 0.05)))
+    f = frequency_grid(1, 100, 300)
+    a = direct_frf(system, f, "f")
+    b = modal_frf(modal_basis(system, "f", n_modes=1, n_krylov=1), f)  # 1 mode + static augmentation = exact
+    np.testing.assert_allclose(b.H, a.H, rtol=1e-9)
+
+
+def test_rayleigh_two_pairs_exact_and_lsq():
+    r = rayleigh_from_pairs(10.0, 0.1, 200.0, 0.05)
+    np.testing.assert_allclose(r.zeta([10.0, 200.0]), [0.1, 0.05], rtol=1e-12)
+    truth = Rayleigh(8.0, 2e-4)
+    f = np.geomspace(5, 400, 12)
+    fit = rayleigh_fit(f, truth.zeta(f))
+    assert fit.alpha == pytest.approx(8.0, rel=1e-8) and fit.beta == pytest.approx(2e-4, rel=1e-8)
+    noisy = truth.zeta(f) * (1 + 0.05 * np.random.default_rng(0).standard_normal(f.size))
+    fit = rayleigh_fit(f, noisy)
+    assert fit.alpha == pytest.approx(8.0, rel=0.15) and fit.beta == pytest.approx(2e-4, rel=0.15)
+
+
+def test_damping_bad_input():
+    with pytest.raises(ParameterError, match="damping_ratio"):
+        rayleigh_from_pairs(10.0, -0.1, 100.0, 0.05)
+    with pytest.raises(ParameterError, match="frequency_hz"):
+        rayleigh_fit([10.0, -5.0], [0.1, 0.1])
+    with pytest.raises(ParameterError, match="alpha"):
+        Rayleigh(-1.0, 0.0)
+    with pytest.raises(ParameterError, match="band"):
+        frequency_grid(500.0, 100.0)
+
+
+def test_unknown_probe(arm_model, params):
+    system = arm_model.system(params, "fixed_shoulder", damping=default_damping())
+    with pytest.raises(ParameterError, match="Knee_b"):
+        direct_frf(system, [10.0], "palm_z", ["Knee_b.z"])
+
+
+def test_peaks_in_synthetic_frf_and_none_in_flat():
+    f = np.geomspace(1, 500, 2000)
+    w = 2 * np.pi * f
+    H = sum(1 / ((2 * np.pi * fn) ** 2 - w**2 + 2j * z * 2 * np.pi * fn * w) for fn, z in ((12, 0.1), (150, 0.05)))
+    res = find_resonances(f, H)
+    # Receptance peaks sit at f_n sqrt(1 - 2 zeta^2) (the second is shifted ~0.5 % by the first mode).
+    np.testing.assert_allclose([r.frequency_hz for r in res], [12 * np.sqrt(0.98), 150 * np.sqrt(0.995)],
+                               rtol=0.01)
+    assert find_resonances(f, np.ones_like(f)) == []
+    assert find_resonances(f, 1 / w**2) == []
+    with pytest.raises(ParameterError, match="NaN"):
+        find_resonances(f, np.where(f > 100, np.nan, 1.0))
+
+
+def test_wh_exact_values():
+    assert abs(wh(500 / (2 * np.pi))) == pytest.approx(0.2020, abs=5e-5)
+    rows = read_data_csv("iso8041_wh_weighting_factors.csv")
+    f = np.array([float(r["exact_centre_hz"]) for r in rows])
+    np.testing.assert_allclose(np.abs(wh(f)), [float(r["wh_factor"]) for r in rows], rtol=1e-3)
+    np.testing.assert_allclose(np.angle(wh(f), deg=True), [float(r["phase_deg"]) for r in rows], atol=0.1)
+
+
+def test_matching_scores_the_papers_fe_columns():
+    """By the one-to-one 5 % metric the paper's FE matches 7 (shoulder motion) and 4 (fixed) of 21."""
+    t5 = read_data_csv("table5_resonance_comparison.csv")
+    meas = [float(r["measured_transmissibility_hz"]) for r in t5]
+    motion = [float(r["paper_fe_shoulder_motion_hz"]) for r in t5 if r["paper_fe_shoulder_motion_hz"]]
+    fixed = [float(r["paper_fe_fixed_shoulder_hz"]) for r in t5 if r["paper_fe_fixed_shoulder_hz"]]
+    assert match_frequencies(motion, meas).matched == 7
+    assert match_frequencies(fixed, meas).matched == 4
+    m = match_frequencies([100.0, 101.0], [100.5])  # one-to-one: only one of two close values matches
+    assert m.matched == 1 and len(m.model_unmatched) == 1
+
+
+@pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])
+def test_arm_modal_within_half_percent_of_direct(arm_model, params, condition):
+    """All sixteen probe signals, both force axes, across 1-500 Hz (40 frequencies for the direct solver)."""
+    system = arm_model.system(params, condition, damping=default_damping())
+    f = frequency_grid(1.0, 500.0, 40)
+    for axis in ("z", "y"):
+        ref = direct_frf(system, f, f"palm_{axis}")
+        mod = harmonic_response(system, f, f"palm_{axis}", solver="modal", cutoff_factor=1.2)
+        assert len(ref.outputs) == 16
+        assert np.max(np.abs(np.abs(mod.H) / np.abs(ref.H) - 1)) < 0.005
