@@ -7,7 +7,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh modal images report clean
+.PHONY: all results install test lint bench mesh modal images harmonic report clean
 
 all: results
 results: report
@@ -31,8 +31,12 @@ images: results/modal/shoulder_motion/mode_08.png
 results/modal/shoulder_motion/mode_08.png: results/modal/table3_comparison.md analysis/render.py
 	$(HANDARM) images --mesh $(M) --modal results/modal --n-images 8
 
+harmonic: results/harmonic/table5_comparison.md
+results/harmonic/table5_comparison.md: $(M) fem/*.py analysis/harmonic_step.py analysis/resonances.py analysis/weighting.py
+	$(HANDARM) harmonic --mesh $(M) --out results/harmonic
+
 report: results/REPORT.md
-results/REPORT.md: results/modal/shoulder_motion/mode_08.png handarm/report.py handarm/report_sections.py
+results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md handarm/report.py handarm/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed
@@ -42,8 +46,8 @@ test: .venv/.installed
 lint: .venv/.installed
 	.venv/bin/ruff check .
 
-bench: .venv/.installed
+bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/modal results/REPORT.md
+	rm -rf results/mesh results/modal results/harmonic results/REPORT.md

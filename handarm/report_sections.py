@@ -2,9 +2,57 @@
 
 from __future__ import annotations
 
+import csv
+import json
 from pathlib import Path
+
+
+def _harmonic(results: Path) -> list[str]:
+    h = results / "harmonic"
+    if not (h / "summary.json").exists():
+        return []
+    summary = json.loads((h / "summary.json").read_text())
+    r = summary["rayleigh"]
+    out = ["## Harmonic response at X1-X4 (first paper, section 3.2)", "",
+           f"50 N at the palm contact edge, in z_h and in y_h; Rayleigh damping alpha = {r['alpha']:.3g} 1/s, "
+           f"beta = {r['beta']:.3g} s. Resonances: [fixed shoulder](harmonic/fixed_shoulder/resonances.csv), "
+           "[shoulder motion](harmonic/shoulder_motion/resonances.csv). Comparisons: "
+           "[Table 4](harmonic/table4_comparison.md), [Table 5](harmonic/table5_comparison.md).", "",
+           "Scored against the 21 measured-transmissibility resonances of Table 5 by one function (one-to-one, "
+           "within 5 %):", "", "| FE column | matched | RMS rel. error |", "|---|---:|---:|"]
+    for k, v in summary["scores"].items():
+        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % |")
+    with open(h / "weighted_peaks.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out += ["", "Frequency of the largest ISO 5349-1 Wh-weighted acceleration (bone probes, response along the "
+            "force axis):", "", "| condition | axis | palm | wrist | elbow | shoulder |",
+            "|---|---|---:|---:|---:|---:|"]
+    for c in ("fixed_shoulder", "shoulder_motion"):
+        for axis in ("z", "y"):
+            cells = {r["location"]: float(r["frequency_hz"]) for r in rows if r["condition"] == c and r["axis"] == axis}
+            out.append(f"| {c} | {axis}_h | " + " | ".join(f"{cells[k]:.1f} Hz" for k in
+                                                          ("palm", "wrist", "elbow", "shoulder")) + " |")
+    out.append("")
+    for c in ("fixed_shoulder", "shoulder_motion"):
+        for axis in ("z", "y"):
+            if (h / c / f"response_{axis}.png").exists():
+                out.append(f"![{c} {axis}](harmonic/{c}/response_{axis}.png)")
+    return out + [""]
+
+
+def _bench(results: Path) -> list[str]:
+    files = sorted((results / "bench").glob("*.json"))
+    if not files:
+        return []
+    out = ["## Benchmarks (`make bench`)", "", "| benchmark | baseline (s) | handarm (s) | speedup | max rel. error |",
+           "|---|---:|---:|---:|---:|"]
+    for f in files:
+        b = json.loads(f.read_text())
+        out.append(f"| {b['name']} | {b['baseline_s']:.1f} | {b['handarm_s']:.1f} | {b['speedup']:.1f}x | "
+                   f"{b['max_rel_error']:.1e} |")
+    return out + [""]
 
 
 def extra_sections(results: Path) -> list[list[str]]:
     """Sections for steps beyond the modal analysis, in pipeline order."""
-    return []
+    return [s for s in (_harmonic(results), _bench(results)) if s]

@@ -1,0 +1,11 @@
+"""Run every benchmark (``make bench``)."""
+
+from __future__ import annotations
+
+from benchmarks import harmonic
+
+if __name__ == "__main__":
+    for bench in (harmonic,):
+        r = bench.run()
+        print(f"{r['name']}: baseline {r['baseline_s']:.1f} s, handarm {r['handarm_s']:.1f} s, "
+              f"speedup {r['speedup']:.1f}x, max rel error {r['max_rel_error']:.2e}")
