@@ -22,7 +22,7 @@ from tqdm import tqdm
 from handarm.analysis.resonances import find_resonances, match_frequencies, merge_close, refine_grid
 from handarm.analysis.weighting import wh
 from handarm.fem.harmonic import FRF, default_damping, frequency_grid, modal_basis, modal_frf
-from handarm.fem.modal import modal_analysis
+from handarm.fem.modal import modes_up_to
 from handarm.fem.model import CONDITIONS, ArmModel
 from handarm.geometry.layout import LOCATIONS
 from handarm.io import atomic_path, read_data_csv, write_csv, write_json, write_text
@@ -36,12 +36,7 @@ def sweep(model: ArmModel, params, condition: str, *, fmin=1.0, fmax=500.0, n=10
     """FRFs (m per 50 N) for both force axes, each on its peak-refined grid."""
     damping = damping or default_damping()
     system = model.system(params, condition, damping=damping)
-    k = 20
-    while True:
-        modes = modal_analysis(system, k)
-        if modes.frequencies_hz[-1] >= cutoff_factor * fmax:
-            break
-        k = int(k * 1.6)
+    modes = modes_up_to(system, cutoff_factor * fmax)
     out = {}
     f0 = frequency_grid(fmin, fmax, n)
     for axis in AXES:

@@ -14,7 +14,7 @@ import numpy as np
 
 from handarm.fem.harmonic import default_damping, direct_frf, frequency_grid, modal_basis, modal_frf
 from handarm.fem.materials import default_parameters
-from handarm.fem.modal import modal_analysis
+from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
 from handarm.io import write_json
 
@@ -26,12 +26,7 @@ def run(mesh: str | Path = "results/mesh/arm.msh", out: str | Path = "results/be
     f = frequency_grid(1.0, 500.0, n)
 
     t0 = time.perf_counter()
-    k = 20
-    while True:
-        modes = modal_analysis(system, k)
-        if modes.frequencies_hz[-1] >= 1.2 * 500.0:
-            break
-        k = int(k * 1.6)
+    modes = modes_up_to(system, 1.2 * 500.0)
     frf_m = modal_frf(modal_basis(system, "palm_z", modes=modes, fmax=500.0, cutoff_factor=1.2), f)
     handarm_s = time.perf_counter() - t0
 

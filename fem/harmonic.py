@@ -30,7 +30,7 @@ import scipy.sparse.linalg as spla
 from tqdm import tqdm
 
 from handarm.errors import ParameterError
-from handarm.fem.modal import Modes, modal_analysis
+from handarm.fem.modal import Modes, modal_analysis, modes_up_to
 from handarm.fem.system import LinearSystem, Rayleigh
 
 #: Default damping: zeta = 0.12 at 12 Hz and 0.08 at 250 Hz. Hand-arm resonances measured by transmissibility
@@ -169,16 +169,7 @@ def modal_basis(system: LinearSystem, input_name: str, outputs=None, *, fmax: fl
     F = system.input_vector(input_name)
     K, M = sp.csc_matrix(system.K), sp.csc_matrix(system.M)
     if modes is None:
-        k = n_modes or 20
-        top = system.n if system.n <= 200 else system.n - 2
-        while True:
-            modes = modal_analysis(system, min(k, top))
-            if n_modes or modes.frequencies_hz[-1] >= cutoff_factor * fmax or k >= top:
-                break
-            k = int(k * 1.6)
-        if not n_modes:
-            keep = max(1, int(np.searchsorted(modes.frequencies_hz, cutoff_factor * fmax)))
-            modes = Modes(modes.eigenvalues[:keep], modes.shapes[:, :keep], modes.residuals[:keep])
+        modes = modal_analysis(system, n_modes) if n_modes else modes_up_to(system, cutoff_factor * fmax)
     phi = modes.shapes
     lu = spla.splu(K)
     vecs = [phi]

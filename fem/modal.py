@@ -97,6 +97,18 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     return Modes(eigenvalues=lam, shapes=phi, residuals=res)
 
 
+def modes_up_to(system: LinearSystem, f_cut_hz: float, *, start: int = 20) -> Modes:
+    """All modes below ``f_cut_hz`` (and one above it), growing the requested count by 1.6x until reached."""
+    top = system.n if system.n <= 200 else system.n - 2
+    k = min(start, top)
+    while True:
+        modes = modal_analysis(system, k)
+        if modes.frequencies_hz[-1] >= f_cut_hz or k >= top:
+            keep = min(len(modes), int(np.searchsorted(modes.frequencies_hz, f_cut_hz)) + 1)
+            return Modes(modes.eigenvalues[:keep], modes.shapes[:, :keep], modes.residuals[:keep])
+        k = min(int(k * 1.6), top)
+
+
 @dataclass(frozen=True)
 class ModeDescription:
     """What a mode is, computed from its shape."""
