@@ -7,7 +7,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh modal images harmonic report clean
+.PHONY: all results install test lint bench mesh calibrate modal images harmonic report clean
 
 all: results
 results: report
@@ -23,17 +23,23 @@ mesh: $(M)
 $(M): .venv/.installed geometry/*.py handarm/data/table1_anthropometry_six_subjects.csv
 	$(HANDARM) mesh --subject $(SUBJECT) --mesh-size $(MESH_SIZE) --out $@
 
+# Calibration (issue 5) comes first: every later step uses its parameter set.
+P := results/calibration/parameters.toml
+calibrate: $(P)
+$(P): $(M) fem/*.py analysis/calibration.py analysis/resonances.py
+	$(HANDARM) calibrate --mesh $(M) --out results/calibration
+
 modal: results/modal/table3_comparison.md
-results/modal/table3_comparison.md: $(M) fem/*.py analysis/modal_tables.py analysis/render.py
-	$(HANDARM) modal --mesh $(M) --out results/modal
+results/modal/table3_comparison.md: $(M) $(P) fem/*.py analysis/modal_tables.py analysis/render.py
+	$(HANDARM) modal --mesh $(M) --params $(P) --out results/modal
 
 images: results/modal/shoulder_motion/mode_08.png
 results/modal/shoulder_motion/mode_08.png: results/modal/table3_comparison.md analysis/render.py
 	$(HANDARM) images --mesh $(M) --modal results/modal --n-images 8
 
 harmonic: results/harmonic/table5_comparison.md
-results/harmonic/table5_comparison.md: $(M) fem/*.py analysis/harmonic_step.py analysis/resonances.py analysis/weighting.py
-	$(HANDARM) harmonic --mesh $(M) --out results/harmonic
+results/harmonic/table5_comparison.md: $(M) $(P) fem/*.py analysis/harmonic_step.py analysis/resonances.py analysis/weighting.py
+	$(HANDARM) harmonic --mesh $(M) --params $(P) --out results/harmonic
 
 report: results/REPORT.md
 results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md handarm/report.py handarm/report_sections.py
@@ -50,4 +56,4 @@ bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/modal results/harmonic results/REPORT.md
+	rm -rf results/mesh results/calibration results/modal results/harmonic results/REPORT.md

@@ -28,14 +28,15 @@ def paper_table3() -> list[dict]:
     return read_data_csv("table3_paper_fe_natural_frequencies.csv")
 
 
-def table3_markdown(rows: dict[str, list[dict]]) -> str:
+def table3_markdown(rows: dict[str, list[dict]], params_name: str = "default") -> str:
     """Markdown table: this model's modes for both conditions beside the paper's Table 3."""
     paper = paper_table3()
     fs, sm = rows["fixed_shoulder"], rows["shoulder_motion"]
     out = [
         "# Table 3 comparison: first 20 natural frequencies",
         "",
-        "This model (handarm, default parameters) beside the paper's ANSYS model (Adewusi et al., Table 3).",
+        f"This model (handarm, parameter set `{params_name}`) beside the paper's ANSYS model (Adewusi et al., "
+        "Table 3).",
         "Remarks here are computed from each mode's kinetic energy (largest segments, dominant axis, rigid-body fit",
         "about the shoulder); the paper's came from watching animations.",
         "",
@@ -55,5 +56,5 @@ def table3_markdown(rows: dict[str, list[dict]]) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_table3(path: str | Path, rows: dict[str, list[dict]]) -> Path:
-    return write_text(path, table3_markdown(rows))
+def write_table3(path: str | Path, rows: dict[str, list[dict]], params_name: str = "default") -> Path:
+    return write_text(path, table3_markdown(rows, params_name))

@@ -36,6 +36,14 @@ def _harmonic(a: argparse.Namespace) -> None:
         print(f"{k}: {v['matched']} of 21 matched, RMS {100 * v['rms_relative_error']:.2f} %")
 
 
+def _calibrate(a: argparse.Namespace) -> None:
+    from handarm.analysis.calibration import calibration_step
+
+    s = calibration_step(a.mesh, a.out, targets=a.targets)
+    for k, v in s["scores_on_measured_transmissibility_hz"].items():
+        print(f"{k}: {v['matched']} of 21 matched, RMS {100 * v['rms_relative_error']:.2f} %")
+
+
 def _report(a: argparse.Namespace) -> None:
     from handarm.report import write_report
 
@@ -73,6 +81,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=1000, help="log-spaced frequencies before peak refinement")
     p.add_argument("--out", default="results/harmonic")
     p.set_defaults(func=_harmonic)
+
+    p = sub.add_parser("calibrate", help="update trunk and muscle properties to measured frequencies (Table 5)")
+    p.add_argument("--mesh", default="results/mesh/arm.msh")
+    p.add_argument("--targets", default=None, help="CSV with a frequency_hz column (default: Table 5 OMA-ARMA)")
+    p.add_argument("--out", default="results/calibration")
+    p.set_defaults(func=_calibrate)
 
     p = sub.add_parser("report", help="write results/REPORT.md from the tables the other steps wrote")
     p.add_argument("--results", default="results")

@@ -64,7 +64,7 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
             np.savez_compressed(fh, frequencies_hz=modes.frequencies_hz, shapes=full,
                                 remarks=np.array([d.remark for d in desc]))
         write_modes_vtu(model, full, modes.frequencies_hz, cdir / "modes.vtu")
-    write_table3(out_dir / "table3_comparison.md", rows)
+    write_table3(out_dir / "table3_comparison.md", rows, p.name)
     write_json(out_dir / "timing.json", timing | {"parameters": p.name})
     return timing
 

@@ -1,0 +1,44 @@
+"""Calibration: analytic eigenvalue sensitivities vs scipy's finite-difference Jacobian, same problem.
+
+Both calibrate the shoulder_motion model to the OMA-ARMA column of Table 5 from the default parameters. Run on a
+coarse (15 mm) mesh so that the finite-difference baseline stays affordable; the ratio is what is measured.
+max_rel_error: largest relative difference between the two calibrated parameter sets.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handarm.analysis.calibration import FREE, calibrate, table5_targets
+from handarm.fem.materials import default_parameters
+from handarm.fem.model import ArmModel
+from handarm.geometry.anthropometry import subject
+from handarm.geometry.arm import build_mesh
+from handarm.geometry.layout import build_layout
+from handarm.io import write_json
+
+
+def run(out: str | Path = "results/bench/calibration.json", mesh_size: float = 0.015) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        model = ArmModel(build_mesh(build_layout(subject("mean")), Path(tmp) / "arm.msh", mesh_size=mesh_size,
+                                   wall_elements=1))
+    base, targets = default_parameters(), table5_targets("oma_arma_hz")
+    t0 = time.perf_counter()
+    fast = calibrate(model, base, targets, jacobian="analytic")
+    handarm_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    slow = calibrate(model, base, targets, jacobian="fd")
+    baseline_s = time.perf_counter() - t0
+    a = np.array([getattr(fast.parameters.materials[m], p) for m, p in FREE])
+    b = np.array([getattr(slow.parameters.materials[m], p) for m, p in FREE])
+    result = {"name": "calibration", "baseline_s": baseline_s, "handarm_s": handarm_s,
+              "speedup": baseline_s / handarm_s, "max_rel_error": float(np.max(np.abs(a / b - 1))),
+              "eigensolutions_handarm": fast.n_eigensolutions, "eigensolutions_baseline": slow.n_eigensolutions,
+              "seconds_per_eigensolution": handarm_s / fast.n_eigensolutions, "n_dofs": int(model.basis.N),
+              "baseline": "same calibration with scipy 2-point finite-difference Jacobian"}
+    write_json(out, result)
+    return result
