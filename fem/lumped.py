@@ -1,0 +1,162 @@
+"""Lumped-parameter models whose topology is data: masses, inertias and connections -> M, K, C, excitation.
+
+A :class:`Topology` declares degrees of freedom (translations with a mass, rotations with an inertia) and
+connections (a spring and a dashpot in parallel) between two *points*. A point is a linear combination of DOFs:
+a translation ``z``, or a point on a rotating body ``z_cg + theta * lever`` (small rotations), or the trunk point
+``theta_b * height`` of a body pivoting on the ground, or the prescribed handle motion, or ground. Each connection
+contributes ``k (a . x - b . x)^2 / 2`` to the potential energy, so K and C are assembled as sums of ``k d d^T``
+with ``d = a - b``; a connection to the handle adds ``k d_free`` to the excitation vector. Nothing is hand-typed.
+
+Matrices are assembled for many parameter sets at once (arrays of shape ``(P, n, n)``), which the particle-swarm
+identification evaluates per generation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from handarm.errors import ParameterError
+
+HANDLE = "handle"
+GROUND = "ground"
+
+
+@dataclass(frozen=True)
+class Dof:
+    """A degree of freedom: ``kind`` is ``translation`` (inertia = mass, kg) or ``rotation`` (kg m^2)."""
+
+    name: str
+    kind: str
+    inertia: str  # name of the mass/inertia parameter
+
+
+@dataclass(frozen=True)
+class Connection:
+    """Spring ``k`` and dashpot ``c`` between points ``a`` and ``b``: each a dict DOF name -> coefficient.
+
+    ``HANDLE`` or ``GROUND`` as a key denotes the prescribed handle motion or the fixed ground.
+    """
+
+    name: str
+    k: str
+    c: str
+    a: dict[str, float]
+    b: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Topology:
+    dofs: tuple[Dof, ...]
+    connections: tuple[Connection, ...]
+    outputs: dict[str, dict[str, float]] = field(default_factory=dict)
+    attached: dict[str, str] = field(default_factory=dict)  # extra mass parameter -> DOF it is rigidly fixed to
+
+    @property
+    def names(self) -> list[str]:
+        return [d.name for d in self.dofs]
+
+    def _vec(self, point: dict[str, float]) -> tuple[np.ndarray, float]:
+        v = np.zeros(len(self.dofs))
+        h = 0.0
+        for key, coef in point.items():
+            if key == HANDLE:
+                h += coef
+            elif key == GROUND:
+                continue
+            else:
+                v[self.names.index(key)] += coef
+        return v, h
+
+    def assemble(self, values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                                np.ndarray]:
+        """``M, K, C`` (P, n, n) and excitation ``fk, fc`` (P, n) for parameter arrays of shape (P,).
+
+        The equations are ``M x'' + C x' + K x = fk z_h + fc z_h'`` for handle displacement ``z_h``.
+        """
+        P = np.broadcast(*[np.atleast_1d(v) for v in values.values()]).shape[0]
+        n = len(self.dofs)
+        get = lambda name: np.broadcast_to(np.asarray(values[name], float), (P,))  # noqa: E731
+        M = np.zeros((P, n, n))
+        K = np.zeros((P, n, n))
+        C = np.zeros((P, n, n))
+        fk = np.zeros((P, n))
+        fc = np.zeros((P, n))
+        for i, d in enumerate(self.dofs):
+            M[:, i, i] += get(d.inertia)
+        for extra, dof in self.attached.items():
+            i = self.names.index(dof)
+            M[:, i, i] += get(extra)
+        for con in self.connections:
+            va, ha = self._vec(con.a)
+            vb, hb = self._vec(con.b)
+            dv, dh = va - vb, ha - hb  # elongation = dv . x + dh z_h
+            outer = np.outer(dv, dv)
+            k, c = get(con.k), get(con.c)
+            K += k[:, None, None] * outer
+            C += c[:, None, None] * outer
+            fk -= k[:, None] * (dh * dv)[None, :]
+            fc -= c[:, None] * (dh * dv)[None, :]
+        return M, K, C, fk, fc
+
+    def output_matrix(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Rows reading each output (n_out, n) and their handle coefficient (n_out,)."""
+        rows, offs = [], []
+        for name, point in self.outputs.items():
+            v, h = self._vec(point)
+            rows.append(v)
+            offs.append(h)
+        return list(self.outputs), np.array(rows), np.array(offs)
+
+
+def check_values(values: dict[str, np.ndarray]) -> None:
+    """Masses, stiffnesses and damping must be finite and non-negative (masses of DOFs positive)."""
+    for name, v in values.items():
+        a = np.asarray(v, float)
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(name, "must be finite")
+        if np.any(a < 0):
+            raise ParameterError(name, f"must be >= 0, got {a.min():g}")
+
+
+def transmissibility_direct(top: Topology, values: dict[str, np.ndarray], f_hz: np.ndarray) -> np.ndarray:
+    """T (P, n_f, n_out) by solving the dynamic-stiffness system at every frequency (batched over frequencies)."""
+    M, K, C, fk, fc = top.assemble(values)
+    _, S, off = top.output_matrix()
+    w = 2 * np.pi * np.asarray(f_hz, float)
+    out = np.empty((M.shape[0], w.size, S.shape[0]), complex)
+    for p in range(M.shape[0]):
+        A = K[p][None] - (w**2)[:, None, None] * M[p][None] + 1j * w[:, None, None] * C[p][None]
+        rhs = fk[p][None, :] + 1j * w[:, None] * fc[p][None, :]
+        x = np.linalg.solve(A, rhs[..., None])[..., 0]
+        out[p] = x @ S.T + off[None, :]
+    return out
+
+
+def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: np.ndarray) -> np.ndarray:
+    """T (P, n_f, n_out) by one state-space eigendecomposition per parameter set and modal synthesis.
+
+    State ``s = [x, x']``: ``s' = A s + b_k z_h + b_c z_h'`` with ``A = [[0, I], [-M^-1 K, -M^-1 C]]``. With
+    ``A = V diag(mu) V^-1``, the response to ``z_h = e^{i w t}`` is ``V diag(1 / (i w - mu)) V^-1 (b_k + i w b_c)``:
+    exact (non-proportional damping included), and all parameter sets go through one batched ``numpy.linalg.eig``.
+    """
+    M, K, C, fk, fc = top.assemble(values)
+    _, S, off = top.output_matrix()
+    P, n, _ = M.shape
+    Minv = np.linalg.inv(M)
+    A = np.zeros((P, 2 * n, 2 * n))
+    A[:, :n, n:] = np.eye(n)
+    A[:, n:, :n] = -Minv @ K
+    A[:, n:, n:] = -Minv @ C
+    bk = np.concatenate([np.zeros((P, n)), np.einsum("pij,pj->pi", Minv, fk)], axis=1)
+    bc = np.concatenate([np.zeros((P, n)), np.einsum("pij,pj->pi", Minv, fc)], axis=1)
+    mu, V = np.linalg.eig(A)
+    Vinv = np.linalg.inv(V)
+    left = np.einsum("oi,pik->pok", S, V[:, :n, :])  # (P, n_out, 2n)
+    rk = np.einsum("pki,pi->pk", Vinv, bk)
+    rc = np.einsum("pki,pi->pk", Vinv, bc)
+    w = 2 * np.pi * np.asarray(f_hz, float)
+    iw = 1j * w[None, :, None]
+    g = (rk[:, None, :] + iw * rc[:, None, :]) / (iw - mu[:, None, :])  # (P, n_f, 2n)
+    return np.einsum("pfk,pok->pfo", g, left) + off[None, None, :]
