@@ -7,7 +7,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh calibrate modal images harmonic report clean
+.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove report clean
 
 all: results
 results: report
@@ -41,8 +41,14 @@ harmonic: results/harmonic/table5_comparison.md
 results/harmonic/table5_comparison.md: $(M) $(P) fem/*.py analysis/harmonic_step.py analysis/resonances.py analysis/weighting.py
 	$(HANDARM) harmonic --mesh $(M) --params $(P) --out results/harmonic
 
+glove: results/glove/assessment.md
+results/glove/assessment.md: .venv/.installed fem/lumped.py analysis/glove.py analysis/glove_fit.py analysis/glove_step.py
+	$(HANDARM) glove model --out results/glove
+	$(HANDARM) glove fit --out results/glove
+	$(HANDARM) glove assess --out results/glove
+
 report: results/REPORT.md
-results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md handarm/report.py handarm/report_sections.py
+results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md handarm/report.py handarm/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed
@@ -56,4 +62,4 @@ bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/calibration results/modal results/harmonic results/REPORT.md
+	rm -rf results/mesh results/calibration results/modal results/harmonic results/glove results/REPORT.md

@@ -103,7 +103,7 @@ class Topology:
     def output_matrix(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         """Rows reading each output (n_out, n) and their handle coefficient (n_out,)."""
         rows, offs = [], []
-        for name, point in self.outputs.items():
+        for point in self.outputs.values():
             v, h = self._vec(point)
             rows.append(v)
             offs.append(h)
@@ -153,10 +153,9 @@ def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: n
     bc = np.concatenate([np.zeros((P, n)), np.einsum("pij,pj->pi", Minv, fc)], axis=1)
     mu, V = np.linalg.eig(A)
     Vinv = np.linalg.inv(V)
-    left = np.einsum("oi,pik->pok", S, V[:, :n, :])  # (P, n_out, 2n)
+    left = np.swapaxes(S @ V[:, :n, :], 1, 2)  # (P, 2n, n_out)
     rk = np.einsum("pki,pi->pk", Vinv, bk)
     rc = np.einsum("pki,pi->pk", Vinv, bc)
-    w = 2 * np.pi * np.asarray(f_hz, float)
-    iw = 1j * w[None, :, None]
+    iw = (2j * np.pi * np.asarray(f_hz, float))[None, :, None]
     g = (rk[:, None, :] + iw * rc[:, None, :]) / (iw - mu[:, None, :])  # (P, n_f, 2n)
-    return np.einsum("pfk,pok->pfo", g, left) + off[None, None, :]
+    return g @ left + off[None, None, :]

@@ -44,6 +44,18 @@ def _calibrate(a: argparse.Namespace) -> None:
         print(f"{k}: {v['matched']} of 21 matched, RMS {100 * v['rms_relative_error']:.2f} %")
 
 
+def _glove(a: argparse.Namespace) -> None:
+    from handarm.analysis import glove_step
+
+    if a.action == "model":
+        print(glove_step.model_figure(f"{a.out}/model.png"))
+    elif a.action == "fit":
+        s = glove_step.fit_step(a.out, targets=a.targets, seed=a.seed, pop_size=a.pop_size, n_gen=a.n_gen)
+        print(f"composite RMS {s['composite_rms']:.3g} (PSO alone {s['composite_rms_pso']:.3g}), {s['seconds']:.1f} s")
+    else:
+        print(glove_step.assess_step(a.out))
+
+
 def _report(a: argparse.Namespace) -> None:
     from handarm.report import write_report
 
@@ -87,6 +99,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--targets", default=None, help="CSV with a frequency_hz column (default: Table 5 OMA-ARMA)")
     p.add_argument("--out", default="results/calibration")
     p.set_defaults(func=_calibrate)
+
+    p = sub.add_parser("glove", help="glove-hand-arm lumped model: topology figure, PSO identification, assessment")
+    p.add_argument("action", choices=["model", "fit", "assess"])
+    p.add_argument("--targets", default=None, help="CSV: frequency_hz and one |T| column per location "
+                   "(default: synthetic curves from the paper's Table 3 values with 2 %% noise)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--pop-size", type=int, default=50)
+    p.add_argument("--n-gen", type=int, default=300)
+    p.add_argument("--out", default="results/glove")
+    p.set_defaults(func=_glove)
 
     p = sub.add_parser("report", help="write results/REPORT.md from the tables the other steps wrote")
     p.add_argument("--results", default="results")

@@ -40,6 +40,41 @@ def _harmonic(results: Path) -> list[str]:
     return out + [""]
 
 
+def _calibration(results: Path) -> list[str]:
+    c = results / "calibration"
+    if not (c / "summary.json").exists():
+        return []
+    s = json.loads((c / "summary.json").read_text())
+    out = ["## Calibration (issue 5)", "",
+           f"{s['n_parameters_fitted']} parameters of the shoulder-motion model fitted to the Table 5 OMA-ARMA "
+           f"frequencies ({s['n_eigensolutions']} eigensolutions, {s['seconds']:.0f} s): "
+           + ", ".join(f"{k} = {v / 1e6 if k.endswith('.E') else v:.4g}{' MPa' if k.endswith('.E') else ''}"
+                       f"{' (at bound)' if s['at_bound'][k] else ''}" for k, v in s["parameters"].items())
+           + ". Every later step uses this set ([parameters.toml](calibration/parameters.toml)); "
+           "details in [before_after.md](calibration/before_after.md).", "",
+           "Scored on the independent measured-transmissibility column (21 values), natural frequencies <= 520 Hz:",
+           "", "| model | matched | RMS rel. error |", "|---|---:|---:|"]
+    for k, v in s["scores_on_measured_transmissibility_hz"].items():
+        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % |")
+    return out + [""]
+
+
+def _glove(results: Path) -> list[str]:
+    g = results / "glove"
+    if not (g / "fit_summary.json").exists():
+        return []
+    s = json.loads((g / "fit_summary.json").read_text())
+    out = ["## Glove-hand-arm lumped model (second paper, issue 6)", "",
+           "![topology](glove/model.png)", "",
+           f"Identification (pymoo PSO 50 x 300 + least-squares polish) on {s['targets']}: composite RMS "
+           f"{s['composite_rms']:.3g} in {s['seconds']:.1f} s; "
+           f"{sum(s['identifiable'].values())} of {len(s['identifiable'])} parameters determined by the curves. "
+           "[identified_parameters.csv](glove/identified_parameters.csv) (paper's Table 3 layout). "
+           "Glove assessment: [assessment.md](glove/assessment.md).", ""]
+    out += [" ".join(f"![{p.stem}](glove/{p.name})" for p in sorted(g.glob("fit_*.png")))]
+    return out + [""]
+
+
 def _bench(results: Path) -> list[str]:
     files = sorted((results / "bench").glob("*.json"))
     if not files:
@@ -55,4 +90,4 @@ def _bench(results: Path) -> list[str]:
 
 def extra_sections(results: Path) -> list[list[str]]:
     """Sections for steps beyond the modal analysis, in pipeline order."""
-    return [s for s in (_harmonic(results), _bench(results)) if s]
+    return [s for s in (_calibration(results), _harmonic(results), _glove(results), _bench(results)) if s]
