@@ -1,0 +1,243 @@
+"""The measured-data format: one measurement = synchronous acceleration signals plus metadata.
+
+This module imports nothing from the FE code: it reads whatever a laboratory produces.
+
+Format
+------
+Channels are named ``<location>.<axis>``: ``handle.z`` (the handle acceleration, the input) and the responses
+``wrist.y``, ``wrist.z``, ``elbow.y``, ``elbow.z``, ``shoulder.y``, ``shoulder.z`` (ISO 5349-1 hand axes, as in
+the paper's section 2.2); more channels are allowed. Units: ``m/s^2`` (default) or ``g`` (converted on read).
+Metadata: ``fs_hz`` (sampling frequency), ``units``, ``subject``, ``posture``, ``grip_force_n``,
+``push_force_n``, ``repetition``.
+
+- **CSV**: ``# key: value`` header lines for the metadata, then a header row ``time_s,<channel>,...`` and one row
+  per sample. The time column must be uniform; ``fs_hz`` is checked against it.
+- **NPZ**: one array per channel (named as the channel), ``fs_hz`` and ``meta`` (a JSON string).
+- **UFF type 58** (via ``pyuff``), as measurement systems export: one time-response dataset per channel, the
+  channel name in ``id1``, units in ``ordinate_axis_units_lab``, metadata as ``key=value`` pairs on ``id2``/``id3``
+  (UFF ID lines hold 80 characters).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from handarm.errors import DataFileError
+from handarm.io import atomic_path
+
+REQUIRED = ("handle.z", "wrist.y", "wrist.z", "elbow.y", "elbow.z", "shoulder.y", "shoulder.z")
+UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665}
+META_KEYS = ("subject", "posture", "grip_force_n", "push_force_n", "repetition")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """Synchronous acceleration signals (m/s^2) sampled at ``fs_hz``."""
+
+    fs_hz: float
+    channels: dict[str, np.ndarray]
+    meta: dict = field(default_factory=dict)
+    source: str = "<memory>"
+
+    def __post_init__(self) -> None:
+        src = self.source
+        if self.fs_hz is None or not np.isfinite(self.fs_hz) or self.fs_hz <= 0:
+            raise DataFileError(src, f"sampling frequency must be positive, got {self.fs_hz!r}")
+        n = None
+        for name, x in self.channels.items():
+            x = np.asarray(x)
+            if x.ndim != 1:
+                raise DataFileError(src, f"channel {name!r} must be one-dimensional")
+            if not np.all(np.isfinite(x)):
+                raise DataFileError(src, f"channel {name!r} contains NaN or inf")
+            if n is not None and x.size != n:
+                raise DataFileError(src, f"channel {name!r} has {x.size} samples, others {n}")
+            n = x.size
+
+    @property
+    def n_samples(self) -> int:
+        return next(iter(self.channels.values())).size if self.channels else 0
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.fs_hz
+
+    def require(self, names=REQUIRED, min_duration_s: float = 0.0) -> None:
+        """Raise if a channel is missing or the record is shorter than ``min_duration_s``."""
+        for name in names:
+            if name not in self.channels:
+                raise DataFileError(self.source, f"missing channel {name!r}")
+        if self.duration_s < min_duration_s:
+            raise DataFileError(self.source, f"record of {self.duration_s:.2f} s is too short for the analysis "
+                                             f"(needs {min_duration_s:.2f} s)")
+
+    def data(self, names) -> np.ndarray:
+        """(n_samples, len(names)) array of the named channels."""
+        self.require(names)
+        return np.stack([np.asarray(self.channels[n], float) for n in names], axis=1)
+
+
+def _unit_scale(units: str, src: str) -> float:
+    if units not in UNITS:
+        raise DataFileError(src, f"unknown unit {units!r}; known: {', '.join(UNITS)}")
+    return UNITS[units]
+
+
+def _check_names(names: list[str], src: str) -> None:
+    seen = set()
+    for n in names:
+        if n in seen:
+            raise DataFileError(src, f"duplicated channel {n!r}")
+        seen.add(n)
+
+
+def write(m: Measurement, path: str | Path) -> Path:
+    """Write a measurement as CSV, NPZ or UFF (by extension), atomically."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    meta = {"fs_hz": m.fs_hz, "units": "m/s^2", **m.meta}
+    names = list(m.channels)
+    with atomic_path(path) as tmp:
+        if suffix == ".csv":
+            t = np.arange(m.n_samples) / m.fs_hz
+            with open(tmp, "w") as fh:
+                for k, v in meta.items():
+                    fh.write(f"# {k}: {v}\n")
+                fh.write(",".join(["time_s", *names]) + "\n")
+                np.savetxt(fh, np.column_stack([t, *[m.channels[n] for n in names]]), delimiter=",", fmt="%.9g")
+        elif suffix == ".npz":
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, fs_hz=m.fs_hz, meta=json.dumps(meta), **m.channels)
+        elif suffix in (".uff", ".unv"):
+            import pyuff
+
+            sets = []
+            # UFF ID lines hold 80 characters: metadata as key=value pairs on id2 and id3.
+            id2 = ";".join(f"{k}={m.meta[k]}" for k in ("subject", "posture") if k in m.meta)[:80]
+            id3 = ";".join(f"{k}={m.meta[k]}" for k in ("grip_force_n", "push_force_n", "repetition")
+                           if k in m.meta)[:80]
+            for n in names:
+                sets.append(pyuff.prepare_58(
+                    func_type=1, id1=n, id2=id2 or "NONE", id3=id3 or "NONE", rsp_node=1, rsp_dir=1, ref_node=1,
+                    ref_dir=1, data=np.asarray(m.channels[n], float), x=np.arange(m.n_samples) / m.fs_hz,
+                    ord_data_type=4, abscissa_spacing=1, abscissa_min=0.0, abscissa_inc=1.0 / m.fs_hz,
+                    abscissa_spec_data_type=17, abscissa_len_unit_exp=0, abscissa_force_unit_exp=0,
+                    abscissa_temp_unit_exp=0, abscissa_axis_units_lab="s", ordinate_spec_data_type=12,
+                    ordinate_len_unit_exp=1, ordinate_force_unit_exp=0, ordinate_temp_unit_exp=0,
+                    ordinate_axis_units_lab="m/s^2", orddenom_spec_data_type=0, orddenom_len_unit_exp=0,
+                    orddenom_force_unit_exp=0, orddenom_temp_unit_exp=0, orddenom_axis_units_lab="NONE",
+                    z_axis_spec_data_type=0, z_axis_len_unit_exp=0, z_axis_force_unit_exp=0, z_axis_temp_unit_exp=0,
+                    z_axis_value=0.0, z_axis_axis_units_lab="NONE"))
+            tmp.unlink()
+            pyuff.UFF(str(tmp)).write_sets(sets, mode="overwrite")
+        else:
+            raise DataFileError(path, "unknown measurement format (use .csv, .npz or .uff)")
+    return path
+
+
+def read(path: str | Path) -> Measurement:
+    """Read a measurement (CSV, NPZ or UFF 58), validating it; errors name the file and channel."""
+    path = Path(path)
+    src = str(path)
+    if not path.exists():
+        raise DataFileError(path, "measurement file not found")
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return _read_csv(path)
+    if suffix == ".npz":
+        try:
+            z = np.load(path, allow_pickle=False)
+        except Exception as exc:
+            raise DataFileError(path, f"not a valid NPZ file ({exc})") from None
+        if "fs_hz" not in z.files:
+            raise DataFileError(path, "no sampling frequency 'fs_hz'")
+        meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+        scale = _unit_scale(meta.pop("units", "m/s^2"), src)
+        meta.pop("fs_hz", None)
+        chans = {k: z[k] * scale for k in z.files if k not in ("fs_hz", "meta")}
+        return Measurement(float(z["fs_hz"]), chans, meta, src)
+    if suffix in (".uff", ".unv"):
+        import pyuff
+
+        try:
+            sets = pyuff.UFF(src).read_sets()
+        except Exception as exc:
+            raise DataFileError(path, f"not a readable UFF file ({exc})") from None
+        sets = sets if isinstance(sets, list) else [sets]
+        sets = [s for s in sets if s.get("type") == 58]
+        if not sets:
+            raise DataFileError(path, "no type-58 datasets")
+        names = [s["id1"].strip() for s in sets]
+        _check_names(names, src)
+        inc = {float(s["abscissa_inc"]) for s in sets}
+        if len(inc) != 1 or not next(iter(inc)) > 0:
+            raise DataFileError(path, "channels do not share one positive sampling interval")
+        meta: dict = {}
+        for line in (sets[0].get("id2", ""), sets[0].get("id3", "")):
+            for item in str(line).strip().split(";"):
+                if "=" in item:
+                    k, v = item.split("=", 1)
+                    meta[k.strip()] = v.strip()
+        for k in ("grip_force_n", "push_force_n"):
+            if k in meta:
+                meta[k] = float(meta[k])
+        if "repetition" in meta:
+            meta["repetition"] = int(float(meta["repetition"]))
+        chans = {}
+        for n, s in zip(names, sets):
+            scale = _unit_scale(str(s.get("ordinate_axis_units_lab", "m/s^2")).strip() or "m/s^2", f"{src}:{n}")
+            chans[n] = np.asarray(s["data"], float) * scale
+        return Measurement(1.0 / next(iter(inc)), chans, meta, src)
+    raise DataFileError(path, "unknown measurement format (use .csv, .npz or .uff)")
+
+
+def _read_csv(path: Path) -> Measurement:
+    src = str(path)
+    meta: dict = {}
+    header = None
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("#"):
+                if ":" in line:
+                    k, v = line[1:].split(":", 1)
+                    meta[k.strip()] = v.strip()
+                continue
+            header = [h.strip() for h in line.strip().split(",")]
+            break
+        if header is None:
+            raise DataFileError(path, "no header row")
+        try:
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise DataFileError(path, f"non-numeric data ({exc})") from None
+    _check_names(header, src)
+    if data.shape[1] != len(header):
+        raise DataFileError(path, f"{data.shape[1]} columns of data for {len(header)} names")
+    cols = dict(zip(header, data.T))
+    fs = meta.pop("fs_hz", None)
+    fs = float(fs) if fs not in (None, "") else None
+    if "time_s" in cols:
+        t = cols.pop("time_s")
+        if t.size < 2:
+            raise DataFileError(path, "too few samples")
+        dt = np.diff(t)
+        if np.any(dt <= 0) or np.ptp(dt) > 1e-6 * abs(dt.mean()) + 1e-12:
+            raise DataFileError(path, "time column 'time_s' is not uniform")
+        fs_t = 1.0 / dt.mean()
+        if fs is not None and abs(fs_t / fs - 1) > 1e-4:
+            raise DataFileError(path, f"fs_hz {fs} disagrees with the time column ({fs_t:.6g} Hz)")
+        fs = fs or fs_t
+    if fs is None:
+        raise DataFileError(path, "no sampling frequency (give '# fs_hz: ...' or a time_s column)")
+    scale = _unit_scale(meta.pop("units", "m/s^2"), src)
+    for k in ("grip_force_n", "push_force_n", "repetition"):
+        if k in meta:
+            try:
+                meta[k] = float(meta[k]) if k != "repetition" else int(float(meta[k]))
+            except ValueError:
+                raise DataFileError(path, f"metadata {k!r} must be a number") from None
+    return Measurement(fs, {k: v * scale for k, v in cols.items()}, meta, src)

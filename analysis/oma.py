@@ -1,0 +1,241 @@
+"""Operational modal analysis by a multivariate autoregressive model (OMA-ARMA; Vu, Thomas, Lakis & Marcouiller,
+MSSP 25, 2011; the first paper's equations 1-5). Output-only: this module imports nothing from the FE code.
+
+Model: ``y(t) = -sum_{i=1..p} a_i y(t-i) + e(t)`` of dimension d (channels) and order p.
+
+All orders from one factorisation
+---------------------------------
+The regression for the largest order ``p_max`` is ``Y = Phi Theta`` with rows ``t = p_max .. N-1``, regressor
+``phi(t) = [y(t-1); ...; y(t-p_max)]`` (d p_max columns) and targets ``y(t)``. One QR factorisation of the
+augmented matrix ``[Phi | Y] = Q R`` (computed blockwise, TSQR: ``R = qr([R_prev; block])``, so memory stays
+bounded) serves every order: because the first ``d p`` columns of ``Phi`` are exactly the regressor of order p,
+the leading ``dp x dp`` block ``R11`` of R and the matching rows of the Y-columns ``R1y`` give
+``Theta_p = R11^-1 R1y``, and the residual covariance is ``R2y^T R2y / N'`` from the rows below. All orders thus
+use the same rows (``t >= p_max``), which is what a separate fit of order p on those rows gives too (tested to
+1e-6 on the poles).
+
+Poles, frequencies, damping (eqs. 2-5): the companion matrix of order p, its eigenvalues ``z``, continuous poles
+``lambda = log(z) fs``, ``f = |lambda| / 2 pi``, ``zeta = -Re(lambda) / |lambda|``. Only eigenvalues are computed
+at every order (the cost that dominates at high order); mode shapes are computed only for candidate poles, from
+the null vector of the d x d matrix polynomial ``z^p I - sum A_i z^(p-i)`` (cheap, exact).
+
+Stability and selection
+-----------------------
+A pole at order p is *stable* when a pole at order p-1 lies within ``df`` (relative frequency), ``dzeta``
+(relative damping) and has MAC >= ``mac``. Poles with zeta <= 0, zeta > ``zeta_max``, or f outside
+[fmin, fmax] are rejected. Stable poles are clustered (single linkage, ``cluster_tol`` in frequency); clusters with
+at least ``min_poles`` poles are modes, reported with mean and standard deviation of f and zeta. Model-order
+criterion: Akaike's (``log det Sigma_e + 2 p d^2 / N'``) over orders, reported with the diagram.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal as ss
+
+from handarm.errors import DataFileError, ParameterError
+
+
+@dataclass(frozen=True)
+class Poles:
+    order: int
+    frequency_hz: np.ndarray
+    damping: np.ndarray
+    z: np.ndarray
+
+
+@dataclass
+class OMAResult:
+    fs_hz: float
+    orders: np.ndarray
+    poles: list[Poles]
+    stable: list[np.ndarray]  # boolean mask per order
+    modes: list[dict]
+    aic: np.ndarray
+    best_order: int
+    settings: dict = field(default_factory=dict)
+
+
+def decimate(y: np.ndarray, fs: float, fmax: float) -> tuple[np.ndarray, float]:
+    """Anti-alias (zero-phase FIR) and decimate by the largest integer q with ``fs / q >= 2.5 fmax``."""
+    q = int(fs // (2.5 * fmax))
+    if q <= 1:
+        return y, fs
+    return ss.decimate(y, q, ftype="fir", axis=0, zero_phase=True), fs / q
+
+
+def ar_r_factor(y: np.ndarray, p_max: int, block: int = 8192) -> np.ndarray:
+    """R of the QR factorisation of ``[Phi | Y]`` for order ``p_max`` (upper triangular, (d(p_max+1))^2)."""
+    n, d = y.shape
+    if n <= p_max * (d + 1) + d:
+        raise ParameterError("p_max", f"{n} samples are too few for order {p_max} with {d} channels")
+    ncol = d * (p_max + 1)
+    R = np.zeros((0, ncol))
+    # Row t of [Phi | Y] is [y(t-1), ..., y(t-p_max), y(t)]: a reversed sliding window of p_max + 1 samples.
+    win = np.lib.stride_tricks.sliding_window_view(y, p_max + 1, axis=0)  # (n - p_max, d, p_max + 1)
+    for start in range(0, win.shape[0], block):
+        w = win[start:start + block][:, :, ::-1]  # lag 0 first
+        rows = np.concatenate([w[:, :, 1:].transpose(0, 2, 1).reshape(w.shape[0], -1), w[:, :, 0]], axis=1)
+        R = sla.qr(np.vstack([R, rows]), mode="r", overwrite_a=True, check_finite=False)[0][:ncol]
+    return R
+
+
+def coefficients(R: np.ndarray, d: int, p: int, p_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """AR matrices ``A_i = -a_i`` (p, d, d) and residual covariance (d, d) of order p from the one R."""
+    dp = d * p
+    R11 = R[:dp, :dp]
+    R1y = R[:dp, d * p_max:]
+    theta = sla.solve_triangular(R11, R1y)  # (dp, d): y(t)^T = phi_p(t)^T theta
+    A = theta.T.reshape(d, p, d).transpose(1, 0, 2)  # A_i = theta[(i-1)d:id].T
+    R2 = R[dp:, d * p_max:]
+    return A, R2.T @ R2
+
+
+def companion_poles(A: np.ndarray, fs: float) -> Poles:
+    """Eigenvalues of the companion matrix (eq. 2) -> frequencies and damping (eqs. 3-5); Im(lambda) > 0 only."""
+    p, d, _ = A.shape
+    top = np.concatenate(list(A), axis=1)
+    comp = np.zeros((d * p, d * p))
+    comp[:d] = top
+    comp[d:, :-d] = np.eye(d * (p - 1))
+    z = sla.eigvals(comp, check_finite=False)
+    z = z[np.abs(z) > 1e-12]
+    lam = np.log(z) * fs
+    keep = lam.imag > 0
+    lam, z = lam[keep], z[keep]
+    w = np.abs(lam)
+    return Poles(p, w / (2 * np.pi), -lam.real / w, z)
+
+
+def pole_shape(A: np.ndarray, z: complex) -> np.ndarray:
+    """Mode shape of pole z: null vector of ``z^p I - sum_i A_i z^(p-i)`` (d x d)."""
+    p, d, _ = A.shape
+    P = z**p * np.eye(d) - sum(A[i] * z ** (p - 1 - i) for i in range(p))
+    _, _, vh = np.linalg.svd(P)
+    v = vh[-1].conj()
+    return v / v[np.argmax(np.abs(v))]
+
+
+def mac(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real))
+
+
+def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0, p_max: int = 220,
+             df: float = 0.01, dzeta: float = 0.05, mac_min: float = 0.98, zeta_max: float = 0.5,
+             cluster_tol: float = 0.01, min_poles: int | None = None, decimate_to_fmax: bool = True) -> OMAResult:
+    """Stability diagram and modes of multichannel output signals ``y`` (n_samples, d)."""
+    y = np.asarray(y, float)
+    if y.ndim != 2 or y.shape[1] < 1:
+        raise ParameterError("y", "signals must be an (n_samples, n_channels) array")
+    if not np.all(np.isfinite(y)):
+        raise DataFileError("signals", "contain NaN or inf")
+    if not fs > 0:
+        raise ParameterError("fs", f"sampling frequency must be positive, got {fs!r}")
+    if int(p_max) != p_max or p_max < 2:
+        raise ParameterError("p_max", f"must be an integer >= 2, got {p_max!r}")
+    if decimate_to_fmax:
+        y, fs = decimate(y, fs, fmax)
+    y = (y - y.mean(axis=0)) / y.std(axis=0)
+    n, d = y.shape
+    R = ar_r_factor(y, p_max)
+    n_eff = n - p_max
+    orders = np.arange(1, p_max + 1)
+    poles, aic, coefs = [], [], {}
+    for p in orders:
+        A, S = coefficients(R, d, int(p), p_max)
+        coefs[int(p)] = A
+        poles.append(companion_poles(A, fs))
+        sign, logdet = np.linalg.slogdet(S / n_eff)
+        aic.append(logdet + 2 * p * d * d / n_eff)
+    aic = np.array(aic)
+    valid = [(pl.damping > 0) & (pl.damping <= zeta_max) & (pl.frequency_hz >= fmin) & (pl.frequency_hz <= fmax)
+             for pl in poles]
+    stable = [np.zeros(pl.frequency_hz.size, bool) for pl in poles]
+    shapes: dict[tuple[int, int], np.ndarray] = {}
+
+    def shape(k: int, j: int) -> np.ndarray:
+        if (k, j) not in shapes:
+            shapes[(k, j)] = pole_shape(coefs[int(orders[k])], poles[k].z[j])
+        return shapes[(k, j)]
+
+    for k in range(1, len(poles)):
+        prev, cur = poles[k - 1], poles[k]
+        if prev.frequency_hz.size == 0:
+            continue
+        for j in np.flatnonzero(valid[k]):
+            rel = np.abs(prev.frequency_hz - cur.frequency_hz[j]) / cur.frequency_hz[j]
+            i = int(np.argmin(rel))
+            if rel[i] > df or not valid[k - 1][i]:
+                continue
+            if abs(prev.damping[i] - cur.damping[j]) / cur.damping[j] > dzeta:
+                continue
+            if d > 1 and mac(shape(k, j), shape(k - 1, i)) < mac_min:
+                continue
+            stable[k][j] = True
+    min_poles = min_poles or max(3, int(0.1 * p_max))
+    modes = cluster(poles, stable, cluster_tol, min_poles)
+    for m in modes:  # shape of the mode: from its highest-order stable pole
+        k, j = m.pop("_last")
+        m["shape"] = shape(k, j)
+    settings = {"fmax": fmax, "fmin": fmin, "p_max": p_max, "df": df, "dzeta": dzeta, "mac": mac_min,
+                "zeta_max": zeta_max, "cluster_tol": cluster_tol, "min_poles": min_poles, "fs_analysis": fs,
+                "order_criterion": "AIC = log det(Sigma_e) + 2 p d^2 / N"}
+    return OMAResult(fs, orders, poles, stable, modes, aic, int(orders[np.argmin(aic)]), settings)
+
+
+def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles: int) -> list[dict]:
+    """Single-linkage clusters of stable poles in frequency; clusters of >= ``min_poles`` are modes."""
+    items = [(float(pl.frequency_hz[j]), float(pl.damping[j]), k, int(j))
+             for k, (pl, st) in enumerate(zip(poles, stable)) for j in np.flatnonzero(st)]
+    items.sort()
+    groups: list[list] = []
+    for it in items:
+        if groups and (it[0] - groups[-1][-1][0]) / it[0] <= tol:
+            groups[-1].append(it)
+        else:
+            groups.append([it])
+    modes = []
+    for g in groups:
+        if len(g) < min_poles:
+            continue
+        f = np.array([x[0] for x in g])
+        z = np.array([x[1] for x in g])
+        last = max(g, key=lambda x: x[2])
+        modes.append({"frequency_hz": float(f.mean()), "frequency_std_hz": float(f.std()),
+                      "damping_ratio": float(z.mean()), "damping_std": float(z.std()), "n_poles": len(g),
+                      "_last": (last[2], last[3])})
+    return modes
+
+
+def stability_figure(result: OMAResult, path, title: str = "") -> None:
+    """Frequency and damping stability diagrams (Fig. 3 of the first paper), stable poles marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from handarm.io import atomic_path
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 5))
+    for pl, st in zip(result.poles, result.stable):
+        o = np.full(pl.frequency_hz.size, pl.order)
+        a1.plot(pl.frequency_hz[~st], o[~st], ".", ms=1.5, color="0.75")
+        a1.plot(pl.frequency_hz[st], o[st], "o", ms=2.5, mfc="none", color="C0")
+        a2.plot(pl.frequency_hz[st], 100 * pl.damping[st], "o", ms=2.5, mfc="none", color="C0")
+    for m in result.modes:
+        a1.axvline(m["frequency_hz"], color="C3", lw=0.6, alpha=0.6)
+        a2.errorbar(m["frequency_hz"], 100 * m["damping_ratio"], yerr=100 * m["damping_std"], fmt="s", color="C3")
+    fmax = result.settings["fmax"]
+    a1.set(xlim=(0, fmax), xlabel="frequency (Hz)", ylabel="model order p",
+           title=f"frequency stability diagram {title} (AIC-best order {result.best_order})")
+    a2.set(xlim=(0, fmax), ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
+           ylabel="damping ratio (%)", title="damping of stable poles; modes (red) with std")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
