@@ -7,7 +7,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove report clean
+.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove lab report clean
 
 all: results
 results: report
@@ -46,6 +46,19 @@ results/glove/assessment.md: .venv/.installed fem/lumped.py analysis/glove.py an
 	$(HANDARM) glove model --out results/glove
 	$(HANDARM) glove fit --out results/glove
 	$(HANDARM) glove assess --out results/glove
+
+# Measurement side (issue 4): six virtual subjects x three repetitions on the calibrated model, then H1
+# transmissibility and OMA-ARMA on the files. Not part of `results` (about 10 min on 2 cores); LAB_ORDER is
+# the AR order of the make target (the CLI default is the paper's 220).
+LAB := results/virtual_lab/default
+LAB_ORDER ?= 100
+lab: results/oma/default/modes.csv
+$(LAB)/truth.json: $(P) analysis/virtual_lab.py analysis/measurement.py
+	$(HANDARM) simulate --out $(LAB) --params $(P)
+results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json analysis/transmissibility.py
+	$(HANDARM) transmissibility $(LAB)/measurements --out results/transmissibility/default
+results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/default/resonances_summary.csv analysis/oma.py
+	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
 report: results/REPORT.md
 results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md handarm/report.py handarm/report_sections.py

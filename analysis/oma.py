@@ -23,7 +23,7 @@ Stability and selection
 -----------------------
 A pole at order p is *stable* when a pole at order p-1 lies within ``df`` (relative frequency), ``dzeta``
 (relative damping) and has MAC >= ``mac``. Poles with zeta <= 0, zeta > ``zeta_max``, or f outside
-[fmin, fmax] are rejected. Stable poles are clustered (single linkage, ``cluster_tol`` in frequency); clusters with
+[fmin, fmax] are rejected. Stable poles are clustered (within ``cluster_tol`` of a cluster's first pole); clusters with
 at least ``min_poles`` poles are modes, reported with mean and standard deviation of f and zeta. Model-order
 criterion: Akaike's (``log det Sigma_e + 2 p d^2 / N'``) over orders, reported with the diagram.
 """
@@ -187,13 +187,17 @@ def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0
 
 
 def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles: int) -> list[dict]:
-    """Single-linkage clusters of stable poles in frequency; clusters of >= ``min_poles`` are modes."""
+    """Clusters of stable poles in frequency; clusters of >= ``min_poles`` are modes.
+
+    A pole joins the current cluster if it lies within ``tol`` of the cluster's *first* (lowest) pole, so dense
+    bands of stable poles cannot chain into one cluster (single linkage would).
+    """
     items = [(float(pl.frequency_hz[j]), float(pl.damping[j]), k, int(j))
              for k, (pl, st) in enumerate(zip(poles, stable)) for j in np.flatnonzero(st)]
     items.sort()
     groups: list[list] = []
     for it in items:
-        if groups and (it[0] - groups[-1][-1][0]) / it[0] <= tol:
+        if groups and (it[0] - groups[-1][0][0]) / it[0] <= tol:
             groups[-1].append(it)
         else:
             groups.append([it])

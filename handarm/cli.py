@@ -56,6 +56,35 @@ def _glove(a: argparse.Namespace) -> None:
         print(glove_step.assess_step(a.out))
 
 
+def _simulate(a: argparse.Namespace) -> None:
+    from handarm.analysis.virtual_lab import effects_from_json, simulate_dataset
+    from handarm.pipeline import resolve_parameters
+
+    effects = effects_from_json(a.effects) if a.effects else []
+    ds = simulate_dataset(a.out, n_subjects=a.subjects, n_reps=a.reps, duration_s=a.duration, seed=a.seed,
+                          params=resolve_parameters(a.params), effects=effects, snr_db=a.snr)
+    print(f"{len(ds.files)} measurements in {ds.directory / 'measurements'}")
+
+
+def _transmissibility(a: argparse.Namespace) -> None:
+    from handarm.analysis.measurement_steps import transmissibility_step
+
+    print(transmissibility_step(a.data, a.out or f"results/transmissibility/{_name(a.data)}"))
+
+
+def _oma(a: argparse.Namespace) -> None:
+    from handarm.analysis.measurement_steps import oma_step
+
+    print(oma_step(a.data, a.out or f"results/oma/{_name(a.data)}", fmax=a.fmax, p_max=a.order))
+
+
+def _name(path: str) -> str:
+    from pathlib import Path
+
+    p = Path(path)
+    return (p.parent.name if p.name == "measurements" else p.name) or "data"
+
+
 def _report(a: argparse.Namespace) -> None:
     from handarm.report import write_report
 
@@ -109,6 +138,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-gen", type=int, default=300)
     p.add_argument("--out", default="results/glove")
     p.set_defaults(func=_glove)
+
+    p = sub.add_parser("simulate", help="virtual laboratory: simulated handle-driven measurements on the FE model")
+    p.add_argument("--out", default="results/virtual_lab/default")
+    p.add_argument("--subjects", type=int, default=6)
+    p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--duration", type=float, default=30.0, help="seconds per record")
+    p.add_argument("--snr", type=float, default=40.0, help="sensor signal-to-noise ratio (dB)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--params", default=None)
+    p.add_argument("--effects", default=None, help='JSON list, e.g. \'[{"kind": "point_mass", "location": '
+                   '"elbow", "value": 0.05}]\'')
+    p.set_defaults(func=_simulate)
+
+    p = sub.add_parser("transmissibility", help="H1 transmissibility and resonances of a measurement folder")
+    p.add_argument("data")
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=_transmissibility)
+
+    p = sub.add_parser("oma", help="OMA-ARMA stability diagram and modes of a measurement folder")
+    p.add_argument("data")
+    p.add_argument("--fmax", type=float, default=600.0)
+    p.add_argument("--order", type=int, default=220)
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=_oma)
 
     p = sub.add_parser("report", help="write results/REPORT.md from the tables the other steps wrote")
     p.add_argument("--results", default="results")

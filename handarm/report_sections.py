@@ -75,6 +75,23 @@ def _glove(results: Path) -> list[str]:
     return out + [""]
 
 
+def _measurement(results: Path) -> list[str]:
+    o = results / "oma" / "default"
+    if not (o / "modes.csv").exists():
+        return []
+    with open(o / "modes.csv", newline="") as fh:
+        modes = list(csv.DictReader(fh))
+    s = json.loads((o / "summary.json").read_text())
+    out = ["## Measurement side (issue 4): virtual laboratory, transmissibility, OMA-ARMA", "",
+           f"OMA-ARMA on {s['files']} simulated measurements (order 1..{s['settings']['p_max']}, "
+           f"{s['seconds']:.0f} s): {len(modes)} modes found in at least half of the files. "
+           "[modes.csv](oma/default/modes.csv), [stability diagram](oma/default/stability.png), "
+           "[H1 curves](transmissibility/default/transmissibility.png), "
+           "[resonances](transmissibility/default/resonances_summary.csv).", "",
+           "![stability](oma/default/stability.png)", ""]
+    return out
+
+
 def _bench(results: Path) -> list[str]:
     files = sorted((results / "bench").glob("*.json"))
     if not files:
@@ -90,4 +107,5 @@ def _bench(results: Path) -> list[str]:
 
 def extra_sections(results: Path) -> list[list[str]]:
     """Sections for steps beyond the modal analysis, in pipeline order."""
-    return [s for s in (_calibration(results), _harmonic(results), _glove(results), _bench(results)) if s]
+    return [s for s in (_calibration(results), _harmonic(results), _glove(results), _measurement(results),
+                               _bench(results)) if s]

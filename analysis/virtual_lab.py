@@ -1,0 +1,282 @@
+"""Virtual laboratory: simulates the paper's experiment (section 2.2) on any model handarm builds.
+
+The handle is driven by band-limited random acceleration (2.5-2500 Hz, 5.25 m/s^2 rms, fs = 6400 Hz, as in the
+paper); the sensors' accelerations follow from the model's base-excitation transfer functions written in
+pole-residue form, ``H(s) = D + sum_k R_k / (s - mu_k)``:
+
+- **FE arm** (:func:`fe_base_model`): enforced motion of the palm contact edge (z_h = handle motion, y_h = 0, the
+  hand clamped in the handle). With constraint modes ``Psi = -K_FF^-1 K_Fb r`` the relative motion obeys
+  ``M_FF y'' + C_FF y' + K_FF y = -(M_FF Psi + M_Fb r)(a + alpha v)`` for Rayleigh damping (the beta term
+  cancels since ``K_FF Psi + K_Fb r = 0``); each mode's acceleration is ``-Gamma_k s (s + alpha) /
+  (s^2 + 2 zeta w s + w^2)`` times the handle acceleration, and the sensor reads ``Psi + sum phi_k (...)``.
+  Modes up to ``f_modes`` (default 1500 Hz) are kept; the analysis band is below 600 Hz.
+- **lumped glove-arm model** (:func:`lumped_base_model`): its state-space eigenvectors give the poles and residues
+  directly (non-proportional damping included).
+
+Discrete-time recursion: each first-order section ``r / (s - mu)`` is discretised *exactly* for an input that is
+linear between samples (first-order hold), ``x[n+1] = e^{mu T} x[n] + r (g0 u[n] + g1 u[n+1])``, and run with
+``scipy.signal.lfilter``. The discrete poles are exactly ``e^{mu T}``, so frequencies and damping seen by OMA carry
+no discretisation error; magnitudes differ from the continuous transfer function only by the hold, by at most
+``1 - sinc^2(f T)``: 0.1 % at 100 Hz, 2 % at 500 Hz at 6400 Hz sampling.
+
+Effects the analysis model may lack (:class:`Effect`): ``point_mass`` (kg at a sensor location), ``spring``
+(N/m to ground at a location, both axes), ``region`` (factor on one region's modulus or density), ``strap``
+(the sensor on a compliant mount: a base-excited oscillator of frequency ``f_hz`` and damping ``zeta`` between
+the skin and the accelerometer). The effects applied are written to a separate ground-truth file, never read
+by analysis code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.signal as ss
+import scipy.sparse.linalg as spla
+
+from handarm.analysis.measurement import Measurement, write
+from handarm.errors import ParameterError
+from handarm.io import write_json
+
+FS = 6400.0
+BAND = (2.5, 2500.0)
+RMS = 5.25
+#: Sensor channel -> FE probe (accelerometers on Velcro straps over the skin: the muscle/tissue probes).
+CHANNEL_PROBES = {"wrist.z": ("Wrist_m", 0), "wrist.y": ("Wrist_m", 1), "elbow.z": ("Elbow_m", 0),
+                  "elbow.y": ("Elbow_m", 1), "shoulder.z": ("Shoulder_m", 0), "shoulder.y": ("Shoulder_m", 1)}
+EFFECT_KINDS = ("point_mass", "spring", "region", "strap")
+
+
+@dataclass(frozen=True)
+class Effect:
+    """A physical effect added to the simulated experiment; see the module docstring for the kinds."""
+
+    kind: str
+    location: str = ""
+    value: float = 0.0
+    region: str = ""
+    property: str = "E"
+    f_hz: float = 0.0
+    zeta: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in EFFECT_KINDS:
+            raise ParameterError("effect.kind", f"unknown effect {self.kind!r}; known: {EFFECT_KINDS}")
+
+
+@dataclass(frozen=True)
+class PoleResidue:
+    """``H(s) = D + sum_k R[k] / (s - mu[k])`` per output (poles with both signs of Im are included)."""
+
+    mu: np.ndarray
+    R: np.ndarray  # (K, n_out)
+    D: np.ndarray  # (n_out,)
+    outputs: tuple[str, ...]
+
+    def frf(self, f_hz) -> np.ndarray:
+        s = 2j * np.pi * np.asarray(f_hz, float)[:, None]
+        return self.D[None, :] + (1 / (s - self.mu[None, :])) @ self.R
+
+
+def fe_base_model(model, params, condition: str = "shoulder_motion", damping=None, effects=(),
+                  f_modes: float = 1500.0) -> PoleResidue:
+    """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations)."""
+    from handarm.fem.harmonic import default_damping
+    from handarm.fem.modal import modes_up_to
+    from handarm.fem.system import LinearSystem
+
+    damping = damping or default_damping()
+    for e in effects:
+        if e.kind == "region":
+            if e.region not in model.regions:
+                raise ParameterError("effect.region", f"unknown region {e.region!r}")
+            base = params.material_of(e.region, model.regions[e.region]["material"])
+            new = dataclasses.replace(base, **{e.property: getattr(base, e.property) * e.value})
+            params = dataclasses.replace(params, overrides={**params.overrides, e.region: new},
+                                         allow_out_of_range=True)
+    K, M = model.matrices(params)
+    K, M = K.tolil(), M.tolil()
+    for e in effects:
+        if e.kind in ("point_mass", "spring"):
+            probe = _probe(e.location)
+            for dof in model.sensor_dofs[probe]:
+                (M if e.kind == "point_mass" else K)[dof, dof] += e.value
+    K, M = K.tocsr(), M.tocsr()
+    palm = model.basis.get_dofs("palm_contact").flatten()
+    free = np.setdiff1d(model.free_dofs(condition), palm)
+    r = np.zeros(palm.size)
+    r[np.isin(palm, model.components[0])] = 1.0  # z_h moves with the handle, y_h held
+    KFF, MFF = K[free][:, free].tocsc(), M[free][:, free].tocsc()
+    psi = -spla.splu(KFF).solve(K[free][:, palm] @ r)
+    L = MFF @ psi + M[free][:, palm] @ r
+    modes = modes_up_to(LinearSystem(M=MFF, K=KFF), f_modes)
+    index = -np.ones(model.basis.N, int)
+    index[free] = np.arange(free.size)
+    rows = []
+    for ch in CHANNEL_PROBES:
+        probe, comp = CHANNEL_PROBES[ch]
+        rows.append(index[model.sensor_dofs[probe][comp]])
+    rows = np.array(rows)
+    if (rows < 0).any():
+        raise ParameterError("condition", "a sensor is clamped")
+    w = modes.omega
+    zeta = damping.alpha / (2 * w) + damping.beta * w / 2
+    gamma = modes.shapes.T @ L
+    phi_s = modes.shapes[rows]  # (n_out, n_modes)
+    # -Gamma s (s + alpha) / (s^2 + 2 zeta w s + w^2) = -Gamma + -Gamma ((alpha - 2 zeta w) s - w^2) / (...)
+    mu = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
+    num_at = lambda m: (damping.alpha - 2 * zeta * w) * m - w**2  # noqa: E731
+    res = -gamma * num_at(mu) / (mu - mu.conj())
+    R = np.concatenate([res[:, None] * phi_s.T, (res.conj())[:, None] * phi_s.T])
+    D = psi[rows] - phi_s @ gamma
+    return PoleResidue(np.concatenate([mu, mu.conj()]), R, D, tuple(CHANNEL_PROBES))
+
+
+def lumped_base_model(top, values, outputs=None) -> PoleResidue:
+    """Pole-residue model of a lumped topology (``handarm.fem.lumped``), handle motion -> output motion."""
+    M, K, C, fk, fc = top.assemble(values)
+    names, S, off = top.output_matrix()
+    M, K, C, fk, fc = M[0], K[0], C[0], fk[0], fc[0]
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    bk = np.concatenate([np.zeros(n), Minv @ fk])
+    bc = np.concatenate([np.zeros(n), Minv @ fc])
+    mu, V = np.linalg.eig(A)
+    Vinv = np.linalg.inv(V)
+    left = S @ V[:n]  # (n_out, 2n)
+    rk, rc = Vinv @ bk, Vinv @ bc
+    # (rk + s rc) / (s - mu) = rc + (rk + mu rc) / (s - mu)
+    R = ((rk + mu * rc)[:, None] * left.T)
+    D = off + left @ rc
+    keep = list(range(len(names))) if outputs is None else [names.index(o) for o in outputs]
+    return PoleResidue(mu, R[:, keep].astype(complex), np.real(D[keep]), tuple(names[i] for i in keep))
+
+
+def simulate(pr: PoleResidue, u: np.ndarray, fs: float) -> np.ndarray:
+    """Exact first-order-hold recursion of every pole section; returns (n_samples, n_out) real outputs."""
+    T = 1.0 / fs
+    y = np.outer(u, pr.D).astype(float)
+    for mu, r in zip(pr.mu, pr.R):
+        if mu.imag < 0:
+            continue  # taken with its conjugate below
+        e = np.exp(mu * T)
+        i0 = (e - 1) / mu
+        i1 = T * i0 - ((T / mu - 1 / mu**2) * e + 1 / mu**2)
+        g1 = i1 / T
+        g0 = i0 - g1
+        x = ss.lfilter([g1, g0], [1.0, -e], u.astype(complex))
+        factor = 2.0 if abs(mu.imag) > 0 else 1.0
+        y += factor * np.real(np.outer(x, r))
+    return y
+
+
+def handle_signal(duration_s: float, fs: float = FS, band=BAND, rms: float = RMS, seed: int = 0) -> np.ndarray:
+    """Band-limited Gaussian random acceleration (FFT band-pass of white noise), scaled to ``rms``."""
+    n = int(round(duration_s * fs))
+    if n < 16:
+        raise ParameterError("duration_s", f"too short: {duration_s!r}")
+    rng = np.random.default_rng(seed)
+    X = np.fft.rfft(rng.standard_normal(n))
+    f = np.fft.rfftfreq(n, 1 / fs)
+    X[(f < band[0]) | (f > band[1])] = 0
+    u = np.fft.irfft(X, n)
+    return u * rms / np.sqrt(np.mean(u**2))
+
+
+def strap_filter(y: np.ndarray, fs: float, f_hz: float, zeta: float) -> np.ndarray:
+    """Accelerometer on a compliant strap: base-excited oscillator ``(2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)``."""
+    w = 2 * np.pi * f_hz
+    mu = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
+    num = lambda m: 2 * zeta * w * m + w**2  # noqa: E731
+    res = num(mu) / (mu - mu.conj())
+    pr = PoleResidue(np.array([mu, mu.conj()]), np.array([[res], [res.conj()]]), np.zeros(1), ("x",))
+    return simulate(pr, y, fs)[:, 0]
+
+
+def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db: float = 40.0, seed: int = 0,
+            effects=(), meta=None, channel_map=None) -> Measurement:
+    """One simulated measurement: handle signal, sensor responses, strap effects, sensor noise at ``snr_db``."""
+    u = handle_signal(duration_s, fs, seed=seed)
+    y = simulate(pr, u, fs)
+    names = [channel_map.get(o, o) for o in pr.outputs] if channel_map else list(pr.outputs)
+    chans = {"handle.z": u}
+    for i, name in enumerate(names):
+        chans[name] = y[:, i]
+    for e in effects:
+        if e.kind == "strap":
+            for name in [c for c in chans if c.startswith(e.location + ".")]:
+                chans[name] = strap_filter(chans[name], fs, e.f_hz, e.zeta)
+    rng = np.random.default_rng(seed + 10_000)
+    for name, x in chans.items():
+        chans[name] = x + np.sqrt(np.mean(x**2)) / 10 ** (snr_db / 20) * rng.standard_normal(x.size)
+    return Measurement(fs, chans, dict(meta or {}))
+
+
+def _probe(location: str) -> str:
+    probes = {"palm": "Palm_m", "wrist": "Wrist_m", "elbow": "Elbow_m", "shoulder": "Shoulder_m"}
+    if location not in probes:
+        raise ParameterError("effect.location", f"unknown location {location!r}; known: {list(probes)}")
+    return probes[location]
+
+
+@dataclass
+class Dataset:
+    directory: Path
+    files: list[Path] = field(default_factory=list)
+
+
+def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 3, duration_s: float = 30.0,
+                     seed: int = 0, mesh_size: float = 0.012, params=None, effects=(), snr_db: float = 40.0,
+                     condition: str = "shoulder_motion", progress: bool = True) -> Dataset:
+    """Six virtual subjects x three repetitions on the FE model: ``<out>/measurements/*.npz`` + ``truth.json``.
+
+    Virtual subject i has every Table 1 dimension drawn uniformly within its range (seeded), the default (or
+    given) material parameters, and the same effects. The ground truth (subjects, effects, seeds) goes to
+    ``<out>/truth.json``; the measurements carry only what a laboratory file would.
+    """
+    import tempfile
+
+    from tqdm import tqdm
+
+    from handarm.fem.materials import default_parameters
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.anthropometry import subject
+    from handarm.geometry.arm import build_mesh
+    from handarm.geometry.layout import build_layout
+
+    out = Path(out_dir)
+    params = params or default_parameters()
+    lo, hi = subject("low"), subject("high")
+    rng = np.random.default_rng(seed)
+    ds = Dataset(out)
+    truth = {"effects": [dataclasses.asdict(e) for e in effects], "subjects": {}, "seed": seed,
+             "condition": condition, "parameters": params.name, "snr_db": snr_db}
+    jobs = [(s, r) for s in range(1, n_subjects + 1) for r in range(1, n_reps + 1)]
+    bar = tqdm(total=len(jobs), desc="virtual lab", unit="record", disable=not progress)
+    for s in range(1, n_subjects + 1):
+        dims = {f.name: float(rng.uniform(getattr(lo, f.name), getattr(hi, f.name)))
+                for f in dataclasses.fields(lo) if f.name != "name"}
+        subj = lo.replace(name=f"subject_{s}", **dims)
+        truth["subjects"][subj.name] = dims
+        with tempfile.TemporaryDirectory() as tmp:
+            model = ArmModel(build_mesh(build_layout(subj), Path(tmp) / "arm.msh", mesh_size=mesh_size,
+                                        wall_elements=1))
+        pr = fe_base_model(model, params, condition, effects=effects)
+        for r in range(1, n_reps + 1):
+            m = measure(pr, duration_s=duration_s, snr_db=snr_db, seed=seed * 1000 + s * 10 + r, effects=effects,
+                        meta={"subject": subj.name, "posture": "extended arm (180 deg)", "grip_force_n": 30.0,
+                              "push_force_n": 50.0, "repetition": r})
+            ds.files.append(write(m, out / "measurements" / f"{subj.name}_rep{r}.npz"))
+            bar.update(1)
+    bar.close()
+    write_json(out / "truth.json", truth)
+    return ds
+
+
+def effects_from_json(text: str) -> list[Effect]:
+    return [Effect(**e) for e in json.loads(text)]
+

@@ -1,0 +1,194 @@
+"""Measurement side: file format and its errors, H1, OMA-ARMA on analytic systems, virtual laboratory."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.signal as ss
+
+from handarm.analysis import measurement as mio
+from handarm.analysis.oma import ar_r_factor, coefficients, companion_poles, oma_arma
+from handarm.analysis.virtual_lab import Effect, PoleResidue, handle_signal, lumped_base_model, measure, simulate
+from handarm.errors import DataFileError, ParameterError
+
+RNG = np.random.default_rng(0)
+
+
+def _meas(n=2000):
+    return mio.Measurement(6400.0, {c: RNG.standard_normal(n) for c in mio.REQUIRED},
+                           {"subject": "s1", "posture": "extended", "grip_force_n": 30.0, "push_force_n": 50.0,
+                            "repetition": 2})
+
+
+@pytest.mark.parametrize("ext", ["csv", "npz", "uff"])
+def test_roundtrip(tmp_path, ext):
+    m = _meas()
+    r = mio.read(mio.write(m, tmp_path / f"m.{ext}"))
+    assert r.fs_hz == pytest.approx(6400.0)
+    assert r.meta["repetition"] == 2 and r.meta["push_force_n"] == 50.0
+    for c in mio.REQUIRED:
+        np.testing.assert_allclose(r.channels[c], m.channels[c], rtol=1e-6, atol=1e-8)
+
+
+def test_bad_files(tmp_path):
+    p = tmp_path / "m.csv"
+    p.write_text("# fs_hz: 100\ntime_s,handle.z,handle.z\n0,1,1\n0.01,1,1\n")
+    with pytest.raises(DataFileError, match="duplicated channel 'handle.z'"):
+        mio.read(p)
+    p.write_text("time_s,handle.z\n0,1\n0.01,1\n0.03,1\n")
+    with pytest.raises(DataFileError, match="not uniform"):
+        mio.read(p)
+    p.write_text("handle.z\n1\n2\n")
+    with pytest.raises(DataFileError, match="sampling frequency"):
+        mio.read(p)
+    p.write_text("# fs_hz: 100\n# units: furlongs\nhandle.z\n1\n2\n")
+    with pytest.raises(DataFileError, match="unknown unit"):
+        mio.read(p)
+    p.write_text("# fs_hz: 100\nhandle.z,wrist.z\n1,nan\n2,1\n")
+    with pytest.raises(DataFileError, match="'wrist.z' contains NaN"):
+        mio.read(p)
+    p.write_text("# fs_hz: -5\nhandle.z\n1\n2\n")
+    with pytest.raises(DataFileError, match="positive"):
+        mio.read(p)
+    m = mio.read(mio.write(_meas(100), tmp_path / "ok.npz"))
+    with pytest.raises(DataFileError, match="missing channel 'knee.z'"):
+        m.require(["knee.z"])
+    with pytest.raises(DataFileError, match="too short"):
+        m.require(min_duration_s=10.0)
+    (tmp_path / "x.npz").write_text("not a zip")
+    with pytest.raises(DataFileError, match="x.npz"):
+        mio.read(tmp_path / "x.npz")
+    with pytest.raises(DataFileError, match="format"):
+        mio.write(m, tmp_path / "m.xlsx")
+
+
+THREE = (np.diag([1.0, 1.5, 2.0]), np.array([[2e5, -1e5, 0], [-1e5, 2e5, -1e5], [0, -1e5, 1e5]]))
+TWO = (np.diag([1.0, 2.0]), np.array([[3e5, -1e5], [-1e5, 1e5]]))
+
+
+def _three_dof(duration=300.0, fs=1000.0, zeta=0.02, noise=0.01, seed=0, system=THREE):
+    """Exact discrete simulation (ZOH state space, exact for the piecewise-constant white input)."""
+    m, k = system
+    nd = m.shape[0]
+    w2, V = np.linalg.eig(np.linalg.solve(m, k))
+    o = np.argsort(w2.real)
+    w2, V = w2.real[o], V.real[:, o]
+    V = V / np.sqrt(np.einsum("ik,ij,jk->k", V, m, V))
+    C = m @ V @ np.diag(2 * zeta * np.sqrt(w2)) @ V.T @ m
+    A = np.block([[np.zeros((nd, nd)), np.eye(nd)], [-np.linalg.solve(m, k), -np.linalg.solve(m, C)]])
+    B = np.vstack([np.zeros((nd, nd)), np.linalg.inv(m)])
+    Ad, Bd, Cd, Dd, _ = ss.cont2discrete((A, B, np.hstack([np.eye(nd), np.zeros((nd, nd))]), np.zeros((nd, nd))),
+                                         1 / fs, method="zoh")
+    rng = np.random.default_rng(seed)
+    n = int(duration * fs)
+    _, y, _ = ss.dlsim((Ad, Bd, Cd, Dd, 1 / fs), rng.standard_normal((n, nd)))
+    y = y + noise * y.std(axis=0) * rng.standard_normal(y.shape)
+    lam = np.log(np.linalg.eigvals(Ad)) * fs
+    lam = lam[lam.imag > 0]
+    order = np.argsort(np.abs(lam))
+    return y, fs, np.abs(lam[order]) / (2 * np.pi), (-lam.real / np.abs(lam))[order]
+
+
+@pytest.mark.parametrize("system", [TWO, THREE], ids=["2dof", "3dof"])
+def test_oma_analytic_within_tolerances(system):
+    """Frequencies within 0.2 %, damping within 10 % (1 % noise, 300 s)."""
+    y, fs, f_true, z_true = _three_dof(system=system)
+    r = oma_arma(y, fs, fmax=300.0, p_max=30, decimate_to_fmax=False)
+    found = np.array([m["frequency_hz"] for m in r.modes])
+    for f, z in zip(f_true, z_true):
+        j = int(np.argmin(np.abs(found - f)))
+        assert abs(found[j] / f - 1) < 0.002
+        assert abs(r.modes[j]["damping_ratio"] / z - 1) < 0.10
+
+
+def test_one_factorisation_equals_separate_fits():
+    y, fs, _, _ = _three_dof(duration=30.0)
+    y = (y - y.mean(0)) / y.std(0)
+    p_max, n = 25, y.shape[0]
+    R = ar_r_factor(y, p_max, block=4096)  # blocked TSQR
+    for p in (3, 11, 25):
+        A1, _ = coefficients(R, 3, p, p_max)
+        X = np.stack([y[p_max - i:n - i] for i in range(1, p + 1)], axis=1).reshape(n - p_max, -1)
+        theta = np.linalg.lstsq(X, y[p_max:], rcond=None)[0]
+        A2 = theta.T.reshape(3, p, 3).transpose(1, 0, 2)
+        z1 = np.sort_complex(companion_poles(A1, fs).z)
+        z2 = np.sort_complex(companion_poles(A2, fs).z)
+        np.testing.assert_allclose(z1, z2, rtol=1e-6)
+
+
+def test_oma_bad_input():
+    with pytest.raises(DataFileError, match="NaN"):
+        oma_arma(np.full((100, 2), np.nan), 100.0)
+    with pytest.raises(ParameterError, match="p_max"):
+        oma_arma(np.random.default_rng(0).standard_normal((50, 3)), 100.0, p_max=40, decimate_to_fmax=False)
+
+
+def test_recursion_is_exact_for_linear_input_and_keeps_poles():
+    """A first-order-hold input (a ramp) through one section matches the closed-form continuous response."""
+    mu, r, fs = -3.0 + 40j, 2.0 + 1j, 500.0
+    pr = PoleResidue(np.array([mu, np.conj(mu)]), np.array([[r], [np.conj(r)]]), np.zeros(1), ("y",))
+    t = np.arange(1000) / fs
+    y = simulate(pr, t.copy(), fs)[:, 0]
+    # x' = mu x + r t, x(0) = 0: x = r (e^{mu t} - 1 - mu t) / mu^2 ; output 2 Re x
+    exact = 2 * np.real(r * (np.exp(mu * t) - 1 - mu * t) / mu**2)
+    np.testing.assert_allclose(y, exact, rtol=1e-9, atol=1e-12)
+
+
+def test_handle_signal_band_and_rms():
+    u = handle_signal(4.0, seed=3)
+    assert np.sqrt(np.mean(u**2)) == pytest.approx(5.25)
+    f, p = ss.welch(u, fs=6400, nperseg=4096)
+    assert p[(f > 2800)].max() < 1e-6 * p.max()
+
+
+def test_virtual_lab_on_lumped_model_matches_its_transmissibility():
+    """Works on any model: the glove-arm lumped model through the same recursion, H1 ~ the model's T."""
+    from handarm.analysis.glove import topology, values
+    from handarm.analysis.transmissibility import h1
+    from handarm.fem.lumped import transmissibility_modal
+
+    top = topology()
+    pr = lumped_base_model(top, values(), outputs=["wrist", "elbow"])
+    m = measure(pr, duration_s=20.0, snr_db=60, seed=2, channel_map={"wrist": "wrist.z", "elbow": "elbow.z"})
+    c = h1(m, "wrist.z", fmin=5, fmax=300)
+    T = transmissibility_modal(top, values(), c.f_hz)[0, :, 3]
+    assert np.median(np.abs(np.abs(c.T) / np.abs(T) - 1)) < 0.02
+
+
+def test_fe_virtual_lab_matches_enforced_motion_and_effects_change_it(arm_model, params):
+    import scipy.sparse.linalg as spla
+
+    from handarm.analysis.virtual_lab import CHANNEL_PROBES, fe_base_model
+    from handarm.fem.harmonic import default_damping
+
+    pr = fe_base_model(arm_model, params, f_modes=600.0)
+    d = default_damping()
+    K, M = arm_model.matrices(params)
+    C = d.alpha * M + d.beta * K
+    palm = arm_model.basis.get_dofs("palm_contact").flatten()
+    free = np.setdiff1d(arm_model.free_dofs("shoulder_motion"), palm)
+    rvec = np.isin(palm, arm_model.components[0]).astype(float)
+    idx = -np.ones(arm_model.basis.N, int)
+    idx[free] = np.arange(free.size)
+    rows = [idx[arm_model.sensor_dofs[p][c]] for p, c in CHANNEL_PROBES.values()]
+    for f in (5.0, 13.0, 60.0):
+        w = 2 * np.pi * f
+        A = K - w**2 * M + 1j * w * C
+        x = -spla.spsolve(A[free][:, free].tocsc(), A[free][:, palm] @ rvec)
+        np.testing.assert_allclose(pr.frf([f])[0], x[rows], rtol=2e-3)
+    heavy = fe_base_model(arm_model, params, f_modes=600.0, effects=[Effect("point_mass", "elbow", 0.2)])
+    assert not np.allclose(heavy.frf([40.0]), pr.frf([40.0]), rtol=1e-3)
+
+
+def test_analysis_code_never_reads_ground_truth():
+    """Transmissibility, OMA and the measurement format import neither the virtual lab nor the FE model."""
+    root = Path(__file__).resolve().parents[1] / "analysis"
+    for name in ("measurement.py", "transmissibility.py", "oma.py", "measurement_steps.py"):
+        tree = ast.parse((root / name).read_text())
+        mods = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+        assert not any("virtual_lab" in m or "handarm.fem" in m for m in mods), name
+        assert "truth.json" not in (root / name).read_text()
