@@ -85,10 +85,8 @@ def oma_step(data: str | Path, out_dir: str | Path, *, fmax: float = 600.0, p_ma
             all_rows.append(row)
             per_subject.setdefault(subj, []).append(row)
         last = (r, path.stem)
-    cols = ["frequency_hz", "frequency_std_hz", "damping_ratio", "damping_std", "n_poles"]
-    write_csv(out_dir / "modes_per_measurement.csv", all_rows, ["file", "subject", *cols])
-    overall = _cluster_rows(all_rows)
-    write_csv(out_dir / "modes.csv", overall, cols)
+    write_csv(out_dir / "modes_per_measurement.csv", all_rows, ["file", "subject", *MODE_COLUMNS])
+    overall = aggregate_modes(out_dir)
     stability_figure(last[0], out_dir / "stability.png", title=f"({last[1]})")
     result = {"files": len(measurement_files(data)), "modes": len(overall), "seconds": time.perf_counter() - t0,
               "settings": last[0].settings, "best_order_last_file": last[0].best_order}
@@ -96,13 +94,31 @@ def oma_step(data: str | Path, out_dir: str | Path, *, fmax: float = 600.0, p_ma
     return result
 
 
+MODE_COLUMNS = ["frequency_hz", "frequency_std_hz", "damping_ratio", "damping_std", "n_poles"]
+
+
+def aggregate_modes(out_dir: str | Path) -> list[dict]:
+    """``modes.csv`` (mean over measurements) from ``modes_per_measurement.csv`` in ``out_dir``."""
+    import csv
+
+    with open(Path(out_dir) / "modes_per_measurement.csv", newline="") as fh:
+        rows = [{k: (v if k in ("file", "subject") else float(v)) for k, v in r.items()} for r in csv.DictReader(fh)]
+    overall = _cluster_rows(rows)
+    write_csv(Path(out_dir) / "modes.csv", overall, MODE_COLUMNS)
+    return overall
+
+
 def _cluster_rows(rows: list[dict], tol: float = 0.02) -> list[dict]:
-    """Mean over measurements: modes found in at least half of the files (grouped within ``tol``)."""
+    """Mean over measurements: modes found in at least half of the files.
+
+    A mode joins a group when within ``tol`` of the group's first (lowest) member, so that dense bands of
+    modes cannot chain into one group.
+    """
     n_files = len({r["file"] for r in rows}) or 1
     rows = sorted(rows, key=lambda r: r["frequency_hz"])
     groups: list[list[dict]] = []
     for r in rows:
-        if groups and (r["frequency_hz"] - groups[-1][-1]["frequency_hz"]) / r["frequency_hz"] <= tol:
+        if groups and (r["frequency_hz"] - groups[-1][0]["frequency_hz"]) / r["frequency_hz"] <= tol:
             groups[-1].append(r)
         else:
             groups.append([r])
