@@ -192,3 +192,28 @@ def test_analysis_code_never_reads_ground_truth():
         mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
         assert not any("virtual_lab" in m or "handarm.fem" in m for m in mods), name
         assert "truth.json" not in (root / name).read_text()
+
+
+def test_mode_aggregation_per_subject_then_over_subjects(tmp_path):
+    """Modes seen in most repetitions of most subjects survive; a one-off does not; a dense band cannot chain."""
+    from handarm.analysis.measurement_steps import aggregate_modes
+    from handarm.io import write_csv
+
+    rows = []
+    for s in range(4):
+        for r in range(3):
+            f = 36.0 * (1 + 0.04 * (s - 1.5))  # subject scatter 6 %, reps identical
+            rows.append({"file": f"s{s}_r{r}", "subject": f"s{s}", "frequency_hz": f, "frequency_std_hz": 0.1,
+                         "damping_ratio": 0.06, "damping_std": 0.01, "n_poles": 20})
+            rows += [{"file": f"s{s}_r{r}", "subject": f"s{s}", "frequency_hz": 200.0 + 3 * k,
+                      "frequency_std_hz": 0.1, "damping_ratio": 0.03, "damping_std": 0.01, "n_poles": 5}
+                     for k in range(30)]
+    rows.append({"file": "s0_r0", "subject": "s0", "frequency_hz": 150.0, "frequency_std_hz": 0.0,
+                 "damping_ratio": 0.05, "damping_std": 0.0, "n_poles": 12})
+    write_csv(tmp_path / "modes_per_measurement.csv", rows)
+    modes = aggregate_modes(tmp_path)
+    f = np.array([m["frequency_hz"] for m in modes])
+    assert np.min(np.abs(f - 36.0)) < 0.05 * 36.0  # grouping from the lowest member biases the mean low
+    assert not np.any(np.abs(f - 150.0) < 5)
+    band = f[(f > 190) & (f < 300)]
+    assert band.size >= 3 and np.all(np.diff(band) > 5)  # the 200-290 Hz band is split, not one chained mode
