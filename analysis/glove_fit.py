@@ -4,7 +4,7 @@ Objective (the paper's multi-objective error): for each location the RMS differe
 transmissibility magnitudes over the target frequencies; the composite is their mean over locations.
 
 Optimiser: pymoo's PSO (``pymoo.algorithms.soo.nonconvex.pso``; maintained, seedable, vectorised evaluation of
-the whole swarm per generation; pyswarms is unmaintained since 2021). Parameters are searched in log space within
+the whole swarm per generation; pyswarms has seen no release for years). Parameters are searched in log space within
 per-parameter bounds. The swarm's best is then polished by ``scipy.optimize.least_squares`` (the same residuals,
 Jacobian by a batched finite difference), because PSO locates the basin but converges slowly inside it.
 Identifiability: singular values of the Jacobian of the residuals w.r.t. log-parameters at the optimum; a

@@ -8,7 +8,6 @@ Every output is written atomically, so an interrupted run never leaves a file th
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -88,7 +87,3 @@ def images_step(mesh: str | Path = "results/mesh/arm.msh", modal_dir: str | Path
                                    title=title))
     return written
 
-
-def read_json(path: str | Path) -> dict:
-    path = Path(path)
-    return json.loads(path.read_text()) if path.exists() else {}
