@@ -286,9 +286,15 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
     # Score both conditions, before and after, on the independent column, with the shared metric; and the
     # paper's FE columns with the same function.
     scores = {}
+    # The calibrated condition's frequencies before and after come with the result (40 modes each); only the
+    # other condition needs its own eigensolutions.
+    known = {("shoulder_motion", "before"): result.frequencies_before,
+             ("shoulder_motion", "after"): result.frequencies_after}
     for cond in CONDITIONS:
         for tag, p in (("before", base), ("after", result.parameters)):
-            f = modal_analysis(model.system(p, cond), 40).frequencies_hz
+            f = known.get((cond, tag))
+            if f is None:
+                f = modal_analysis(model.system(p, cond), 40).frequencies_hz
             scores[f"handarm {cond} {tag}"] = match_frequencies(f[f <= fmax_score], score).summary()
     t5 = read_data_csv("table5_resonance_comparison.csv")
     for col, label in (("paper_fe_shoulder_motion_hz", "paper FE shoulder_motion"),

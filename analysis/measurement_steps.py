@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from handarm.analysis import measurement as mio
 from handarm.analysis.oma import oma_arma, stability_figure
+from handarm.analysis.resonances import group_by_first
 from handarm.analysis.transmissibility import RESPONSES, h1, resonances, summarise_subjects
 from handarm.errors import DataFileError
 from handarm.io import atomic_path, write_csv, write_json
@@ -123,15 +124,8 @@ def aggregate_modes(out_dir: str | Path, *, rep_tol: float = 0.02, subject_tol: 
 def _group(rows: list[dict], tol: float, key: str) -> list[dict]:
     """Groups within ``tol`` of their first (lowest) member, kept when present in >= half of the ``key``s."""
     n_keys = len({r[key] for r in rows}) or 1
-    rows = sorted(rows, key=lambda r: r["frequency_hz"])
-    groups: list[list[dict]] = []
-    for r in rows:
-        if groups and (r["frequency_hz"] - groups[-1][0]["frequency_hz"]) / r["frequency_hz"] <= tol:
-            groups[-1].append(r)
-        else:
-            groups.append([r])
     out = []
-    for g in groups:
+    for g in group_by_first(rows, lambda r: r["frequency_hz"], tol):
         if len({r[key] for r in g}) < max(1, (n_keys + 1) // 2):
             continue
         f = np.array([r["frequency_hz"] for r in g])

@@ -36,6 +36,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as ss
 
+from handarm.analysis.resonances import group_by_first
 from handarm.errors import DataFileError, ParameterError
 
 
@@ -194,15 +195,8 @@ def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles:
     """
     items = [(float(pl.frequency_hz[j]), float(pl.damping[j]), k, int(j))
              for k, (pl, st) in enumerate(zip(poles, stable)) for j in np.flatnonzero(st)]
-    items.sort()
-    groups: list[list] = []
-    for it in items:
-        if groups and (it[0] - groups[-1][0][0]) / it[0] <= tol:
-            groups[-1].append(it)
-        else:
-            groups.append([it])
     modes = []
-    for g in groups:
+    for g in group_by_first(items, lambda it: it[0], tol):
         if len(g) < min_poles:
             continue
         f = np.array([x[0] for x in g])

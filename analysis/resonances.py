@@ -142,6 +142,20 @@ def match_frequencies(model_hz, measured_hz, *, tolerance: float = 0.05) -> Matc
                  [float(x) for j, x in enumerate(model) if j not in used_c], tolerance)
 
 
+def group_by_first(items, frequency, tol: float) -> list[list]:
+    """Sort ``items`` by ``frequency(item)`` and group them: an item joins the current group when it lies within
+    ``tol`` (relative to its own frequency) of the group's *first* member, so dense bands cannot chain into one
+    group as they would with single linkage."""
+    groups: list[list] = []
+    for it in sorted(items, key=frequency):
+        f = frequency(it)
+        if groups and (f - frequency(groups[-1][0])) / f <= tol:
+            groups[-1].append(it)
+        else:
+            groups.append([it])
+    return groups
+
+
 def merge_close(freqs, *, rel: float = 0.01) -> list[float]:
     """Merge frequencies closer than ``rel`` (the same resonance seen at several probes) into their mean."""
     f = sorted(float(x) for x in freqs if np.isfinite(x))

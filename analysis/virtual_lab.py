@@ -137,21 +137,13 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
 
 def lumped_base_model(top, values, outputs=None) -> PoleResidue:
     """Pole-residue model of a lumped topology (``handarm.fem.lumped``), handle motion -> output motion."""
-    M, K, C, fk, fc = top.assemble(values)
-    names, S, off = top.output_matrix()
-    M, K, C, fk, fc = M[0], K[0], C[0], fk[0], fc[0]
-    n = M.shape[0]
-    Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
-    bk = np.concatenate([np.zeros(n), Minv @ fk])
-    bc = np.concatenate([np.zeros(n), Minv @ fc])
-    mu, V = np.linalg.eig(A)
-    Vinv = np.linalg.inv(V)
-    left = S @ V[:n]  # (n_out, 2n)
-    rk, rc = Vinv @ bk, Vinv @ bc
+    from handarm.fem.lumped import state_space_modes
+
+    mu, left, rk, rc, off, names = state_space_modes(top, values)
+    mu, left, rk, rc = mu[0], left[0], rk[0], rc[0]
     # (rk + s rc) / (s - mu) = rc + (rk + mu rc) / (s - mu)
-    R = ((rk + mu * rc)[:, None] * left.T)
-    D = off + left @ rc
+    R = (rk + mu * rc)[:, None] * left
+    D = off + rc @ left
     keep = list(range(len(names))) if outputs is None else [names.index(o) for o in outputs]
     return PoleResidue(mu, R[:, keep].astype(complex), np.real(D[keep]), tuple(names[i] for i in keep))
 

@@ -134,15 +134,18 @@ def transmissibility_direct(top: Topology, values: dict[str, np.ndarray], f_hz: 
     return out
 
 
-def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: np.ndarray) -> np.ndarray:
-    """T (P, n_f, n_out) by one state-space eigendecomposition per parameter set and modal synthesis.
+def state_space_modes(top: Topology, values: dict[str, np.ndarray]):
+    """Batched state-space modes of the handle-driven system.
 
     State ``s = [x, x']``: ``s' = A s + b_k z_h + b_c z_h'`` with ``A = [[0, I], [-M^-1 K, -M^-1 C]]``. With
-    ``A = V diag(mu) V^-1``, the response to ``z_h = e^{i w t}`` is ``V diag(1 / (i w - mu)) V^-1 (b_k + i w b_c)``:
-    exact (non-proportional damping included), and all parameter sets go through one batched ``numpy.linalg.eig``.
+    ``A = V diag(mu) V^-1`` every output is ``off + sum_k left_k (rk_k + s rc_k) / (s - mu_k)``.
+
+    Returns
+    -------
+    mu (P, 2n), left (P, 2n, n_out), rk (P, 2n), rc (P, 2n), off (n_out,), output names.
     """
     M, K, C, fk, fc = top.assemble(values)
-    _, S, off = top.output_matrix()
+    names, S, off = top.output_matrix()
     P, n, _ = M.shape
     Minv = np.linalg.inv(M)
     A = np.zeros((P, 2 * n, 2 * n))
@@ -153,9 +156,20 @@ def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: n
     bc = np.concatenate([np.zeros((P, n)), np.einsum("pij,pj->pi", Minv, fc)], axis=1)
     mu, V = np.linalg.eig(A)
     Vinv = np.linalg.inv(V)
-    left = np.swapaxes(S @ V[:, :n, :], 1, 2)  # (P, 2n, n_out)
+    left = np.swapaxes(S @ V[:, :n, :], 1, 2)
     rk = np.einsum("pki,pi->pk", Vinv, bk)
     rc = np.einsum("pki,pi->pk", Vinv, bc)
+    return mu, left, rk, rc, off, names
+
+
+def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: np.ndarray) -> np.ndarray:
+    """T (P, n_f, n_out) by one state-space eigendecomposition per parameter set and modal synthesis.
+
+    The response to ``z_h = e^{i w t}`` is ``V diag(1 / (i w - mu)) V^-1 (b_k + i w b_c)`` (see
+    :func:`state_space_modes`): exact, non-proportional damping included, and all parameter sets go through one
+    batched ``numpy.linalg.eig``.
+    """
+    mu, left, rk, rc, off, _ = state_space_modes(top, values)
     iw = (2j * np.pi * np.asarray(f_hz, float))[None, :, None]
     g = (rk[:, None, :] + iw * rc[:, None, :]) / (iw - mu[:, None, :])  # (P, n_f, 2n)
     return g @ left + off[None, None, :]
