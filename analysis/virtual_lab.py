@@ -22,8 +22,18 @@ no discretisation error; magnitudes differ from the continuous transfer function
 Effects the analysis model may lack (:class:`Effect`): ``point_mass`` (kg at a sensor location), ``spring``
 (N/m to ground at a location, both axes), ``region`` (factor on one region's modulus or density), ``strap``
 (the sensor on a compliant mount: a base-excited oscillator of frequency ``f_hz`` and damping ``zeta`` between
-the skin and the accelerometer). The effects applied are written to a separate ground-truth file, never read
-by analysis code.
+the skin and the accelerometer), ``damping`` (an added constant loss factor ``value`` = eta on every mode,
+zeta_k += eta / 2: hysteretic tissue damping instead of pure Rayleigh), ``misaligned`` (the accelerometer at a
+location rotated by ``value`` degrees in the y_h-z_h plane: its channels mix), ``absorber`` (lumped models only:
+a mass ``value`` kg on a spring-dashpot of natural frequency ``f_hz`` and damping ``zeta`` attached at a DOF,
+e.g. a loose tool part or a vibrating strap buckle), ``glove`` (lumped only: the Air1 glove's elements,
+stiffness and damping times ``value``). The effects applied are written to a separate ground-truth
+file, never read by analysis code.
+
+Two ways to run the recursion: ``method="recursion"`` (above; any input) and ``method="periodic"``: the handle
+signal built by :func:`handle_signal` is periodic over the record and band-limited, so the steady-state periodic
+response is exactly ``irfft(H(f_k) U_k)``: no hold error at all (used where transmissibility magnitudes matter,
+as in the diagnosis study).
 """
 
 from __future__ import annotations
@@ -47,7 +57,7 @@ RMS = 5.25
 #: Sensor channel -> FE probe (accelerometers on Velcro straps over the skin: the muscle/tissue probes).
 CHANNEL_PROBES = {"wrist.z": ("Wrist_m", 0), "wrist.y": ("Wrist_m", 1), "elbow.z": ("Elbow_m", 0),
                   "elbow.y": ("Elbow_m", 1), "shoulder.z": ("Shoulder_m", 0), "shoulder.y": ("Shoulder_m", 1)}
-EFFECT_KINDS = ("point_mass", "spring", "region", "strap")
+EFFECT_KINDS = ("point_mass", "spring", "region", "strap", "damping", "misaligned", "absorber", "glove")
 
 
 @dataclass(frozen=True)
@@ -89,6 +99,7 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     from handarm.fem.system import LinearSystem
 
     damping = damping or default_damping()
+    eta = sum(e.value for e in effects if e.kind == "damping")
     for e in effects:
         if e.kind == "region":
             if e.region not in model.regions:
@@ -123,7 +134,7 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     if (rows < 0).any():
         raise ParameterError("condition", "a sensor is clamped")
     w = modes.omega
-    zeta = damping.alpha / (2 * w) + damping.beta * w / 2
+    zeta = damping.alpha / (2 * w) + damping.beta * w / 2 + eta / 2
     gamma = modes.shapes.T @ L
     phi_s = modes.shapes[rows]  # (n_out, n_modes)
     # -Gamma s (s + alpha) / (s^2 + 2 zeta w s + w^2) = -Gamma + -Gamma ((alpha - 2 zeta w) s - w^2) / (...)
@@ -146,6 +157,52 @@ def lumped_base_model(top, values, outputs=None) -> PoleResidue:
     D = off + rc @ left
     keep = list(range(len(names))) if outputs is None else [names.index(o) for o in outputs]
     return PoleResidue(mu, R[:, keep].astype(complex), np.real(D[keep]), tuple(names[i] for i in keep))
+
+
+def lumped_with_effects(top, values: dict, effects=(), dof_of: dict[str, str] | None = None):
+    """A lumped topology and values with effects applied (lab side; the analysis model never sees these).
+
+    ``point_mass``: ``value`` kg rigidly fixed to the DOF at ``location``; ``region``: the connection named
+    ``region`` has its ``property`` (``k`` or ``c``) multiplied by ``value``; ``absorber``: a new DOF of mass
+    ``value`` on a spring-dashpot (``f_hz``, ``zeta``) to the DOF at ``location``. ``dof_of`` maps locations to
+    DOF names (default: the location is a DOF name). Strap, misalignment and spring-free effects act in
+    :func:`measure`.
+    """
+    from handarm.fem.lumped import Connection, Dof
+
+    dof_of = dof_of or {}
+    values = dict(values)
+    dofs, cons, attached = list(top.dofs), list(top.connections), dict(top.attached)
+    for n, e in enumerate(effects):
+        dof = dof_of.get(e.location, e.location)
+        if e.kind in ("point_mass", "absorber") and dof not in top.names:
+            raise ParameterError("effect.location", f"unknown location {e.location!r}")
+        if e.kind == "point_mass":
+            attached[f"m_effect{n}"] = dof
+            values[f"m_effect{n}"] = np.asarray(e.value, float)
+        elif e.kind == "region":
+            con = next((c for c in top.connections if c.name == e.region), None)
+            if con is None or e.property not in ("k", "c"):
+                raise ParameterError("effect.region", f"unknown connection {e.region!r} or property {e.property!r}")
+            key = getattr(con, e.property)
+            values[key] = np.asarray(values[key], float) * e.value
+        elif e.kind == "absorber":
+            w = 2 * np.pi * e.f_hz
+            dofs.append(Dof(f"z_abs{n}", "translation", f"m_abs{n}"))
+            cons.append(Connection(f"absorber{n}", f"k_abs{n}", f"c_abs{n}", {f"z_abs{n}": 1.0}, {dof: 1.0}))
+            values |= {f"m_abs{n}": np.asarray(e.value, float), f"k_abs{n}": np.asarray(e.value * w**2),
+                       f"c_abs{n}": np.asarray(2 * e.zeta * e.value * w)}
+        elif e.kind == "glove":
+            from handarm.analysis.glove import values as glove_values
+
+            air = glove_values(glove="air1")
+            for key in ("k5", "k6", "k7", "k9", "c5", "c6", "c7", "c9"):
+                values[key] = air[key] * e.value
+            for i in range(1, 6):
+                values[f"mg{i}"] = air[f"mg{i}"]
+        elif e.kind not in ("strap", "misaligned"):
+            raise ParameterError("effect.kind", f"{e.kind!r} is not available for lumped models")
+    return dataclasses.replace(top, dofs=tuple(dofs), connections=tuple(cons), attached=attached), values
 
 
 def simulate(pr: PoleResidue, u: np.ndarray, fs: float) -> np.ndarray:
@@ -189,19 +246,48 @@ def strap_filter(y: np.ndarray, fs: float, f_hz: float, zeta: float) -> np.ndarr
     return simulate(pr, y, fs)[:, 0]
 
 
+def strap_response(f_hz, f0: float, zeta: float) -> np.ndarray:
+    """Transfer function of the strap mount (see :func:`strap_filter`) at ``f_hz``."""
+    s = 2j * np.pi * np.asarray(f_hz, float)
+    w = 2 * np.pi * f0
+    return (2 * zeta * w * s + w**2) / (s**2 + 2 * zeta * w * s + w**2)
+
+
+def simulate_periodic(pr: PoleResidue, u: np.ndarray, fs: float) -> np.ndarray:
+    """Exact steady-state response to a periodic band-limited input (the record is one period)."""
+    U = np.fft.rfft(u)
+    H = pr.frf(np.fft.rfftfreq(u.size, 1 / fs))
+    return np.fft.irfft(U[:, None] * H, u.size, axis=0)
+
+
 def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db: float = 40.0, seed: int = 0,
-            effects=(), meta=None, channel_map=None) -> Measurement:
-    """One simulated measurement: handle signal, sensor responses, strap effects, sensor noise at ``snr_db``."""
+            effects=(), meta=None, channel_map=None, method: str = "recursion") -> Measurement:
+    """One simulated measurement: handle signal, sensor responses, strap/mount effects, sensor noise at ``snr_db``."""
+    if method not in ("recursion", "periodic"):
+        raise ParameterError("method", f"must be 'recursion' or 'periodic', got {method!r}")
     u = handle_signal(duration_s, fs, seed=seed)
-    y = simulate(pr, u, fs)
+    y = simulate(pr, u, fs) if method == "recursion" else simulate_periodic(pr, u, fs)
     names = [channel_map.get(o, o) for o in pr.outputs] if channel_map else list(pr.outputs)
     chans = {"handle.z": u}
     for i, name in enumerate(names):
         chans[name] = y[:, i]
     for e in effects:
+        at = [c for c in chans if c.startswith(e.location + ".")]
+        if e.kind in ("strap", "misaligned") and not at:
+            raise ParameterError("effect.location", f"no channel at {e.location!r}")
         if e.kind == "strap":
-            for name in [c for c in chans if c.startswith(e.location + ".")]:
-                chans[name] = strap_filter(chans[name], fs, e.f_hz, e.zeta)
+            for name in at:
+                if method == "recursion":
+                    chans[name] = strap_filter(chans[name], fs, e.f_hz, e.zeta)
+                else:
+                    X = np.fft.rfft(chans[name]) * strap_response(np.fft.rfftfreq(u.size, 1 / fs), e.f_hz, e.zeta)
+                    chans[name] = np.fft.irfft(X, u.size)
+        elif e.kind == "misaligned":
+            zc, yc = e.location + ".z", e.location + ".y"
+            if zc not in chans or yc not in chans:
+                raise ParameterError("effect.location", f"misalignment needs both {zc} and {yc}")
+            c, s_ = np.cos(np.radians(e.value)), np.sin(np.radians(e.value))
+            chans[zc], chans[yc] = c * chans[zc] + s_ * chans[yc], -s_ * chans[zc] + c * chans[yc]
     rng = np.random.default_rng(seed + 10_000)
     for name, x in chans.items():
         chans[name] = x + np.sqrt(np.mean(x**2)) / 10 ** (snr_db / 20) * rng.standard_normal(x.size)

@@ -1,0 +1,257 @@
+"""A reduced FE arm for fast what-if evaluations: the base-excited transmissibility of the FE model with small,
+physically meaningful modifications (the candidate effects of model-discrepancy diagnosis).
+
+Why a reduced model: a diagnosis fits a dozen candidate effects, each with one to three parameters, each fit
+needing tens of evaluations. A full FE eigensolution per evaluation (seconds) would make that minutes per case.
+Every modification considered here is linear in a few parameters of the *unit* matrices
+(``K = sum E_r K_r``, ``M = sum rho_r M_r``, see :mod:`handarm.fem.model`) or a rank-one addition at a node, so
+a Ritz projection onto one fixed basis turns each evaluation into a dense eigenproblem of a few hundred unknowns
+(milliseconds).
+
+Formulation (enforced palm motion, as in :mod:`handarm.analysis.virtual_lab`): the palm-contact DOFs move with
+the handle along z_h (``u_b = r z_h``, y_h held); the free DOFs are ``u = psi z_h + V q`` with ``psi`` the base
+model's static constraint mode ``-K_FF^-1 K_Fb r``. The reduced equations at angular frequency w are
+
+    (V^T Z_FF V) q = -V^T (Z_FF psi + Z_Fb r) z_h,    Z = K + i w C - w^2 M,  C = alpha M + beta K,
+
+and a sensor's transmissibility (acceleration ratio = displacement ratio) is ``psi_s + V_s q / z_h``. The reduced
+pencil is diagonalised once per evaluation; the modal damping is Rayleigh plus an optional constant loss
+``eta`` (``zeta_k = alpha / 2 w_k + beta w_k / 2 + eta / 2``; the hysteretic tissue model of frequency-
+independent loss, Adams & Askenazi-type structural damping, applied modally).
+
+Basis (Craig-Bampton-like Ritz vectors, Craig & Kurdila, *Fundamentals of Structural Dynamics*, ch. 17):
+
+1. the base condition's normal modes up to ``f_basis`` (default 1500 Hz, 3x the 500 Hz analysis band);
+2. attachment vectors ``K_FF^-1 e_d`` at every sensor DOF (a point mass or a spring there is then represented
+   exactly in the static limit, and closely at frequency);
+3. for the ``fixed_shoulder`` base, the ``shoulder_motion`` modes up to ``f_basis``, its constraint-mode
+   difference and attachment vectors, appended *after* the fixed-shoulder vectors. QR keeps the span of the
+   first block, so the fixed-shoulder model is the first block exactly (zero on the clamped trunk), and
+   "shoulder motion" (the paper's section 2.1.2 finding) is a candidate that switches the rest on.
+
+Accuracy is tested against full FE eigensolutions with the same modifications (``tests/test_diagnosis.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from handarm.errors import ParameterError
+from handarm.fem.materials import Parameters
+from handarm.fem.model import ArmModel
+from handarm.fem.system import Rayleigh
+
+#: Sensor channel -> FE probe and component (accelerometers on straps over the skin: the tissue probes).
+CHANNEL_PROBES = {"wrist.z": ("Wrist_m", 0), "wrist.y": ("Wrist_m", 1), "elbow.z": ("Elbow_m", 0),
+                  "elbow.y": ("Elbow_m", 1), "shoulder.z": ("Shoulder_m", 0), "shoulder.y": ("Shoulder_m", 1)}
+LOCATION_PROBES = {"palm": "Palm_m", "wrist": "Wrist_m", "elbow": "Elbow_m", "shoulder": "Shoulder_m"}
+
+
+@dataclass(frozen=True)
+class Modification:
+    """What is changed with respect to the base model (every field optional).
+
+    ``E_factor`` / ``rho_factor``: region name -> factor on its modulus / density; ``masses`` / ``springs``:
+    location -> kg / N/m on both in-plane DOFs of the sensor node (a point mass; a spring to ground);
+    ``motion``: switch the shoulder-motion vectors on (only for a ``fixed_shoulder`` base); ``damping``:
+    Rayleigh coefficients (``None`` = the model's); ``eta``: added constant loss factor.
+    """
+
+    E_factor: dict[str, float] = field(default_factory=dict)
+    rho_factor: dict[str, float] = field(default_factory=dict)
+    masses: dict[str, float] = field(default_factory=dict)
+    springs: dict[str, float] = field(default_factory=dict)
+    motion: bool = False
+    damping: Rayleigh | None = None
+    eta: float = 0.0
+
+
+def _orthonormal(V: np.ndarray, n_first: int | None = None, tol: float = 1e-8) -> tuple[np.ndarray, int]:
+    """Orthonormal basis of span(V) keeping the order of the columns (pivot-free QR; dependent columns dropped).
+
+    Returns the basis and how many of its columns span the first ``n_first`` columns of V.
+    """
+    V = V / np.linalg.norm(V, axis=0)
+    Q, R = np.linalg.qr(V)
+    keep = np.abs(np.diag(R)) > tol
+    n_first = V.shape[1] if n_first is None else n_first
+    return Q[:, keep], int(keep[:n_first].sum())
+
+
+@dataclass
+class _Block:
+    """Solved pieces of one boundary condition: free DOFs, LU of K_FF, modes, constraint mode, attachments."""
+
+    free: np.ndarray
+    lu: object
+    shapes: np.ndarray
+    frequencies_hz: np.ndarray
+    psi: np.ndarray
+    attachments: np.ndarray
+
+
+class BasisData:
+    """The expensive part of a :class:`ReducedArm` (factorisations, modes), shared by every reduced arm built on
+    the same model, parameters and base condition."""
+
+    def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = 1500.0):
+        from handarm.fem.modal import modes_up_to
+        from handarm.fem.system import LinearSystem
+
+        if condition not in ("shoulder_motion", "fixed_shoulder"):
+            raise ParameterError("condition", f"unknown condition {condition!r}")
+        self.model, self.params, self.condition, self.f_basis = model, params, condition, f_basis
+        self.K, self.M = model.matrices(params)
+        self.palm = model.basis.get_dofs("palm_contact").flatten()
+        self.r = np.zeros(self.palm.size)
+        self.r[np.isin(self.palm, model.components[0])] = 1.0  # z_h moves with the handle, y_h held
+        self.free = np.setdiff1d(model.free_dofs("shoulder_motion"), self.palm)  # the union space
+        self.index = -np.ones(model.basis.N, int)
+        self.index[self.free] = np.arange(self.free.size)
+        conds = [condition] + (["shoulder_motion"] if condition == "fixed_shoulder" else [])
+        self.blocks: dict[str, _Block] = {}
+        for cond in conds:
+            f = np.setdiff1d(model.free_dofs(cond), self.palm)
+            KFF, MFF = self.K[f][:, f].tocsc(), self.M[f][:, f].tocsc()
+            lu = spla.splu(KFF)
+            psi = -lu.solve(self.K[f][:, self.palm] @ self.r)
+            modes = modes_up_to(LinearSystem(M=MFF, K=KFF), f_basis)
+            loc = -np.ones(model.basis.N, int)
+            loc[f] = np.arange(f.size)
+            att = []
+            for probe in LOCATION_PROBES.values():
+                for dof in model.sensor_dofs[probe]:
+                    e = np.zeros(f.size)
+                    e[loc[dof]] = 1.0
+                    att.append(lu.solve(e))
+            self.blocks[cond] = _Block(f, lu, modes.shapes, modes.frequencies_hz, psi, np.array(att).T)
+        # Per-region unit matrices restricted to their non-zero entries (cheap products with the basis).
+        unit = model.unit
+        rows = np.repeat(np.arange(unit.n), np.diff(unit.indptr))
+        self.region_K, self.region_M = [], []
+        for i in range(len(unit.regions)):
+            for data, out in ((unit.K_data[i], self.region_K), (unit.M_data[i], self.region_M)):
+                nz = data != 0
+                out.append(sp.csr_matrix((data[nz], (rows[nz], unit.indices[nz])), shape=(unit.n, unit.n)))
+
+    def embed(self, cond: str, x: np.ndarray) -> np.ndarray:
+        out = np.zeros((self.free.size,) + x.shape[1:])
+        out[self.index[self.blocks[cond].free]] = x
+        return out
+
+    def derivative_vectors(self, cond: str, region: str, f_max: float) -> np.ndarray:
+        """``K_FF^-1 K_r phi_k`` for the modes below ``f_max``: first-order mode changes when region r stiffens."""
+        b = self.blocks[cond]
+        i = list(self.model.unit.regions).index(region)
+        Kr = self.region_K[i][b.free][:, b.free]
+        phi = b.shapes[:, b.frequencies_hz <= f_max]
+        return self.embed(cond, b.lu.solve(np.asarray(Kr @ phi)))
+
+
+class ReducedArm:
+    """The FE arm projected onto a fixed Ritz basis; :meth:`transmissibility` evaluates a :class:`Modification`.
+
+    Parameters
+    ----------
+    data
+        The solved base model (:class:`BasisData`).
+    damping
+        Base Rayleigh damping.
+    regions
+        Regions whose stiffness a modification may change a lot: their first-order mode-derivative vectors
+        (modes below ``f_derivative``) join the basis.
+    """
+
+    def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
+                 f_derivative: float = 700.0):
+        self.data, self.damping, self.condition = data, damping, data.condition
+        model = data.model
+        for reg in regions:
+            if reg not in model.regions:
+                raise ParameterError("regions", f"unknown region {reg!r}; known: {list(model.regions)}")
+        base = data.blocks[data.condition]
+        self.psi = data.embed(data.condition, base.psi)
+        first = [data.embed(data.condition, np.column_stack([base.shapes, base.attachments]))]
+        first += [data.derivative_vectors(data.condition, reg, f_derivative) for reg in regions
+                  if reg != "trunk" or data.condition == "shoulder_motion"]
+        if data.condition == "fixed_shoulder":
+            mb = data.blocks["shoulder_motion"]
+            second = [data.embed("shoulder_motion", np.column_stack([mb.shapes, mb.attachments, mb.psi]))]
+            second[0][:, -1] -= self.psi  # the extra static motion when the shoulder moves
+            second += [data.derivative_vectors("shoulder_motion", reg, f_derivative) for reg in regions]
+            Q, self.n_fixed = _orthonormal(np.column_stack(first + second), n_first=sum(b.shape[1] for b in first))
+        else:
+            Q, self.n_fixed = _orthonormal(np.column_stack(first))
+            self.n_fixed = Q.shape[1]
+        self.Q = Q
+        free, palm, r = data.free, data.palm, data.r
+        Qfull = np.zeros((model.basis.N, Q.shape[1]))
+        Qfull[free] = Q
+        psifull = np.zeros(model.basis.N)
+        psifull[free] = self.psi
+        psifull[palm] = r
+        self.regions = list(model.unit.regions)
+        self.E0, self.rho0 = model.weights(data.params)
+        # Projected unit matrices and coupling vectors V^T (Z_FF psi + Z_Fb r) per region (unit E / rho).
+        self.Kr = np.array([Qfull.T @ (Ki @ Qfull) for Ki in data.region_K])
+        self.Mr = np.array([Qfull.T @ (Mi @ Qfull) for Mi in data.region_M])
+        self.kv = np.array([Qfull.T @ (Ki @ psifull) for Ki in data.region_K])
+        self.mv = np.array([Qfull.T @ (Mi @ psifull) for Mi in data.region_M])
+        index = data.index
+        self.loc_rows = {loc: [int(index[d]) for d in model.sensor_dofs[p]] for loc, p in LOCATION_PROBES.items()}
+        self.outputs = tuple(CHANNEL_PROBES)
+        out_rows = [int(index[model.sensor_dofs[p][c]]) for p, c in CHANNEL_PROBES.values()]
+        self.Qs, self.psi_s = Q[out_rows], self.psi[out_rows]
+    def region_factor_array(self, factors: dict[str, float], name: str) -> np.ndarray:
+        out = np.ones(len(self.regions))
+        for reg, v in factors.items():
+            if reg not in self.regions:
+                raise ParameterError(name, f"unknown region {reg!r}; known: {self.regions}")
+            out[self.regions.index(reg)] = v
+        return out
+
+    def pencil(self, mod: Modification) -> tuple[np.ndarray, ...]:
+        """Reduced ``K, M`` and coupling vectors ``kv, mv`` of a modification (active columns only)."""
+        E = self.E0 * self.region_factor_array(mod.E_factor, "E_factor")
+        rho = self.rho0 * self.region_factor_array(mod.rho_factor, "rho_factor")
+        K = np.tensordot(E, self.Kr, 1)
+        M = np.tensordot(rho, self.Mr, 1)
+        kv, mv = E @ self.kv, rho @ self.mv
+        for table, A, b in ((mod.springs, K, kv), (mod.masses, M, mv)):
+            for loc, v in table.items():
+                if loc not in self.loc_rows:
+                    raise ParameterError("location", f"unknown location {loc!r}; known: {list(self.loc_rows)}")
+                for row in self.loc_rows[loc]:
+                    q = self.Q[row]
+                    A += v * np.outer(q, q)
+                    b += v * q * self.psi[row]
+        if mod.motion and self.condition != "fixed_shoulder":
+            raise ParameterError("motion", "shoulder motion is already in a shoulder_motion base model")
+        n = self.Q.shape[1] if mod.motion else self.n_fixed
+        return K[:n, :n], M[:n, :n], kv[:n], mv[:n]
+
+    def modes(self, mod: Modification) -> tuple[np.ndarray, np.ndarray]:
+        """Natural frequencies (Hz) and mass-normalised reduced shapes of a modification."""
+        K, M, _, _ = self.pencil(mod)
+        lam, phi = sla.eigh(K, M, check_finite=False)
+        return np.sqrt(np.maximum(lam, 0)) / (2 * np.pi), phi
+
+    def transmissibility(self, mod: Modification, f_hz: np.ndarray, f_max: float | None = None) -> np.ndarray:
+        """(n_f, 6) complex transmissibility at the sensor channels :data:`CHANNEL_PROBES`."""
+        K, M, kv, mv = self.pencil(mod)
+        lam, phi = sla.eigh(K, M, check_finite=False)
+        w_k = np.sqrt(np.maximum(lam, 1e-12))
+        d = mod.damping or self.damping
+        zeta = d.alpha / (2 * w_k) + d.beta * w_k / 2 + mod.eta / 2
+        w = 2 * np.pi * np.asarray(f_hz, float)[:, None]
+        # modal forcing per unit handle displacement: -phi^T (kv + i w (alpha mv + beta kv) - w^2 mv)
+        gk, gm = phi.T @ kv, phi.T @ mv
+        g = -(gk[None] * (1 + 1j * w * d.beta) + gm[None] * (1j * w * d.alpha - w**2))
+        q = g / (lam[None] - w**2 + 2j * zeta[None] * w_k[None] * w)
+        n = K.shape[0]
+        return self.psi_s[None] + q @ (self.Qs[:, :n] @ phi).T
