@@ -6,12 +6,14 @@ predict it. This module is family-agnostic and never reads a ground-truth file: 
 
 Statistics
 ----------
-- **Noise from the data.** The repetitions are independent records: the variance of the mean curve per bin is
-  ``sum_r |T_r - T_mean|^2 / (R (R - 1))``, smoothed over ``2 w + 1`` bins (with a single record, the
-  coherence formula ``|T|^2 (1 - g^2) / (n_d g^2)`` of Bendat & Piersol, *Random Data*, 4th ed., eq. 9.90).
-  Adjacent Welch bins are correlated (Hann window); the correlation of the repetition deviations across
-  frequency gives an inflation factor ``kappa = 1 + 2 sum_l rho_l^2`` (lags 1..3), and every count of
-  independent data is divided by it.
+- **Noise from the data.** Each record's H1 has the random error ``E|dT|^2 = |T|^2 (1 - g^2) / (n_d g^2)``
+  (coherence g, n_d Welch averages; Bendat & Piersol, *Random Data*, 4th ed., sec. 9.2.4); averaged over the R
+  records and divided by R for the mean curve. The repetitions are independent records, so their scatter
+  ``sum_r |T_r - T_mean|^2 / (R (R - 1))`` (smoothed over ``2 w + 1`` bins) checks it: the larger of the two
+  is used (scatter beyond noise, e.g. re-positioning between records, is then not mistaken for model error;
+  the ratio is reported). Adjacent Welch bins are correlated (Hann window); the correlation of the repetition
+  deviations across frequency gives an inflation factor ``kappa = 1 + 2 sum_l rho_l^2`` (lags 1..3), and every
+  count of independent data is divided by it.
 - **Estimator bias in the model.** H1 with a Hann window of ``n`` samples estimates ``H`` convolved with the
   window's spectral power ``|W(f)|^2`` (flat input spectrum; Bendat & Piersol sec. 11.5). Model curves are
   evaluated on a grid ``oversample`` times finer and convolved with that kernel before comparison, so sharp
@@ -64,6 +66,7 @@ class Observation:
     fs_hz: float
     kappa: float
     meta: dict = field(default_factory=dict)
+    scatter_ratio: float = float("nan")  # repetition scatter / coherence-predicted variance (1 = only noise)
 
     @property
     def df_hz(self) -> float:
@@ -93,25 +96,26 @@ def observe(measurements: list[Measurement], *, channels=None, fmin: float = 5.0
     T = np.array([[c.T for c in rep] for rep in curves]).transpose(0, 2, 1)  # (R, n_f, n_ch)
     R = T.shape[0]
     H = T.mean(axis=0)
+    # Coherence-based variance of each record's H1 (n_d Welch averages), averaged over records, / R for the
+    # mean; (1 - g^2) is biased low by about 1/n_d, corrected.
+    n_d = (min(m.n_samples for m in measurements) - nperseg) // (nperseg // 2) + 1
+    g2 = np.array([[c.coherence for c in rep] for rep in curves]).transpose(0, 2, 1)
+    var_coh = np.mean(np.abs(T) ** 2 * (1 - g2) / np.maximum(g2, 1e-6), axis=0) / (n_d - 1) / R
+    kappa = 1.94  # Hann, 50 % overlap: adjacent-bin correlation 2/3, next 1/6 (used with a single record)
+    var = var_coh
     if R >= 2:
         dev = T - H
-        var = np.sum(np.abs(dev) ** 2, axis=0) / (R * (R - 1))
-        z = dev / np.sqrt(np.maximum(var * R, 1e-300))
-        rho = [np.abs(np.mean(z[:, l:] * np.conj(z[:, :-l]))) / np.mean(np.abs(z) ** 2) for l in (1, 2, 3)]
+        var_sc = np.sum(np.abs(dev) ** 2, axis=0) / (R * (R - 1))
+        z = dev / np.sqrt(np.maximum(var_coh * R, 1e-300))
+        rho = [np.abs(np.mean(z[:, lag:] * np.conj(z[:, :-lag]))) / np.mean(np.abs(z) ** 2) for lag in (1, 2, 3)]
         kappa = float(1 + 2 * np.sum(np.square(rho)))
-    else:
-        g2 = np.array([c.coherence for c in curves[0]]).T
-        n_d = (measurements[0].n_samples - nperseg) // (nperseg // 2) + 1
-        var = np.abs(H) ** 2 * (1 - g2) / (np.maximum(g2, 1e-6) * n_d)
-        kappa = 1.94  # Hann, 50 % overlap: adjacent-bin correlation 2/3, next 1/6
-    var = uniform_filter1d(var, 2 * smooth_bins + 1, axis=0, mode="nearest")
-    if R >= 2:
-        # 1 / var is what weights the residual: E[1 / v_hat] = (nu / (nu - 2)) / v for nu degrees of freedom
-        # (2 (R - 1) real per bin, times the smoothing window, over kappa); scale so the weights are unbiased.
-        nu = 2 * (R - 1) * (2 * smooth_bins + 1) / kappa
-        var = var * nu / max(nu - 2, 1.0)
+        # The repetitions' scatter can exceed what the coherence predicts (re-positioning, drift between
+        # records): take the larger of the two, the scatter smoothed over 2 w + 1 bins (conservative).
+        var = np.maximum(var_coh, uniform_filter1d(var_sc, 2 * smooth_bins + 1, axis=0, mode="nearest"))
     var = np.maximum(var, 1e-12 * np.max(np.abs(H) ** 2))
-    return Observation(f, H, var, tuple(channels), R, nperseg, fs, kappa, dict(measurements[0].meta))
+    scatter_ratio = float(np.mean(var_sc) / np.mean(var_coh)) if R >= 2 else float("nan")
+    return Observation(f, H, var, tuple(channels), R, nperseg, fs, kappa, dict(measurements[0].meta),
+                       scatter_ratio)
 
 
 def window_kernel(nperseg: int, oversample: int = 4, half_width: int = 3) -> np.ndarray:
@@ -187,7 +191,7 @@ def _residual(obs: Observation, P: np.ndarray) -> np.ndarray:
 
 
 def fit_effects(obs: Observation, family, effects: list[Candidate], *, base_x0=None, prior_x=(),
-                fit_base: bool = True) -> Fit:
+                fit_base: bool = True, max_nfev: int = 60) -> Fit:
     """Least-squares fit of the base parameters (optionally) and the given effects' parameters jointly.
 
     ``prior_x`` are starting values for the first effects (earlier fits); the others start from their ``x0``,
@@ -221,7 +225,7 @@ def fit_effects(obs: Observation, family, effects: list[Candidate], *, base_x0=N
     def solve(start):
         start = np.clip(start, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
         return least_squares(fun, start, bounds=(lo, hi), method="trf", x_scale="jac", diff_step=1e-4,
-                             xtol=1e-8, ftol=1e-8, max_nfev=60)
+                             xtol=1e-10, ftol=1e-10, max_nfev=max_nfev)
 
     x_start = np.concatenate([b0[:nb]] + x0s) if (nb or x0s) else np.zeros(0)
     if x_start.size == 0:
@@ -258,10 +262,15 @@ def fit_effects(obs: Observation, family, effects: list[Candidate], *, base_x0=N
 
 
 def error_per_channel(obs: Observation, P: np.ndarray) -> dict[str, float]:
-    """Relative RMS error ``||T_model - T_meas|| / ||T_meas||`` per channel, and over all (``all``)."""
+    """Relative RMS error ``||T_model - T_meas|| / ||T_meas||`` per channel and over all (``all``), and the
+    part noise does not explain, ``sqrt(max(err^2 - noise^2, 0))`` with ``noise^2 = sum var / sum |T|^2``
+    (``all_excess``): the model error proper, which a perfect model brings to zero."""
     err = {ch: float(np.linalg.norm(P[:, i] - obs.H[:, i]) / np.linalg.norm(obs.H[:, i]))
            for i, ch in enumerate(obs.channels)}
     err["all"] = float(np.linalg.norm(P - obs.H) / np.linalg.norm(obs.H))
+    noise2 = float(np.sum(obs.var) / np.sum(np.abs(obs.H) ** 2))
+    err["noise"] = float(np.sqrt(noise2))
+    err["all_excess"] = float(np.sqrt(max(err["all"] ** 2 - noise2, 0.0)))
     return err
 
 
@@ -329,8 +338,11 @@ def diagnose(obs: Observation, family, *, max_effects: int = MAX_EFFECTS, delta_
         # Stage 2: the best few refitted jointly with the base parameters.
         joint = []
         for _, c, fit in quick[:n_joint]:
-            j = fit_effects(obs, family, accepted + [c], base_x0=current.base_x,
-                            prior_x=[x for _, x in fit.effects])
+            # from the current base estimate and from the nominal one (the base fit may have absorbed part of
+            # the effect and sit in a poor basin)
+            tries = [fit_effects(obs, family, accepted + [c], base_x0=b, prior_x=[x for _, x in fit.effects],
+                                 max_nfev=200) for b in (current.base_x, family.base_x0)]
+            j = min(tries, key=lambda t: t.chi2)
             joint.append((j.bic, c, j))
         joint.sort(key=lambda t: t[0])
         table = [{"candidate": c.label, "bic": float(f.bic), "delta_bic": float(current.bic - f.bic),

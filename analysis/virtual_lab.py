@@ -85,10 +85,18 @@ class PoleResidue:
     R: np.ndarray  # (K, n_out)
     D: np.ndarray  # (n_out,)
     outputs: tuple[str, ...]
+    #: quasi-static residual of the truncated modes (FE): adds ``-S s (s + alpha) / (1 + beta s)``; improper, so
+    #: only the frequency-domain (periodic) simulation uses it.
+    S: np.ndarray | None = None
+    alpha: float = 0.0
+    beta: float = 0.0
 
-    def frf(self, f_hz) -> np.ndarray:
+    def frf(self, f_hz, *, residual: bool = True) -> np.ndarray:
         s = 2j * np.pi * np.asarray(f_hz, float)[:, None]
-        return self.D[None, :] + (1 / (s - self.mu[None, :])) @ self.R
+        H = self.D[None, :] + (1 / (s - self.mu[None, :])) @ self.R
+        if residual and self.S is not None:
+            H = H - self.S[None, :] * s * (s + self.alpha) / (1 + self.beta * s)
+        return H
 
 
 def fe_base_model(model, params, condition: str = "shoulder_motion", damping=None, effects=(),
@@ -121,7 +129,8 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     r = np.zeros(palm.size)
     r[np.isin(palm, model.components[0])] = 1.0  # z_h moves with the handle, y_h held
     KFF, MFF = K[free][:, free].tocsc(), M[free][:, free].tocsc()
-    psi = -spla.splu(KFF).solve(K[free][:, palm] @ r)
+    lu = spla.splu(KFF)
+    psi = -lu.solve(K[free][:, palm] @ r)
     L = MFF @ psi + M[free][:, palm] @ r
     modes = modes_up_to(LinearSystem(M=MFF, K=KFF), f_modes)
     index = -np.ones(model.basis.N, int)
@@ -143,7 +152,10 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     res = -gamma * num_at(mu) / (mu - mu.conj())
     R = np.concatenate([res[:, None] * phi_s.T, (res.conj())[:, None] * phi_s.T])
     D = psi[rows] - phi_s @ gamma
-    return PoleResidue(np.concatenate([mu, mu.conj()]), R, D, tuple(CHANNEL_PROBES))
+    # Mode-acceleration residual: the static response to the inertial load minus the kept modes' share.
+    S = lu.solve(L)[rows] - phi_s @ (gamma / w**2)
+    return PoleResidue(np.concatenate([mu, mu.conj()]), R, D, tuple(CHANNEL_PROBES), S, damping.alpha,
+                       damping.beta)
 
 
 def lumped_base_model(top, values, outputs=None) -> PoleResidue:
@@ -256,7 +268,7 @@ def strap_response(f_hz, f0: float, zeta: float) -> np.ndarray:
 def simulate_periodic(pr: PoleResidue, u: np.ndarray, fs: float) -> np.ndarray:
     """Exact steady-state response to a periodic band-limited input (the record is one period)."""
     U = np.fft.rfft(u)
-    H = pr.frf(np.fft.rfftfreq(u.size, 1 / fs))
+    H = pr.frf(np.fft.rfftfreq(u.size, 1 / fs))  # with the modes' quasi-static residual where there is one
     return np.fft.irfft(U[:, None] * H, u.size, axis=0)
 
 
@@ -266,7 +278,7 @@ def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db
     if method not in ("recursion", "periodic"):
         raise ParameterError("method", f"must be 'recursion' or 'periodic', got {method!r}")
     u = handle_signal(duration_s, fs, seed=seed)
-    y = simulate(pr, u, fs) if method == "recursion" else simulate_periodic(pr, u, fs)
+    y = simulate(pr, u, fs) if method == "recursion" else simulate_periodic(pr, u, fs)  # recursion: no residual
     names = [channel_map.get(o, o) for o in pr.outputs] if channel_map else list(pr.outputs)
     chans = {"handle.z": u}
     for i, name in enumerate(names):

@@ -22,8 +22,9 @@ independent loss, Adams & Askenazi-type structural damping, applied modally).
 Basis (Craig-Bampton-like Ritz vectors, Craig & Kurdila, *Fundamentals of Structural Dynamics*, ch. 17):
 
 1. the base condition's normal modes up to ``f_basis`` (default 1500 Hz, 3x the 500 Hz analysis band);
-2. attachment vectors ``K_FF^-1 e_d`` at every sensor DOF (a point mass or a spring there is then represented
-   exactly in the static limit, and closely at frequency);
+2. the static response to the inertial load of the handle's acceleration, ``K_FF^-1 (M_FF psi + M_Fb r)``
+   (the mode-acceleration correction of the truncated modes), and attachment vectors ``K_FF^-1 e_d`` at every
+   sensor DOF (a point mass or a spring there is then represented exactly in the static limit);
 3. for the ``fixed_shoulder`` base, the ``shoulder_motion`` modes up to ``f_basis``, its constraint-mode
    difference and attachment vectors, appended *after* the fixed-shoulder vectors. QR keeps the span of the
    first block, so the fixed-shoulder model is the first block exactly (zero on the clamped trunk), and
@@ -123,7 +124,8 @@ class BasisData:
             modes = modes_up_to(LinearSystem(M=MFF, K=KFF), f_basis)
             loc = -np.ones(model.basis.N, int)
             loc[f] = np.arange(f.size)
-            att = []
+            # the static response to the base-acceleration inertial load (mode-acceleration vector)
+            att = [lu.solve(MFF @ psi + self.M[f][:, self.palm] @ self.r)]
             for probe in LOCATION_PROBES.values():
                 for dof in model.sensor_dofs[probe]:
                     e = np.zeros(f.size)

@@ -1,0 +1,257 @@
+"""The diagnosis study: virtual-laboratory measurement sets with an effect drawn at random (or none), diagnosed
+blind, then scored against the ground truth.
+
+Structure that keeps the diagnosis blind: :func:`simulate_case` writes ``<case>/measurements/*.npz`` and
+``<case>/truth.json``; :func:`handarm.analysis.diagnosis_step.run` is given the ``measurements`` folder only and
+returns its verdict; only then :func:`score_case` opens ``truth.json``. No module of the diagnosis imports this
+one or reads ``truth.json`` (a test checks the sources).
+
+Effects drawn (seeded), per family:
+
+- FE (mean subject, shoulder-motion model): none; ``point_mass`` 0.02-0.10 kg at palm/wrist/elbow/shoulder;
+  ``strap`` 40-300 Hz, zeta 0.05-0.2 at wrist/elbow/shoulder; joint band modulus x0.4-0.6 or x1.8-3 (wrist,
+  elbow, shoulder joint); muscle region modulus x1.4-2 (palm, forearm, upper arm); constant loss factor
+  0.04-0.10; and, outside the library, a sensor misaligned by 15-30 degrees.
+- glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
+  palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
+  shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handarm.analysis.virtual_lab import Effect, measure
+from handarm.io import write_json, write_text
+
+FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned")
+GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber")
+GLOVE_DOF = {"index_finger": "z_f1", "middle_finger": "z_f2", "palm": "z_tp", "wrist": "z_fa"}
+
+
+def _factor(rng) -> float:
+    return float(rng.uniform(0.4, 0.6) if rng.random() < 0.5 else rng.uniform(1.8, 3.0))
+
+
+def draw_effects(rng: np.random.Generator, family: str, kind: str | None = None) -> list[Effect]:
+    """One case's effects (empty for ``none``), drawn from the family's set (module docstring)."""
+    kinds = FE_KINDS if family == "fe" else GLOVE_KINDS
+    kind = kind or kinds[int(rng.integers(len(kinds)))]
+    pick = lambda xs: xs[int(rng.integers(len(xs)))]  # noqa: E731
+    strap = lambda locs: Effect("strap", pick(locs), f_hz=float(rng.uniform(40, 300)),  # noqa: E731
+                                zeta=float(rng.uniform(0.05, 0.2)))
+    if kind == "none":
+        return []
+    if family == "fe":
+        return [{"point_mass": lambda: Effect("point_mass", pick(("palm", "wrist", "elbow", "shoulder")),
+                                              float(rng.uniform(0.02, 0.10))),
+                 "strap": lambda: strap(("wrist", "elbow", "shoulder")),
+                 "joint": lambda: Effect("region", region=pick(("wrist_joint", "elbow_joint", "shoulder_joint")),
+                                         property="E", value=_factor(rng)),
+                 "stiffening": lambda: Effect("region", region=pick(("palm_muscle", "forearm_muscle",
+                                                                     "upper_arm_muscle")),
+                                              property="E", value=float(rng.uniform(1.4, 2.0))),
+                 "damping": lambda: Effect("damping", value=float(rng.uniform(0.04, 0.10))),
+                 "misaligned": lambda: Effect("misaligned", pick(("wrist", "elbow", "shoulder")),
+                                              float(rng.uniform(15, 30)))}[kind]()]
+    return [{"glove": lambda: Effect("glove", value=float(rng.uniform(0.7, 1.4))),
+             "point_mass": lambda: Effect("point_mass", pick(tuple(GLOVE_DOF)), float(rng.uniform(0.01, 0.06))),
+             "strap": lambda: strap(("palm", "wrist", "elbow", "shoulder")),
+             "joint": lambda: Effect("region", region=pick(("wrist", "elbow", "shoulder")), property="k",
+                                     value=_factor(rng)),
+             "absorber": lambda: Effect("absorber", pick(("wrist", "palm")), float(rng.uniform(0.05, 0.15)),
+                                        f_hz=float(rng.uniform(30, 150)), zeta=0.05)}[kind]()]
+
+
+def expected_label(family: str, effects: list[Effect]) -> str:
+    """What a correct diagnosis names: ``none``, a library label, or ``outside`` (not in the library)."""
+    if not effects:
+        return "none"
+    e = effects[0]
+    if e.kind in ("misaligned", "absorber", "spring"):
+        return "outside"
+    if e.kind == "point_mass":
+        return f"point_mass@{e.location}"
+    if e.kind == "strap":
+        return f"strap@{e.location}"
+    if e.kind == "damping":
+        return "tissue_damping"
+    if e.kind == "glove":
+        return "glove_layer"
+    if e.kind == "region":
+        if family == "glove":
+            return f"joint_stiffness@{e.region}"
+        return (f"joint_stiffness@{e.region}" if e.region.endswith("_joint") else f"stiffening@{e.region}")
+    return "outside"
+
+
+class Lab:
+    """The virtual laboratory of the study (one subject, three repetitions per case, 30 dB sensor noise)."""
+
+    def __init__(self, family: str, *, mesh_size: float = 0.012, duration_s: float = 30.0, n_reps: int = 3,
+                 snr_db: float = 30.0, f_modes: float = 1500.0, work_dir: str | Path | None = None):
+        self.family, self.duration_s, self.n_reps, self.snr_db, self.f_modes = family, duration_s, n_reps, \
+            snr_db, f_modes
+        self._base = None
+        if family == "fe":
+            import tempfile
+
+            from handarm.fem.materials import default_parameters
+            from handarm.fem.model import ArmModel
+            from handarm.geometry.anthropometry import subject
+            from handarm.geometry.arm import build_mesh
+            from handarm.geometry.layout import build_layout
+
+            self.subject = subject("mean")
+            with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
+                self.model = ArmModel(build_mesh(build_layout(self.subject), Path(tmp) / "arm.msh",
+                                                 mesh_size=mesh_size, wall_elements=1))
+            self.params = default_parameters()
+            self.anthropometry = {f.name: getattr(self.subject, f.name) for f in dataclasses.fields(self.subject)
+                                  if f.name != "name"}
+
+    def model_of(self, effects):
+        from handarm.analysis.virtual_lab import fe_base_model, lumped_base_model, lumped_with_effects
+
+        structural = [e for e in effects if e.kind not in ("strap", "misaligned")]
+        if not structural and self._base is not None:
+            return self._base
+        if self.family == "fe":
+            pr = fe_base_model(self.model, self.params, "shoulder_motion", effects=structural,
+                               f_modes=self.f_modes)
+        else:
+            from handarm.analysis.glove import topology, values
+
+            top, v = lumped_with_effects(topology(), values(glove="bare"), structural, GLOVE_DOF)
+            pr = lumped_base_model(top, v, outputs=list(topology().outputs))
+        if not structural:
+            self._base = pr
+        return pr
+
+    def simulate_case(self, case_dir: str | Path, effects: list[Effect], seed: int) -> Path:
+        """``<case>/measurements/rep<r>.npz`` and the separate ``<case>/truth.json``."""
+        from handarm.analysis.measurement import write
+
+        case_dir = Path(case_dir)
+        pr = self.model_of(effects)
+        cmap = None if self.family == "fe" else {o: f"{o}.z" for o in pr.outputs}
+        meta = {"subject": "virtual", "posture": "extended arm (180 deg)", "grip_force_n": 30.0,
+                "push_force_n": 50.0}
+        if self.family == "fe":
+            meta["anthropometry"] = self.anthropometry
+        for r in range(1, self.n_reps + 1):
+            m = measure(pr, duration_s=self.duration_s, snr_db=self.snr_db, seed=seed * 100 + r, effects=effects,
+                        meta={**meta, "repetition": r}, channel_map=cmap, method="periodic")
+            write(m, case_dir / "measurements" / f"rep{r}.npz")
+        write_json(case_dir / "truth.json", {"family": self.family, "seed": seed,
+                                             "effects": [dataclasses.asdict(e) for e in effects]})
+        return case_dir / "measurements"
+
+
+def score_case(case_dir: str | Path, result: dict) -> dict:
+    """Compare a finished diagnosis (``report.json`` content) with the case's ground truth (read here only)."""
+    truth = json.loads((Path(case_dir) / "truth.json").read_text())
+    effects = [Effect(**e) for e in truth["effects"]]
+    expected = expected_label(truth["family"], effects)
+    claimed = [c["effect"] for c in result["claimed"]]
+    if expected == "none":
+        correct = not claimed and result["explained"]
+    elif expected == "outside":
+        correct = not claimed
+    else:
+        correct = claimed[:1] == [expected]
+    before, after = result["error_before"]["all_excess"], result["error_after"]["all_excess"]
+    return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected,
+            "truth_detail": truth["effects"], "claimed": claimed, "verdict": result["verdict"],
+            "correct": bool(correct), "error_before": before, "error_after": after,
+            "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
+            "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
+
+
+def run_study(out_dir: str | Path, *, n_fe: int = 24, n_glove: int = 24, seed: int = 7, mesh_size: float = 0.012,
+              fe_kw: dict | None = None, progress: bool = True) -> dict:
+    """Draw, simulate, diagnose blind, score; writes ``study.md`` and ``study.json`` in ``out_dir``."""
+    from tqdm import tqdm
+
+    from handarm.analysis.diagnosis_step import fe_family_for, read_set, run, to_json
+
+    out_dir = Path(out_dir)
+    rng = np.random.default_rng(seed)
+    rows = []
+    plan = []
+    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, FE_KINDS)):
+        # every kind at least once, the rest at random
+        plan += [(fam, i, kinds[i] if i < len(kinds) else None) for i in range(n)]
+    labs, families = {}, {}
+    for fam, i, kind in tqdm(plan, desc="diagnosis study", unit="case", disable=not progress):
+        if fam not in labs:
+            labs[fam] = Lab(fam, mesh_size=mesh_size, **({} if fam == "glove" else (fe_kw or {})))
+        effects = draw_effects(rng, fam, kind)
+        case_dir = out_dir / "cases" / f"{fam}_{i:02d}"
+        data = labs[fam].simulate_case(case_dir, effects, seed=seed * 1000 + i + (500 if fam == "fe" else 0))
+        if fam not in families:
+            families[fam] = None if fam == "glove" else fe_family_for(read_set(data)[0].meta, mesh_size=mesh_size,
+                                                                        **(fe_kw or {}).get("family", {}))
+        d, family = run(data, fam, family=families[fam], progress=False)
+        families[fam] = family
+        result = to_json(d, family)
+        write_json(case_dir / "diagnosis.json", result)
+        rows.append(score_case(case_dir, result))
+    summary = summarise(rows)
+    write_json(out_dir / "study.json", {"summary": summary, "cases": rows})
+    write_text(out_dir / "study.md", study_markdown(rows, summary))
+    return summary
+
+
+def summarise(rows: list[dict]) -> dict:
+    out = {}
+    for fam in sorted({r["family"] for r in rows}) + ["all"]:
+        rs = [r for r in rows if fam in ("all", r["family"])]
+        eff = [r for r in rs if r["truth"] not in ("none", "outside")]
+        out[fam] = {"cases": len(rs), "with_library_effect": len(eff),
+                    "right_effect_and_location": sum(r["correct"] for r in eff),
+                    "fraction_right": sum(r["correct"] for r in eff) / max(len(eff), 1),
+                    "error_halved": sum(r["error_reduction"] >= 0.5 for r in eff if r["correct"]),
+                    "no_effect_cases": sum(r["truth"] == "none" for r in rs),
+                    "no_effect_false_claims": sum(bool(r["claimed"]) for r in rs if r["truth"] == "none"),
+                    "outside_cases": sum(r["truth"] == "outside" for r in rs),
+                    "outside_misattributed": sum(bool(r["claimed"]) for r in rs if r["truth"] == "outside"),
+                    "median_seconds": float(np.median([r["seconds"] for r in rs])) if rs else 0.0}
+    return out
+
+
+def study_markdown(rows: list[dict], summary: dict) -> str:
+    lines = ["# Diagnosis study: measurements with an undeclared effect", "",
+             "Each case: the virtual laboratory draws an effect (or none) at random, writes three repetitions "
+             "(30 s, 30 dB sensor noise) and a separate truth file; the diagnosis sees only the measurement "
+             "files; the truth is read afterwards to score it.", "",
+             "| family | cases | library effects right (effect and location) | error halved | no-effect cases "
+             "with a claim | outside-library cases misattributed | median s |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for fam, s in summary.items():
+        lines.append(f"| {fam} | {s['cases']} | {s['right_effect_and_location']}/{s['with_library_effect']} | "
+                     f"{s['error_halved']}/{s['right_effect_and_location']} | "
+                     f"{s['no_effect_false_claims']}/{s['no_effect_cases']} | "
+                     f"{s['outside_misattributed']}/{s['outside_cases']} | {s['median_seconds']:.0f} |")
+    lines += ["", "Errors are the relative RMS transmissibility error in excess of the measurement noise "
+              "(`sqrt(err^2 - noise^2)`; the raw errors are in study.json).", "",
+              "| case | truth | claimed | right | error before | after | verdict |",
+              "|---|---|---|---|---:|---:|---|"]
+    for r in rows:
+        detail = r["truth_detail"][0] if r["truth_detail"] else {}
+        d = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in detail.items()
+                      if v not in ("", 0.0) and k not in ("property",))
+        lines.append(f"| {r['case']} | {r['truth']} ({d}) | {', '.join(r['claimed']) or '-'} | "
+                     f"{'yes' if r['correct'] else '**no**'} | {100 * r['error_before']:.2f} % | "
+                     f"{100 * r['error_after']:.2f} % | {r['verdict'][:90]} |")
+    return "\n".join(lines) + "\n"
+
+
+def timed(fn, *a, **k):
+    t0 = time.perf_counter()
+    out = fn(*a, **k)
+    return out, time.perf_counter() - t0
