@@ -7,7 +7,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove lab report clean
+.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove lab diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
@@ -60,8 +60,17 @@ results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json analy
 results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/default/resonances_summary.csv analysis/oma.py
 	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
+# Diagnosis (issue 7): the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
+# study on virtual-lab sets with random undeclared effects (`make diagnosis`, ~1 h on 2 cores: not in results).
+diagnosis-table5: results/diagnosis/table5/report.md
+results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis.py analysis/diagnosis_models.py analysis/diagnosis_step.py
+	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
+diagnosis: results/diagnosis/study.md
+results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis*.py analysis/virtual_lab.py
+	$(HANDARM) diagnose-study --out results/diagnosis
+
 report: results/REPORT.md
-results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md handarm/report.py handarm/report_sections.py
+results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md handarm/report.py handarm/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed
@@ -75,4 +84,4 @@ bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/calibration results/modal results/harmonic results/glove results/REPORT.md
+	rm -rf results/mesh results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/REPORT.md

@@ -113,7 +113,7 @@ def observe(measurements: list[Measurement], *, channels=None, fmin: float = 5.0
         # records): take the larger of the two, the scatter smoothed over 2 w + 1 bins (conservative).
         var = np.maximum(var_coh, uniform_filter1d(var_sc, 2 * smooth_bins + 1, axis=0, mode="nearest"))
     var = np.maximum(var, 1e-12 * np.max(np.abs(H) ** 2))
-    scatter_ratio = float(np.mean(var_sc) / np.mean(var_coh)) if R >= 2 else float("nan")
+    scatter_ratio = float(np.mean(var_sc / np.maximum(var_coh, 1e-300))) if R >= 2 else float("nan")
     return Observation(f, H, var, tuple(channels), R, nperseg, fs, kappa, dict(measurements[0].meta),
                        scatter_ratio)
 
@@ -384,3 +384,100 @@ def diagnose(obs: Observation, family, *, max_effects: int = MAX_EFFECTS, delta_
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
                      residual_map(obs, base.predicted, base.k), residual_map(obs, final.predicted, final.k),
                      time.perf_counter() - t0)
+
+
+# --- frequencies only (published resonance lists) ---------------------------------------------------------------
+@dataclass
+class FrequencyDiagnosis:
+    targets: np.ndarray
+    sigma: float
+    base_frequencies: np.ndarray
+    steps: list[dict]
+    ranking: list[list[dict]]
+    claimed: list[dict]
+    final_frequencies: np.ndarray
+    verdict: str
+    score_before: dict
+    score_after: dict
+
+
+def frequency_chi2(f_model: np.ndarray, targets: np.ndarray, sigma: float, tol: float = 0.10) -> tuple[float, dict]:
+    """chi2 of a one-to-one pairing of model and measured frequencies (relative errors over ``sigma``); a target
+    without a model partner within ``tol`` counts as an error of ``tol`` (it cannot be ignored)."""
+    from handarm.analysis.resonances import match_frequencies
+
+    m = match_frequencies(f_model, targets, tolerance=tol)
+    err = np.full(targets.size, tol)
+    for t, fm in m.pairs:
+        err[int(np.argmin(np.abs(targets - t)))] = abs(fm - t) / t
+    s = m.summary()
+    return float(np.sum((err / sigma) ** 2)), {"matched_within_tolerance": len(m.pairs),
+                                               "matched_5pct": int(np.sum(err <= 0.05)),
+                                               "rms_relative_error": float(np.sqrt(np.mean(err**2))),
+                                               "model_unmatched": s.get("model_unmatched")}
+
+
+def diagnose_frequencies(targets, family, *, sigma: float, tol: float = 0.10, fmax: float | None = None,
+                         max_effects: int = MAX_EFFECTS, delta_bic: float = DELTA_BIC) -> FrequencyDiagnosis:
+    """The diagnosis loop on a list of measured natural frequencies (no curves): candidates that move natural
+    frequencies (the family's ``frequencies(effects)``), one parameter each, fitted by a grid and a bounded
+    scalar search; evidence BIC = chi2 + k ln n (relative errors over ``sigma``)."""
+    from scipy.optimize import minimize_scalar
+
+    targets = np.sort(np.asarray(targets, float))
+    fmax = fmax or 1.15 * targets.max()
+    n = targets.size
+
+    def score(effects):
+        f = family.frequencies(effects)
+        f = f[f <= fmax]
+        return frequency_chi2(f, targets, sigma, tol) + (f,)
+
+    chi0, s0, f0 = score([])
+    current = (chi0 + 0.0, [], s0, f0)
+    steps, ranking = [], []
+    for _ in range(max_effects):
+        rows = []
+        for c in family.candidates():
+            if len(c.names) != 1 or c.family in ("strap", "tissue_damping") or \
+                    c.label in {e.label for e, _ in current[1]}:
+                continue
+            grid = np.linspace(c.lower[0], c.upper[0], 13)
+            vals = [score(current[1] + [(c, np.array([g]))])[0] for g in grid]
+            i = int(np.argmin(vals))
+            lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+            res = minimize_scalar(lambda v: score(current[1] + [(c, np.array([v]))])[0], bounds=(lo, hi),
+                                  method="bounded", options={"xatol": 1e-3})
+            x = np.array([res.x if res.fun < vals[i] else grid[i]])
+            chi, s, f = score(current[1] + [(c, x)])
+            k = len(current[1]) + 1
+            rows.append({"candidate": c.label, "chi2": chi, "bic": chi + k * np.log(n),
+                         "parameters": family.physical(c, x, np.full(1, np.nan)), "score": s, "_c": c, "_x": x,
+                         "_f": f})
+        rows.sort(key=lambda r: r["bic"])
+        cur_bic = current[0] + len(current[1]) * np.log(n)
+        for r in rows:
+            r["delta_bic"] = float(cur_bic - r["bic"])
+        ranking.append([{k: v for k, v in r.items() if not k.startswith("_")} for r in rows])
+        if not rows:
+            break
+        best = rows[0]
+        steps.append({"candidate": best["candidate"], "delta_bic": best["delta_bic"],
+                      "accepted": best["delta_bic"] > delta_bic})
+        if best["delta_bic"] <= delta_bic:
+            break
+        current = (best["chi2"], current[1] + [(best["_c"], best["_x"])], best["score"], best["_f"])
+    from scipy.stats import chi2 as chi2_dist
+
+    k = len(current[1])
+    p = float(chi2_dist.sf(current[0], max(n - k, 1)))
+    claimed = [family.physical(c, x, np.full(1, np.nan)) for c, x in current[1]]
+    names = " + ".join(c.label for c, _ in current[1])
+    if claimed and p >= ALPHA:
+        verdict = f"explained: the residual is traced to {names} (chi2 test p = {p:.2f})"
+    elif claimed:
+        verdict = (f"partly explained: {names} is strongly supported by the evidence, but the remaining residual is "
+                   f"more than the measurement scatter (p = {p:.2g})")
+    else:
+        verdict = "no candidate is supported by the evidence"
+    return FrequencyDiagnosis(targets, sigma, f0, steps, ranking, claimed, current[3], verdict, s0, current[2])

@@ -61,7 +61,7 @@ def _physical(c: Candidate, x, sd) -> dict:
         if name.startswith("log_"):
             # a log parameter: value and a multiplicative one-sigma factor
             out[name[4:]] = float(np.exp(v))
-            out[name[4:] + "_sd_factor"] = float(np.exp(s)) if np.isfinite(s) else None
+            out[name[4:] + "_sd_factor"] = float(np.exp(min(s, 50.0))) if np.isfinite(s) else None
         else:
             out[name] = float(v)
             out[name + "_sd"] = float(s) if np.isfinite(s) else None

@@ -69,8 +69,12 @@ def run(data: str | Path, model: str = "fe", *, family=None, fmax: float = 500.0
 
 
 def to_json(d: Diagnosis, family) -> dict:
+    n = d.observation.n_data
     return {"family": d.family, "verdict": d.verdict, "explained": d.explained, "claimed": d.claimed,
             "error_before": d.error_before, "error_after": d.error_after,
+            # the model error in excess of noise, in units of the noise: sqrt(max(chi2 / n - 1, 0))
+            "excess_before": float(np.sqrt(max(d.base.chi2 / n - 1, 0.0))),
+            "excess_after": float(np.sqrt(max(d.final.chi2 / n - 1, 0.0))),
             "base": {"chi2_per_datum": d.base.chi2 / d.observation.n_data, "p_noise": d.base.p_noise,
                      "bic": d.base.bic, "parameters": family_base(family, d.base.base_x)},
             "final": {"chi2_per_datum": d.final.chi2 / d.observation.n_data, "p_noise": d.final.p_noise,
@@ -166,3 +170,65 @@ def diagnose_step(data: str | Path, out_dir: str | Path, *, model: str = "fe", *
     write_json(out_dir / "report.json", js)
     write_text(out_dir / "report.md", markdown(d, family, f"Diagnosis of {Path(data).name} ({model} model)"))
     return js
+
+
+def table5_sigma() -> tuple[float, int]:
+    """Scatter of a measured resonance frequency from Table 5's two measured columns (transmissibility and
+    OMA-ARMA rows that report the same resonance): robust standard deviation (1.4826 MAD) of their relative
+    difference over sqrt(2), floored at 2 %."""
+    from handarm.io import read_data_csv
+
+    rows = read_data_csv("table5_resonance_comparison.csv")
+    d = np.array([(float(r["oma_arma_hz"]) - float(r["measured_transmissibility_hz"]))
+                  / float(r["measured_transmissibility_hz"]) for r in rows
+                  if r["oma_arma_hz"] and r["measured_transmissibility_hz"]])
+    mad = 1.4826 * np.median(np.abs(d - np.median(d)))
+    return float(max(mad / np.sqrt(2), 0.02)), int(d.size)
+
+
+def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/diagnosis/table5", *,
+                params=None, f_basis: float = 800.0) -> dict:
+    """Frequency-only diagnosis of the paper's measured resonances (Table 5) from the fixed-shoulder model."""
+    from handarm.analysis.calibration import table5_targets
+    from handarm.analysis.diagnosis import diagnose_frequencies
+    from handarm.analysis.diagnosis_models import FEFamily
+    from handarm.fem.materials import default_parameters
+    from handarm.fem.model import ArmModel
+    from handarm.fem.reduced import BasisData
+
+    model = ArmModel(mesh)
+    params = params or default_parameters()
+    family = FEFamily(model, params, "fixed_shoulder", data=BasisData(model, params, "fixed_shoulder",
+                                                                     f_basis=f_basis))
+    sigma, n_pairs = table5_sigma()
+    out = {"sigma": sigma, "sigma_from_pairs": n_pairs, "runs": {}}
+    lines = ["# Diagnosis of the paper's measured resonances (Table 5), from the fixed-shoulder model", "",
+             f"Targets: a measured column of Table 5; model: this project's FE arm with the default (Table 2) "
+             f"parameters, shoulder fixed. Frequency scatter sigma = {100 * sigma:.1f} % (robust spread of the "
+             f"relative difference between the two measured columns over {n_pairs} rows that report both, / "
+             "sqrt 2). Each target pairs one-to-one with a model frequency within 10 %; a target without a "
+             "partner counts as a 10 % error. Evidence: BIC = chi2 + k ln n; an effect is added when BIC drops "
+             "by more than 10.", ""]
+    for column in ("measured_transmissibility_hz", "oma_arma_hz"):
+        targets = table5_targets(column)
+        d = diagnose_frequencies(targets, family, sigma=sigma)
+        out["runs"][column] = {"verdict": d.verdict, "claimed": d.claimed, "steps": d.steps,
+                               "score_before": d.score_before, "score_after": d.score_after,
+                               "ranking": d.ranking, "base_frequencies_hz": d.base_frequencies.tolist(),
+                               "final_frequencies_hz": d.final_frequencies.tolist()}
+        lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", "",
+                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) |", "|---|---:|---:|---:|",
+                  f"| before (fixed shoulder) | {d.score_before['matched_5pct']} | "
+                  f"{d.score_before['matched_within_tolerance']} | {100 * d.score_before['rms_relative_error']:.1f} % |",
+                  f"| after | {d.score_after['matched_5pct']} | {d.score_after['matched_within_tolerance']} | "
+                  f"{100 * d.score_after['rms_relative_error']:.1f} % |", "",
+                  "| step | candidate ranking (delta BIC, parameter) |", "|---|---|"]
+        for i, table in enumerate(d.ranking, 1):
+            cells = "; ".join(f"`{r['candidate']}` {r['delta_bic']:.1f} ("
+                              + ", ".join(f"{k} {v:.3g}" for k, v in r["parameters"].items()
+                                          if isinstance(v, float)) + ")" for r in table[:6])
+            lines.append(f"| {i} | {cells} |")
+        lines.append("")
+    write_json(Path(out_dir) / "report.json", out)
+    write_text(Path(out_dir) / "report.md", "\n".join(lines) + "\n")
+    return out

@@ -165,7 +165,7 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
         correct = not claimed
     else:
         correct = claimed[:1] == [expected]
-    before, after = result["error_before"]["all_excess"], result["error_after"]["all_excess"]
+    before, after = result["excess_before"], result["excess_after"]
     return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected,
             "truth_detail": truth["effects"], "claimed": claimed, "verdict": result["verdict"],
             "correct": bool(correct), "error_before": before, "error_after": after,
@@ -174,8 +174,14 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
 
 
 def run_study(out_dir: str | Path, *, n_fe: int = 24, n_glove: int = 24, seed: int = 7, mesh_size: float = 0.012,
-              fe_kw: dict | None = None, progress: bool = True) -> dict:
-    """Draw, simulate, diagnose blind, score; writes ``study.md`` and ``study.json`` in ``out_dir``."""
+              fe_kw: dict | None = None, lab_kw: dict | None = None, diag_kw: dict | None = None,
+              progress: bool = True) -> dict:
+    """Draw, simulate, diagnose blind, score; writes ``study.md`` and ``study.json`` in ``out_dir``.
+
+    ``fe_kw`` goes to the FE lab (e.g. ``f_modes``) with its ``family`` entry to the FE family (``f_basis``);
+    ``lab_kw`` to both labs (``duration_s``, ``snr_db``); ``diag_kw`` to the diagnosis (``fmax``, ``nperseg``).
+    The first cases of each family take every effect kind once, in order; the rest are drawn at random.
+    """
     from tqdm import tqdm
 
     from handarm.analysis.diagnosis_step import fe_family_for, read_set, run, to_json
@@ -190,14 +196,15 @@ def run_study(out_dir: str | Path, *, n_fe: int = 24, n_glove: int = 24, seed: i
     labs, families = {}, {}
     for fam, i, kind in tqdm(plan, desc="diagnosis study", unit="case", disable=not progress):
         if fam not in labs:
-            labs[fam] = Lab(fam, mesh_size=mesh_size, **({} if fam == "glove" else (fe_kw or {})))
+            extra = {} if fam == "glove" else {k: v for k, v in (fe_kw or {}).items() if k != "family"}
+            labs[fam] = Lab(fam, mesh_size=mesh_size, **(lab_kw or {}), **extra)
         effects = draw_effects(rng, fam, kind)
         case_dir = out_dir / "cases" / f"{fam}_{i:02d}"
         data = labs[fam].simulate_case(case_dir, effects, seed=seed * 1000 + i + (500 if fam == "fe" else 0))
         if fam not in families:
             families[fam] = None if fam == "glove" else fe_family_for(read_set(data)[0].meta, mesh_size=mesh_size,
                                                                         **(fe_kw or {}).get("family", {}))
-        d, family = run(data, fam, family=families[fam], progress=False)
+        d, family = run(data, fam, family=families[fam], progress=False, **(diag_kw or {}))
         families[fam] = family
         result = to_json(d, family)
         write_json(case_dir / "diagnosis.json", result)
@@ -237,17 +244,19 @@ def study_markdown(rows: list[dict], summary: dict) -> str:
                      f"{s['error_halved']}/{s['right_effect_and_location']} | "
                      f"{s['no_effect_false_claims']}/{s['no_effect_cases']} | "
                      f"{s['outside_misattributed']}/{s['outside_cases']} | {s['median_seconds']:.0f} |")
-    lines += ["", "Errors are the relative RMS transmissibility error in excess of the measurement noise "
-              "(`sqrt(err^2 - noise^2)`; the raw errors are in study.json).", "",
-              "| case | truth | claimed | right | error before | after | verdict |",
-              "|---|---|---|---|---:|---:|---|"]
+    lines += ["", "Errors: the model error in excess of the measurement noise, in units of the noise, "
+              "`sqrt(max(chi2/n - 1, 0))` (0 = the model explains the data to the noise); the raw relative "
+              "RMS transmissibility errors are the last two columns.", "",
+              "| case | truth | claimed | right | excess error before | after | verdict | raw before | after |",
+              "|---|---|---|---|---:|---:|---|---:|---:|"]
     for r in rows:
         detail = r["truth_detail"][0] if r["truth_detail"] else {}
         d = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in detail.items()
                       if v not in ("", 0.0) and k not in ("property",))
         lines.append(f"| {r['case']} | {r['truth']} ({d}) | {', '.join(r['claimed']) or '-'} | "
-                     f"{'yes' if r['correct'] else '**no**'} | {100 * r['error_before']:.2f} % | "
-                     f"{100 * r['error_after']:.2f} % | {r['verdict'][:90]} |")
+                     f"{'yes' if r['correct'] else '**no**'} | {r['error_before']:.3g} | "
+                     f"{r['error_after']:.3g} | {r['verdict'][:90]} | {100 * r['error_before_raw']:.2f} % | "
+                     f"{100 * r['error_after_raw']:.2f} % |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,6 +8,39 @@ import sys
 from handarm.errors import HandarmError
 
 
+def _diagnose(a: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from handarm.analysis.diagnosis_step import diagnose_step
+    from handarm.pipeline import resolve_parameters
+
+    out = a.out or str(Path("results/diagnosis") / Path(a.data).resolve().name)
+    kw = {} if a.model == "glove" else {"mesh_size": a.mesh_size, "condition": a.condition,
+                                         "params": resolve_parameters(a.params)}
+    js = diagnose_step(a.data, out, model=a.model, **kw)
+    print(js["verdict"])
+    print(f"error before {100 * js['error_before']['all']:.2f} %, after {100 * js['error_after']['all']:.2f} % "
+          f"-> {out}/report.md")
+
+
+def _diagnose_table5(a: argparse.Namespace) -> None:
+    from handarm.analysis.diagnosis_step import table5_step
+
+    out = table5_step(a.mesh, a.out)
+    for col, run in out["runs"].items():
+        print(f"{col}: {run['verdict']}")
+
+
+def _diagnose_study(a: argparse.Namespace) -> None:
+    from handarm.analysis.diagnosis_study import run_study
+
+    s = run_study(a.out, n_fe=a.fe_cases, n_glove=a.glove_cases, seed=a.seed, mesh_size=a.mesh_size)
+    for fam, v in s.items():
+        print(f"{fam}: {v['right_effect_and_location']}/{v['with_library_effect']} right, "
+              f"{v['no_effect_false_claims']}/{v['no_effect_cases']} false claims, "
+              f"{v['outside_misattributed']}/{v['outside_cases']} outside-library misattributed")
+
+
 def _mesh(a: argparse.Namespace) -> None:
     from handarm.pipeline import mesh_step
 
@@ -162,6 +195,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--order", type=int, default=220)
     p.add_argument("--out", default=None)
     p.set_defaults(func=_oma)
+
+    p = sub.add_parser("diagnose", help="model-discrepancy diagnosis of a measurement folder: residual -> effect")
+    p.add_argument("data", help="folder of measurement files (repetitions of one subject), or its parent")
+    p.add_argument("--model", choices=("fe", "glove"), default="fe")
+    p.add_argument("--condition", choices=("shoulder_motion", "fixed_shoulder"), default="shoulder_motion",
+                   help="FE base model's boundary condition")
+    p.add_argument("--params", default=None, help="FE material parameters (TOML); default Table 2 set")
+    p.add_argument("--mesh-size", type=float, default=0.012)
+    p.add_argument("--out", default=None, help="default results/diagnosis/<data folder name>")
+    p.set_defaults(func=_diagnose)
+
+    p = sub.add_parser("diagnose-table5", help="frequency-only diagnosis of Table 5 from the fixed-shoulder model")
+    p.add_argument("--mesh", default="results/mesh/arm.msh")
+    p.add_argument("--out", default="results/diagnosis/table5")
+    p.set_defaults(func=_diagnose_table5)
+
+    p = sub.add_parser("diagnose-study", help="blind diagnosis of virtual-lab sets with random undeclared effects")
+    p.add_argument("--out", default="results/diagnosis")
+    p.add_argument("--fe-cases", type=int, default=24)
+    p.add_argument("--glove-cases", type=int, default=24)
+    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--mesh-size", type=float, default=0.012)
+    p.set_defaults(func=_diagnose_study)
 
     p = sub.add_parser("report", help="write results/REPORT.md from the tables the other steps wrote")
     p.add_argument("--results", default="results")

@@ -1,0 +1,206 @@
+"""Model-discrepancy diagnosis (issue 7): statistics, the reduced FE arm, blind studies on undeclared effects.
+
+The studies here run on coarse settings (short records, a coarse mesh) so the suite stays fast; ``make
+diagnosis`` runs the full-size study.
+"""
+
+from __future__ import annotations
+
+import builtins
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from handarm.analysis.diagnosis import as_estimated, diagnose, fine_grid, observe, window_kernel
+from handarm.analysis.virtual_lab import Effect, PoleResidue, measure
+from handarm.errors import DataFileError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def oscillator(f0: float = 40.0, zeta: float = 0.02) -> PoleResidue:
+    """Base-excited 1-DOF: absolute acceleration transmissibility (2 z w s + w^2) / (s^2 + 2 z w s + w^2)."""
+    w = 2 * np.pi * f0
+    mu = complex(-zeta * w, w * np.sqrt(1 - zeta**2))
+    res = (2 * zeta * w * mu + w**2) / (mu - mu.conjugate())
+    return PoleResidue(np.array([mu, mu.conjugate()]), np.array([[res], [res.conjugate()]]), np.zeros(1), ("x",))
+
+
+def test_window_kernel_is_a_normalised_symmetric_lobe():
+    k = window_kernel(4096, oversample=4, half_width=3)
+    assert k.size == 25 and abs(k.sum() - 1) < 1e-12
+    np.testing.assert_allclose(k, k[::-1], rtol=1e-9, atol=1e-12 * k.max())
+    assert np.argmax(k) == 12
+
+
+def test_window_bias_model_explains_h1_at_a_sharp_resonance():
+    """Noise-free H1 of a lightly damped oscillator: the window-convolved model matches it far better than the
+    model itself (estimator bias, not model error)."""
+    pr = oscillator(40.0, 0.01)
+    m = measure(pr, duration_s=20.0, snr_db=200, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
+    obs = observe([m], channels=["wrist.z"], nperseg=4096, fmax=200.0)
+    f = fine_grid(obs)
+    predicted = as_estimated(pr.frf(f), obs)[:, 0]
+    raw = pr.frf(obs.f_hz)[:, 0]
+    err_pred = np.abs(predicted - obs.H[:, 0]) / np.abs(obs.H[:, 0])
+    err_raw = np.abs(raw - obs.H[:, 0]) / np.abs(obs.H[:, 0])
+    assert err_raw.max() > 0.05  # the bias is real at a 0.8 Hz half-power band with 1.56 Hz bins
+    assert err_pred.max() < 0.2 * err_raw.max()
+
+
+def test_noise_estimate_agrees_with_repetition_scatter_and_true_model_is_noise():
+    from handarm.analysis.diagnosis import _residual
+    from handarm.analysis.diagnosis_models import GloveFamily
+
+    fam = GloveFamily()
+    from handarm.analysis.virtual_lab import lumped_base_model
+
+    pr = lumped_base_model(fam.top, fam.bare)
+    ms = [measure(pr, duration_s=15.0, snr_db=30, seed=s, channel_map={o: f"{o}.z" for o in pr.outputs},
+                  method="periodic") for s in (1, 2, 3)]
+    obs = observe(ms, channels=fam.channels, nperseg=4096)
+    assert 0.6 < obs.scatter_ratio < 1.5
+    P = as_estimated(fam.predict(fam.base_x0, [], fine_grid(obs)), obs)
+    chi2_per = np.sum(_residual(obs, P) ** 2) / obs.n_data
+    assert 0.7 < chi2_per < 1.15
+
+
+def test_diagnosis_refuses_channels_the_model_does_not_have():
+    from handarm.analysis.diagnosis_models import GloveFamily
+
+    m = measure(oscillator(), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
+    obs = observe([m], channels=["wrist.z"], nperseg=2048)
+    with pytest.raises(DataFileError, match="index_finger"):
+        diagnose(obs, GloveFamily())
+
+
+def test_observe_names_the_missing_channel_and_the_file(tmp_path):
+    m = measure(oscillator(), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
+    with pytest.raises(DataFileError, match="elbow.z"):
+        observe([m], channels=["wrist.z", "elbow.z"], nperseg=2048)
+
+
+def test_cli_diagnose_errors_cleanly_on_an_empty_folder(tmp_path, capsys):
+    from handarm.cli import main
+
+    (tmp_path / "empty").mkdir()
+    assert main(["diagnose", str(tmp_path / "empty"), "--model", "glove", "--out", str(tmp_path / "o")]) == 2
+    assert "no measurement files" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_diagnosis_code_never_reads_ground_truth(tmp_path, monkeypatch):
+    """Structure: no diagnosis module mentions the truth file; runtime: opening it during a diagnosis fails."""
+    for name in ("diagnosis.py", "diagnosis_models.py", "diagnosis_step.py", "transmissibility.py",
+                 "measurement.py", "measurement_steps.py"):
+        src = (ROOT / "analysis" / name).read_text()
+        # code, not prose: no truth-file name, no "truth" key, no import of the lab or the study
+        assert not re.search(r"truth\.json|[\'\"]truth[\'\"]|diagnosis_study|virtual_lab", src), name
+    from handarm.analysis.diagnosis_step import run
+    from handarm.analysis.diagnosis_study import Lab
+
+    lab = Lab("glove", duration_s=8.0)
+    data = lab.simulate_case(tmp_path / "case", [Effect("point_mass", "wrist", 0.04)], seed=3)
+    real_open = builtins.open
+
+    def guarded(file, *a, **k):
+        if "truth" in str(file):
+            raise AssertionError(f"diagnosis opened {file}")
+        return real_open(file, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", guarded)
+    d, _ = run(data, "glove", progress=False, nperseg=4096)
+    assert [c["effect"] for c in d.claimed] == ["point_mass@wrist"]
+
+
+@pytest.fixture(scope="module")
+def glove_study(tmp_path_factory):
+    from handarm.analysis.diagnosis_study import run_study
+
+    out = tmp_path_factory.mktemp("glove_study")
+    summary = run_study(out, n_fe=0, n_glove=22, seed=11, lab_kw={"duration_s": 15.0},
+                        diag_kw={"nperseg": 4096}, progress=False)
+    return summary["glove"], out
+
+
+def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove_study):
+    s, out = glove_study
+    assert s["cases"] >= 20 and s["no_effect_cases"] >= 1 and s["outside_cases"] >= 1
+    assert s["fraction_right"] >= 0.9, (out / "study.md").read_text()
+    assert s["error_halved"] >= 0.9 * s["right_effect_and_location"]
+    assert s["no_effect_false_claims"] == 0
+    assert s["outside_misattributed"] == 0
+    assert (out / "study.md").read_text().startswith("# Diagnosis study")
+
+
+@pytest.fixture(scope="module")
+def fe_case_study(tmp_path_factory):
+    """Four FE cases on a coarse mesh: none, point mass, strap, joint stiffness (the first kinds in order)."""
+    from handarm.analysis.diagnosis_study import run_study
+
+    out = tmp_path_factory.mktemp("fe_study")
+    summary = run_study(out, n_fe=4, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+                        fe_kw={"f_modes": 1200.0, "family": {"f_basis": 1200.0}},
+                        diag_kw={"nperseg": 4096, "fmax": 400.0}, progress=False)
+    return summary["fe"], out
+
+
+def test_fe_study_cases(fe_case_study):
+    s, out = fe_case_study
+    assert s["cases"] == 4 and s["with_library_effect"] == 3
+    assert s["right_effect_and_location"] == 3, (out / "study.md").read_text()
+    assert s["no_effect_false_claims"] == 0
+    assert s["error_halved"] == 3
+
+
+def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarray:
+    """Full-FE natural frequencies with the palm contact held (the enforced-motion model the reduced arm is)."""
+    from handarm.fem.modal import modal_analysis
+    from handarm.fem.system import LinearSystem
+
+    K, M = model.matrices(params)
+    free = np.setdiff1d(model.free_dofs(condition), model.basis.get_dofs("palm_contact").flatten())
+    return modal_analysis(LinearSystem(M=M[free][:, free].tocsc(), K=K[free][:, free].tocsc()), n).frequencies_hz
+
+
+@pytest.fixture(scope="module")
+def fixed_family(arm_model, params):
+    from handarm.analysis.diagnosis_models import FEFamily
+    from handarm.fem.reduced import BasisData
+
+    return FEFamily(arm_model, params, "fixed_shoulder",
+                    data=BasisData(arm_model, params, "fixed_shoulder", f_basis=800.0))
+
+
+def test_reduced_arm_is_the_fe_model_for_both_conditions_and_a_stiffer_joint(fixed_family, arm_model, params):
+    from handarm.fem.reduced import Modification
+
+    n = 12
+    fixed = _clamped_palm_frequencies(arm_model, params, "fixed_shoulder", n)
+    np.testing.assert_allclose(fixed_family.arm().modes(Modification())[0][:n], fixed, rtol=1e-6)
+    motion = _clamped_palm_frequencies(arm_model, params, "shoulder_motion", n)
+    np.testing.assert_allclose(fixed_family.arm().modes(Modification(motion=True))[0][:n], motion, rtol=2e-3)
+    import dataclasses
+
+    joint = params.material_of("elbow_joint", "joint")
+    stiff = dataclasses.replace(params, overrides={**params.overrides,
+                                                   "elbow_joint": dataclasses.replace(joint, E=joint.E * 2.5)},
+                                allow_out_of_range=True)
+    full = _clamped_palm_frequencies(arm_model, stiff, "fixed_shoulder", n)
+    red = fixed_family.arm(("elbow_joint",)).modes(Modification(E_factor={"elbow_joint": 2.5}))[0][:n]
+    np.testing.assert_allclose(red, full, rtol=3e-3)
+
+
+def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
+    """The paper's own conclusion, by evidence: from the fixed-shoulder model, shoulder mobility is the
+    candidate the measured frequencies ask for first, by a wide margin."""
+    from handarm.analysis.calibration import table5_targets
+    from handarm.analysis.diagnosis import diagnose_frequencies
+
+    d = diagnose_frequencies(table5_targets("oma_arma_hz"), fixed_family, sigma=0.022, max_effects=1)
+    first = d.ranking[0]
+    assert first[0]["candidate"] == "shoulder_mobility"
+    assert first[0]["delta_bic"] > 10 and first[0]["delta_bic"] > 2 * first[1]["delta_bic"]
+    assert d.score_after["matched_5pct"] > d.score_before["matched_5pct"]
