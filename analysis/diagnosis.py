@@ -446,8 +446,8 @@ def diagnose_frequencies(targets, family, *, sigma: float, tol: float = 0.10, fm
             vals = [score(current[1] + [(c, np.array([g]))])[0] for g in grid]
             i = int(np.argmin(vals))
             lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-            res = minimize_scalar(lambda v: score(current[1] + [(c, np.array([v]))])[0], bounds=(lo, hi),
-                                  method="bounded", options={"xatol": 1e-3})
+            res = minimize_scalar(lambda v, c=c, prior=current[1]: score(prior + [(c, np.array([v]))])[0],
+                                  bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
             x = np.array([res.x if res.fun < vals[i] else grid[i]])
             chi, s, f = score(current[1] + [(c, x)])
             k = len(current[1]) + 1

@@ -216,12 +216,14 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
                                "score_before": d.score_before, "score_after": d.score_after,
                                "ranking": d.ranking, "base_frequencies_hz": d.base_frequencies.tolist(),
                                "final_frequencies_hz": d.final_frequencies.tolist()}
+        sb, sa = d.score_before, d.score_after
         lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", "",
-                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) |", "|---|---:|---:|---:|",
-                  f"| before (fixed shoulder) | {d.score_before['matched_5pct']} | "
-                  f"{d.score_before['matched_within_tolerance']} | {100 * d.score_before['rms_relative_error']:.1f} % |",
-                  f"| after | {d.score_after['matched_5pct']} | {d.score_after['matched_within_tolerance']} | "
-                  f"{100 * d.score_after['rms_relative_error']:.1f} % |", "",
+                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes without "
+                  "partner |", "|---|---:|---:|---:|---:|",
+                  f"| before (fixed shoulder) | {sb['matched_5pct']} | {sb['matched_within_tolerance']} | "
+                  f"{100 * sb['rms_relative_error']:.1f} % | {sb['model_unmatched']} |",
+                  f"| after | {sa['matched_5pct']} | {sa['matched_within_tolerance']} | "
+                  f"{100 * sa['rms_relative_error']:.1f} % | {sa['model_unmatched']} |", "",
                   "| step | candidate ranking (delta BIC, parameter) |", "|---|---|"]
         for i, table in enumerate(d.ranking, 1):
             cells = "; ".join(f"`{r['candidate']}` {r['delta_bic']:.1f} ("
