@@ -90,6 +90,7 @@ class FEFamily:
         self.data = data or BasisData(model, params, condition)
         self.channels = tuple(CHANNEL_PROBES)
         self._arms: dict[frozenset, object] = {}
+        self.n_predictions = 0
         # base: log alpha, log beta (Rayleigh), log gain (accelerometer calibration, +-10 %)
         self.base_x0 = np.array([np.log(self.damping.alpha), np.log(self.damping.beta), 0.0])
         self.base_lower = self.base_x0 - np.array([np.log(10.0), np.log(10.0), 0.1])
@@ -128,6 +129,7 @@ class FEFamily:
         from handarm.fem.reduced import Modification
         from handarm.fem.system import Rayleigh
 
+        self.n_predictions += 1
         alpha, beta, gain = np.exp(base_x)
         regions, E, masses, straps = [], {}, {}, []
         motion, eta = False, 0.0

@@ -79,9 +79,28 @@ def to_json(d: Diagnosis, family) -> dict:
                      "bic": d.base.bic, "parameters": family_base(family, d.base.base_x)},
             "final": {"chi2_per_datum": d.final.chi2 / d.observation.n_data, "p_noise": d.final.p_noise,
                       "bic": d.final.bic},
+            "unmatched_resonances_before": unmatched_resonances(d, d.base),
+            "unmatched_resonances_after": unmatched_resonances(d, d.final),
             "steps": d.steps, "ranking": d.ranking, "residual_before": d.residual_before,
             "residual_after": d.residual_after, "n_repetitions": d.observation.n_reps,
             "kappa": d.observation.kappa, "n_data": d.observation.n_data, "seconds": d.seconds}
+
+
+def unmatched_resonances(d: Diagnosis, fit=None, tol: float = 0.05) -> list[dict]:
+    """Per channel: resonances (peaks of |T|, :func:`find_resonances`) of the measured mean curve with no model
+    peak within ``tol``, and model peaks with no measured partner."""
+    from handarm.analysis.resonances import find_resonances, match_frequencies
+
+    o, fit = d.observation, fit or d.base
+    rows = []
+    for i, ch in enumerate(o.channels):
+        meas = [r.frequency_hz for r in find_resonances(o.f_hz, np.abs(o.H[:, i]), min_prominence=0.02)]
+        mod = [r.frequency_hz for r in find_resonances(o.f_hz, np.abs(fit.predicted[:, i]), min_prominence=0.02)]
+        m = match_frequencies(mod or [1e9], meas or [1e9], tolerance=tol)
+        rows.append({"channel": ch, "measured_peaks_hz": [round(x, 2) for x in meas],
+                     "measured_without_model_partner_hz": [round(x, 2) for x in m.measured_unmatched if x < 1e8],
+                     "model_without_measured_partner_hz": [round(x, 2) for x in m.model_unmatched if x < 1e8]})
+    return rows
 
 
 def family_base(family, x) -> dict:
@@ -95,8 +114,10 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis") -> str:
     lines = [f"# {title}", "", f"**Verdict: {d.verdict}.**", "",
              f"Model family `{d.family}`; {o.n_reps} repetitions, {len(o.channels)} channels, "
              f"{o.f_hz[0]:.1f}-{o.f_hz[-1]:.0f} Hz at {o.df_hz:.2f} Hz ({o.n_data} real data, bin correlation "
-             f"kappa = {o.kappa:.2f}). Noise from the repetitions' scatter; the residual test is an F test at "
-             "1 %; evidence is BIC (an effect is added when it lowers BIC by more than 10).", "",
+             f"kappa = {o.kappa:.2f}). Noise from the coherence, checked against the repetitions' scatter "
+             f"(scatter / coherence-predicted variance = {o.scatter_ratio:.2f}; the larger is used); the residual "
+             "test is an F test at 1 %; evidence is BIC (an effect is added when it lowers BIC by more than 10).",
+             "",
              "## Residual of the fitted base model", "",
              f"chi2 per datum {d.base.chi2 / o.n_data:.3g} (1 = noise), p = {d.base.p_noise:.3g}; base "
              "parameters: " + ", ".join(f"{k} {v:.4g}" for k, v in family_base(family, d.base.base_x).items()),
@@ -105,6 +126,13 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis") -> str:
         flag = " **" if r["p_noise"] < 0.01 else ""
         lines.append(f"| {r['channel']} | {r['band_hz']} | {r['mean_square']:.3g}{flag} | {r['p_noise']:.2g} | "
                      f"{100 * r['rel_error']:.2f} % |")
+    lines += ["", "Resonances (peaks of |T|) without a partner within 5 %, base model:", "",
+              "| channel | measured peaks (Hz) | measured, no model partner | model, no measured partner |",
+              "|---|---|---|---|"]
+    for r in unmatched_resonances(d, d.base):
+        lines.append(f"| {r['channel']} | {', '.join(f'{x:g}' for x in r['measured_peaks_hz']) or '-'} | "
+                     f"{', '.join(f'{x:g}' for x in r['measured_without_model_partner_hz']) or '-'} | "
+                     f"{', '.join(f'{x:g}' for x in r['model_without_measured_partner_hz']) or '-'} |")
     lines += ["", "## Steps", ""]
     for i, (s, table) in enumerate(zip(d.steps, d.ranking), 1):
         lines += [f"Step {i}: best candidate `{s['candidate']}`, delta BIC {s['delta_bic']:.1f} "
@@ -168,7 +196,9 @@ def diagnose_step(data: str | Path, out_dir: str | Path, *, model: str = "fe", *
     js = to_json(d, family)
     figure(d, family, out_dir / "fit.png")
     write_json(out_dir / "report.json", js)
-    write_text(out_dir / "report.md", markdown(d, family, f"Diagnosis of {Path(data).name} ({model} model)"))
+    name = Path(data).resolve()
+    name = name.parent.name if name.name == "measurements" else name.name
+    write_text(out_dir / "report.md", markdown(d, family, f"Diagnosis of {name} ({model} model)"))
     return js
 
 

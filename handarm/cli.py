@@ -14,7 +14,8 @@ def _diagnose(a: argparse.Namespace) -> None:
     from handarm.analysis.diagnosis_step import diagnose_step
     from handarm.pipeline import resolve_parameters
 
-    out = a.out or str(Path("results/diagnosis") / Path(a.data).resolve().name)
+    data = Path(a.data).resolve()
+    out = a.out or str(Path("results/diagnosis") / (data.parent.name if data.name == "measurements" else data.name))
     kw = {} if a.model == "glove" else {"mesh_size": a.mesh_size, "condition": a.condition,
                                          "params": resolve_parameters(a.params)}
     js = diagnose_step(a.data, out, model=a.model, **kw)

@@ -92,6 +92,36 @@ def _measurement(results: Path) -> list[str]:
     return out
 
 
+def _diagnosis(results: Path) -> list[str]:
+    d = results / "diagnosis"
+    t5 = d / "table5" / "report.json"
+    if not t5.exists():
+        return []
+    r = json.loads(t5.read_text())
+    out = ["## Diagnosis (issue 7): residual -> the effect the model lacks", "",
+           f"The paper's measured resonances (Table 5) from the fixed-shoulder model, frequency scatter "
+           f"{100 * r['sigma']:.1f} % (from Table 5's two measured columns):", ""]
+    for col, run in r["runs"].items():
+        first = run["ranking"][0]
+        out.append(f"- `{col}`: first step `{first[0]['candidate']}` (delta BIC {first[0]['delta_bic']:.0f}; next "
+                   f"`{first[1]['candidate']}` {first[1]['delta_bic']:.0f}); matched within 5 %: "
+                   f"{run['score_before']['matched_5pct']} before, {run['score_after']['matched_5pct']} after. "
+                   f"Verdict: {run['verdict']}.")
+    out += ["", "Details: [table5/report.md](diagnosis/table5/report.md)."]
+    st = d / "study.json"
+    if st.exists():
+        s = json.loads(st.read_text())["summary"]
+        out += ["", "Blind study on virtual-lab sets with an undeclared random effect "
+                "([study.md](diagnosis/study.md)):",
+                "", "| family | cases | library effects right | no-effect false claims | outside-library "
+                "misattributed |", "|---|---:|---:|---:|---:|"]
+        for fam, v in s.items():
+            out.append(f"| {fam} | {v['cases']} | {v['right_effect_and_location']}/{v['with_library_effect']} | "
+                       f"{v['no_effect_false_claims']}/{v['no_effect_cases']} | "
+                       f"{v['outside_misattributed']}/{v['outside_cases']} |")
+    return out + [""]
+
+
 def _bench(results: Path) -> list[str]:
     files = sorted((results / "bench").glob("*.json"))
     if not files:
@@ -108,4 +138,4 @@ def _bench(results: Path) -> list[str]:
 def extra_sections(results: Path) -> list[list[str]]:
     """Sections for steps beyond the modal analysis, in pipeline order."""
     return [s for s in (_calibration(results), _harmonic(results), _glove(results), _measurement(results),
-                               _bench(results)) if s]
+                               _diagnosis(results), _bench(results)) if s]

@@ -1,0 +1,82 @@
+"""Diagnosis: candidate evaluations on the reduced FE arm vs full FE solutions, and one whole FE diagnosis.
+
+A diagnosis evaluates the transmissibility of many modified models (every candidate, every least-squares
+step). Baseline: each evaluation as a full FE solution, the virtual laboratory's way (modified K and M, constraint
+modes, eigensolution up to 1500 Hz, modal synthesis); handarm: the same modification on the reduced arm
+(:mod:`handarm.fem.reduced`, basis built once; its build time is counted once in ``handarm_s``). Six
+modifications (point masses, joint and muscle stiffness factors, both conditions' base), 12 mm mesh, 5-500 Hz.
+max_rel_error: largest |T_reduced - T_full| / max |T_full| per channel over the band.
+
+``speedup`` is for these six evaluations with the basis build counted; ``speedup_per_evaluation`` is the
+marginal ratio a fit sees. Also recorded: the seconds of one complete FE diagnosis (all 15 candidates, family build included) of a simulated
+three-repetition set with a point mass at the wrist, and its verdict (issue 7 asks for under 5 minutes).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handarm.analysis.virtual_lab import Effect, fe_base_model
+from handarm.io import write_json
+
+CASES = [([Effect("point_mass", "wrist", 0.05)], {"masses": {"wrist": 0.05}}, ()),
+         ([Effect("point_mass", "elbow", 0.08)], {"masses": {"elbow": 0.08}}, ()),
+         ([Effect("region", region="elbow_joint", property="E", value=2.5)], {"E_factor": {"elbow_joint": 2.5}},
+          ("elbow_joint",)),
+         ([Effect("region", region="wrist_joint", property="E", value=0.5)], {"E_factor": {"wrist_joint": 0.5}},
+          ("wrist_joint",)),
+         ([Effect("region", region="forearm_muscle", property="E", value=1.6)],
+          {"E_factor": {"forearm_muscle": 1.6}}, ("forearm_muscle",)),
+         ([], {}, ())]
+
+
+def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = 0.012) -> dict:
+    from handarm.analysis.diagnosis_models import FEFamily
+    from handarm.analysis.diagnosis_step import run as diagnose_run
+    from handarm.analysis.diagnosis_study import Lab
+    from handarm.fem.materials import default_parameters
+    from handarm.fem.model import ArmModel
+    from handarm.fem.reduced import Modification
+    from handarm.geometry.anthropometry import subject
+    from handarm.geometry.arm import build_mesh
+    from handarm.geometry.layout import build_layout
+
+    with tempfile.TemporaryDirectory() as tmp:
+        model = ArmModel(build_mesh(build_layout(subject("mean")), Path(tmp) / "arm.msh", mesh_size=mesh_size,
+                                   wall_elements=1))
+    params = default_parameters()
+    f = np.linspace(5.0, 500.0, 600)
+    t0 = time.perf_counter()
+    family = FEFamily(model, params, "shoulder_motion")
+    fast = [family.arm(regs).transmissibility(Modification(**mod), f) for _, mod, regs in CASES]
+    handarm_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    slow = [fe_base_model(model, params, "shoulder_motion", effects=eff).frf(f) for eff, _, _ in CASES]
+    baseline_s = time.perf_counter() - t0
+    err = max(float(np.max(np.abs(a - b).max(axis=0) / np.abs(b).max(axis=0))) for a, b in zip(fast, slow))
+    # marginal cost per evaluation once the basis exists (what a fit pays)
+    t0 = time.perf_counter()
+    for _, mod, regs in CASES:
+        family.arm(regs).transmissibility(Modification(**mod), f)
+    per_eval = (time.perf_counter() - t0) / len(CASES)
+    with tempfile.TemporaryDirectory() as tmp:
+        lab = Lab("fe", mesh_size=mesh_size)
+        data = lab.simulate_case(Path(tmp) / "case", [Effect("point_mass", "wrist", 0.05)], seed=1)
+        t0 = time.perf_counter()
+        d, fam = diagnose_run(data, "fe", progress=False, mesh_size=mesh_size)
+        diagnosis_s = time.perf_counter() - t0
+    result = {"name": "diagnosis", "baseline_s": baseline_s, "handarm_s": handarm_s,
+              "speedup": baseline_s / handarm_s, "max_rel_error": err, "n_evaluations": len(CASES),
+              "seconds_per_reduced_evaluation": per_eval,
+              "seconds_per_full_evaluation": baseline_s / len(CASES), "n_dofs": int(model.basis.N),
+              "speedup_per_evaluation": (baseline_s / len(CASES)) / per_eval,
+              "seconds_one_fe_diagnosis": diagnosis_s, "one_fe_diagnosis_verdict": d.verdict,
+              "one_fe_diagnosis_model_evaluations": fam.n_predictions,
+              "one_fe_diagnosis_evaluations_as_full_fe_s": fam.n_predictions * baseline_s / len(CASES),
+              "baseline": "full FE solution per modified model (eigensolution to 1500 Hz + modal synthesis)"}
+    write_json(out, result)
+    return result
