@@ -9,7 +9,8 @@ max_rel_error: largest |T_reduced - T_full| / max |T_full| per channel over the 
 
 ``speedup`` is for these six evaluations with the basis build counted; ``speedup_per_evaluation`` is the
 marginal ratio a fit sees. Also recorded: the seconds of one complete FE diagnosis (all 15 candidates, family
-build included) of a simulated three-repetition set with a point mass at the wrist, and its verdict (issue 7 asks for under 5 minutes).
+build included) of a simulated three-repetition set with a point mass at the wrist, and its verdict (issue 7
+asks for under 5 minutes).
 """
 
 from __future__ import annotations
