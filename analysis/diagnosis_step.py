@@ -238,7 +238,15 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
              f"relative difference between the two measured columns over {n_pairs} rows that report both, / "
              "sqrt 2). Each target pairs one-to-one with a model frequency within 10 %; a target without a "
              "partner counts as a 10 % error. Evidence: BIC = chi2 + k ln n; an effect is added when BIC drops "
-             "by more than 10.", ""]
+             "by more than 10.", "",
+             "Caveat, read before the numbers: releasing the shoulder adds the trunk's modes (the column *model "
+             "modes without partner*). A frequency-list score cannot penalise model modes that a measurement did "
+             "not report (a resonance can be invisible at the sensors), so a denser spectrum pairs targets more "
+             "easily and the delta BIC of `shoulder_mobility` overstates the evidence. What the run does show "
+             "is that no other candidate of the library comes close (next best in the ranking), i.e. the "
+             "measured resonances the fixed-shoulder model misses are ones only a moving shoulder provides, "
+             "as the paper concluded; the curve-based diagnosis (transmissibility per channel, where extra "
+             "modes do cost) is the stronger test.", ""]
     for column in ("measured_transmissibility_hz", "oma_arma_hz"):
         targets = table5_targets(column)
         d = diagnose_frequencies(targets, family, sigma=sigma)
