@@ -379,8 +379,9 @@ def diagnose(obs: Observation, family, *, max_effects: int = MAX_EFFECTS, delta_
         verdict = ("unexplained: no library candidate brings the residual down to the noise level "
                    f"(best tried: {tried}; p = {current.p_noise:.2g} after); no effect is attributed")
     final = current if claimed else base
-    return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained and bool(claimed)
-                     or (not accepted and base.p_noise >= alpha), ranking,
+    # "explained": what is left after the claimed effects (or the base model alone) is noise
+    explained = bool(claimed) or (not accepted and base.p_noise >= alpha)
+    return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
                      residual_map(obs, base.predicted, base.k), residual_map(obs, final.predicted, final.k),
                      time.perf_counter() - t0)
