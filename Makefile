@@ -61,7 +61,7 @@ results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/defaul
 	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
 # Diagnosis (issue 7): the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
-# study on virtual-lab sets with random undeclared effects (`make diagnosis`, ~1 h on 2 cores: not in results).
+# study on virtual-lab sets with random undeclared effects (`make diagnosis`, ~25 min on 2 cores: not in results).
 diagnosis-table5: results/diagnosis/table5/report.md
 results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis.py analysis/diagnosis_models.py analysis/diagnosis_step.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5

@@ -26,6 +26,10 @@ Statistics
   ``BIC = chi2 / kappa + k ln(N / kappa)`` (Schwarz 1978); an effect is added only when it lowers BIC by more
   than 10 ("very strong" evidence, Kass & Raftery 1995), and the loop stops when none does or the residual
   passes the noise test.
+- **Model accuracy.** A family may declare ``model_accuracy`` (relative): the FE family's reduced arm matches
+  full FE solutions to about 1-2e-3 of the curve (``tests/test_diagnosis.py``, ``results/bench/diagnosis.json``),
+  and ``(model_accuracy |T|)^2`` is added to the noise variance, so model-numerics error is not mistaken for a
+  physical effect. The glove model is evaluated exactly (0).
 - **Verdict.** Effects are *claimed* only if, after adding them, the residual passes the noise test. If the
   best candidates leave a residual that noise does not explain, the verdict is "unexplained": the candidates and
   what they would have reduced are shown, but nothing is attributed (the model library lacks the effect, or the
@@ -34,6 +38,7 @@ Statistics
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -231,8 +236,9 @@ def fit_effects(obs: Observation, family, effects: list[Candidate], *, base_x0=N
     if x_start.size == 0:
         P = predict(x_start)
         chi2 = float(np.sum(_residual(obs, P) ** 2))
-        bic, p = chi2_stats(obs, chi2, 0)
-        return Fit([], b0, chi2, 0, bic, p, [], P, calls[0])
+        k = 0 if fit_base else b0.size
+        bic, p = chi2_stats(obs, chi2, k)
+        return Fit([], b0, chi2, k, bic, p, [], P, calls[0])
     # Multi-start over the candidates' listed starting points (e.g. a strap frequency grid): the cheap
     # effect-only cost picks the start, then the joint fit polishes.
     if len(effects) > len(prior_x) and effects[-1].starts:
@@ -247,7 +253,7 @@ def fit_effects(obs: Observation, family, effects: list[Candidate], *, base_x0=N
     sol = solve(x_start)
     x = sol.x
     chi2 = float(2 * sol.cost)
-    k = x.size
+    k = x.size + (0 if fit_base else b0.size)  # the base parameters were fitted too, earlier
     # Parameter uncertainty from the Gauss-Newton covariance, inflated by kappa and the residual level.
     J = sol.jac
     try:
@@ -318,6 +324,11 @@ def diagnose(obs: Observation, family, *, max_effects: int = MAX_EFFECTS, delta_
     from tqdm import tqdm
 
     t0 = time.perf_counter()
+    eps = float(getattr(family, "model_accuracy", 0.0))
+    if eps > 0:
+        # the model's own numerical accuracy is an error term too (relative, per bin): without it a tiny
+        # parameter tweak that absorbs reduced-model error can look like evidence
+        obs = dataclasses.replace(obs, var=obs.var + (eps * np.abs(obs.H)) ** 2)
     if tuple(obs.channels) != tuple(family.channels):
         missing = [c for c in family.channels if c not in obs.channels]
         note = f" (missing {missing[0]!r})" if missing else ""

@@ -77,6 +77,8 @@ class FEFamily:
     """The FE arm (reduced) as a diagnosis family; see the module docstring."""
 
     name = "fe"
+    #: relative accuracy of the reduced arm against full FE solutions (95th percentile 1-2e-3 over modifications)
+    model_accuracy = 2e-3
     LOCATIONS = ("palm", "wrist", "elbow", "shoulder")
     JOINTS = ("wrist_joint", "elbow_joint", "shoulder_joint")
     MUSCLES = ("palm_muscle", "forearm_muscle", "upper_arm_muscle")
@@ -179,6 +181,7 @@ class GloveFamily:
     """The 9-DOF glove-hand-arm model as a diagnosis family (bare-hand base); see the module docstring."""
 
     name = "glove"
+    model_accuracy = 0.0
     DOF_OF = {"index_finger": "z_f1", "middle_finger": "z_f2", "palm": "z_tp", "wrist": "z_fa"}
     JOINT_SPRINGS = {"wrist": ("k10",), "elbow": ("k11",), "shoulder": ("k12",)}
     GLOVE_KC = ("k5", "k6", "k7", "k9", "c5", "c6", "c7", "c9")

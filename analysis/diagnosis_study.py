@@ -173,7 +173,7 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
 
 
-def run_study(out_dir: str | Path, *, n_fe: int = 24, n_glove: int = 24, seed: int = 7, mesh_size: float = 0.012,
+def run_study(out_dir: str | Path, *, n_fe: int = 14, n_glove: int = 24, seed: int = 7, mesh_size: float = 0.012,
               fe_kw: dict | None = None, lab_kw: dict | None = None, diag_kw: dict | None = None,
               progress: bool = True) -> dict:
     """Draw, simulate, diagnose blind, score; writes ``study.md`` and ``study.json`` in ``out_dir``.
