@@ -37,16 +37,10 @@ import dataclasses
 import numpy as np
 
 from handarm.analysis.diagnosis import Candidate
+from handarm.fem.lumped import mount_transmissibility as strap_tf
 
 LOG3 = float(np.log(3.0))
 STRAP_STARTS = tuple((float(np.log(f)), float(np.log(0.1))) for f in np.geomspace(15.0, 600.0, 14))
-
-
-def strap_tf(f_hz: np.ndarray, f0: float, zeta: float) -> np.ndarray:
-    """Base-excited oscillator (accelerometer on a compliant strap): ``(2 z w s + w^2) / (s^2 + 2 z w s + w^2)``."""
-    s = 2j * np.pi * np.asarray(f_hz, float)
-    w = 2 * np.pi * f0
-    return (2 * zeta * w * s + w**2) / (s**2 + 2 * zeta * w * s + w**2)
 
 
 def _strap(location: str) -> Candidate:

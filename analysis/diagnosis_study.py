@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -258,9 +257,3 @@ def study_markdown(rows: list[dict], summary: dict) -> str:
                      f"{r['error_after']:.3g} | {r['verdict'][:90]} | {100 * r['error_before_raw']:.2f} % | "
                      f"{100 * r['error_after_raw']:.2f} % |")
     return "\n".join(lines) + "\n"
-
-
-def timed(fn, *a, **k):
-    t0 = time.perf_counter()
-    out = fn(*a, **k)
-    return out, time.perf_counter() - t0

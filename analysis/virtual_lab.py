@@ -258,13 +258,6 @@ def strap_filter(y: np.ndarray, fs: float, f_hz: float, zeta: float) -> np.ndarr
     return simulate(pr, y, fs)[:, 0]
 
 
-def strap_response(f_hz, f0: float, zeta: float) -> np.ndarray:
-    """Transfer function of the strap mount (see :func:`strap_filter`) at ``f_hz``."""
-    s = 2j * np.pi * np.asarray(f_hz, float)
-    w = 2 * np.pi * f0
-    return (2 * zeta * w * s + w**2) / (s**2 + 2 * zeta * w * s + w**2)
-
-
 def simulate_periodic(pr: PoleResidue, u: np.ndarray, fs: float) -> np.ndarray:
     """Exact steady-state response to a periodic band-limited input (the record is one period)."""
     U = np.fft.rfft(u)
@@ -292,7 +285,10 @@ def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db
                 if method == "recursion":
                     chans[name] = strap_filter(chans[name], fs, e.f_hz, e.zeta)
                 else:
-                    X = np.fft.rfft(chans[name]) * strap_response(np.fft.rfftfreq(u.size, 1 / fs), e.f_hz, e.zeta)
+                    from handarm.fem.lumped import mount_transmissibility
+
+                    f = np.fft.rfftfreq(u.size, 1 / fs)
+                    X = np.fft.rfft(chans[name]) * mount_transmissibility(f, e.f_hz, e.zeta)
                     chans[name] = np.fft.irfft(X, u.size)
         elif e.kind == "misaligned":
             zc, yc = e.location + ".z", e.location + ".y"

@@ -173,3 +173,11 @@ def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: n
     iw = (2j * np.pi * np.asarray(f_hz, float))[None, :, None]
     g = (rk[:, None, :] + iw * rc[:, None, :]) / (iw - mu[:, None, :])  # (P, n_f, 2n)
     return g @ left + off[None, None, :]
+
+
+def mount_transmissibility(f_hz, f0: float, zeta: float) -> np.ndarray:
+    """A mass on a compliant mount driven at its base (an accelerometer on a strap over the skin):
+    ``(2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)`` with ``w = 2 pi f0``, at ``s = 2 pi i f``."""
+    s = 2j * np.pi * np.asarray(f_hz, float)
+    w = 2 * np.pi * f0
+    return (2 * zeta * w * s + w**2) / (s**2 + 2 * zeta * w * s + w**2)
