@@ -280,7 +280,7 @@ def error_per_channel(obs: Observation, P: np.ndarray) -> dict[str, float]:
     return err
 
 
-def residual_map(obs: Observation, P: np.ndarray, k: int = 0) -> list[dict]:
+def residual_map(obs: Observation, P: np.ndarray) -> list[dict]:
     """The residual per channel and band: normalised mean square and the noise-test p-value there."""
     rows = []
     for i, ch in enumerate(obs.channels):
@@ -394,7 +394,7 @@ def diagnose(obs: Observation, family, *, max_effects: int = MAX_EFFECTS, delta_
     explained = bool(claimed) or (not accepted and base.p_noise >= alpha)
     return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
-                     residual_map(obs, base.predicted, base.k), residual_map(obs, final.predicted, final.k),
+                     residual_map(obs, base.predicted), residual_map(obs, final.predicted),
                      time.perf_counter() - t0)
 
 

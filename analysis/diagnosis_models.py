@@ -121,53 +121,46 @@ class FEFamily:
     compatible = staticmethod(_compatible)
     physical = staticmethod(_physical)
 
+    @staticmethod
+    def _structure(effects) -> tuple[list[str], dict]:
+        """Regions needing derivative vectors and the structural part of a :class:`Modification`."""
+        regions, kw = [], {"E_factor": {}, "masses": {}, "motion": False}
+        for c, x in effects:
+            if c.family == "shoulder_mobility":
+                kw["motion"] = True
+                regions.append("trunk")
+                kw["E_factor"]["trunk"] = float(np.exp(x[0]))
+            elif c.family == "point_mass":
+                kw["masses"][c.location] = float(x[0])
+            elif c.family in ("joint_stiffness", "stiffening"):
+                regions.append(c.location)
+                kw["E_factor"][c.location] = float(np.exp(x[0]))
+        return regions, kw
+
     def predict(self, base_x, effects, f_hz) -> np.ndarray:
         from handarm.fem.reduced import Modification
         from handarm.fem.system import Rayleigh
 
         self.n_predictions += 1
         alpha, beta, gain = np.exp(base_x)
-        regions, E, masses, straps = [], {}, {}, []
-        motion, eta = False, 0.0
-        for c, x in effects:
-            if c.family == "shoulder_mobility":
-                motion = True
-                regions.append("trunk")
-                E["trunk"] = float(np.exp(x[0]))
-            elif c.family == "point_mass":
-                masses[c.location] = float(x[0])
-            elif c.family == "strap":
-                straps.append((c.location, float(np.exp(x[0])), float(np.exp(x[1]))))
-            elif c.family in ("joint_stiffness", "stiffening"):
-                regions.append(c.location)
-                E[c.location] = float(np.exp(x[0]))
-            elif c.family == "tissue_damping":
-                eta = float(x[0])
-        mod = Modification(E_factor=E, masses=masses, motion=motion, damping=Rayleigh(float(alpha), float(beta)),
-                           eta=eta)
+        regions, kw = self._structure(effects)
+        eta = sum(float(x[0]) for c, x in effects if c.family == "tissue_damping")
+        mod = Modification(**kw, damping=Rayleigh(float(alpha), float(beta)), eta=eta)
         T = gain * self.arm(regions).transmissibility(mod, f_hz)
-        for loc, f0, z in straps:
-            tf = strap_tf(f_hz, f0, z)
-            for i, ch in enumerate(self.channels):
-                if ch.startswith(loc + "."):
-                    T[:, i] *= tf
+        for c, x in effects:
+            if c.family == "strap":
+                tf = strap_tf(f_hz, float(np.exp(x[0])), float(np.exp(x[1])))
+                for i, ch in enumerate(self.channels):
+                    if ch.startswith(c.location + "."):
+                        T[:, i] *= tf
         return T
 
     def frequencies(self, effects, n_max: int = 60) -> np.ndarray:
         """Natural frequencies (Hz) of the base model with effects (damping and straps do not change them)."""
         from handarm.fem.reduced import Modification
 
-        regions, E, masses, motion = [], {}, {}, False
-        for c, x in effects:
-            if c.family == "shoulder_mobility":
-                motion, E["trunk"] = True, float(np.exp(x[0]))
-                regions.append("trunk")
-            elif c.family == "point_mass":
-                masses[c.location] = float(x[0])
-            elif c.family in ("joint_stiffness", "stiffening"):
-                regions.append(c.location)
-                E[c.location] = float(np.exp(x[0]))
-        f, _ = self.arm(regions).modes(Modification(E_factor=E, masses=masses, motion=motion))
+        regions, kw = self._structure(effects)
+        f, _ = self.arm(regions).modes(Modification(**kw))
         return f[:n_max]
 
 

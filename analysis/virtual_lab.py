@@ -49,14 +49,12 @@ import scipy.sparse.linalg as spla
 
 from handarm.analysis.measurement import Measurement, write
 from handarm.errors import ParameterError
+from handarm.fem.reduced import CHANNEL_PROBES, LOCATION_PROBES  # sensor channel / location -> FE probe
 from handarm.io import write_json
 
 FS = 6400.0
 BAND = (2.5, 2500.0)
 RMS = 5.25
-#: Sensor channel -> FE probe (accelerometers on Velcro straps over the skin: the muscle/tissue probes).
-CHANNEL_PROBES = {"wrist.z": ("Wrist_m", 0), "wrist.y": ("Wrist_m", 1), "elbow.z": ("Elbow_m", 0),
-                  "elbow.y": ("Elbow_m", 1), "shoulder.z": ("Shoulder_m", 0), "shoulder.y": ("Shoulder_m", 1)}
 EFFECT_KINDS = ("point_mass", "spring", "region", "strap", "damping", "misaligned", "absorber", "glove")
 
 
@@ -303,10 +301,9 @@ def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db
 
 
 def _probe(location: str) -> str:
-    probes = {"palm": "Palm_m", "wrist": "Wrist_m", "elbow": "Elbow_m", "shoulder": "Shoulder_m"}
-    if location not in probes:
-        raise ParameterError("effect.location", f"unknown location {location!r}; known: {list(probes)}")
-    return probes[location]
+    if location not in LOCATION_PROBES:
+        raise ParameterError("effect.location", f"unknown location {location!r}; known: {list(LOCATION_PROBES)}")
+    return LOCATION_PROBES[location]
 
 
 @dataclass

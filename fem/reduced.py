@@ -47,7 +47,8 @@ from handarm.fem.materials import Parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.system import Rayleigh
 
-#: Sensor channel -> FE probe and component (accelerometers on straps over the skin: the tissue probes).
+#: Sensor channel -> FE probe and component (accelerometers on Velcro straps over the skin: the muscle/tissue
+#: probes); one definition for the virtual lab and the diagnosis.
 CHANNEL_PROBES = {"wrist.z": ("Wrist_m", 0), "wrist.y": ("Wrist_m", 1), "elbow.z": ("Elbow_m", 0),
                   "elbow.y": ("Elbow_m", 1), "shoulder.z": ("Shoulder_m", 0), "shoulder.y": ("Shoulder_m", 1)}
 LOCATION_PROBES = {"palm": "Palm_m", "wrist": "Wrist_m", "elbow": "Elbow_m", "shoulder": "Shoulder_m"}
