@@ -49,9 +49,10 @@ results/glove/assessment.md: .venv/.installed fem/lumped.py analysis/glove.py an
 
 # Measurement side (issue 4): six virtual subjects x three repetitions on the calibrated model, then H1
 # transmissibility and OMA-ARMA on the files. Not part of `results` (about 10 min on 2 cores); LAB_ORDER is
-# the AR order of the make target (the CLI default is the paper's 220).
+# the AR order of the make target (the CLI default is the paper's 220; why 60 here: "Choice of p_max" in
+# analysis/oma.py).
 LAB := results/virtual_lab/default
-LAB_ORDER ?= 100
+LAB_ORDER ?= 60
 lab: results/oma/default/modes.csv
 $(LAB)/truth.json: $(P) analysis/virtual_lab.py analysis/measurement.py
 	$(HANDARM) simulate --out $(LAB) --params $(P)

@@ -23,9 +23,17 @@ Stability and selection
 -----------------------
 A pole at order p is *stable* when a pole at order p-1 lies within ``df`` (relative frequency), ``dzeta``
 (relative damping) and has MAC >= ``mac``. Poles with zeta <= 0, zeta > ``zeta_max``, or f outside
-[fmin, fmax] are rejected. Stable poles are clustered (within ``cluster_tol`` of a cluster's first pole); clusters with
-at least ``min_poles`` poles are modes, reported with mean and standard deviation of f and zeta. Model-order
-criterion: Akaike's (``log det Sigma_e + 2 p d^2 / N'``) over orders, reported with the diagram.
+[fmin, fmax] are rejected. Stable poles are grouped into modes by :func:`cluster` (closest pairs first within
+``cluster_tol``, never two poles of one order in a mode); groups with at least ``min_poles`` poles (default 20 % of
+the orders: a physical mode, once it appears, persists to ``p_max``; a noise-model pole is stable over a few
+orders only) are modes, reported with mean and standard deviation of f and zeta. Model-order criterion: Akaike's
+(``log det Sigma_e + 2 p d^2 / N'``) over orders, reported with the diagram.
+
+Choice of p_max. The default is the paper's 220. In the hand-arm experiment one handle drives every channel, so
+the outputs' spectral matrix has rank one plus sensor noise; a multichannel AR model of such data is
+ill-determined at high order and puts stable, lightly damped poles evenly along the band (measured on the FE
+virtual lab at 5 % noise: 0-4 spurious modes at p_max = 60, 8-15 at 80, dozens at 100; adding the handle channel
+makes it worse). AIC keeps falling up to p_max there, so it cannot choose; the lab pipeline uses p_max = 60.
 """
 
 from __future__ import annotations
@@ -36,7 +44,6 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as ss
 
-from handarm.analysis.resonances import group_by_first
 from handarm.errors import DataFileError, ParameterError
 
 
@@ -176,8 +183,8 @@ def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0
             if d > 1 and mac(shape(k, j), shape(k - 1, i)) < mac_min:
                 continue
             stable[k][j] = True
-    min_poles = min_poles or max(3, int(0.1 * p_max))
-    modes = cluster(poles, stable, cluster_tol, min_poles)
+    min_poles = min_poles or max(3, int(0.2 * p_max))
+    modes = cluster(poles, stable, cluster_tol, min_poles, shape if d > 1 else None)
     for m in modes:  # shape of the mode: from its highest-order stable pole
         k, j = m.pop("_last")
         m["shape"] = shape(k, j)
@@ -187,23 +194,59 @@ def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0
     return OMAResult(fs, orders, poles, stable, modes, aic, int(orders[np.argmin(aic)]), settings)
 
 
-def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles: int) -> list[dict]:
-    """Clusters of stable poles in frequency; clusters of >= ``min_poles`` are modes.
+def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles: int,
+            shape=None) -> list[dict]:
+    """Group stable poles into modes: agglomeration with one pole per model order per mode.
 
-    A pole joins the current cluster if it lies within ``tol`` of the cluster's *first* (lowest) pole, so dense
-    bands of stable poles cannot chain into one cluster (single linkage would).
+    Pairs of stable poles within ``tol`` in frequency are merged closest first (distance: relative frequency
+    difference plus ``1 - MAC`` of their shapes where ``shape(k, j)`` is given), and two groups are merged only if
+    they hold no pole of the same order: the same physical mode is estimated once per order, so two poles of one
+    order are two modes (the "avoid same order" rule of Kvåle & Øiseth 2020 and of Neu et al. 2017). This keeps a
+    mode whose estimate drifts by more than ``tol`` over the orders in one group (grouping by the lowest pole would
+    split it into two "modes") and keeps two close modes apart. Groups of at least ``min_poles`` poles are modes.
     """
     items = [(float(pl.frequency_hz[j]), float(pl.damping[j]), k, int(j))
              for k, (pl, st) in enumerate(zip(poles, stable)) for j in np.flatnonzero(st)]
+    if not items:
+        return []
+    items.sort()
+    f = np.array([it[0] for it in items])
+    pairs = []
+    for a in range(f.size):  # candidate pairs: neighbours in frequency within tol
+        b = a + 1
+        while b < f.size and (f[b] - f[a]) / f[b] <= tol:
+            if items[a][2] != items[b][2]:
+                dist = (f[b] - f[a]) / f[b]
+                if shape is not None:
+                    dist += 1.0 - mac(shape(items[a][2], items[a][3]), shape(items[b][2], items[b][3]))
+                pairs.append((dist, a, b))
+            b += 1
+    parent = list(range(f.size))
+    orders = [{it[2]} for it in items]
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for _, a, b in sorted(pairs):
+        ra, rb = root(a), root(b)
+        if ra != rb and not (orders[ra] & orders[rb]):
+            parent[rb] = ra
+            orders[ra] |= orders[rb]
+    groups: dict[int, list] = {}
+    for i, it in enumerate(items):
+        groups.setdefault(root(i), []).append(it)
     modes = []
-    for g in group_by_first(items, lambda it: it[0], tol):
+    for g in sorted(groups.values(), key=lambda g: np.mean([x[0] for x in g])):
         if len(g) < min_poles:
             continue
-        f = np.array([x[0] for x in g])
-        z = np.array([x[1] for x in g])
+        fg = np.array([x[0] for x in g])
+        zg = np.array([x[1] for x in g])
         last = max(g, key=lambda x: x[2])
-        modes.append({"frequency_hz": float(f.mean()), "frequency_std_hz": float(f.std()),
-                      "damping_ratio": float(z.mean()), "damping_std": float(z.std()), "n_poles": len(g),
+        modes.append({"frequency_hz": float(fg.mean()), "frequency_std_hz": float(fg.std()),
+                      "damping_ratio": float(zg.mean()), "damping_std": float(zg.std()), "n_poles": len(g),
                       "_last": (last[2], last[3])})
     return modes
 

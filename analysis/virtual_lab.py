@@ -300,6 +300,38 @@ def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db
     return Measurement(fs, chans, dict(meta or {}))
 
 
+def mode_visibility(pr: PoleResidue, *, snr_db: float, fs: float = FS, band=BAND, rms: float = RMS,
+                    fmin: float = 1.0, fmax: float = 600.0) -> list[dict]:
+    """Which modes of ``pr`` a measurement by :func:`measure` can show (lab side: the OMA never sees this).
+
+    For mode k (pole ``mu_k``, residues ``R_k``) its own peak in the output spectrum of channel c is
+    ``S_u |R_kc|^2 / Re(mu_k)^2`` (the pole pair's magnitude at ``f = Im(mu_k) / 2 pi``, input PSD
+    ``S_u = rms^2 / (band width)``); the sensor noise of :func:`measure` is white with PSD
+    ``(rms_c / 10^(snr/20))^2 / (fs / 2)``, where rms_c is the channel's signal rms (from the model's FRF over the
+    drive band). ``visibility_db`` is the best channel's ratio of the two. ``separated`` says that the mode's
+    half-power band ``f (1 +- zeta)`` overlaps no other mode's of at least the same visibility minus 10 dB and lies
+    inside ``[fmin, fmax]``: such a mode is a separate peak that an output-only method can resolve.
+    """
+    up = pr.mu.imag > 0
+    mu, R = pr.mu[up], pr.R[up]
+    f_k, z_k = np.abs(mu) / (2 * np.pi), -mu.real / np.abs(mu)
+    su = rms**2 / (band[1] - band[0])
+    f = np.linspace(band[0], min(band[1], fs / 2), 8000)
+    rms_c = np.sqrt(np.sum(np.abs(pr.frf(f)) ** 2, axis=0) * (f[1] - f[0]) * su)
+    noise_psd = (rms_c / 10 ** (snr_db / 20)) ** 2 / (fs / 2)
+    vis = 10 * np.log10(np.max(su * np.abs(R) ** 2 / mu.real[:, None] ** 2 / noise_psd[None, :], axis=1))
+    out = []
+    for k in np.argsort(f_k):
+        if not fmin <= f_k[k] <= fmax:
+            continue
+        lo, hi = f_k[k] * (1 - z_k[k]), f_k[k] * (1 + z_k[k])
+        rivals = (vis >= vis[k] - 10) & (np.arange(f_k.size) != k)
+        overlap = rivals & (f_k * (1 + z_k) > lo) & (f_k * (1 - z_k) < hi)
+        out.append({"frequency_hz": float(f_k[k]), "damping_ratio": float(z_k[k]), "visibility_db": float(vis[k]),
+                    "separated": bool(not overlap.any() and lo >= fmin and hi <= fmax)})
+    return out
+
+
 def _probe(location: str) -> str:
     if location not in LOCATION_PROBES:
         raise ParameterError("effect.location", f"unknown location {location!r}; known: {list(LOCATION_PROBES)}")

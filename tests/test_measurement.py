@@ -217,3 +217,36 @@ def test_mode_aggregation_per_subject_then_over_subjects(tmp_path):
     assert not np.any(np.abs(f - 150.0) < 5)
     band = f[(f > 190) & (f < 300)]
     assert band.size >= 3 and np.all(np.diff(band) > 5)  # the 200-290 Hz band is split, not one chained mode
+
+
+def test_oma_on_fe_virtual_lab_finds_the_separated_modes(arm_model, params):
+    """Issue 4's FE criterion on virtual-lab data (5 % sensor noise, 60 s, six channels, p = 1..60).
+
+    Modes that the measurement can show (peak >= 10 dB above the noise floor) and that stand apart (half-power
+    band overlapping no comparable mode's, inside the analysis band; :func:`mode_visibility`) are all found
+    within 1 % in frequency and 30 % in damping; a found mode that matches no FE mode in those tolerances is
+    spurious, and there is at most one per 100 Hz of the band. Overlapping, heavily damped modes above ~200 Hz
+    (zeta 7-17 % from the Rayleigh beta term) are not required: one output-only AR model does not resolve them.
+    """
+    from handarm.analysis.virtual_lab import fe_base_model, mode_visibility
+
+    pr = fe_base_model(arm_model, params)
+    snr_db = 20 * np.log10(1 / 0.05)
+    m = measure(pr, duration_s=60.0, snr_db=snr_db, seed=1, method="periodic")
+    y = np.column_stack([m.channels[c] for c in pr.outputs])
+    r = oma_arma(y, m.fs_hz, fmax=600.0, p_max=60)
+    fe = mode_visibility(pr, snr_db=snr_db, fmax=600.0)
+    f_fe = np.array([x["frequency_hz"] for x in fe])
+    z_fe = np.array([x["damping_ratio"] for x in fe])
+    found = np.array([[x["frequency_hz"], x["damping_ratio"]] for x in r.modes])
+
+    def match(f, z):
+        return (np.abs(found[:, 0] / f - 1) <= 0.01) & (np.abs(found[:, 1] / z - 1) <= 0.30)
+
+    required = [x for x in fe if x["visibility_db"] >= 10 and x["separated"]]
+    assert len(required) >= 3
+    for x in required:
+        assert match(x["frequency_hz"], x["damping_ratio"]).any(), x
+    spurious = [f for f, z in found
+                if not ((np.abs(f / f_fe - 1) <= 0.01) & (np.abs(z / z_fe - 1) <= 0.30)).any()]
+    assert len(spurious) <= 600.0 / 100.0, spurious
