@@ -72,7 +72,7 @@ def expected_label(family: str, effects: list[Effect]) -> str:
     if not effects:
         return "none"
     e = effects[0]
-    if e.kind in ("misaligned", "absorber", "spring"):
+    if e.kind in ("misaligned", "absorber", "spring", "dashpot"):
         return "outside"
     if e.kind == "point_mass":
         return f"point_mass@{e.location}"

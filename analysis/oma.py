@@ -75,20 +75,45 @@ def decimate(y: np.ndarray, fs: float, fmax: float) -> tuple[np.ndarray, float]:
     return ss.decimate(y, q, ftype="fir", axis=0, zero_phase=True), fs / q
 
 
-def ar_r_factor(y: np.ndarray, p_max: int, block: int = 8192) -> np.ndarray:
-    """R of the QR factorisation of ``[Phi | Y]`` for order ``p_max`` (upper triangular, (d(p_max+1))^2)."""
+def ar_r_factor(y: np.ndarray, p_max: int, block: int = 8192, workers: int | None = None) -> np.ndarray:
+    """R of the QR factorisation of ``[Phi | Y]`` for order ``p_max`` (upper triangular, (d(p_max+1))^2).
+
+    Tall-skinny QR: the rows are cut into blocks of ``block``; each of ``workers`` threads (default: the CPU count;
+    BLAS limited to one thread inside) folds its share of the blocks into a running R (``R = qr([R; block])``), and
+    the workers' R factors are stacked and factorised once more. Memory stays bounded (a few blocks at a time) and
+    the R is that of the whole matrix up to the signs of its rows, which the normal equations
+    ``R^T R = [Phi | Y]^T [Phi | Y]`` and every quantity computed from R (coefficients, residual covariances)
+    do not see.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from threadpoolctl import threadpool_limits
+
     n, d = y.shape
     if n <= p_max * (d + 1) + d:
         raise ParameterError("p_max", f"{n} samples are too few for order {p_max} with {d} channels")
     ncol = d * (p_max + 1)
-    R = np.zeros((0, ncol))
     # Row t of [Phi | Y] is [y(t-1), ..., y(t-p_max), y(t)]: a reversed sliding window of p_max + 1 samples.
     win = np.lib.stride_tricks.sliding_window_view(y, p_max + 1, axis=0)  # (n - p_max, d, p_max + 1)
-    for start in range(0, win.shape[0], block):
+    starts = list(range(0, win.shape[0], block))
+    workers = max(1, min(workers or os.cpu_count() or 1, len(starts)))
+
+    def rows(start: int) -> np.ndarray:
         w = win[start:start + block][:, :, ::-1]  # lag 0 first
-        rows = np.concatenate([w[:, :, 1:].transpose(0, 2, 1).reshape(w.shape[0], -1), w[:, :, 0]], axis=1)
-        R = sla.qr(np.vstack([R, rows]), mode="r", overwrite_a=True, check_finite=False)[0][:ncol]
-    return R
+        return np.concatenate([w[:, :, 1:].transpose(0, 2, 1).reshape(w.shape[0], -1), w[:, :, 0]], axis=1)
+
+    def fold(share: list[int]) -> np.ndarray:
+        R = np.zeros((0, ncol))
+        for start in share:
+            R = np.linalg.qr(np.vstack([R, rows(start)]), mode="r")[:ncol]
+        return R
+
+    with threadpool_limits(limits=1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
+        parts = list(pool.map(fold, [starts[i::workers] for i in range(workers)]))
+    if len(parts) == 1:
+        return parts[0]
+    return np.linalg.qr(np.vstack(parts), mode="r")[:ncol]
 
 
 def coefficients(R: np.ndarray, d: int, p: int, p_max: int) -> tuple[np.ndarray, np.ndarray]:
@@ -109,13 +134,45 @@ def companion_poles(A: np.ndarray, fs: float) -> Poles:
     comp = np.zeros((d * p, d * p))
     comp[:d] = top
     comp[d:, :-d] = np.eye(d * (p - 1))
-    z = sla.eigvals(comp, check_finite=False)
+    # numpy's eigvals releases the GIL inside LAPACK (scipy.linalg.eigvals does not): see poles_all_orders
+    z = np.linalg.eigvals(comp).astype(complex)
     z = z[np.abs(z) > 1e-12]
     lam = np.log(z) * fs
     keep = lam.imag > 0
     lam, z = lam[keep], z[keep]
     w = np.abs(lam)
     return Poles(p, w / (2 * np.pi), -lam.real / w, z)
+
+
+def poles_all_orders(R: np.ndarray, d: int, p_max: int, fs: float, *, workers: int | None = None,
+                     progress: bool = False) -> tuple[list[Poles], dict[int, np.ndarray], np.ndarray]:
+    """Poles of every order 1..p_max from the one R; AR matrices per order; residual covariances (p_max, d, d).
+
+    The companion eigenvalues dominate the cost at high order (a dense non-symmetric eigenproblem of size dp, each
+    O((dp)^3) and hardly faster with a multithreaded BLAS at these sizes: measured 0.23 s at dp = 600 with one or
+    two BLAS threads). The orders are independent, so they run in a thread pool of ``workers`` (default: the CPU
+    count) with BLAS limited to one thread inside (LAPACK releases the GIL): the eigenvalues of two orders cost
+    what one did. Results do not depend on ``workers``.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from threadpoolctl import threadpool_limits
+    from tqdm import tqdm
+
+    def one(p: int):
+        A, S = coefficients(R, d, p, p_max)
+        return companion_poles(A, fs), A, S
+
+    workers = workers or os.cpu_count() or 1
+    orders = range(1, p_max + 1)
+    # Largest orders first: the pool then ends on short tasks, with no core idle behind one big eigenproblem.
+    jobs = sorted(orders, reverse=True)
+    with threadpool_limits(limits=1, user_api="blas"), ThreadPoolExecutor(workers) as pool:
+        done = dict(zip(jobs, tqdm(pool.map(one, jobs), total=len(jobs), desc="AR orders", unit="order",
+                                   disable=not progress)))
+    poles = [done[p][0] for p in orders]
+    return poles, {p: done[p][1] for p in orders}, np.array([done[p][2] for p in orders])
 
 
 def pole_shape(A: np.ndarray, z: complex) -> np.ndarray:
@@ -133,7 +190,8 @@ def mac(a: np.ndarray, b: np.ndarray) -> float:
 
 def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0, p_max: int = 220,
              df: float = 0.01, dzeta: float = 0.05, mac_min: float = 0.98, zeta_max: float = 0.5,
-             cluster_tol: float = 0.01, min_poles: int | None = None, decimate_to_fmax: bool = True) -> OMAResult:
+             cluster_tol: float = 0.01, min_poles: int | None = None, decimate_to_fmax: bool = True,
+             workers: int | None = None, progress: bool = False) -> OMAResult:
     """Stability diagram and modes of multichannel output signals ``y`` (n_samples, d)."""
     y = np.asarray(y, float)
     if y.ndim != 2 or y.shape[1] < 1:
@@ -151,14 +209,8 @@ def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0
     R = ar_r_factor(y, p_max)
     n_eff = n - p_max
     orders = np.arange(1, p_max + 1)
-    poles, aic, coefs = [], [], {}
-    for p in orders:
-        A, S = coefficients(R, d, int(p), p_max)
-        coefs[int(p)] = A
-        poles.append(companion_poles(A, fs))
-        sign, logdet = np.linalg.slogdet(S / n_eff)
-        aic.append(logdet + 2 * p * d * d / n_eff)
-    aic = np.array(aic)
+    poles, coefs, S = poles_all_orders(R, d, p_max, fs, workers=workers, progress=progress)
+    aic = np.linalg.slogdet(S / n_eff)[1] + 2 * orders * d * d / n_eff
     valid = [(pl.damping > 0) & (pl.damping <= zeta_max) & (pl.frequency_hz >= fmin) & (pl.frequency_hz <= fmax)
              for pl in poles]
     stable = [np.zeros(pl.frequency_hz.size, bool) for pl in poles]

@@ -20,15 +20,16 @@ no discretisation error; magnitudes differ from the continuous transfer function
 ``1 - sinc^2(f T)``: 0.1 % at 100 Hz, 2 % at 500 Hz at 6400 Hz sampling.
 
 Effects the analysis model may lack (:class:`Effect`): ``point_mass`` (kg at a sensor location), ``spring``
-(N/m to ground at a location, both axes), ``region`` (factor on one region's modulus or density), ``strap``
-(the sensor on a compliant mount: a base-excited oscillator of frequency ``f_hz`` and damping ``zeta`` between
-the skin and the accelerometer), ``damping`` (an added constant loss factor ``value`` = eta on every mode,
-zeta_k += eta / 2: hysteretic tissue damping instead of pure Rayleigh), ``misaligned`` (the accelerometer at a
-location rotated by ``value`` degrees in the y_h-z_h plane: its channels mix), ``absorber`` (lumped models only:
-a mass ``value`` kg on a spring-dashpot of natural frequency ``f_hz`` and damping ``zeta`` attached at a DOF,
-e.g. a loose tool part or a vibrating strap buckle), ``glove`` (lumped only: the Air1 glove's elements,
-stiffness and damping times ``value``). The effects applied are written to a separate ground-truth
-file, never read by analysis code.
+(``value`` N/m between ``location`` and ``to``, or to ground when ``to`` is empty, on both axes), ``dashpot``
+(``value`` N s/m, the same ends: non-proportional damping, see :func:`fe_base_model`), ``region`` (factor on one
+region's modulus or density), ``strap`` (the sensor on a compliant mount: a base-excited oscillator of frequency
+``f_hz`` and damping ``zeta`` between the skin and the accelerometer), ``damping`` (an added constant loss factor
+``value`` = eta on every mode, zeta_k += eta / 2: hysteretic tissue damping instead of pure Rayleigh),
+``misaligned`` (the accelerometer at a location rotated by ``value`` degrees in the y_h-z_h plane: its channels
+mix), ``absorber`` (lumped models only: a mass ``value`` kg on a spring-dashpot of natural frequency ``f_hz`` and
+damping ``zeta`` attached at a DOF, e.g. a loose tool part or a vibrating strap buckle), ``glove`` (lumped only: the
+Air1 glove's elements, stiffness and damping times ``value``). The effects applied are written to a separate
+ground-truth file, never read by analysis code.
 
 Two ways to run the recursion: ``method="recursion"`` (above; any input) and ``method="periodic"``: the handle
 signal built by :func:`handle_signal` is periodic over the record and band-limited, so the steady-state periodic
@@ -45,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.signal as ss
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from handarm.analysis.measurement import Measurement, write
@@ -55,7 +57,7 @@ from handarm.io import write_json
 FS = 6400.0
 BAND = (2.5, 2500.0)
 RMS = 5.25
-EFFECT_KINDS = ("point_mass", "spring", "region", "strap", "damping", "misaligned", "absorber", "glove")
+EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove")
 
 
 @dataclass(frozen=True)
@@ -69,10 +71,16 @@ class Effect:
     property: str = "E"
     f_hz: float = 0.0
     zeta: float = 0.0
+    to: str = ""  # spring / dashpot: the other end ("" = ground)
 
     def __post_init__(self) -> None:
         if self.kind not in EFFECT_KINDS:
             raise ParameterError("effect.kind", f"unknown effect {self.kind!r}; known: {EFFECT_KINDS}")
+        if self.kind in ("spring", "dashpot") and not (np.isfinite(self.value) and self.value > 0):
+            raise ParameterError("effect.value", f"a {self.kind} needs a positive finite coefficient, "
+                                 f"got {self.value!r}")
+        if self.to and self.to == self.location:
+            raise ParameterError("effect.to", f"both ends of the {self.kind} are at {self.location!r}")
 
 
 @dataclass(frozen=True)
@@ -88,18 +96,28 @@ class PoleResidue:
     S: np.ndarray | None = None
     alpha: float = 0.0
     beta: float = 0.0
+    #: the same residual for the forces of discrete dashpots on the quasi-static motion: ``-Sv s / (1 + beta s)``
+    Sv: np.ndarray | None = None
 
     def frf(self, f_hz, *, residual: bool = True) -> np.ndarray:
         s = 2j * np.pi * np.asarray(f_hz, float)[:, None]
         H = self.D[None, :] + (1 / (s - self.mu[None, :])) @ self.R
         if residual and self.S is not None:
             H = H - self.S[None, :] * s * (s + self.alpha) / (1 + self.beta * s)
+        if residual and self.Sv is not None:
+            H = H - self.Sv[None, :] * s / (1 + self.beta * s)
         return H
 
 
 def fe_base_model(model, params, condition: str = "shoulder_motion", damping=None, effects=(),
                   f_modes: float = 1500.0) -> PoleResidue:
-    """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations)."""
+    """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations).
+
+    Rayleigh damping (plus an optional loss factor) keeps the modes uncoupled: closed-form residues per mode.
+    Discrete dashpots (``Effect("dashpot", ...)``) make the damping non-proportional: the kept modes, augmented
+    with the dashpots' static attachment vectors, are then coupled in a first-order state space
+    (:func:`_nonproportional`; within 3e-6 of direct complex solves in the tests).
+    """
     from handarm.fem.harmonic import default_damping
     from handarm.fem.modal import modes_up_to
     from handarm.fem.system import LinearSystem
@@ -116,12 +134,22 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
                                          allow_out_of_range=True)
     K, M = model.matrices(params)
     K, M = K.tolil(), M.tolil()
+    Cx = sp.lil_matrix(K.shape)  # discrete dashpots (non-proportional damping)
     for e in effects:
-        if e.kind in ("point_mass", "spring"):
-            probe = _probe(e.location)
-            for dof in model.sensor_dofs[probe]:
-                (M if e.kind == "point_mass" else K)[dof, dof] += e.value
-    K, M = K.tocsr(), M.tocsr()
+        if e.kind == "point_mass":
+            for dof in model.sensor_dofs[_probe(e.location)]:
+                M[dof, dof] += e.value
+        elif e.kind in ("spring", "dashpot"):
+            target = K if e.kind == "spring" else Cx
+            a = model.sensor_dofs[_probe(e.location)]
+            b = model.sensor_dofs[_probe(e.to)] if e.to else [None] * len(a)
+            for da, db in zip(a, b):  # one element per axis: +v on the diagonal, -v between the ends
+                target[da, da] += e.value
+                if db is not None:
+                    target[db, db] += e.value
+                    target[da, db] -= e.value
+                    target[db, da] -= e.value
+    K, M, Cx = K.tocsr(), M.tocsr(), Cx.tocsr()
     palm = model.basis.get_dofs("palm_contact").flatten()
     free = np.setdiff1d(model.free_dofs(condition), palm)
     r = np.zeros(palm.size)
@@ -131,6 +159,9 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     psi = -lu.solve(K[free][:, palm] @ r)
     L = MFF @ psi + M[free][:, palm] @ r
     modes = modes_up_to(LinearSystem(M=MFF, K=KFF), f_modes)
+    CFF = Cx[free][:, free]
+    if Cx.nnz:
+        modes = _with_attachments(modes, KFF, MFF, lu, CFF)
     index = -np.ones(model.basis.N, int)
     index[free] = np.arange(free.size)
     rows = []
@@ -144,16 +175,68 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     zeta = damping.alpha / (2 * w) + damping.beta * w / 2 + eta / 2
     gamma = modes.shapes.T @ L
     phi_s = modes.shapes[rows]  # (n_out, n_modes)
-    # -Gamma s (s + alpha) / (s^2 + 2 zeta w s + w^2) = -Gamma + -Gamma ((alpha - 2 zeta w) s - w^2) / (...)
-    mu = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
-    num_at = lambda m: (damping.alpha - 2 * zeta * w) * m - w**2  # noqa: E731
-    res = -gamma * num_at(mu) / (mu - mu.conj())
-    R = np.concatenate([res[:, None] * phi_s.T, (res.conj())[:, None] * phi_s.T])
     D = psi[rows] - phi_s @ gamma
+    Sv = None
+    if Cx.nnz == 0:
+        # -Gamma s (s + alpha) / (s^2 + 2 zeta w s + w^2) = -Gamma + -Gamma ((alpha - 2 zeta w) s - w^2) / (...)
+        mu = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
+        num_at = lambda m: (damping.alpha - 2 * zeta * w) * m - w**2  # noqa: E731
+        res = -gamma * num_at(mu) / (mu - mu.conj())
+        R = np.concatenate([res[:, None] * phi_s.T, (res.conj())[:, None] * phi_s.T])
+        mu = np.concatenate([mu, mu.conj()])
+    else:
+        c_psi = CFF @ psi + Cx[free][:, palm] @ r  # dashpot forces of the quasi-static motion
+        mu, R = _nonproportional(w, zeta, gamma, phi_s, modes.shapes, CFF, c_psi, damping.alpha)
+        Sv = lu.solve(c_psi)[rows] - phi_s @ ((modes.shapes.T @ c_psi) / w**2)
     # Mode-acceleration residual: the static response to the inertial load minus the kept modes' share.
     S = lu.solve(L)[rows] - phi_s @ (gamma / w**2)
-    return PoleResidue(np.concatenate([mu, mu.conj()]), R, D, tuple(CHANNEL_PROBES), S, damping.alpha,
-                       damping.beta)
+    return PoleResidue(mu, R, D, tuple(CHANNEL_PROBES), S, damping.alpha, damping.beta, Sv)
+
+
+def _with_attachments(modes, KFF, MFF, lu, CFF):
+    """The kept modes plus the static responses to unit dashpot forces, as one K- and M-orthogonal Ritz basis.
+
+    A dashpot between two points is a local load that modes converge on slowly (with modes to 1500 Hz alone, a
+    300 N s/m wrist-elbow dashpot is off by 2 % of the peak at 200 Hz; to 3000 Hz by 1.3 %). Its static attachment
+    vectors ``K^-1 C_x e_j`` make the static part exact; the reduced eigenproblem on ``[Phi, X]`` gives the
+    basis back as (pseudo-)modes, so everything downstream stays modal.
+    """
+    import scipy.linalg as sla
+
+    from handarm.fem.modal import Modes
+
+    cols = np.unique(CFF.nonzero()[1])
+    X = lu.solve(CFF[:, cols].toarray())
+    T = np.linalg.qr(np.column_stack([modes.shapes, X]))[0]
+    lam, V = sla.eigh(T.T @ (KFF @ T), T.T @ (MFF @ T))
+    shapes = T @ V
+    return Modes(eigenvalues=lam, shapes=shapes, residuals=np.zeros(lam.size))
+
+
+def _nonproportional(w, zeta, gamma, phi_s, shapes, C_free, c_psi, alpha):
+    """Poles and residues of the kept modes coupled by discrete dashpots ``C_free`` (free DOFs).
+
+    Modal coordinates q obey ``q'' + C_m q' + W^2 q = -(s^2 g1 + s g2) U / s^2`` for handle acceleration U, with
+    ``C_m = diag(2 zeta w) + Phi^T C_x Phi`` (no longer diagonal), ``g1 = Gamma`` and
+    ``g2 = alpha Gamma + Phi^T C_x Psi`` (the dashpots also feel the quasi-static motion Psi: ``c_psi``). Writing
+    ``s^2 g1 + s g2 = Z(s) g1 - (s b1 + b0)`` with ``Z = s^2 + s C_m + W^2``, ``b1 = C_m g1 - g2``,
+    ``b0 = W^2 g1``, the sensors read ``D + Phi_s Z^-1 (s b1 + b0)``; the first-order form ``x = [q; q']``,
+    ``A = [[0, I], [-W^2, -C_m]]`` and its eigenvectors turn ``Z^-1`` into poles and residues. With C_x = 0 this is
+    exactly the proportional-damping formula above (tested). The truncated modes answer the dashpot forces on the
+    quasi-static motion statically (``PoleResidue.Sv``); their coupling through the dashpots is neglected.
+    """
+    m = w.size
+    Cm = np.diag(2 * zeta * w) + shapes.T @ (C_free @ shapes)
+    g1 = gamma
+    g2 = alpha * gamma + shapes.T @ c_psi
+    b1, b0 = Cm @ g1 - g2, w**2 * g1
+    A = np.block([[np.zeros((m, m)), np.eye(m)], [-np.diag(w**2), -Cm]])
+    lam, V = np.linalg.eig(A)
+    Vinv = np.linalg.inv(V)
+    # Z^-1 (s b1 + b0) = [I 0] (sI - A)^-1 [0; I] b0 + [0 I] (sI - A)^-1 [0; I] b1
+    proj = Vinv[:, m:] @ np.column_stack([b0, b1])  # (2m, 2)
+    R = (V[:m] * proj[:, 0]).T @ phi_s.T + (V[m:] * proj[:, 1]).T @ phi_s.T  # (2m, n_out)
+    return lam, R
 
 
 def lumped_base_model(top, values, outputs=None) -> PoleResidue:
@@ -178,14 +261,14 @@ def lumped_with_effects(top, values: dict, effects=(), dof_of: dict[str, str] | 
     DOF names (default: the location is a DOF name). Strap, misalignment and spring-free effects act in
     :func:`measure`.
     """
-    from handarm.fem.lumped import Connection, Dof
+    from handarm.fem.lumped import GROUND, Connection, Dof
 
     dof_of = dof_of or {}
     values = dict(values)
     dofs, cons, attached = list(top.dofs), list(top.connections), dict(top.attached)
     for n, e in enumerate(effects):
         dof = dof_of.get(e.location, e.location)
-        if e.kind in ("point_mass", "absorber") and dof not in top.names:
+        if e.kind in ("point_mass", "absorber", "spring", "dashpot") and dof not in top.names:
             raise ParameterError("effect.location", f"unknown location {e.location!r}")
         if e.kind == "point_mass":
             attached[f"m_effect{n}"] = dof
@@ -202,6 +285,13 @@ def lumped_with_effects(top, values: dict, effects=(), dof_of: dict[str, str] | 
             cons.append(Connection(f"absorber{n}", f"k_abs{n}", f"c_abs{n}", {f"z_abs{n}": 1.0}, {dof: 1.0}))
             values |= {f"m_abs{n}": np.asarray(e.value, float), f"k_abs{n}": np.asarray(e.value * w**2),
                        f"c_abs{n}": np.asarray(2 * e.zeta * e.value * w)}
+        elif e.kind in ("spring", "dashpot"):
+            other = dof_of.get(e.to, e.to) if e.to else GROUND
+            if other != GROUND and other not in top.names:
+                raise ParameterError("effect.to", f"unknown location {e.to!r}")
+            cons.append(Connection(f"effect{n}", f"k_effect{n}", f"c_effect{n}", {dof: 1.0}, {other: 1.0}))
+            k, c = (e.value, 0.0) if e.kind == "spring" else (0.0, e.value)
+            values |= {f"k_effect{n}": np.asarray(k, float), f"c_effect{n}": np.asarray(c, float)}
         elif e.kind == "glove":
             from handarm.analysis.glove import values as glove_values
 

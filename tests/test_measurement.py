@@ -158,6 +158,32 @@ def test_virtual_lab_on_lumped_model_matches_its_transmissibility():
     assert np.median(np.abs(np.abs(c.T) / np.abs(T) - 1)) < 0.02
 
 
+def test_lumped_lab_spring_and_dashpot_between_dofs():
+    """A very stiff spring between palm and forearm DOFs makes them move together; a dashpot from the forearm to
+    ground lowers the forearm's resonance peak (it only removes energy) and a vanishing one changes nothing."""
+    from handarm.analysis.glove import topology, values
+    from handarm.analysis.virtual_lab import lumped_with_effects
+    from handarm.fem.lumped import transmissibility_modal
+
+    top, vals = topology(), values()
+    f = np.linspace(5.0, 400.0, 400)
+    stiff = lumped_with_effects(top, vals, [Effect("spring", "z_tp", 1e9, to="z_fa")])  # palm tissue-forearm
+    T = transmissibility_modal(*stiff, f)[0]
+    names = list(top.outputs)
+    np.testing.assert_allclose(T[:, names.index("palm")], T[:, names.index("wrist")], rtol=1e-2)  # ~1/k
+    T0 = transmissibility_modal(top, vals, f)[0]
+    assert np.max(np.abs(T0[:, names.index("palm")] / T0[:, names.index("wrist")] - 1)) > 0.1
+    base = np.abs(T0[:, names.index("wrist")])
+    damped = np.abs(transmissibility_modal(*lumped_with_effects(top, vals, [Effect("dashpot", "z_fa", 200.0)]),
+                                           f)[0][:, names.index("wrist")])
+    assert damped.max() < 0.97 * base.max()
+    tiny = np.abs(transmissibility_modal(*lumped_with_effects(top, vals, [Effect("dashpot", "z_fa", 1e-9)]),
+                                         f)[0][:, names.index("wrist")])
+    np.testing.assert_allclose(tiny, base, rtol=1e-8)
+    with pytest.raises(ParameterError, match="effect.to"):
+        lumped_with_effects(top, vals, [Effect("spring", "z_p", 1.0, to="nowhere")])
+
+
 def test_fe_virtual_lab_matches_enforced_motion_and_effects_change_it(arm_model, params):
     import scipy.sparse.linalg as spla
 
@@ -181,6 +207,70 @@ def test_fe_virtual_lab_matches_enforced_motion_and_effects_change_it(arm_model,
         np.testing.assert_allclose(pr.frf([f])[0], x[rows], rtol=2e-3)
     heavy = fe_base_model(arm_model, params, f_modes=600.0, effects=[Effect("point_mass", "elbow", 0.2)])
     assert not np.allclose(heavy.frf([40.0]), pr.frf([40.0]), rtol=1e-3)
+
+
+def _direct_transmissibility(arm_model, params, f_hz, C_extra=None, K_extra=None):
+    """Sensor accelerations per handle acceleration by one complex sparse solve per frequency (no modes)."""
+    import scipy.sparse.linalg as spla
+
+    from handarm.analysis.virtual_lab import CHANNEL_PROBES
+    from handarm.fem.harmonic import default_damping
+
+    d = default_damping()
+    K, M = arm_model.matrices(params)
+    K = K + (K_extra if K_extra is not None else 0 * K)
+    C = d.alpha * M + d.beta * K + (C_extra if C_extra is not None else 0 * K)
+    palm = arm_model.basis.get_dofs("palm_contact").flatten()
+    free = np.setdiff1d(arm_model.free_dofs("shoulder_motion"), palm)
+    rvec = np.isin(palm, arm_model.components[0]).astype(float)
+    idx = -np.ones(arm_model.basis.N, int)
+    idx[free] = np.arange(free.size)
+    rows = [idx[arm_model.sensor_dofs[p][c]] for p, c in CHANNEL_PROBES.values()]
+    out = []
+    for f in f_hz:
+        w = 2 * np.pi * f
+        A = (K - w**2 * M + 1j * w * C).tocsr()
+        out.append(-spla.spsolve(A[free][:, free].tocsc(), A[free][:, palm] @ rvec)[rows])
+    return np.array(out)
+
+
+def _two_point_matrix(arm_model, a, b, value):
+    import scipy.sparse as sp
+
+    from handarm.fem.reduced import LOCATION_PROBES
+
+    X = sp.lil_matrix((arm_model.basis.N,) * 2)
+    for da, db in zip(arm_model.sensor_dofs[LOCATION_PROBES[a]], arm_model.sensor_dofs[LOCATION_PROBES[b]]):
+        X[da, da] += value
+        X[db, db] += value
+        X[da, db] -= value
+        X[db, da] -= value
+    return X.tocsr()
+
+
+def test_fe_lab_dashpot_and_spring_between_points_match_direct_solution(arm_model, params):
+    """Non-proportional damping (a 300 N s/m dashpot wrist-elbow) and a 2e4 N/m spring elbow-shoulder through the
+    modal state-space path agree with direct complex solves with C = alpha M + beta K + C_x; a vanishing dashpot
+    gives the proportional-damping result (the two code paths are one formula)."""
+    from handarm.analysis.virtual_lab import fe_base_model
+
+    f = np.array([8.0, 30.0, 90.0, 200.0])
+    both = fe_base_model(arm_model, params, effects=[Effect("dashpot", "wrist", 300.0, to="elbow"),
+                                                     Effect("spring", "elbow", 2e4, to="shoulder")])
+    direct = _direct_transmissibility(arm_model, params, f,
+                                      C_extra=_two_point_matrix(arm_model, "wrist", "elbow", 300.0),
+                                      K_extra=_two_point_matrix(arm_model, "elbow", "shoulder", 2e4))
+    scale = np.abs(direct).max(axis=0)
+    assert np.max(np.abs(both.frf(f) - direct) / scale) < 1e-4  # with the attachment vectors (3e-6 measured)
+    tiny = fe_base_model(arm_model, params, effects=[Effect("dashpot", "wrist", 1e-9)])
+    base = fe_base_model(arm_model, params)
+    assert np.max(np.abs(base.frf(f) - direct) / scale) > 3e-2  # the effects matter at this size
+    # the same formula; the bases differ by the wrist's attachment vectors (which only improve convergence)
+    np.testing.assert_allclose(tiny.frf(f), base.frf(f), rtol=0, atol=1e-5 * np.abs(base.frf(f)).max())
+    with pytest.raises(ParameterError, match="effect.value"):
+        Effect("dashpot", "wrist", -1.0)
+    with pytest.raises(ParameterError, match="effect.to"):
+        Effect("spring", "wrist", 1.0, to="wrist")
 
 
 def test_analysis_code_never_reads_ground_truth():
