@@ -8,14 +8,17 @@ Channels are named ``<location>.<axis>``: ``handle.z`` (the handle acceleration,
 ``wrist.y``, ``wrist.z``, ``elbow.y``, ``elbow.z``, ``shoulder.y``, ``shoulder.z`` (ISO 5349-1 hand axes, as in
 the paper's section 2.2); more channels are allowed. Units: ``m/s^2`` (default) or ``g`` (converted on read).
 Metadata: ``fs_hz`` (sampling frequency), ``units``, ``subject``, ``posture``, ``grip_force_n``,
-``push_force_n``, ``repetition``.
+``push_force_n``, ``repetition``, and optionally ``anthropometry`` (the subject's Table 1 row: a mapping of dimension
+name to value in m and kg), which model-based analyses build the subject's model from.
 
 - **CSV**: ``# key: value`` header lines for the metadata, then a header row ``time_s,<channel>,...`` and one row
   per sample. The time column must be uniform; ``fs_hz`` is checked against it.
 - **NPZ**: one array per channel (named as the channel), ``fs_hz`` and ``meta`` (a JSON string).
 - **UFF type 58** (via ``pyuff``), as measurement systems export: one time-response dataset per channel, the
   channel name in ``id1``, units in ``ordinate_axis_units_lab``, metadata as ``key=value`` pairs on ``id2``/``id3``
-  (UFF ID lines hold 80 characters).
+  (UFF ID lines hold 80 characters: ``anthropometry`` does not travel in UFF).
+
+CSV and NPZ carry mappings and lists as JSON.
 """
 
 from __future__ import annotations
@@ -106,7 +109,7 @@ def write(m: Measurement, path: str | Path) -> Path:
             t = np.arange(m.n_samples) / m.fs_hz
             with open(tmp, "w") as fh:
                 for k, v in meta.items():
-                    fh.write(f"# {k}: {v}\n")
+                    fh.write(f"# {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}\n")
                 fh.write(",".join(["time_s", *names]) + "\n")
                 np.savetxt(fh, np.column_stack([t, *[m.channels[n] for n in names]]), delimiter=",", fmt="%.9g")
         elif suffix == ".npz":
@@ -195,6 +198,15 @@ def read(path: str | Path) -> Measurement:
     raise DataFileError(path, "unknown measurement format (use .csv, .npz or .uff)")
 
 
+def _meta_value(v: str, path, key: str):
+    if v[:1] in "{[":
+        try:
+            return json.loads(v)
+        except json.JSONDecodeError:
+            raise DataFileError(path, f"metadata {key!r} is not valid JSON") from None
+    return v
+
+
 def _read_csv(path: Path) -> Measurement:
     src = str(path)
     meta: dict = {}
@@ -204,7 +216,7 @@ def _read_csv(path: Path) -> Measurement:
             if line.startswith("#"):
                 if ":" in line:
                     k, v = line[1:].split(":", 1)
-                    meta[k.strip()] = v.strip()
+                    meta[k.strip()] = _meta_value(v.strip(), path, k.strip())
                 continue
             header = [h.strip() for h in line.strip().split(",")]
             break

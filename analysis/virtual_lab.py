@@ -441,7 +441,8 @@ def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 
 
     Virtual subject i has every Table 1 dimension drawn uniformly within its range (seeded), the default (or
     given) material parameters, and the same effects. The ground truth (subjects, effects, seeds) goes to
-    ``<out>/truth.json``; the measurements carry only what a laboratory file would.
+    ``<out>/truth.json``; the measurements carry only what a laboratory file would (subject, posture, forces,
+    repetition, and the subject's measured Table 1 dimensions as ``anthropometry``).
     """
     import tempfile
 
@@ -474,7 +475,7 @@ def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 
         for r in range(1, n_reps + 1):
             m = measure(pr, duration_s=duration_s, snr_db=snr_db, seed=seed * 1000 + s * 10 + r, effects=effects,
                         meta={"subject": subj.name, "posture": "extended arm (180 deg)", "grip_force_n": 30.0,
-                              "push_force_n": 50.0, "repetition": r})
+                              "push_force_n": 50.0, "repetition": r, "anthropometry": dims})
             ds.files.append(write(m, out / "measurements" / f"{subj.name}_rep{r}.npz"))
             bar.update(1)
     bar.close()

@@ -20,7 +20,7 @@ RNG = np.random.default_rng(0)
 def _meas(n=2000):
     return mio.Measurement(6400.0, {c: RNG.standard_normal(n) for c in mio.REQUIRED},
                            {"subject": "s1", "posture": "extended", "grip_force_n": 30.0, "push_force_n": 50.0,
-                            "repetition": 2})
+                            "repetition": 2, "anthropometry": {"hand_length": 0.19, "weight": 81.5}})
 
 
 @pytest.mark.parametrize("ext", ["csv", "npz", "uff"])
@@ -29,6 +29,8 @@ def test_roundtrip(tmp_path, ext):
     r = mio.read(mio.write(m, tmp_path / f"m.{ext}"))
     assert r.fs_hz == pytest.approx(6400.0)
     assert r.meta["repetition"] == 2 and r.meta["push_force_n"] == 50.0
+    if ext != "uff":  # UFF's 80-character ID lines carry the short keys only
+        assert r.meta["anthropometry"] == {"hand_length": 0.19, "weight": 81.5}
     for c in mio.REQUIRED:
         np.testing.assert_allclose(r.channels[c], m.channels[c], rtol=1e-6, atol=1e-8)
 
