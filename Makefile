@@ -7,7 +7,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove lab diagnosis diagnosis-table5 report clean
+.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
@@ -54,6 +54,11 @@ results/glove/assessment.md: .venv/.installed fem/lumped.py analysis/glove.py an
 LAB := results/virtual_lab/default
 LAB_ORDER ?= 60
 lab: results/oma/default/modes.csv
+
+# OMA-ARMA scored against the FE modes that made the data (issue 4's criterion; ~1 min, part of `results`).
+oma-check: results/oma/verification/summary.json
+results/oma/verification/summary.json: $(P) analysis/oma.py analysis/oma_verification.py analysis/virtual_lab.py
+	$(HANDARM) oma-check --params $(P) --out results/oma/verification
 $(LAB)/truth.json: $(P) analysis/virtual_lab.py analysis/measurement.py
 	$(HANDARM) simulate --out $(LAB) --params $(P)
 results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json analysis/transmissibility.py
@@ -71,7 +76,7 @@ results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis*.
 	$(HANDARM) diagnose-study --out results/diagnosis
 
 report: results/REPORT.md
-results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md handarm/report.py handarm/report_sections.py
+results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json handarm/report.py handarm/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed
@@ -85,4 +90,4 @@ bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/REPORT.md
+	rm -rf results/mesh results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/oma/verification results/REPORT.md

@@ -303,8 +303,11 @@ def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles:
     return modes
 
 
-def stability_figure(result: OMAResult, path, title: str = "") -> None:
-    """Frequency and damping stability diagrams (Fig. 3 of the first paper), stable poles marked."""
+def stability_figure(result: OMAResult, path, title: str = "", reference=()) -> None:
+    """Frequency and damping stability diagrams (Fig. 3 of the first paper), stable poles marked.
+
+    ``reference``: frequencies to mark for comparison (e.g. a model's natural frequencies), dashed.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -318,12 +321,15 @@ def stability_figure(result: OMAResult, path, title: str = "") -> None:
         a1.plot(pl.frequency_hz[~st], o[~st], ".", ms=1.5, color="0.75")
         a1.plot(pl.frequency_hz[st], o[st], "o", ms=2.5, mfc="none", color="C0")
         a2.plot(pl.frequency_hz[st], 100 * pl.damping[st], "o", ms=2.5, mfc="none", color="C0")
+    for f in reference:
+        a1.axvline(f, color="k", lw=0.8, ls="--", alpha=0.7)
     for m in result.modes:
         a1.axvline(m["frequency_hz"], color="C3", lw=0.6, alpha=0.6)
         a2.errorbar(m["frequency_hz"], 100 * m["damping_ratio"], yerr=100 * m["damping_std"], fmt="s", color="C3")
     fmax = result.settings["fmax"]
     a1.set(xlim=(0, fmax), xlabel="frequency (Hz)", ylabel="model order p",
-           title=f"frequency stability diagram {title} (AIC-best order {result.best_order})")
+           title=f"frequency stability diagram {title} (AIC-best order {result.best_order})"
+           + ("\nred: OMA modes, dashed: reference" if len(reference) else ""))
     a2.set(xlim=(0, fmax), ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
            ylabel="damping ratio (%)", title="damping of stable poles; modes (red) with std")
     for a in (a1, a2):

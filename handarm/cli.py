@@ -112,6 +112,15 @@ def _oma(a: argparse.Namespace) -> None:
     print(oma_step(a.data, a.out or f"results/oma/{_name(a.data)}", fmax=a.fmax, p_max=a.order))
 
 
+def _oma_check(a: argparse.Namespace) -> None:
+    from handarm.analysis.oma_verification import verify
+    from handarm.pipeline import resolve_parameters
+
+    s = verify(a.out, params=resolve_parameters(a.params), noise=a.noise, duration_s=a.duration, p_max=a.order)
+    print({k: s[k] for k in ("visible", "visible_found", "separated_visible", "separated_visible_found",
+                             "criterion_met", "separated_criterion_met")} | {"spurious": len(s["spurious"])})
+
+
 def _name(path: str) -> str:
     from pathlib import Path
 
@@ -196,6 +205,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--order", type=int, default=220)
     p.add_argument("--out", default=None)
     p.set_defaults(func=_oma)
+
+    p = sub.add_parser("oma-check", help="OMA-ARMA on FE virtual-lab data scored against the FE modes (lab side)")
+    p.add_argument("--out", default="results/oma/verification")
+    p.add_argument("--noise", type=float, default=0.05, help="sensor noise, relative rms")
+    p.add_argument("--duration", type=float, default=60.0, help="seconds of record")
+    p.add_argument("--order", type=int, default=60)
+    p.add_argument("--params", default=None)
+    p.set_defaults(func=_oma_check)
 
     p = sub.add_parser("diagnose", help="model-discrepancy diagnosis of a measurement folder: residual -> effect")
     p.add_argument("data", help="folder of measurement files (repetitions of one subject), or its parent")

@@ -76,19 +76,24 @@ def _glove(results: Path) -> list[str]:
 
 
 def _measurement(results: Path) -> list[str]:
+    out = ["## Measurement side (issue 4): virtual laboratory, transmissibility, OMA-ARMA", ""]
+    v = results / "oma" / "verification" / "report.md"
+    if v.exists():
+        out += ["### OMA-ARMA against the FE modes that made the data", "", v.read_text().strip(), "",
+                "![verification](oma/verification/stability.png)", ""]
     o = results / "oma" / "default"
     if not (o / "modes.csv").exists():
-        return []
+        return out if v.exists() else []
     with open(o / "modes.csv", newline="") as fh:
         modes = list(csv.DictReader(fh))
     s = json.loads((o / "summary.json").read_text())
-    out = ["## Measurement side (issue 4): virtual laboratory, transmissibility, OMA-ARMA", "",
-           f"OMA-ARMA on {s['files']} simulated measurements (order 1..{s['settings']['p_max']}, "
-           f"{s['seconds']:.0f} s): {len(modes)} modes found in at least half of the files. "
-           "[modes.csv](oma/default/modes.csv), [stability diagram](oma/default/stability.png), "
-           "[H1 curves](transmissibility/default/transmissibility.png), "
-           "[resonances](transmissibility/default/resonances_summary.csv).", "",
-           "![stability](oma/default/stability.png)", ""]
+    out += ["### Six virtual subjects x three repetitions (`make lab`)", "",
+            f"OMA-ARMA on {s['files']} simulated measurements (order 1..{s['settings']['p_max']}, "
+            f"{s['seconds']:.0f} s): {len(modes)} modes found in at least half of the files. "
+            "[modes.csv](oma/default/modes.csv), [stability diagram](oma/default/stability.png), "
+            "[H1 curves](transmissibility/default/transmissibility.png), "
+            "[resonances](transmissibility/default/resonances_summary.csv).", "",
+            "![stability](oma/default/stability.png)", ""]
     return out
 
 
