@@ -187,26 +187,11 @@ def test_lumped_lab_spring_and_dashpot_between_dofs():
 
 
 def test_fe_virtual_lab_matches_enforced_motion_and_effects_change_it(arm_model, params):
-    import scipy.sparse.linalg as spla
-
-    from handarm.analysis.virtual_lab import CHANNEL_PROBES, fe_base_model
-    from handarm.fem.harmonic import default_damping
+    from handarm.analysis.virtual_lab import fe_base_model
 
     pr = fe_base_model(arm_model, params, f_modes=600.0)
-    d = default_damping()
-    K, M = arm_model.matrices(params)
-    C = d.alpha * M + d.beta * K
-    palm = arm_model.basis.get_dofs("palm_contact").flatten()
-    free = np.setdiff1d(arm_model.free_dofs("shoulder_motion"), palm)
-    rvec = np.isin(palm, arm_model.components[0]).astype(float)
-    idx = -np.ones(arm_model.basis.N, int)
-    idx[free] = np.arange(free.size)
-    rows = [idx[arm_model.sensor_dofs[p][c]] for p, c in CHANNEL_PROBES.values()]
-    for f in (5.0, 13.0, 60.0):
-        w = 2 * np.pi * f
-        A = K - w**2 * M + 1j * w * C
-        x = -spla.spsolve(A[free][:, free].tocsc(), A[free][:, palm] @ rvec)
-        np.testing.assert_allclose(pr.frf([f])[0], x[rows], rtol=2e-3)
+    f = [5.0, 13.0, 60.0]
+    np.testing.assert_allclose(pr.frf(f), _direct_transmissibility(arm_model, params, f), rtol=2e-3)
     heavy = fe_base_model(arm_model, params, f_modes=600.0, effects=[Effect("point_mass", "elbow", 0.2)])
     assert not np.allclose(heavy.frf([40.0]), pr.frf([40.0]), rtol=1e-3)
 
