@@ -33,7 +33,10 @@ Choice of p_max. The default is the paper's 220. In the hand-arm experiment one 
 the outputs' spectral matrix has rank one plus sensor noise; a multichannel AR model of such data is
 ill-determined at high order and puts stable, lightly damped poles evenly along the band (measured on the FE
 virtual lab at 5 % noise: 0-4 spurious modes at p_max = 60, 8-15 at 80, dozens at 100; adding the handle channel
-makes it worse). AIC keeps falling up to p_max there, so it cannot choose; the lab pipeline uses p_max = 60.
+makes it worse). Less sensor noise makes it worse too: at 1 % noise and p_max = 60, 10-11 spurious modes, as the
+noise is what regularises the rank-deficient regression (a ridge term on the regressors, tried, trades the
+spurious modes for missed ones). AIC keeps falling up to p_max there, so it cannot choose; the lab pipeline uses
+p_max = 60.
 """
 
 from __future__ import annotations
@@ -303,7 +306,8 @@ def cluster(poles: list[Poles], stable: list[np.ndarray], tol: float, min_poles:
     return modes
 
 
-def stability_figure(result: OMAResult, path, title: str = "", reference=()) -> None:
+def stability_figure(result: OMAResult, path, title: str = "", reference=(),
+                     reference_label: str = "reference") -> None:
     """Frequency and damping stability diagrams (Fig. 3 of the first paper), stable poles marked.
 
     ``reference``: frequencies to mark for comparison (e.g. a model's natural frequencies), dashed.
@@ -329,7 +333,7 @@ def stability_figure(result: OMAResult, path, title: str = "", reference=()) -> 
     fmax = result.settings["fmax"]
     a1.set(xlim=(0, fmax), xlabel="frequency (Hz)", ylabel="model order p",
            title=f"frequency stability diagram {title} (AIC-best order {result.best_order})"
-           + ("\nred: OMA modes, dashed: reference" if len(reference) else ""))
+           + (f"\nred: OMA modes, dashed: {reference_label}" if len(reference) else ""))
     a2.set(xlim=(0, fmax), ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
            ylabel="damping ratio (%)", title="damping of stable poles; modes (red) with std")
     for a in (a1, a2):

@@ -85,7 +85,8 @@ def verify(out_dir: str | Path, *, params=None, mesh_size: float = 0.012, noise:
                                             "visible", "found", "oma_frequency_hz", "oma_damping_ratio"])
     write_json(out_dir / "summary.json", summary)
     stability_figure(r, out_dir / "stability.png", title="(FE virtual lab, mean subject)",
-                     reference=[x["frequency_hz"] for x in visible])
+                     reference=[x["frequency_hz"] for x in visible],
+                     reference_label=f"FE modes > {VISIBLE_DB:.0f} dB above the noise")
     with atomic_path(out_dir / "report.md") as tmp:
         Path(tmp).write_text(markdown(summary, rows))
     return summary
