@@ -83,12 +83,12 @@ def verify(out_dir: str | Path, *, params=None, mesh_size: float = 0.012, noise:
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(out_dir / "modes.csv", rows, ["frequency_hz", "damping_ratio", "visibility_db", "separated",
                                             "visible", "found", "oma_frequency_hz", "oma_damping_ratio"])
-    write_json(out_dir / "summary.json", summary)
     stability_figure(r, out_dir / "stability.png", title="(FE virtual lab, mean subject)",
                      reference=[x["frequency_hz"] for x in visible],
                      reference_label=f"FE modes > {VISIBLE_DB:.0f} dB above the noise")
     with atomic_path(out_dir / "report.md") as tmp:
         Path(tmp).write_text(markdown(summary, rows))
+    write_json(out_dir / "summary.json", summary)  # last: make's target, so an interrupted run is redone whole
     return summary
 
 
