@@ -202,7 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("oma", help="OMA-ARMA stability diagram and modes of a measurement folder")
     p.add_argument("data")
     p.add_argument("--fmax", type=float, default=600.0)
-    p.add_argument("--order", type=int, default=220)
+    p.add_argument("--order", type=int, default=220,
+                   help="largest AR order (the paper's 220; for data driven by one handle about 60 gives far "
+                        "fewer spurious modes: 'Choice of p_max' in analysis/oma.py)")
     p.add_argument("--out", default=None)
     p.set_defaults(func=_oma)
 
