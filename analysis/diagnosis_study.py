@@ -11,7 +11,9 @@ Effects drawn (seeded), per family:
 - FE (mean subject, shoulder-motion model): none; ``point_mass`` 0.02-0.10 kg at palm/wrist/elbow/shoulder;
   ``strap`` 40-300 Hz, zeta 0.05-0.2 at wrist/elbow/shoulder; joint band modulus x0.4-0.6 or x1.8-3 (wrist,
   elbow, shoulder joint); muscle region modulus x1.4-2 (palm, forearm, upper arm); constant loss factor
-  0.04-0.10; and, outside the library, a sensor misaligned by 15-30 degrees.
+  0.04-0.10; the shoulder's mobility itself (``shoulder``: the lab's arm has the free shoulder, as always, but
+  the analyst starts from the fixed-shoulder model, the first paper's situation); and, outside the library, a
+  sensor misaligned by 15-30 degrees.
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
   palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
   shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm.
@@ -28,7 +30,7 @@ import numpy as np
 from handarm.analysis.virtual_lab import Effect, measure
 from handarm.io import write_json, write_text
 
-FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned")
+FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder")
 GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber")
 GLOVE_DOF = {"index_finger": "z_f1", "middle_finger": "z_f2", "palm": "z_tp", "wrist": "z_fa"}
 
@@ -37,10 +39,19 @@ def _factor(rng) -> float:
     return float(rng.uniform(0.4, 0.6) if rng.random() < 0.5 else rng.uniform(1.8, 3.0))
 
 
+def draw_case(rng: np.random.Generator, family: str, kind: str | None = None) -> tuple[str, list[Effect]]:
+    """One case's kind and the lab's effects (none for ``none`` and ``shoulder``; module docstring)."""
+    kinds = FE_KINDS if family == "fe" else GLOVE_KINDS
+    kind = kind or kinds[int(rng.integers(len(kinds)))]
+    return kind, draw_effects(rng, family, kind)
+
+
 def draw_effects(rng: np.random.Generator, family: str, kind: str | None = None) -> list[Effect]:
     """One case's effects (empty for ``none``), drawn from the family's set (module docstring)."""
     kinds = FE_KINDS if family == "fe" else GLOVE_KINDS
     kind = kind or kinds[int(rng.integers(len(kinds)))]
+    if kind == "shoulder":
+        return []  # the lab's arm is the same; the analysis model differs (see run_study)
     pick = lambda xs: xs[int(rng.integers(len(xs)))]  # noqa: E731
     strap = lambda locs: Effect("strap", pick(locs), f_hz=float(rng.uniform(40, 300)),  # noqa: E731
                                 zeta=float(rng.uniform(0.05, 0.2)))
@@ -67,8 +78,10 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str | None = None)
                                         f_hz=float(rng.uniform(30, 150)), zeta=0.05)}[kind]()]
 
 
-def expected_label(family: str, effects: list[Effect]) -> str:
+def expected_label(family: str, effects: list[Effect], analysis_condition: str = "shoulder_motion") -> str:
     """What a correct diagnosis names: ``none``, a library label, or ``outside`` (not in the library)."""
+    if family == "fe" and analysis_condition == "fixed_shoulder":
+        return "shoulder_mobility"  # the lab's shoulder moves; the analysis model's does not
     if not effects:
         return "none"
     e = effects[0]
@@ -132,8 +145,14 @@ class Lab:
             self._base = pr
         return pr
 
-    def simulate_case(self, case_dir: str | Path, effects: list[Effect], seed: int) -> Path:
-        """``<case>/measurements/rep<r>.npz`` and the separate ``<case>/truth.json``."""
+    def simulate_case(self, case_dir: str | Path, effects: list[Effect], seed: int,
+                      analysis_condition: str = "shoulder_motion") -> Path:
+        """``<case>/measurements/rep<r>.npz`` and the separate ``<case>/truth.json``.
+
+        ``analysis_condition``: the boundary condition of the model the analyst will start from (FE); the lab's
+        arm always has the free shoulder, so ``fixed_shoulder`` makes the shoulder's mobility the undeclared
+        effect. It goes to the truth file, for scoring.
+        """
         from handarm.analysis.measurement import write
 
         case_dir = Path(case_dir)
@@ -148,7 +167,9 @@ class Lab:
                         meta={**meta, "repetition": r}, channel_map=cmap, method="periodic")
             write(m, case_dir / "measurements" / f"rep{r}.npz")
         write_json(case_dir / "truth.json", {"family": self.family, "seed": seed,
-                                             "effects": [dataclasses.asdict(e) for e in effects]})
+                                             "effects": [dataclasses.asdict(e) for e in effects],
+                                             "lab_condition": "shoulder_motion",
+                                             "analysis_condition": analysis_condition})
         return case_dir / "measurements"
 
 
@@ -156,7 +177,8 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     """Compare a finished diagnosis (``report.json`` content) with the case's ground truth (read here only)."""
     truth = json.loads((Path(case_dir) / "truth.json").read_text())
     effects = [Effect(**e) for e in truth["effects"]]
-    expected = expected_label(truth["family"], effects)
+    condition = truth.get("analysis_condition", "shoulder_motion")
+    expected = expected_label(truth["family"], effects, condition)
     claimed = [c["effect"] for c in result["claimed"]]
     if expected == "none":
         correct = not claimed and result["explained"]
@@ -165,21 +187,24 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     else:
         correct = claimed[:1] == [expected]
     before, after = result["excess_before"], result["excess_after"]
+    detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
+                                  if condition == "fixed_shoulder" else [])
     return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected,
-            "truth_detail": truth["effects"], "claimed": claimed, "verdict": result["verdict"],
+            "truth_detail": detail, "claimed": claimed, "verdict": result["verdict"],
             "correct": bool(correct), "error_before": before, "error_after": after,
             "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
 
 
-def run_study(out_dir: str | Path, *, n_fe: int = 14, n_glove: int = 24, seed: int = 7, mesh_size: float = 0.012,
+def run_study(out_dir: str | Path, *, n_fe: int = 16, n_glove: int = 24, seed: int = 7, mesh_size: float = 0.012,
               fe_kw: dict | None = None, lab_kw: dict | None = None, diag_kw: dict | None = None,
-              progress: bool = True) -> dict:
+              fe_kinds: tuple[str, ...] = FE_KINDS, progress: bool = True) -> dict:
     """Draw, simulate, diagnose blind, score; writes ``study.md`` and ``study.json`` in ``out_dir``.
 
     ``fe_kw`` goes to the FE lab (e.g. ``f_modes``) with its ``family`` entry to the FE family (``f_basis``);
     ``lab_kw`` to both labs (``duration_s``, ``snr_db``); ``diag_kw`` to the diagnosis (``fmax``, ``nperseg``).
-    The first cases of each family take every effect kind once, in order; the rest are drawn at random.
+    The first cases of each family take every effect kind once, in order (``fe_kinds`` for FE); the rest are
+    drawn at random. A ``shoulder`` case is diagnosed from the fixed-shoulder model.
     """
     from tqdm import tqdm
 
@@ -189,7 +214,7 @@ def run_study(out_dir: str | Path, *, n_fe: int = 14, n_glove: int = 24, seed: i
     rng = np.random.default_rng(seed)
     rows = []
     plan = []
-    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, FE_KINDS)):
+    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, fe_kinds)):
         # every kind at least once, the rest at random
         plan += [(fam, i, kinds[i] if i < len(kinds) else None) for i in range(n)]
     labs, families = {}, {}
@@ -197,14 +222,17 @@ def run_study(out_dir: str | Path, *, n_fe: int = 14, n_glove: int = 24, seed: i
         if fam not in labs:
             extra = {} if fam == "glove" else {k: v for k, v in (fe_kw or {}).items() if k != "family"}
             labs[fam] = Lab(fam, mesh_size=mesh_size, **(lab_kw or {}), **extra)
-        effects = draw_effects(rng, fam, kind)
+        kind, effects = draw_case(rng, fam, kind)
+        condition = "fixed_shoulder" if kind == "shoulder" else "shoulder_motion"
         case_dir = out_dir / "cases" / f"{fam}_{i:02d}"
-        data = labs[fam].simulate_case(case_dir, effects, seed=seed * 1000 + i + (500 if fam == "fe" else 0))
-        if fam not in families:
-            families[fam] = None if fam == "glove" else fe_family_for(read_set(data)[0].meta, mesh_size=mesh_size,
-                                                                        **(fe_kw or {}).get("family", {}))
-        d, family = run(data, fam, family=families[fam], progress=False, **(diag_kw or {}))
-        families[fam] = family
+        data = labs[fam].simulate_case(case_dir, effects, seed=seed * 1000 + i + (500 if fam == "fe" else 0),
+                                       analysis_condition=condition)
+        key = (fam, condition)
+        if key not in families:
+            families[key] = None if fam == "glove" else fe_family_for(
+                read_set(data)[0].meta, mesh_size=mesh_size, condition=condition, **(fe_kw or {}).get("family", {}))
+        d, family = run(data, fam, family=families[key], progress=False, **(diag_kw or {}))
+        families[key] = family
         result = to_json(d, family)
         write_json(case_dir / "diagnosis.json", result)
         rows.append(score_case(case_dir, result))

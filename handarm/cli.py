@@ -233,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("diagnose-study", help="blind diagnosis of virtual-lab sets with random undeclared effects")
     p.add_argument("--out", default="results/diagnosis")
-    p.add_argument("--fe-cases", type=int, default=14)
+    p.add_argument("--fe-cases", type=int, default=16)
     p.add_argument("--glove-cases", type=int, default=24)
     p.add_argument("--seed", type=int, default=7)
     p.add_argument("--mesh-size", type=float, default=0.012)

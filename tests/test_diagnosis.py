@@ -137,11 +137,13 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
 
 @pytest.fixture(scope="module")
 def fe_case_study(tmp_path_factory):
-    """Four FE cases on a coarse mesh: none, point mass, strap, joint stiffness (the first kinds in order)."""
+    """Five FE cases on a coarse mesh: none, point mass, strap, joint stiffness, and the shoulder's mobility (the
+    lab's free shoulder diagnosed from the fixed-shoulder model, the first paper's situation)."""
     from handarm.analysis.diagnosis_study import run_study
 
     out = tmp_path_factory.mktemp("fe_study")
-    summary = run_study(out, n_fe=4, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+    summary = run_study(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+                        fe_kinds=("none", "point_mass", "strap", "joint", "shoulder"),
                         fe_kw={"f_modes": 1200.0, "family": {"f_basis": 1200.0}},
                         diag_kw={"nperseg": 4096, "fmax": 400.0}, progress=False)
     return summary["fe"], out
@@ -149,10 +151,10 @@ def fe_case_study(tmp_path_factory):
 
 def test_fe_study_cases(fe_case_study):
     s, out = fe_case_study
-    assert s["cases"] == 4 and s["with_library_effect"] == 3
-    assert s["right_effect_and_location"] == 3, (out / "study.md").read_text()
+    assert s["cases"] == 5 and s["with_library_effect"] == 4
+    assert s["right_effect_and_location"] == 4, (out / "study.md").read_text()
     assert s["no_effect_false_claims"] == 0
-    assert s["error_halved"] == 3
+    assert s["error_halved"] == 4
 
 
 def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarray:
