@@ -154,8 +154,9 @@ def poles_all_orders(R: np.ndarray, d: int, p_max: int, fs: float, *, workers: i
     The companion eigenvalues dominate the cost at high order (a dense non-symmetric eigenproblem of size dp, each
     O((dp)^3) and hardly faster with a multithreaded BLAS at these sizes: measured 0.23 s at dp = 600 with one or
     two BLAS threads). The orders are independent, so they run in a thread pool of ``workers`` (default: the CPU
-    count) with BLAS limited to one thread inside (LAPACK releases the GIL): the eigenvalues of two orders cost
-    what one did. Results do not depend on ``workers``.
+    count) with BLAS limited to one thread inside (LAPACK releases the GIL). Measured on 2 cores, p = 1..100, six
+    channels: 4.2 s against 5.5 s serially (not 2x: the two eigenproblems share the memory bus). Results do not
+    depend on ``workers``.
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
@@ -209,7 +210,7 @@ def oma_arma(y: np.ndarray, fs: float, *, fmax: float = 600.0, fmin: float = 1.0
         y, fs = decimate(y, fs, fmax)
     y = (y - y.mean(axis=0)) / y.std(axis=0)
     n, d = y.shape
-    R = ar_r_factor(y, p_max)
+    R = ar_r_factor(y, p_max, workers=workers)
     n_eff = n - p_max
     orders = np.arange(1, p_max + 1)
     poles, coefs, S = poles_all_orders(R, d, p_max, fs, workers=workers, progress=progress)

@@ -197,7 +197,8 @@ def _with_attachments(modes, KFF, MFF, lu, CFF):
     """The kept modes plus the static responses to unit dashpot forces, as one K- and M-orthogonal Ritz basis.
 
     A dashpot between two points is a local load that modes converge on slowly (with modes to 1500 Hz alone, a
-    300 N s/m wrist-elbow dashpot is off by 2 % of the peak at 200 Hz; to 3000 Hz by 1.3 %). Its static attachment
+    300 N s/m wrist-elbow dashpot is off by 1.7 % of a channel's peak at 200 Hz; modes to 3000 Hz only bring the
+    largest error from 6e-3 to 4e-3 of the largest peak; with the vectors: 3e-6). Its static attachment
     vectors ``K^-1 C_x e_j`` make the static part exact; the reduced eigenproblem on ``[Phi, X]`` gives the
     basis back as (pseudo-)modes, so everything downstream stays modal.
     """
