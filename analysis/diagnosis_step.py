@@ -26,15 +26,12 @@ def fe_family_for(meta: dict, *, mesh_size: float = 0.012, params=None, conditio
                   work_dir: str | Path | None = None, f_basis: float = 1500.0):
     """The FE family of the measured subject: its anthropometry from the files' metadata (``anthropometry``),
     else the mean subject of Table 1."""
-    import tempfile
 
     from handarm.analysis.diagnosis_models import FEFamily
     from handarm.fem.materials import default_parameters
     from handarm.fem.model import ArmModel
     from handarm.fem.reduced import BasisData
     from handarm.geometry.anthropometry import subject
-    from handarm.geometry.arm import build_mesh
-    from handarm.geometry.layout import build_layout
 
     dims = meta.get("anthropometry") or {}
     subj = subject("mean")
@@ -42,9 +39,7 @@ def fe_family_for(meta: dict, *, mesh_size: float = 0.012, params=None, conditio
         subj = subj.replace(name=str(meta.get("subject", "measured")), **{k: float(v) for k, v in dims.items()})
     except TypeError as exc:
         raise DataFileError("anthropometry", f"metadata has an unknown dimension ({exc})") from None
-    with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
-        model = ArmModel(build_mesh(build_layout(subj), Path(tmp) / "arm.msh", mesh_size=mesh_size,
-                                    wall_elements=1))
+    model = ArmModel.of_subject(subj, mesh_size=mesh_size, work_dir=work_dir)
     params = params or default_parameters()
     return FEFamily(model, params, condition, data=BasisData(model, params, condition, f_basis=f_basis))
 

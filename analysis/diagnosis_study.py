@@ -46,17 +46,14 @@ def draw_case(rng: np.random.Generator, family: str, kind: str | None = None) ->
     return kind, draw_effects(rng, family, kind)
 
 
-def draw_effects(rng: np.random.Generator, family: str, kind: str | None = None) -> list[Effect]:
-    """One case's effects (empty for ``none``), drawn from the family's set (module docstring)."""
-    kinds = FE_KINDS if family == "fe" else GLOVE_KINDS
-    kind = kind or kinds[int(rng.integers(len(kinds)))]
-    if kind == "shoulder":
-        return []  # the lab's arm is the same; the analysis model differs (see run_study)
+def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effect]:
+    """The lab's effects of one case of ``kind`` (module docstring): none for ``none``, and none for ``shoulder``,
+    where the lab's arm is the same and the analysis model differs (see :func:`run_study`)."""
+    if kind in ("none", "shoulder"):
+        return []
     pick = lambda xs: xs[int(rng.integers(len(xs)))]  # noqa: E731
     strap = lambda locs: Effect("strap", pick(locs), f_hz=float(rng.uniform(40, 300)),  # noqa: E731
                                 zeta=float(rng.uniform(0.05, 0.2)))
-    if kind == "none":
-        return []
     if family == "fe":
         return [{"point_mass": lambda: Effect("point_mass", pick(("palm", "wrist", "elbow", "shoulder")),
                                               float(rng.uniform(0.02, 0.10))),
@@ -111,18 +108,13 @@ class Lab:
             snr_db, f_modes
         self._base = None
         if family == "fe":
-            import tempfile
 
             from handarm.fem.materials import default_parameters
             from handarm.fem.model import ArmModel
             from handarm.geometry.anthropometry import subject
-            from handarm.geometry.arm import build_mesh
-            from handarm.geometry.layout import build_layout
 
             self.subject = subject("mean")
-            with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
-                self.model = ArmModel(build_mesh(build_layout(self.subject), Path(tmp) / "arm.msh",
-                                                 mesh_size=mesh_size, wall_elements=1))
+            self.model = ArmModel.of_subject(self.subject, mesh_size=mesh_size, work_dir=work_dir)
             self.params = default_parameters()
             self.anthropometry = {f.name: getattr(self.subject, f.name) for f in dataclasses.fields(self.subject)
                                   if f.name != "name"}

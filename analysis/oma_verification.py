@@ -15,7 +15,6 @@ here or from the FE code.
 
 from __future__ import annotations
 
-import tempfile
 import time
 from pathlib import Path
 
@@ -34,15 +33,11 @@ def verify(out_dir: str | Path, *, params=None, mesh_size: float = 0.012, noise:
     from handarm.fem.materials import default_parameters
     from handarm.fem.model import ArmModel
     from handarm.geometry.anthropometry import subject
-    from handarm.geometry.arm import build_mesh
-    from handarm.geometry.layout import build_layout
 
     out_dir = Path(out_dir)
     params = params or default_parameters()
     # Problem: the mean subject's FE arm, shoulder free, measured for duration_s at the given noise.
-    with tempfile.TemporaryDirectory() as tmp:
-        model = ArmModel(build_mesh(build_layout(subject("mean")), Path(tmp) / "arm.msh", mesh_size=mesh_size,
-                                    wall_elements=1))
+    model = ArmModel.of_subject(subject("mean"), mesh_size=mesh_size)
     pr = fe_base_model(model, params)
     snr_db = -20 * np.log10(noise)
     m = measure(pr, duration_s=duration_s, snr_db=snr_db, seed=seed, method="periodic")

@@ -445,15 +445,12 @@ def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 
     ``<out>/truth.json``; the measurements carry only what a laboratory file would (subject, posture, forces,
     repetition, and the subject's measured Table 1 dimensions as ``anthropometry``).
     """
-    import tempfile
 
     from tqdm import tqdm
 
     from handarm.fem.materials import default_parameters
     from handarm.fem.model import ArmModel
     from handarm.geometry.anthropometry import subject
-    from handarm.geometry.arm import build_mesh
-    from handarm.geometry.layout import build_layout
 
     out = Path(out_dir)
     params = params or default_parameters()
@@ -469,9 +466,7 @@ def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 
                 for f in dataclasses.fields(lo) if f.name != "name"}
         subj = lo.replace(name=f"subject_{s}", **dims)
         truth["subjects"][subj.name] = dims
-        with tempfile.TemporaryDirectory() as tmp:
-            model = ArmModel(build_mesh(build_layout(subj), Path(tmp) / "arm.msh", mesh_size=mesh_size,
-                                        wall_elements=1))
+        model = ArmModel.of_subject(subj, mesh_size=mesh_size)
         pr = fe_base_model(model, params, condition, effects=effects)
         for r in range(1, n_reps + 1):
             m = measure(pr, duration_s=duration_s, snr_db=snr_db, seed=seed * 1000 + s * 10 + r, effects=effects,

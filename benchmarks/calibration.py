@@ -7,7 +7,6 @@ max_rel_error: largest relative difference between the two calibrated parameter 
 
 from __future__ import annotations
 
-import tempfile
 import time
 from pathlib import Path
 
@@ -17,15 +16,11 @@ from handarm.analysis.calibration import FREE, calibrate, table5_targets
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.geometry.anthropometry import subject
-from handarm.geometry.arm import build_mesh
-from handarm.geometry.layout import build_layout
 from handarm.io import write_json
 
 
 def run(out: str | Path = "results/bench/calibration.json", mesh_size: float = 0.015) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        model = ArmModel(build_mesh(build_layout(subject("mean")), Path(tmp) / "arm.msh", mesh_size=mesh_size,
-                                   wall_elements=1))
+    model = ArmModel.of_subject(subject("mean"), mesh_size=mesh_size)
     base, targets = default_parameters(), table5_targets("oma_arma_hz")
     t0 = time.perf_counter()
     fast = calibrate(model, base, targets, jacobian="analytic")

@@ -43,12 +43,8 @@ def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = 0.0
     from handarm.fem.model import ArmModel
     from handarm.fem.reduced import Modification
     from handarm.geometry.anthropometry import subject
-    from handarm.geometry.arm import build_mesh
-    from handarm.geometry.layout import build_layout
 
-    with tempfile.TemporaryDirectory() as tmp:
-        model = ArmModel(build_mesh(build_layout(subject("mean")), Path(tmp) / "arm.msh", mesh_size=mesh_size,
-                                   wall_elements=1))
+    model = ArmModel.of_subject(subject("mean"), mesh_size=mesh_size)
     params = default_parameters()
     f = np.linspace(5.0, 500.0, 600)
     t0 = time.perf_counter()

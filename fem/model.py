@@ -125,6 +125,21 @@ class ArmModel:
         ``.msh`` file; its companion ``.json`` (same stem) holds the layout: materials, thicknesses, sensors.
     """
 
+    @classmethod
+    def of_subject(cls, subject, *, mesh_size: float = 0.012, wall_elements: int = 1,
+                   work_dir: str | Path | None = None) -> ArmModel:
+        """The model of one subject (a :class:`~handarm.geometry.anthropometry.Subject`), meshed in a temporary
+        folder: anthropometry -> layout -> gmsh mesh -> model, with nothing left on disk (``work_dir``: where
+        the temporary folder goes)."""
+        import tempfile
+
+        from handarm.geometry.arm import build_mesh
+        from handarm.geometry.layout import build_layout
+
+        with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
+            return cls(build_mesh(build_layout(subject), Path(tmp) / "arm.msh", mesh_size=mesh_size,
+                                  wall_elements=wall_elements))
+
     def __init__(self, mesh_path: str | Path):
         mesh_path = Path(mesh_path)
         meta_path = mesh_path.with_suffix(".json")
