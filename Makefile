@@ -1,13 +1,14 @@
-# handarm pipeline: mesh -> modal -> images -> report (each step calls the CLI; make skips up-to-date steps).
+# handarm pipeline: mesh -> calibrate -> modal -> images -> harmonic -> glove -> oma-check -> diagnose-table5 ->
+# convergence -> report (each step calls the CLI; make skips up-to-date steps).
 # Every step writes its outputs atomically, so an interrupted run leaves no half-written file behind.
 PY      ?= .venv/bin/python
 HANDARM ?= .venv/bin/handarm
 SUBJECT ?= mean
 MESH_SIZE ?= 0.006
-SRC := $(wildcard handarm/*.py geometry/*.py fem/*.py analysis/*.py)
+SRC := $(wildcard handarm/*.py handarm/steps/*.py geometry/*.py fem/*.py analysis/*.py analysis/*/*.py lab/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
+.PHONY: all results install test lint bench mesh convergence fidelity calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
@@ -23,60 +24,71 @@ mesh: $(M)
 $(M): .venv/.installed geometry/*.py handarm/data/table1_anthropometry_six_subjects.csv
 	$(HANDARM) mesh --subject $(SUBJECT) --mesh-size $(MESH_SIZE) --out $@
 
-# Calibration (issue 5) comes first: every later step uses its parameter set.
+# Calibration comes first: the modal, harmonic, OMA-check and lab steps use its parameter set (the Table 5
+# diagnosis starts from the uncalibrated Table 2 set, as the paper did; the blind study's lab uses it too).
 P := results/calibration/parameters.toml
 calibrate: $(P)
-$(P): $(M) fem/*.py analysis/calibration.py analysis/resonances.py
+$(P): $(M) fem/*.py analysis/inverse/calibration.py analysis/resonances.py handarm/steps/calibrate.py
 	$(HANDARM) calibrate --mesh $(M) --out results/calibration
 
+# Mesh convergence of the first ten frequencies (the README's claim; ~2 min).
+convergence: results/verification/mesh_convergence.json
+results/verification/mesh_convergence.json: $(P) geometry/*.py fem/model.py handarm/steps/mesh.py
+	$(HANDARM) convergence --params $(P) --out results/verification
+
 modal: results/modal/table3_comparison.md
-results/modal/table3_comparison.md: $(M) $(P) fem/*.py analysis/modal_tables.py analysis/render.py
+results/modal/table3_comparison.md: $(M) $(P) fem/*.py handarm/steps/modal.py analysis/render.py
 	$(HANDARM) modal --mesh $(M) --params $(P) --out results/modal
 
 images: results/modal/shoulder_motion/mode_08.png
 results/modal/shoulder_motion/mode_08.png: results/modal/table3_comparison.md analysis/render.py
-	$(HANDARM) images --mesh $(M) --modal results/modal --n-images 8
+	$(HANDARM) images --modal results/modal --n-images 8
 
 harmonic: results/harmonic/table5_comparison.md
-results/harmonic/table5_comparison.md: $(M) $(P) fem/*.py analysis/harmonic_step.py analysis/resonances.py analysis/weighting.py
+results/harmonic/table5_comparison.md: $(M) $(P) fem/*.py analysis/harmonic.py analysis/resonances.py analysis/weighting.py handarm/steps/harmonic.py
 	$(HANDARM) harmonic --mesh $(M) --params $(P) --out results/harmonic
 
 glove: results/glove/assessment.md
-results/glove/assessment.md: .venv/.installed fem/lumped.py analysis/glove.py analysis/glove_fit.py analysis/glove_step.py
+results/glove/assessment.md: .venv/.installed fem/lumped.py fem/glove_arm.py analysis/inverse/glove_fit.py handarm/steps/glove.py
 	$(HANDARM) glove model --out results/glove
 	$(HANDARM) glove fit --out results/glove
 	$(HANDARM) glove assess --out results/glove
 
-# Measurement side (issue 4): six virtual subjects x three repetitions on the calibrated model, then H1
+# Measurement side: six virtual subjects x three repetitions on the calibrated model, then H1
 # transmissibility and OMA-ARMA on the files. Not part of `results` (about 10 min on 2 cores); LAB_ORDER is
 # the AR order of the make target (the CLI default is the paper's 220; why 60 here: "Choice of p_max" in
-# analysis/oma.py).
+# analysis/measurement/oma.py).
 LAB := results/virtual_lab/default
 LAB_ORDER ?= 60
 lab: results/oma/default/modes.csv
 
-# OMA-ARMA scored against the FE modes that made the data (issue 4's criterion; ~1 min, part of `results`).
+# OMA-ARMA scored against the FE modes that made the data (~1 min, part of `results`).
 oma-check: results/oma/verification/summary.json
-results/oma/verification/summary.json: $(P) analysis/oma.py analysis/oma_verification.py analysis/virtual_lab.py
+results/oma/verification/summary.json: $(P) analysis/measurement/oma.py lab/*.py handarm/steps/lab.py
 	$(HANDARM) oma-check --params $(P) --out results/oma/verification
-$(LAB)/truth.json: $(P) analysis/virtual_lab.py analysis/measurement.py
+$(LAB)/truth.json: $(P) lab/*.py analysis/measurement/format.py
 	$(HANDARM) simulate --out $(LAB) --params $(P)
-results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json analysis/transmissibility.py
+results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json analysis/measurement/transmissibility.py
 	$(HANDARM) transmissibility $(LAB)/measurements --out results/transmissibility/default
-results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/default/resonances_summary.csv analysis/oma.py
+results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/default/resonances_summary.csv analysis/measurement/oma.py
 	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
-# Diagnosis (issue 7): the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
+# Fidelity: every variant and the paper's FE columns scored against Tables 4 and 5, with chance levels.
+fidelity: results/fidelity/score.json
+results/fidelity/score.json: $(M) $(P) fem/reduced.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
+	$(HANDARM) fidelity --mesh $(M) --params $(P) --out results/fidelity
+
+# Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
 # study on virtual-lab sets with random undeclared effects (`make diagnosis`, ~25 min on 2 cores: not in results).
 diagnosis-table5: results/diagnosis/table5/report.md
-results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis.py analysis/diagnosis_models.py analysis/diagnosis_step.py
+results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis/*.py handarm/steps/diagnose.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
-results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis*.py analysis/virtual_lab.py
+results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py
 	$(HANDARM) diagnose-study --out results/diagnosis
 
 report: results/REPORT.md
-results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json handarm/report.py handarm/report_sections.py
+results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json handarm/steps/report.py handarm/steps/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed
@@ -90,4 +102,4 @@ bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/oma/verification results/REPORT.md
+	rm -rf results/mesh results/verification results/fidelity results/transmissibility/model results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/oma/verification results/REPORT.md

@@ -1,1 +1,10 @@
-"""Analysis and post-processing: tables, images and comparisons with measurements."""
+"""The blind side: what a user does with a model and with measurements, without any ground truth.
+
+- :mod:`~handarm.analysis.measurement`: measured files, transmissibility, OMA-ARMA (imports no model code);
+- :mod:`~handarm.analysis.resonances`: peaks, half-power damping and the one matching metric;
+  :mod:`~handarm.analysis.weighting`: ISO 5349-1 Wh;
+- :mod:`~handarm.analysis.harmonic`: the FE arm's responses at X1-X4 and their resonances;
+- :mod:`~handarm.analysis.inverse`: calibration and the glove-hand-arm identification;
+- :mod:`~handarm.analysis.diagnosis`: residual -> the effect a model lacks;
+- :mod:`~handarm.analysis.plots` and :mod:`~handarm.analysis.render`: figures and mode-shape images.
+"""

@@ -2,7 +2,8 @@
 
 The P2 displacement field is written on a ``triangle6`` mesh built from the scalar P2 basis: skfem's local edge
 order for triangles, (0,1), (1,2), (0,2), is the VTK/gmsh quadratic-triangle midside order, so the element
-DOF table is the VTK connectivity as it is.
+DOF table is the VTK connectivity as it is. Images are rendered from that grid and displacement alone (read back
+from the VTU by the ``images`` step), so no FE matrices are assembled to draw them.
 """
 
 from __future__ import annotations
@@ -15,14 +16,14 @@ import numpy as np
 from handarm.io import atomic_path
 
 
-def _p2_grid(model) -> tuple[np.ndarray, np.ndarray]:
+def p2_grid(model) -> tuple[np.ndarray, np.ndarray]:
     """Points (N, 3) and triangle6 connectivity (nelem, 6) of the scalar P2 basis."""
     sb = model.basis.split_bases()[0]
     pts = np.c_[sb.doflocs.T, np.zeros(sb.doflocs.shape[1])]
     return pts, sb.element_dofs.T
 
 
-def _components(model, full: np.ndarray) -> np.ndarray:
+def displacement(model, full: np.ndarray) -> np.ndarray:
     """(N, 3) displacement at the scalar P2 nodes from a full DOF vector."""
     ux, uy = full[model.components[0]], full[model.components[1]]
     return np.c_[ux, uy, np.zeros_like(ux)]
@@ -32,11 +33,11 @@ def write_modes_vtu(model, full_shapes: np.ndarray, frequencies: np.ndarray, pat
     """All mode shapes in one VTU (point data ``mode_01`` ...) plus the region id as cell data."""
     import meshio
 
-    pts, cells = _p2_grid(model)
+    pts, cells = p2_grid(model)
     region_id = np.zeros(model.mesh.nelements, int)
-    for i, r in enumerate(model.unit.regions):
+    for i, r in enumerate(model.region_names):
         region_id[model.mesh.subdomains[r]] = i
-    point_data = {f"mode_{k + 1:02d}_{frequencies[k]:.1f}Hz": _components(model, full_shapes[:, k])
+    point_data = {f"mode_{k + 1:02d}_{frequencies[k]:.1f}Hz": displacement(model, full_shapes[:, k])
                   for k in range(full_shapes.shape[1])}
     mesh = meshio.Mesh(pts, [("triangle6", cells)], point_data=point_data, cell_data={"region": [region_id]})
     with atomic_path(path) as tmp:
@@ -44,9 +45,25 @@ def write_modes_vtu(model, full_shapes: np.ndarray, frequencies: np.ndarray, pat
     return Path(path)
 
 
-def render_mode(model, full_shape: np.ndarray, path: str | Path, *, title: str,
+def read_modes_vtu(path: str | Path) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Points, triangle6 cells and ``mode name -> (N, 3) displacement`` of a file from :func:`write_modes_vtu`."""
+    import meshio
+
+    from handarm.errors import DataFileError
+
+    try:
+        m = meshio.read(str(path))
+    except Exception as exc:  # meshio raises many types for a missing or foreign file
+        raise DataFileError(path, f"cannot be read as a mode-shape VTU ({exc})") from None
+    cells = next((c.data for c in m.cells if c.type == "triangle6"), None)
+    if cells is None:
+        raise DataFileError(path, "no triangle6 cells (not written by handarm modal)")
+    return m.points, cells, {k: v for k, v in m.point_data.items() if k.startswith("mode_")}
+
+
+def render_mode(points: np.ndarray, cells: np.ndarray, u: np.ndarray, path: str | Path, *, title: str,
                 window_size: tuple[int, int] = (1400, 800), amplitude: float = 0.08) -> Path:
-    """Off-screen PNG of one mode: undeformed outline (black) and deformed shape coloured by |u|.
+    """Off-screen PNG of one mode on a P2 grid: undeformed outline (black) and deformed shape coloured by |u|.
 
     The shape is scaled so that its largest displacement is ``amplitude`` times the model's largest dimension.
     """
@@ -54,15 +71,14 @@ def render_mode(model, full_shape: np.ndarray, path: str | Path, *, title: str,
     import pyvista as pv
 
     pv.OFF_SCREEN = True
-    pts, cells = _p2_grid(model)
+    pts = np.asarray(points, float)
     n = cells.shape[0]
     grid = pv.UnstructuredGrid(np.c_[np.full(n, 6), cells].ravel(),
                                np.full(n, pv.CellType.QUADRATIC_TRIANGLE, dtype=np.uint8), pts)
-    u = _components(model, full_shape)
     size = float(np.ptp(pts[:, :2], axis=0).max())
-    scale = amplitude * size / max(float(np.linalg.norm(u, axis=1).max()), 1e-300)
-    grid.point_data["displacement"] = u * scale
-    grid.point_data["|u|"] = np.linalg.norm(u, axis=1) / max(float(np.linalg.norm(u, axis=1).max()), 1e-300)
+    peak = max(float(np.linalg.norm(u, axis=1).max()), 1e-300)
+    grid.point_data["displacement"] = u * (amplitude * size / peak)
+    grid.point_data["|u|"] = np.linalg.norm(u, axis=1) / peak
     warped = grid.warp_by_vector(vectors="displacement", factor=1.0)
     outline = grid.extract_surface(algorithm="dataset_surface").extract_feature_edges(
         boundary_edges=True, feature_edges=False, manifold_edges=False, non_manifold_edges=False)

@@ -12,9 +12,10 @@ both sides before the next peak, the ratio is reported as NaN rather than guesse
 Matching (:func:`match_frequencies`)
 ------------------------------------
 A one-to-one assignment of model resonances to measured frequencies (each model value matches at most one
-measured value and vice versa) that minimises the total relative error (``scipy.optimize.linear_sum_assignment``),
-where a pair counts only if it is within ``tolerance`` (5 %) of the measured value. Reported: matched count, RMS
-relative error on matched pairs, measured values left unmatched and model values without a measured partner.
+measured value and vice versa) of as many pairs as possible, where a pair counts only if it is within
+``tolerance`` (5 %) of the measured value; the assignment is :mod:`handarm.analysis.scoring`'s, which also gives a
+score its precision and chance level. Reported: the pairs, measured values left unmatched and model values
+without a measured partner.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal as ss
-from scipy.optimize import linear_sum_assignment
 
 from handarm.errors import ParameterError
 
@@ -122,24 +122,25 @@ class Match:
 
 
 def match_frequencies(model_hz, measured_hz, *, tolerance: float = 0.05) -> Match:
-    """One-to-one matching of model to measured frequencies within ``tolerance`` (relative to measured)."""
+    """One-to-one matching of model to measured frequencies within ``tolerance`` (relative to measured): the
+    assignment of :func:`handarm.analysis.scoring.assign`, with its pairs and the values left without a partner."""
+    from handarm.analysis.scoring import assign
+
     model = np.array([x for x in np.asarray(model_hz, float).ravel() if np.isfinite(x)])
     meas = np.array([x for x in np.asarray(measured_hz, float).ravel() if np.isfinite(x)])
     if not 0 < tolerance < 1:
         raise ParameterError("tolerance", f"must be in (0, 1), got {tolerance!r}")
     if np.any(model <= 0) or np.any(meas <= 0):
         raise ParameterError("frequencies", "frequencies must be positive")
-    if model.size == 0 or meas.size == 0:
-        return Match([], meas.tolist(), model.tolist(), tolerance)
-    rel = np.abs(model[None, :] - meas[:, None]) / meas[:, None]
-    big = 1e6
-    cost = np.where(rel <= tolerance, rel, big)
-    rows, cols = linear_sum_assignment(cost)
-    ok = cost[rows, cols] < big
-    pairs = sorted((float(meas[r]), float(model[c])) for r, c in zip(rows[ok], cols[ok]))
-    used_r, used_c = set(rows[ok]), set(cols[ok])
-    return Match(pairs, [float(x) for i, x in enumerate(meas) if i not in used_r],
-                 [float(x) for j, x in enumerate(model) if j not in used_c], tolerance)
+    pairs = assign(model, meas, tolerance) if model.size and meas.size else []
+    used_r = {i for i, _, _ in pairs}
+    used_c = list(f for _, f, _ in pairs)
+    rest = list(model)
+    for f in used_c:
+        rest.remove(f)
+    return Match(sorted((float(meas[i]), f) for i, f, _ in pairs), [float(x) for i, x in enumerate(meas)
+                                                                    if i not in used_r],
+                 [float(x) for x in rest], tolerance)
 
 
 def group_by_first(items, frequency, tol: float) -> list[list]:

@@ -12,21 +12,22 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.analysis.calibration import FREE, calibrate, table5_targets
+from handarm.analysis.inverse.calibration import FREE, CalibrationSettings, calibrate
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.geometry.anthropometry import subject
 from handarm.io import write_json
+from handarm.reference import table5_column
 
 
 def run(out: str | Path = "results/bench/calibration.json", mesh_size: float = 0.015) -> dict:
     model = ArmModel.of_subject(subject("mean"), mesh_size=mesh_size)
-    base, targets = default_parameters(), table5_targets("oma_arma_hz")
+    base, targets = default_parameters(), table5_column("oma_arma_hz")
     t0 = time.perf_counter()
-    fast = calibrate(model, base, targets, jacobian="analytic")
+    fast = calibrate(model, base, targets, CalibrationSettings(jacobian="analytic"))
     handarm_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    slow = calibrate(model, base, targets, jacobian="fd")
+    slow = calibrate(model, base, targets, CalibrationSettings(jacobian="fd"))
     baseline_s = time.perf_counter() - t0
     a = np.array([getattr(fast.parameters.materials[m], p) for m, p in FREE])
     b = np.array([getattr(slow.parameters.materials[m], p) for m, p in FREE])

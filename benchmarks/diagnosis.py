@@ -9,8 +9,8 @@ max_rel_error: largest |T_reduced - T_full| / max |T_full| per channel over the 
 
 ``speedup`` is for these six evaluations with the basis build counted; ``speedup_per_evaluation`` is the
 marginal ratio a fit sees. Also recorded: the seconds of one complete FE diagnosis (all 15 candidates, family
-build included) of a simulated three-repetition set with a point mass at the wrist, and its verdict (issue 7
-asks for under 5 minutes).
+build included) of a simulated three-repetition set with a point mass at the wrist, and its verdict (the closed
+loop is asked to take under 5 minutes).
 """
 
 from __future__ import annotations
@@ -21,8 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.analysis.virtual_lab import Effect, fe_base_model
+from handarm.analysis.diagnosis.fe_family import FEFamily
+from handarm.analysis.diagnosis.session import diagnose_set
+from handarm.fem.materials import default_parameters
+from handarm.fem.model import ArmModel
+from handarm.fem.reduced import Modification
+from handarm.geometry.anthropometry import subject
+from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.io import write_json
+from handarm.lab.effects import Effect
+from handarm.lab.fe import fe_base_model
+from handarm.lab.study import Lab
 
 CASES = [([Effect("point_mass", "wrist", 0.05)], {"masses": {"wrist": 0.05}}, ()),
          ([Effect("point_mass", "elbow", 0.08)], {"masses": {"elbow": 0.08}}, ()),
@@ -35,15 +44,7 @@ CASES = [([Effect("point_mass", "wrist", 0.05)], {"masses": {"wrist": 0.05}}, ()
          ([], {}, ())]
 
 
-def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = 0.012) -> dict:
-    from handarm.analysis.diagnosis_models import FEFamily
-    from handarm.analysis.diagnosis_step import run as diagnose_run
-    from handarm.analysis.diagnosis_study import Lab
-    from handarm.fem.materials import default_parameters
-    from handarm.fem.model import ArmModel
-    from handarm.fem.reduced import Modification
-    from handarm.geometry.anthropometry import subject
-
+def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = STUDY_MESH_SIZE) -> dict:
     model = ArmModel.of_subject(subject("mean"), mesh_size=mesh_size)
     params = default_parameters()
     f = np.linspace(5.0, 500.0, 600)
@@ -64,7 +65,7 @@ def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = 0.0
         lab = Lab("fe", mesh_size=mesh_size)
         data = lab.simulate_case(Path(tmp) / "case", [Effect("point_mass", "wrist", 0.05)], seed=1)
         t0 = time.perf_counter()
-        d, fam = diagnose_run(data, "fe", progress=False, mesh_size=mesh_size)
+        d, fam = diagnose_set(data, "fe", progress=False, mesh_size=mesh_size)
         diagnosis_s = time.perf_counter() - t0
     result = {"name": "diagnosis", "baseline_s": baseline_s, "handarm_s": handarm_s,
               "speedup": baseline_s / handarm_s, "max_rel_error": err, "n_evaluations": len(CASES),

@@ -21,7 +21,7 @@ from handarm.io import write_json
 
 def run(mesh: str | Path = "results/mesh/arm.msh", out: str | Path = "results/bench/harmonic.json",
         condition: str = "shoulder_motion", n: int = 1000, n_direct: int = 50) -> dict:
-    model = ArmModel(mesh)
+    model = ArmModel.from_file(mesh)
     system = model.system(default_parameters(), condition, damping=default_damping())
     f = frequency_grid(1.0, 500.0, n)
 

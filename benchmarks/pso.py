@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from handarm.analysis.glove_fit import fit, synthetic_targets
+from handarm.analysis.inverse.glove_fit import fit, synthetic_targets
 from handarm.io import write_json
 
 

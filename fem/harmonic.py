@@ -190,8 +190,7 @@ def modal_basis(system: LinearSystem, input_name: str, outputs=None, *, fmax: fl
     lam, psi_r = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
     psi = V @ psi_r
     omega = np.sqrt(np.maximum(lam, 0.0))
-    damping = system.damping or Rayleigh()
-    zeta = damping.alpha / (2 * omega) + damping.beta * omega / 2
+    zeta = (system.damping or Rayleigh()).zeta_omega(omega)
     return ModalBasis(modes, omega, zeta, psi.T @ F, np.asarray(S @ psi), tuple(names))
 
 

@@ -5,7 +5,12 @@ The three tissue materials and their ranges are the paper's Table 2 (packaged as
 trunk are not known") nor for the joints; their ranges here are argued physically, see :data:`EXTRA_RANGES`.
 
 A :class:`Parameters` value is a small immutable mapping ``material -> Material(E, rho, nu)`` with optional
-per-region overrides. The FE model combines it with the unit region matrices without reassembly.
+per-region overrides. The FE model combines it with the unit region matrices without reassembly (a new Poisson
+ratio assembles that region's unit stiffness once). Moduli and densities are checked against the documented
+ranges (:data:`RANGES`); a per-region override is checked against its region's material when the model uses it
+(:meth:`handarm.fem.model.ArmModel.material`), the only place that knows the region's material. Table 2 lists
+nu = 0.3 for every tissue without a range; other values in (-1, 0.5) are accepted (soft tissue is often modelled
+as nearly incompressible, nu ~ 0.45-0.49) and change the stiffness, but are not range-checked.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from handarm.errors import DataFileError, ParameterError
-from handarm.io import read_data_csv
+from handarm.reference import table2
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -39,14 +44,8 @@ class Range:
 
 
 def _table2() -> dict[str, dict[str, Range]]:
-    out: dict[str, dict[str, Range]] = {}
-    scale = {"MPa": 1e6, "kg/m3": 1.0, "-": 1.0}
-    key = {"youngs_modulus": "E", "density": "rho", "poisson_ratio": "nu"}
-    for row in read_data_csv("table2_material_property_ranges.csv"):
-        k = scale[row["unit"]]
-        out.setdefault(row["material"], {})[key[row["property"]]] = Range(
-            float(row["low"]) * k, float(row["high"]) * k, "Adewusi et al., Table 2 (refs 14-16 there)")
-    return out
+    return {mat: {prop: Range(lo, hi, "Adewusi et al., Table 2 (refs 14-16 there)") for prop, (lo, hi) in props.items()}
+            for mat, props in table2().items()}
 
 
 #: Ranges not in the paper's Table 2.
@@ -146,7 +145,8 @@ class Parameters:
 
 
 def check_range(material: str, m: Material, label: str | None = None) -> None:
-    """Raise :class:`ParameterError` if E, rho or nu is outside the documented range of ``material``."""
+    """Raise :class:`ParameterError` if E or rho is outside the documented range of ``material`` (nu: module
+    docstring)."""
     ranges = RANGES.get(material)
     if ranges is None:
         return
@@ -167,7 +167,7 @@ def default_parameters() -> Parameters:
     at the lower Table 2 modulus and the upper density. Trunk and joint values are set so that the paper's
     qualitative findings hold (first mode a rigid rotation about the shoulder in both conditions, a z_h trunk
     mode near 12 Hz only when the shoulder can move); calibration against measurements is
-    :mod:`handarm.analysis.calibration`'s job.
+    :mod:`handarm.analysis.inverse.calibration`'s job.
     """
     t2 = RANGES
     return Parameters(
@@ -183,25 +183,49 @@ def default_parameters() -> Parameters:
 
 
 def load_parameters(path: str | Path, *, allow_out_of_range: bool = False) -> Parameters:
-    """Read a parameter set written by :meth:`Parameters.to_toml` (E in MPa, rho in kg/m^3)."""
+    """Read a parameter set written by :meth:`Parameters.to_toml` (E in MPa, rho in kg/m^3).
+
+    Materials not in the file keep the default set's values. Every malformed or unknown entry raises
+    :class:`~handarm.errors.DataFileError` naming the file and the entry; an out-of-range value raises
+    :class:`~handarm.errors.ParameterError` naming the property.
+    """
     path = Path(path)
-    if not path.exists():
+    if not path.is_file():
         raise DataFileError(path, "parameter file not found")
     try:
         data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DataFileError(path, f"not valid TOML ({exc})") from None
+    unknown = set(data) - {"name", "materials", "overrides"}
+    if unknown:
+        raise DataFileError(path, f"unknown entry {sorted(unknown)[0]!r}; known: name, materials, overrides")
 
-    def read(table: Mapping) -> dict[str, Material]:
+    def read(section: str) -> dict[str, Material]:
+        table = data.get(section, {})
+        if not isinstance(table, Mapping):
+            raise DataFileError(path, f"[{section}] must be a table of materials")
         out = {}
         for k, v in table.items():
+            if section == "materials" and k not in MATERIALS:
+                raise DataFileError(path, f"unknown material {k!r}; known: {', '.join(MATERIALS)}")
+            if not isinstance(v, Mapping) or set(v) - {"E_MPa", "rho", "nu"}:
+                extra = sorted(set(v) - {"E_MPa", "rho", "nu"}) if isinstance(v, Mapping) else []
+                raise DataFileError(path, f"{section}.{k}: " + (f"unknown property {extra[0]!r}; " if extra else "")
+                                    + "give E_MPa, rho and optionally nu")
             try:
-                out[k] = Material(float(v["E_MPa"]) * 1e6, float(v["rho"]), float(v.get("nu", 0.3)))
-            except (KeyError, TypeError, ValueError):
-                raise DataFileError(path, f"material {k!r} needs numbers E_MPa and rho") from None
+                vals = [v["E_MPa"], v["rho"], v.get("nu", 0.3)]
+                if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in vals):
+                    raise TypeError
+                out[k] = Material(float(vals[0]) * 1e6, float(vals[1]), float(vals[2]))
+            except (KeyError, TypeError):
+                raise DataFileError(path, f"{section}.{k} needs numbers E_MPa and rho (and optionally nu)") from None
         return out
 
-    base = default_parameters()
-    mats = {**base.materials, **read(data.get("materials", {}))}
-    return Parameters(materials=mats, overrides=read(data.get("overrides", {})), name=str(data.get("name", path.stem)),
+    mats = {**default_parameters().materials, **read("materials")}
+    return Parameters(materials=mats, overrides=read("overrides"), name=str(data.get("name", path.stem)),
                       allow_out_of_range=allow_out_of_range)
+
+
+def resolve_parameters(spec: str | Path | None) -> Parameters:
+    """The default parameter set (``None``, ``""`` or ``"default"``) or one read from a TOML file."""
+    return default_parameters() if spec in (None, "", "default") else load_parameters(spec)

@@ -139,7 +139,6 @@ def describe_modes(model, params, condition: str, modes: Modes, *, rigid_thresho
       The mode is a rigid rotation about the shoulder if the fit carries at least ``rigid_threshold`` of the
       arm's kinetic energy and the fitted motion's displacement at the shoulder point ``|t|`` is at most
       ``centre_tolerance`` times its displacement at the palm end (the instantaneous centre is near the shoulder).
-
     - **strain region**: the region with the largest share of strain energy ``E_r phi^T K_r phi`` (they sum to
       ``lambda``): where the mode deforms most, the paper's "highest at".
 
@@ -148,71 +147,76 @@ def describe_modes(model, params, condition: str, modes: Modes, *, rigid_thresho
     that test passes.
     """
     full = model.expand(modes.shapes, condition)
-    E, rho = model.weights(params)
-    unit = model.unit
-    n_r = len(unit.regions)
-    energy = np.empty((n_r, len(modes)))
-    energy_x = np.zeros(len(modes))
-    xdofs = model.components[0]
-    for i in range(n_r):
-        Mi = unit.M_region(i) * rho[i]
-        Mf = Mi @ full
-        energy[i] = np.einsum("ik,ik->k", full, Mf)
-        energy_x += np.einsum("ik,ik->k", full[xdofs], Mf[xdofs])
-    total = energy.sum(axis=0)
-    shares = energy / total
-    # Strain energy E_r phi^T K_r phi sums to lambda: where the mode deforms ("highest at" in the paper).
-    strain = np.array([E[i] * np.einsum("ik,ik->k", full, unit.K_region(i) @ full) for i in range(n_r)])
-    strain_shares = strain / strain.sum(axis=0)
-    x_share = energy_x / total
-
-    segments = sorted({model.regions[r]["segment"] for r in unit.regions})
-    seg_of = np.array([segments.index(model.regions[r]["segment"]) for r in unit.regions])
+    names = model.region_names
+    shares, x_share, strain_shares = _energy_shares(model, params, full)
+    segments = sorted({model.regions[r].segment for r in names})
     seg_shares = np.zeros((len(segments), len(modes)))
-    np.add.at(seg_shares, seg_of, shares)
-
-    # Rigid-body fit on the arm (every region but the trunk), mass-weighted.
-    arm = [i for i, r in enumerate(unit.regions) if model.regions[r]["segment"] != "trunk"]
-    M_arm = sum(unit.M_region(i) * rho[i] for i in arm)
-    xs, ys = model.meta["shoulder_point"]
-    loc = model.basis.doflocs
-    rx, ry = loc[0] - xs, loc[1] - ys
-    N = model.basis.N
-    basis_rb = np.zeros((N, 3))
-    basis_rb[xdofs, 0] = 1.0
-    basis_rb[model.components[1], 1] = 1.0
-    basis_rb[xdofs, 2] = -ry[xdofs]
-    basis_rb[model.components[1], 2] = rx[model.components[1]]
-    G = basis_rb.T @ (M_arm @ basis_rb)
-    palm = np.mean(np.array(model.meta["palm_edge"]), axis=0) - (xs, ys)
-    lever = float(np.hypot(*palm))
-
+    np.add.at(seg_shares, np.array([segments.index(model.regions[r].segment) for r in names]), shares)
+    rigid = _rigid_rotation(model, params, full, rigid_threshold, centre_tolerance)
     out = []
     for k in range(len(modes)):
-        phi = full[:, k]
-        Mphi = M_arm @ phi
-        e_arm = float(phi @ Mphi)
-        c = np.linalg.solve(G, basis_rb.T @ Mphi)
-        fit = float(c @ G @ c) / e_arm if e_arm > 0 else 0.0
-        t_norm = float(np.hypot(c[0], c[1]))
-        tip = float(np.hypot(c[0] - c[2] * palm[1], c[1] + c[2] * palm[0]))
-        rigid = fit >= rigid_threshold and t_norm <= centre_tolerance * max(tip, 1e-300) and abs(c[2]) * lever > 0
-        r_i = int(np.argmax(shares[:, k]))
-        s_i = int(np.argmax(seg_shares[:, k]))
+        r_i, s_i = int(np.argmax(shares[:, k])), int(np.argmax(seg_shares[:, k]))
+        k_i = int(np.argmax(strain_shares[:, k]))
         axis = "z_h" if x_share[k] > 0.5 else "y_h"
         axis_share = float(max(x_share[k], 1 - x_share[k]))
         big = [segments[j] for j in np.argsort(-seg_shares[:, k]) if seg_shares[j, k] >= 0.25]
         words = "All parts" if len(big) > 2 else " and ".join(s.replace("_", " ") for s in big) or segments[s_i]
-        words = words[0].upper() + words[1:]
-        if axis_share >= 0.75:
-            words += f" ({axis}-axis)"
-        k_i = int(np.argmax(strain_shares[:, k]))
-        words += f"; deforms most in {unit.regions[k_i].replace('_', ' ')}"
-        if rigid:
+        words = words[0].upper() + words[1:] + (f" ({axis}-axis)" if axis_share >= 0.75 else "")
+        words += f"; deforms most in {names[k_i].replace('_', ' ')}"
+        if rigid[k][0]:
             words = "Rigid rotation about the shoulder; " + words
-        out.append(ModeDescription(region=unit.regions[r_i], region_share=float(shares[r_i, k]),
-                                   segment=segments[s_i], segment_share=float(seg_shares[s_i, k]), axis=axis,
-                                   axis_share=axis_share, rigid_rotation=bool(rigid), rigid_fit=fit,
-                                   strain_region=unit.regions[k_i], strain_share=float(strain_shares[k_i, k]),
-                                   remark=words))
+        out.append(ModeDescription(region=names[r_i], region_share=float(shares[r_i, k]), segment=segments[s_i],
+                                   segment_share=float(seg_shares[s_i, k]), axis=axis, axis_share=axis_share,
+                                   rigid_rotation=rigid[k][0], rigid_fit=rigid[k][1], strain_region=names[k_i],
+                                   strain_share=float(strain_shares[k_i, k]), remark=words))
+    return out
+
+
+def _energy_shares(model, params, full: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per region: kinetic-energy shares (n_regions, n_modes), the x share of the kinetic energy (n_modes,) and
+    strain-energy shares (they sum to one per mode)."""
+    E, rho = model.weights(params)
+    unit = model.unit_matrices(params)
+    xdofs = model.components[0]
+    energy = np.empty((len(unit.regions), full.shape[1]))
+    energy_x = np.zeros(full.shape[1])
+    for i in range(len(unit.regions)):
+        Mf = (unit.M_region(i) * rho[i]) @ full
+        energy[i] = np.einsum("ik,ik->k", full, Mf)
+        energy_x += np.einsum("ik,ik->k", full[xdofs], Mf[xdofs])
+    total = energy.sum(axis=0)
+    # Strain energy E_r phi^T K_r phi sums to lambda: where the mode deforms ("highest at" in the paper).
+    strain = np.array([E[i] * np.einsum("ik,ik->k", full, unit.K_region(i) @ full) for i in range(len(E))])
+    return energy / total, energy_x / total, strain / strain.sum(axis=0)
+
+
+def _rigid_rotation(model, params, full: np.ndarray, threshold: float, centre_tolerance: float
+                    ) -> list[tuple[bool, float]]:
+    """Per mode: whether the arm (every region but the trunk) moves as a rigid rotation about the shoulder, and the
+    share of its kinetic energy the mass-weighted rigid-body fit carries."""
+    _, rho = model.weights(params)
+    unit = model.unit_matrices(params)
+    arm = [i for i, r in enumerate(model.region_names) if model.regions[r].segment != "trunk"]
+    M_arm = sum(unit.M_region(i) * rho[i] for i in arm)
+    xs, ys = model.layout.shoulder_point
+    loc = model.basis.doflocs
+    xdofs, ydofs = model.components
+    basis_rb = np.zeros((model.basis.N, 3))
+    basis_rb[xdofs, 0] = 1.0
+    basis_rb[ydofs, 1] = 1.0
+    basis_rb[xdofs, 2] = -(loc[1] - ys)[xdofs]
+    basis_rb[ydofs, 2] = (loc[0] - xs)[ydofs]
+    G = basis_rb.T @ (M_arm @ basis_rb)
+    palm = np.mean(np.array(model.layout.palm_edge), axis=0) - (xs, ys)
+    lever = float(np.hypot(*palm))
+    out = []
+    for k in range(full.shape[1]):
+        Mphi = M_arm @ full[:, k]
+        e_arm = float(full[:, k] @ Mphi)
+        c = np.linalg.solve(G, basis_rb.T @ Mphi)
+        fit = float(c @ G @ c) / e_arm if e_arm > 0 else 0.0
+        t_norm = float(np.hypot(c[0], c[1]))
+        tip = float(np.hypot(c[0] - c[2] * palm[1], c[1] + c[2] * palm[0]))
+        out.append((bool(fit >= threshold and t_norm <= centre_tolerance * max(tip, 1e-300)
+                         and abs(c[2]) * lever > 0), fit))
     return out

@@ -3,10 +3,11 @@
 Assembly happens once per mesh. Each region ``r`` gets its stiffness with unit Young's modulus and its mass with
 unit density (times the region's out-of-plane thickness), so that for any parameter set
 
-``K = sum_r E_r K_r``  and  ``M = sum_r rho_r M_r``
+``K = sum_r E_r K_r(nu_r)``  and  ``M = sum_r rho_r M_r``
 
 are recombined in microseconds on a common sparsity pattern (calibration, sweeps and the sensitivities
-``dK/dE_r = K_r``, ``dM/drho_r = M_r`` depend on this).
+``dK/dE_r = K_r``, ``dM/drho_r = M_r`` depend on this). The unit stiffness depends on the region's Poisson ratio
+(not linearly); it is assembled for the ratio in the parameter set, once per distinct ratio and region (cached).
 
 Elements: quadratic triangles (``ElementVector(ElementTriP2())``), the analogue of the paper's 8-node Plane183,
 on the first-order gmsh mesh (which keeps the named boundaries and point groups). Plane stress: the arm segments
@@ -27,18 +28,31 @@ from skfem.helpers import dot
 from skfem.models.elasticity import linear_elasticity
 
 from handarm.errors import DataFileError, ParameterError
-from handarm.fem.materials import Parameters
+from handarm.fem.conditions import check_condition
+from handarm.fem.materials import Material, Parameters, check_range
 from handarm.fem.system import LinearSystem, Rayleigh
+from handarm.geometry.arm import STUDY_MESH_SIZE
+from handarm.geometry.layout import Layout, Region
+from handarm.geometry.sensors import AXIS_COMPONENT
 
-CONDITIONS = ("fixed_shoulder", "shoulder_motion")
-#: Model axes: x is ISO 5349-1 z_h (along the extended arm), y is y_h.
-AXES = {"z": 0, "y": 1}
+#: Poisson ratio the unit stiffness is first assembled with (Table 2's value for every tissue).
+NU_DEFAULT = 0.3
 
 
 @BilinearForm
 def unit_mass(u, v, w):
     """Consistent mass with unit density."""
     return dot(u, v)
+
+
+def plane_stress_lame(E: float, nu: float) -> tuple[float, float]:
+    """Plane-stress Lame parameters ``(lambda*, mu) = (E nu / (1 - nu^2), E / (2 (1 + nu)))``.
+
+    Written out rather than taken from ``skfem.models.elasticity``: the meaning of its ``plane_stress`` helper
+    changed between releases (in 12.0 it returns these Lame parameters; older notes feed its result to
+    ``lame_parameters``, which then gives a material ~2.6x too soft). The strip verification test pins this.
+    """
+    return E * nu / (1.0 - nu**2), E / (2.0 * (1.0 + nu))
 
 
 @dataclass(frozen=True)
@@ -71,122 +85,143 @@ class UnitMatrices:
         return self.matrix(self.M_data[i])
 
 
-def plane_stress_lame(E: float, nu: float) -> tuple[float, float]:
-    """Plane-stress Lame parameters ``(lambda*, mu) = (E nu / (1 - nu^2), E / (2 (1 + nu)))``.
+class _Assembler:
+    """Scatters region matrices onto the common pattern of every pair of DOFs sharing an element."""
 
-    Written out rather than taken from ``skfem.models.elasticity``: the meaning of its ``plane_stress`` helper
-    changed between releases (in 12.0 it returns these Lame parameters; older notes feed its result to
-    ``lame_parameters``, which then gives a material ~2.6x too soft). The strip verification test pins this.
-    """
-    return E * nu / (1.0 - nu**2), E / (2.0 * (1.0 + nu))
+    def __init__(self, basis: Basis):
+        # Built from the connectivity, not from an assembled matrix, whose structural zeros (e.g. x-y mass
+        # coupling) may have been dropped.
+        ed = basis.element_dofs
+        nloc = ed.shape[0]
+        rows = np.repeat(ed, nloc, axis=0).ravel()
+        cols = np.tile(ed, (nloc, 1)).ravel()
+        full = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(basis.N, basis.N))
+        full.sum_duplicates()
+        full.sort_indices()
+        self.full = full
+        self.position = sp.csr_matrix((np.arange(1, full.nnz + 1, dtype=float), full.indices, full.indptr),
+                                      shape=full.shape)
+        self.basis = basis
 
+    def data(self, form: BilinearForm, region: str, thickness: float) -> np.ndarray:
+        A = asm(form, self.basis.with_elements(region)).tocoo()
+        pos = np.asarray(self.position[A.row, A.col]).ravel().astype(np.int64) - 1
+        if (pos < 0).any():
+            raise RuntimeError(f"region {region}: entries outside the global pattern")
+        out = np.zeros(self.full.nnz)
+        np.add.at(out, pos, A.data * thickness)
+        return out
 
-def _unit_stiffness(nu: float) -> BilinearForm:
-    return linear_elasticity(*plane_stress_lame(1.0, nu))
-
-
-def assemble_unit(mesh, basis, regions: dict[str, dict], nu: dict[str, float]) -> UnitMatrices:
-    """Assemble the unit matrices of every region (``regions`` from the mesh's layout JSON)."""
-    # The common pattern: every pair of DOFs sharing an element (built from the connectivity, not from an
-    # assembled matrix, whose structural zeros - e.g. x-y mass coupling - may have been dropped).
-    ed = basis.element_dofs
-    nloc = ed.shape[0]
-    rows = np.repeat(ed, nloc, axis=0).ravel()
-    cols = np.tile(ed, (nloc, 1)).ravel()
-    full = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(basis.N, basis.N))
-    full.sum_duplicates()
-    full.sort_indices()
-    pattern = sp.csr_matrix((np.arange(1, full.nnz + 1, dtype=float), full.indices, full.indptr), shape=full.shape)
-    names = [r for r in regions if r in mesh.subdomains]
-    missing = [r for r in regions if r not in mesh.subdomains]
-    if missing:
-        raise DataFileError("mesh", f"regions {missing} of the layout have no elements in the mesh")
-    Kd = np.zeros((len(names), full.nnz))
-    Md = np.zeros((len(names), full.nnz))
-    t = np.array([regions[r]["thickness"] for r in names])
-    for i, r in enumerate(names):
-        sub = basis.with_elements(r)
-        for data, A in ((Kd, asm(_unit_stiffness(nu[regions[r]["material"]]), sub)), (Md, asm(unit_mass, sub))):
-            A = A.tocoo()
-            pos = np.asarray(pattern[A.row, A.col]).ravel().astype(np.int64) - 1
-            if (pos < 0).any():
-                raise RuntimeError(f"region {r}: entries outside the global pattern")
-            np.add.at(data[i], pos, A.data * t[i])
-    return UnitMatrices(tuple(names), tuple(regions[r]["material"] for r in names), t,
-                        full.indptr.copy(), full.indices.copy(), Kd, Md)
+    def stiffness(self, region: str, thickness: float, nu: float) -> np.ndarray:
+        return self.data(linear_elasticity(*plane_stress_lame(1.0, nu)), region, thickness)
 
 
 class ArmModel:
-    """The FE model built from a mesh file written by :func:`handarm.geometry.arm.build_mesh`.
+    """The FE model of one :class:`~handarm.geometry.layout.Layout` on its gmsh mesh.
 
     Parameters
     ----------
-    mesh_path
-        ``.msh`` file; its companion ``.json`` (same stem) holds the layout: materials, thicknesses, sensors.
+    mesh
+        The first-order triangle mesh with the layout's named physical groups.
+    layout
+        The layout the mesh was built from (regions with materials and thicknesses, sensors, edges).
+    source
+        Where the model came from (a mesh file), named in error messages.
+
+    Build one with :meth:`of_subject` (in memory, from a subject's measurements) or :meth:`from_file` (a mesh
+    written by ``handarm mesh``).
     """
 
     @classmethod
-    def of_subject(cls, subject, *, mesh_size: float = 0.012, wall_elements: int = 1,
-                   work_dir: str | Path | None = None) -> ArmModel:
-        """The model of one subject (a :class:`~handarm.geometry.anthropometry.Subject`), meshed in a temporary
-        folder: anthropometry -> layout -> gmsh mesh -> model, with nothing left on disk (``work_dir``: where
-        the temporary folder goes)."""
+    def of_layout(cls, layout: Layout, *, mesh_size: float = STUDY_MESH_SIZE, wall_elements: int = 1,
+                  work_dir: str | Path | None = None) -> ArmModel:
+        """Mesh a layout (gmsh writes through a temporary folder in ``work_dir``) and build its model."""
         import tempfile
 
         from handarm.geometry.arm import build_mesh
-        from handarm.geometry.layout import build_layout
 
         with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
-            return cls(build_mesh(build_layout(subject), Path(tmp) / "arm.msh", mesh_size=mesh_size,
-                                  wall_elements=wall_elements))
+            path = build_mesh(layout, Path(tmp) / "arm.msh", mesh_size=mesh_size, wall_elements=wall_elements)
+            return cls(_load_mesh(path), layout, source="<memory>")
 
-    def __init__(self, mesh_path: str | Path):
+    @classmethod
+    def of_subject(cls, subject, *, elbow_angle_deg: float = 180.0, mesh_size: float = STUDY_MESH_SIZE,
+                   wall_elements: int = 1, work_dir: str | Path | None = None) -> ArmModel:
+        """The model of one subject (a :class:`~handarm.geometry.anthropometry.Subject`): anthropometry ->
+        layout -> gmsh mesh -> model, with nothing left on disk."""
+        from handarm.geometry.layout import build_layout
+
+        return cls.of_layout(build_layout(subject, elbow_angle_deg=elbow_angle_deg), mesh_size=mesh_size,
+                             wall_elements=wall_elements, work_dir=work_dir)
+
+    @classmethod
+    def from_file(cls, mesh_path: str | Path) -> ArmModel:
+        """The model of a mesh written by :func:`~handarm.geometry.arm.build_mesh` (``.msh`` + layout ``.json``)."""
         mesh_path = Path(mesh_path)
         meta_path = mesh_path.with_suffix(".json")
         for p in (mesh_path, meta_path):
             if not p.exists():
                 raise DataFileError(p, "not found (run `handarm mesh` first)")
         try:
-            self.meta = json.loads(meta_path.read_text())
-        except json.JSONDecodeError as exc:
+            meta = json.loads(meta_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise DataFileError(meta_path, f"not valid JSON ({exc})") from None
-        with open(mesh_path, "rb") as fh:
-            if not fh.read(64).lstrip().startswith(b"$MeshFormat"):
-                raise DataFileError(mesh_path, "not a gmsh .msh file (no $MeshFormat header)")
-        try:
-            self.mesh = MeshTri.load(str(mesh_path))
-        except (Exception, SystemExit) as exc:  # meshio raises many types (and exits) for a wrong format
-            raise DataFileError(mesh_path, f"cannot be read as a gmsh mesh ({exc})") from None
-        self.path = mesh_path
-        self.regions: dict[str, dict] = self.meta["regions"]
+        if not isinstance(meta, dict):
+            raise DataFileError(meta_path, "must hold a JSON object (the layout)")
+        layout = Layout.from_dict(meta, source=str(meta_path))
+        return cls(_load_mesh(mesh_path), layout, source=str(mesh_path))
+
+    def __init__(self, mesh: MeshTri, layout: Layout, *, source: str = "<memory>"):
+        self.mesh, self.layout, self.source = mesh, layout, source
+        self.regions: dict[str, Region] = layout.by_name
         self._check_partition()
         self.basis = Basis(self.mesh, ElementVector(ElementTriP2()))
-        nu = {m: 0.3 for m in {r["material"] for r in self.regions.values()}}
-        self.unit = assemble_unit(self.mesh, self.basis, self.regions, nu)
         self.components = self.basis.split_indices()  # [x dofs, y dofs]
         self.sensor_dofs = self._sensor_dofs()
+        self.region_names = tuple(self.regions)
+        self.region_materials = tuple(r.material for r in self.regions.values())
+        self._assembler = _Assembler(self.basis)
+        t = [self.regions[r].thickness for r in self.region_names]
+        self._M = np.array([self._assembler.data(unit_mass, r, ti) for r, ti in zip(self.region_names, t)])
+        self._K: dict[tuple[str, float], np.ndarray] = {}
+        self._units: dict[tuple[float, ...], UnitMatrices] = {}
 
     # --- structure -----------------------------------------------------------------------------------
     def _check_partition(self) -> None:
         count = np.zeros(self.mesh.nelements, int)
         for name in self.regions:
             if name not in self.mesh.subdomains:
-                raise DataFileError(self.path, f"region {name!r} missing from the mesh")
+                raise DataFileError(self.source, f"region {name!r} of the layout has no elements in the mesh")
             count[self.mesh.subdomains[name]] += 1
         if (count != 1).any():
-            raise DataFileError(self.path, f"{int((count != 1).sum())} elements are not in exactly one region")
+            raise DataFileError(self.source, f"{int((count != 1).sum())} elements are not in exactly one region")
 
     def _sensor_dofs(self) -> dict[str, tuple[int, int]]:
         """DOFs (x, y) of the vertex nearest each sensor point; the sensors are embedded nodes."""
         out = {}
         p = self.mesh.p
-        for name, (x, y) in self.meta["sensors"].items():
+        for name, (x, y) in self.layout.sensors.items():
             d = np.hypot(p[0] - x, p[1] - y)
             v = int(np.argmin(d))
             if d[v] > 1e-9:
-                raise DataFileError(self.path, f"sensor {name} is not a mesh node (nearest {d[v]:.3g} m away)")
+                raise DataFileError(self.source, f"sensor {name} is not a mesh node (nearest {d[v]:.3g} m away)")
             out[name] = (int(self.basis.nodal_dofs[0, v]), int(self.basis.nodal_dofs[1, v]))
         return out
+
+    def unit_matrices(self, params: Parameters | None = None) -> UnitMatrices:
+        """The unit region matrices for the Poisson ratios of ``params`` (Table 2's 0.3 when None)."""
+        nus = tuple(NU_DEFAULT if params is None else params.material_of(r, m).nu
+                    for r, m in zip(self.region_names, self.region_materials))
+        if nus not in self._units:
+            for r, nu in zip(self.region_names, nus):
+                if (r, nu) not in self._K:
+                    self._K[(r, nu)] = self._assembler.stiffness(r, self.regions[r].thickness, nu)
+            K = np.array([self._K[(r, nu)] for r, nu in zip(self.region_names, nus)])
+            a = self._assembler.full
+            self._units[nus] = UnitMatrices(self.region_names, self.region_materials,
+                                            np.array([self.regions[r].thickness for r in self.region_names]),
+                                            a.indptr.copy(), a.indices.copy(), K, self._M)
+        return self._units[nus]
 
     @cached_property
     def palm_loads(self) -> dict[str, np.ndarray]:
@@ -200,38 +235,47 @@ class ArmModel:
         ends = self.mesh.p[:, self.mesh.facets[:, facets]]
         length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
         out = {}
-        for axis, comp in AXES.items():
+        for axis, comp in AXIS_COMPONENT.items():
             d = np.zeros(2)
             d[comp] = 1.0 / length
             out[axis] = asm(LinearForm(lambda v, w, d=d: d[0] * v[0] + d[1] * v[1]), fb)
         return out
 
     def clamped_dofs(self, condition: str) -> np.ndarray:
-        """DOFs fixed by a boundary condition.
+        """DOFs fixed by a boundary condition (:mod:`handarm.fem.conditions`).
 
         ``fixed_shoulder``: the whole trunk clamped (paper section 2.1.1), i.e. every DOF of a trunk element,
         including those on the trunk's interface with the shoulder joint. ``shoulder_motion``: only the pelvis
         edge clamped (section 2.1.2).
         """
-        if condition == "fixed_shoulder":
-            return self.basis.get_dofs(elements="trunk").flatten() if "trunk" in self.mesh.subdomains \
-                else self.basis.get_dofs("pelvis").flatten()
-        if condition == "shoulder_motion":
-            return self.basis.get_dofs("pelvis").flatten()
-        raise ParameterError("condition", f"unknown condition {condition!r}; known: {', '.join(CONDITIONS)}")
+        check_condition(condition)
+        if condition == "fixed_shoulder" and "trunk" in self.mesh.subdomains:
+            return self.basis.get_dofs(elements="trunk").flatten()
+        return self.basis.get_dofs("pelvis").flatten()
 
     def free_dofs(self, condition: str) -> np.ndarray:
         return np.setdiff1d(np.arange(self.basis.N), self.clamped_dofs(condition))
 
     # --- parameters -> system ---------------------------------------------------------------------------
+    def material(self, params: Parameters, region: str) -> Material:
+        """The material of ``region`` under ``params``; a per-region override is range-checked against the
+        region's material (unless the set allows out-of-range values)."""
+        m = params.material_of(region, self.regions[region].material)
+        if region in params.overrides and not params.allow_out_of_range:
+            check_range(self.regions[region].material, m, label=region)
+        return m
+
     def weights(self, params: Parameters) -> tuple[np.ndarray, np.ndarray]:
-        """Region moduli and densities (arrays over ``unit.regions``) of a parameter set."""
-        mats = [params.material_of(r, m) for r, m in zip(self.unit.regions, self.unit.materials)]
+        """Region moduli and densities (arrays over :attr:`region_names`) of a parameter set."""
+        unknown = [r for r in params.overrides if r not in self.regions]
+        if unknown:
+            raise ParameterError("overrides", f"no region {unknown[0]!r} in this model; known: {list(self.regions)}")
+        mats = [self.material(params, r) for r in self.region_names]
         return np.array([m.E for m in mats]), np.array([m.rho for m in mats])
 
     def matrices(self, params: Parameters) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """Full (unconstrained) K and M."""
-        return self.unit.combine(*self.weights(params))
+        return self.unit_matrices(params).combine(*self.weights(params))
 
     def system(self, params: Parameters, condition: str, damping: Rayleigh | None = None) -> LinearSystem:
         """The condensed linear system for a parameter set and boundary condition.
@@ -245,7 +289,7 @@ class ArmModel:
         index[free] = np.arange(free.size)
         outputs = {}
         for name, dofs in self.sensor_dofs.items():
-            for axis, comp in AXES.items():
+            for axis, comp in AXIS_COMPONENT.items():
                 j = index[dofs[comp]]
                 if j < 0:
                     raise ParameterError("condition", f"sensor {name} is clamped under {condition}")
@@ -268,3 +312,13 @@ class ArmModel:
         a = 0.5 * np.abs((p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
                          - (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]]))
         return {r: float(a[self.mesh.subdomains[r]].sum()) for r in self.regions}
+
+
+def _load_mesh(path: Path) -> MeshTri:
+    with open(path, "rb") as fh:
+        if not fh.read(64).lstrip().startswith(b"$MeshFormat"):
+            raise DataFileError(path, "not a gmsh .msh file (no $MeshFormat header)")
+    try:
+        return MeshTri.load(str(path))
+    except (Exception, SystemExit) as exc:  # meshio raises many types (and exits) for a wrong format
+        raise DataFileError(path, f"cannot be read as a gmsh mesh ({exc})") from None

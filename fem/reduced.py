@@ -8,7 +8,7 @@ Every modification considered here is linear in a few parameters of the *unit* m
 a Ritz projection onto one fixed basis turns each evaluation into a dense eigenproblem of a few hundred unknowns
 (milliseconds).
 
-Formulation (enforced palm motion, as in :mod:`handarm.analysis.virtual_lab`): the palm-contact DOFs move with
+Formulation (enforced palm motion, :mod:`handarm.fem.base_excitation`): the palm-contact DOFs move with
 the handle along z_h (``u_b = r z_h``, y_h held); the free DOFs are ``u = psi z_h + V q`` with ``psi`` the base
 model's static constraint mode ``-K_FF^-1 K_Fb r``. The reduced equations at angular frequency w are
 
@@ -21,7 +21,7 @@ independent loss, Adams & Askenazi-type structural damping, applied modally).
 
 Basis (Craig-Bampton-like Ritz vectors, Craig & Kurdila, *Fundamentals of Structural Dynamics*, ch. 17):
 
-1. the base condition's normal modes up to ``f_basis`` (default 1500 Hz, 3x the 500 Hz analysis band);
+1. the base condition's normal modes up to ``f_basis`` (:data:`F_BASIS_HZ`, 3x the 500 Hz analysis band);
 2. the static response to the inertial load of the handle's acceleration, ``K_FF^-1 (M_FF psi + M_Fb r)``
    (the mode-acceleration correction of the truncated modes), and attachment vectors ``K_FF^-1 e_d`` at every
    sensor DOF (a point mass or a spring there is then represented exactly in the static limit);
@@ -40,18 +40,21 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from handarm.errors import ParameterError
+from handarm.fem.base_excitation import enforced_motion, palm_partition
+from handarm.fem.conditions import check_condition
 from handarm.fem.materials import Parameters
+from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
-from handarm.fem.system import Rayleigh
+from handarm.fem.system import LinearSystem, Rayleigh
+from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
 
-#: Sensor channel -> FE probe and component (accelerometers on Velcro straps over the skin: the muscle/tissue
-#: probes); one definition for the virtual lab and the diagnosis.
-CHANNEL_PROBES = {"wrist.z": ("Wrist_m", 0), "wrist.y": ("Wrist_m", 1), "elbow.z": ("Elbow_m", 0),
-                  "elbow.y": ("Elbow_m", 1), "shoulder.z": ("Shoulder_m", 0), "shoulder.y": ("Shoulder_m", 1)}
-LOCATION_PROBES = {"palm": "Palm_m", "wrist": "Wrist_m", "elbow": "Elbow_m", "shoulder": "Shoulder_m"}
+#: Modes kept in a Ritz basis or a pole-residue model (Hz): three times the 500 Hz analysis band, so that the
+#: truncated modes act quasi-statically there (their static share is carried by residual vectors).
+F_BASIS_HZ = 1500.0
+#: Modes whose first-order derivative vectors join the basis for a region a candidate stiffens (Hz).
+F_DERIVATIVE_HZ = 700.0
 
 
 @dataclass(frozen=True)
@@ -101,40 +104,29 @@ class BasisData:
     """The expensive part of a :class:`ReducedArm` (factorisations, modes), shared by every reduced arm built on
     the same model, parameters and base condition."""
 
-    def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = 1500.0):
-        from handarm.fem.modal import modes_up_to
-        from handarm.fem.system import LinearSystem
-
-        if condition not in ("shoulder_motion", "fixed_shoulder"):
-            raise ParameterError("condition", f"unknown condition {condition!r}")
-        self.model, self.params, self.condition, self.f_basis = model, params, condition, f_basis
+    def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = F_BASIS_HZ):
+        self.model, self.params, self.condition, self.f_basis = model, params, check_condition(condition), f_basis
         self.K, self.M = model.matrices(params)
-        self.palm = model.basis.get_dofs("palm_contact").flatten()
-        self.r = np.zeros(self.palm.size)
-        self.r[np.isin(self.palm, model.components[0])] = 1.0  # z_h moves with the handle, y_h held
-        self.free = np.setdiff1d(model.free_dofs("shoulder_motion"), self.palm)  # the union space
-        self.index = -np.ones(model.basis.N, int)
-        self.index[self.free] = np.arange(self.free.size)
+        union = palm_partition(model, "shoulder_motion")  # the union space of both conditions
+        self.palm, self.r, self.free = union.palm, union.r, union.free
+        self.index = union.index(model.basis.N)
         conds = [condition] + (["shoulder_motion"] if condition == "fixed_shoulder" else [])
         self.blocks: dict[str, _Block] = {}
         for cond in conds:
-            f = np.setdiff1d(model.free_dofs(cond), self.palm)
-            KFF, MFF = self.K[f][:, f].tocsc(), self.M[f][:, f].tocsc()
-            lu = spla.splu(KFF)
-            psi = -lu.solve(self.K[f][:, self.palm] @ self.r)
-            modes = modes_up_to(LinearSystem(M=MFF, K=KFF), f_basis)
-            loc = -np.ones(model.basis.N, int)
-            loc[f] = np.arange(f.size)
+            em = enforced_motion(self.K, self.M, palm_partition(model, cond))
+            f = em.part.free
+            modes = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), f_basis)
+            loc = em.part.index(model.basis.N)
             # the static response to the base-acceleration inertial load (mode-acceleration vector)
-            att = [lu.solve(MFF @ psi + self.M[f][:, self.palm] @ self.r)]
+            att = [em.lu.solve(em.L)]
             for probe in LOCATION_PROBES.values():
                 for dof in model.sensor_dofs[probe]:
                     e = np.zeros(f.size)
                     e[loc[dof]] = 1.0
-                    att.append(lu.solve(e))
-            self.blocks[cond] = _Block(f, lu, modes.shapes, modes.frequencies_hz, psi, np.array(att).T)
+                    att.append(em.lu.solve(e))
+            self.blocks[cond] = _Block(f, em.lu, modes.shapes, modes.frequencies_hz, em.psi, np.array(att).T)
         # Per-region unit matrices restricted to their non-zero entries (cheap products with the basis).
-        unit = model.unit
+        unit = model.unit_matrices(params)
         rows = np.repeat(np.arange(unit.n), np.diff(unit.indptr))
         self.region_K, self.region_M = [], []
         for i in range(len(unit.regions)):
@@ -150,7 +142,7 @@ class BasisData:
     def derivative_vectors(self, cond: str, region: str, f_max: float) -> np.ndarray:
         """``K_FF^-1 K_r phi_k`` for the modes below ``f_max``: first-order mode changes when region r stiffens."""
         b = self.blocks[cond]
-        i = list(self.model.unit.regions).index(region)
+        i = self.model.region_names.index(region)
         Kr = self.region_K[i][b.free][:, b.free]
         phi = b.shapes[:, b.frequencies_hz <= f_max]
         return self.embed(cond, b.lu.solve(np.asarray(Kr @ phi)))
@@ -171,7 +163,7 @@ class ReducedArm:
     """
 
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
-                 f_derivative: float = 700.0):
+                 f_derivative: float = F_DERIVATIVE_HZ):
         self.data, self.damping, self.condition = data, damping, data.condition
         model = data.model
         for reg in regions:
@@ -198,7 +190,7 @@ class ReducedArm:
         psifull = np.zeros(model.basis.N)
         psifull[free] = self.psi
         psifull[palm] = r
-        self.regions = list(model.unit.regions)
+        self.regions = list(model.region_names)
         self.E0, self.rho0 = model.weights(data.params)
         # Projected unit matrices and coupling vectors V^T (Z_FF psi + Z_Fb r) per region (unit E / rho).
         self.Kr = np.array([Qfull.T @ (Ki @ Qfull) for Ki in data.region_K])
@@ -250,7 +242,7 @@ class ReducedArm:
         lam, phi = sla.eigh(K, M, check_finite=False)
         w_k = np.sqrt(np.maximum(lam, 1e-12))
         d = mod.damping or self.damping
-        zeta = d.alpha / (2 * w_k) + d.beta * w_k / 2 + mod.eta / 2
+        zeta = d.zeta_omega(w_k) + mod.eta / 2
         w = 2 * np.pi * np.asarray(f_hz, float)[:, None]
         # modal forcing per unit handle displacement: -phi^T (kv + i w (alpha mv + beta kv) - w^2 mv)
         gk, gm = phi.T @ kv, phi.T @ mv

@@ -34,8 +34,11 @@ class Rayleigh:
                 raise ParameterError(name, f"Rayleigh coefficient must be finite and >= 0, got {v!r}")
 
     def zeta(self, f_hz: np.ndarray | float) -> np.ndarray:
-        """Damping ratio at frequency ``f_hz``."""
-        w = 2 * np.pi * np.asarray(f_hz, float)
+        """Damping ratio at frequency ``f_hz`` (Hz)."""
+        return self.zeta_omega(2 * np.pi * np.asarray(f_hz, float))
+
+    def zeta_omega(self, w: np.ndarray | float) -> np.ndarray:
+        """Damping ratio at angular frequency ``w`` (rad/s): the one definition every modal solver uses."""
         return self.alpha / (2 * w) + self.beta * w / 2
 
 

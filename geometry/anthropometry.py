@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from handarm.errors import DataFileError, ParameterError, require_positive
-from handarm.io import read_data_csv
+from handarm.reference import table1
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -77,11 +77,11 @@ class Subject:
 
 def subject(name: str = "mean") -> Subject:
     """Return a named subject built from Table 1 (``mean``, ``low`` or ``high``)."""
-    columns = {"mean": "mean", "low": "range_low", "high": "range_high"}
+    columns = {"mean": "mean", "low": "low", "high": "high"}
     if name not in columns:
         raise ParameterError("subject", f"unknown subject {name!r}; known: {', '.join(SUBJECTS)} or a TOML file")
-    rows = {r["parameter"]: r for r in read_data_csv("table1_anthropometry_six_subjects.csv")}
-    values = {key: float(rows[key][columns[name]]) * scale for key, scale in _TABLE1_KEYS.items()}
+    rows = table1()
+    values = {key: getattr(rows[key], columns[name]) * scale for key, scale in _TABLE1_KEYS.items()}
     return Subject(name=name, **values)
 
 

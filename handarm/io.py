@@ -1,7 +1,8 @@
-"""Small I/O helpers shared by every pipeline step: packaged data and atomic writes.
+"""Small I/O helpers shared by every pipeline step: atomic writes and the one place figures are saved.
 
 Results are always written to a temporary file in the destination folder and renamed into place, so an
-interrupted run never leaves a half-written file that a later step (or ``make``) would trust.
+interrupted run never leaves a half-written file that a later step (or ``make``) would trust. Figures go through
+:func:`pyplot` (matplotlib with the off-screen Agg backend, selected here once) and :func:`save_figure`.
 """
 
 from __future__ import annotations
@@ -12,21 +13,9 @@ import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
-from importlib import resources
 from pathlib import Path
 
 from handarm.errors import DataFileError
-
-DATA = resources.files("handarm") / "data"
-
-
-def read_data_csv(name: str) -> list[dict[str, str]]:
-    """Read one of the packaged reference tables (copied from the source papers) as a list of rows."""
-    with resources.as_file(DATA / name) as path:
-        if not path.exists():
-            raise DataFileError(path, "packaged reference table not found")
-        with open(path, newline="") as fh:
-            return list(csv.DictReader(fh))
 
 
 @contextmanager
@@ -58,6 +47,18 @@ def write_json(path: str | os.PathLike, obj: object) -> Path:
     return write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
 
 
+def read_csv(path: str | os.PathLike) -> list[dict[str, str]]:
+    """Rows of a CSV file with a header row; a missing or unreadable file names itself."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(path, "not found")
+    try:
+        with open(path, newline="") as fh:
+            return list(csv.DictReader(fh))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise DataFileError(path, f"not a CSV file ({exc})") from None
+
+
 def write_csv(path: str | os.PathLike, rows: list[dict], columns: list[str] | None = None) -> Path:
     """Write rows (dicts) as CSV atomically; floats keep 6 significant digits."""
     columns = columns or (list(rows[0]) if rows else [])
@@ -66,4 +67,22 @@ def write_csv(path: str | os.PathLike, rows: list[dict], columns: list[str] | No
         w.writeheader()
         for r in rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return Path(path)
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the off-screen Agg backend (figures are files; no display is needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | os.PathLike, *, dpi: int = 110) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    pyplot().close(fig)
     return Path(path)

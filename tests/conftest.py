@@ -30,7 +30,7 @@ def arm_mesh(tmp_path_factory, layout):
 def arm_model(arm_mesh):
     from handarm.fem.model import ArmModel
 
-    return ArmModel(arm_mesh)
+    return ArmModel.from_file(arm_mesh)
 
 
 @pytest.fixture(scope="session")
@@ -43,8 +43,8 @@ def params():
 @pytest.fixture(scope="session")
 def arm_modes(arm_model, params):
     """First 20 modes and their descriptions for both conditions on the coarse mesh."""
+    from handarm.fem.conditions import CONDITIONS
     from handarm.fem.modal import describe_modes, modal_analysis
-    from handarm.fem.model import CONDITIONS
 
     out = {}
     for c in CONDITIONS:

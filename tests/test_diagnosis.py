@@ -1,4 +1,4 @@
-"""Model-discrepancy diagnosis (issue 7): statistics, the reduced FE arm, blind studies on undeclared effects.
+"""Model-discrepancy diagnosis: statistics, the reduced FE arm, blind studies on undeclared effects.
 
 The studies here run on coarse settings (short records, a coarse mesh) so the suite stays fast; ``make
 diagnosis`` runs the full-size study.
@@ -7,17 +7,17 @@ diagnosis`` runs the full-size study.
 from __future__ import annotations
 
 import builtins
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from handarm.analysis.diagnosis import as_estimated, diagnose, fine_grid, observe, window_kernel
-from handarm.analysis.virtual_lab import Effect, PoleResidue, measure
-from handarm.errors import DataFileError
-
-ROOT = Path(__file__).resolve().parents[1]
+from handarm.analysis.diagnosis import DiagnosisSettings, diagnose, observe
+from handarm.analysis.diagnosis.glove_family import GloveFamily
+from handarm.analysis.diagnosis.observation import as_estimated, fine_grid, residual, window_kernel
+from handarm.errors import DataFileError, ParameterError
+from handarm.lab.effects import Effect
+from handarm.lab.experiment import measure
+from handarm.lab.pole_residue import PoleResidue
 
 
 def oscillator(f0: float = 40.0, zeta: float = 0.02) -> PoleResidue:
@@ -51,29 +51,26 @@ def test_window_bias_model_explains_h1_at_a_sharp_resonance():
 
 
 def test_noise_estimate_agrees_with_repetition_scatter_and_true_model_is_noise():
-    from handarm.analysis.diagnosis import _residual
-    from handarm.analysis.diagnosis_models import GloveFamily
+    from handarm.lab.lumped import lumped_base_model
 
     fam = GloveFamily()
-    from handarm.analysis.virtual_lab import lumped_base_model
-
     pr = lumped_base_model(fam.top, fam.bare)
     ms = [measure(pr, duration_s=15.0, snr_db=30, seed=s, channel_map={o: f"{o}.z" for o in pr.outputs},
                   method="periodic") for s in (1, 2, 3)]
     obs = observe(ms, channels=fam.channels, nperseg=4096)
     assert 0.6 < obs.scatter_ratio < 1.5
     P = as_estimated(fam.predict(fam.base_x0, [], fine_grid(obs)), obs)
-    chi2_per = np.sum(_residual(obs, P) ** 2) / obs.n_data
+    chi2_per = np.sum(residual(obs, P) ** 2) / obs.n_data
     assert 0.7 < chi2_per < 1.15
 
 
 def test_diagnosis_refuses_channels_the_model_does_not_have():
-    from handarm.analysis.diagnosis_models import GloveFamily
-
     m = measure(oscillator(), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
     obs = observe([m], channels=["wrist.z"], nperseg=2048)
-    with pytest.raises(DataFileError, match="index_finger"):
+    with pytest.raises(ParameterError, match="index_finger"):
         diagnose(obs, GloveFamily())
+    with pytest.raises(ParameterError, match="alpha"):
+        DiagnosisSettings(alpha=1.5)
 
 
 def test_observe_names_the_missing_channel_and_the_file(tmp_path):
@@ -92,14 +89,10 @@ def test_cli_diagnose_errors_cleanly_on_an_empty_folder(tmp_path, capsys):
 
 
 def test_diagnosis_code_never_reads_ground_truth(tmp_path, monkeypatch):
-    """Structure: no diagnosis module mentions the truth file; runtime: opening it during a diagnosis fails."""
-    for name in ("diagnosis.py", "diagnosis_models.py", "diagnosis_step.py", "transmissibility.py",
-                 "measurement.py", "measurement_steps.py"):
-        src = (ROOT / "analysis" / name).read_text()
-        # code, not prose: no truth-file name, no "truth" key, no import of the lab or the study
-        assert not re.search(r"truth\.json|[\'\"]truth[\'\"]|diagnosis_study|virtual_lab", src), name
-    from handarm.analysis.diagnosis_step import run
-    from handarm.analysis.diagnosis_study import Lab
+    """Runtime: a diagnosis with ``open`` patched to fail on any truth file works (the structure, that the blind
+    side never imports the lab, is ``tests/test_architecture.py``)."""
+    from handarm.analysis.diagnosis.session import diagnose_set
+    from handarm.lab.study import Lab
 
     lab = Lab("glove", duration_s=8.0)
     data = lab.simulate_case(tmp_path / "case", [Effect("point_mass", "wrist", 0.04)], seed=3)
@@ -111,17 +104,17 @@ def test_diagnosis_code_never_reads_ground_truth(tmp_path, monkeypatch):
         return real_open(file, *a, **k)
 
     monkeypatch.setattr(builtins, "open", guarded)
-    d, _ = run(data, "glove", progress=False, nperseg=4096)
+    d, _ = diagnose_set(data, "glove", progress=False, settings=DiagnosisSettings(nperseg=4096))
     assert [c["effect"] for c in d.claimed] == ["point_mass@wrist"]
 
 
 @pytest.fixture(scope="module")
 def glove_study(tmp_path_factory):
-    from handarm.analysis.diagnosis_study import run_study
+    from handarm.steps.lab import diagnose_study_step
 
     out = tmp_path_factory.mktemp("glove_study")
-    summary = run_study(out, n_fe=0, n_glove=22, seed=11, lab_kw={"duration_s": 15.0},
-                        diag_kw={"nperseg": 4096}, progress=False)
+    summary = diagnose_study_step(out, n_fe=0, n_glove=22, seed=11, lab_kw={"duration_s": 15.0},
+                                  settings=DiagnosisSettings(nperseg=4096), progress=False)
     return summary["glove"], out
 
 
@@ -139,13 +132,13 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
 def fe_case_study(tmp_path_factory):
     """Five FE cases on a coarse mesh: none, point mass, strap, joint stiffness, and the shoulder's mobility (the
     lab's free shoulder diagnosed from the fixed-shoulder model, the first paper's situation)."""
-    from handarm.analysis.diagnosis_study import run_study
+    from handarm.steps.lab import diagnose_study_step
 
     out = tmp_path_factory.mktemp("fe_study")
-    summary = run_study(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
-                        fe_kinds=("none", "point_mass", "strap", "joint", "shoulder"),
-                        fe_kw={"f_modes": 1200.0, "family": {"f_basis": 1200.0}},
-                        diag_kw={"nperseg": 4096, "fmax": 400.0}, progress=False)
+    summary = diagnose_study_step(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+                                  fe_kinds=("none", "point_mass", "strap", "joint", "shoulder"),
+                                  fe_kw={"f_modes": 1200.0, "family": {"f_basis": 1200.0}},
+                                  settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False)
     return summary["fe"], out
 
 
@@ -169,7 +162,7 @@ def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarr
 
 @pytest.fixture(scope="module")
 def fixed_family(arm_model, params):
-    from handarm.analysis.diagnosis_models import FEFamily
+    from handarm.analysis.diagnosis.fe_family import FEFamily
     from handarm.fem.reduced import BasisData
 
     return FEFamily(arm_model, params, "fixed_shoulder",
@@ -198,10 +191,10 @@ def test_reduced_arm_is_the_fe_model_for_both_conditions_and_a_stiffer_joint(fix
 def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
     """The paper's own conclusion, by evidence: from the fixed-shoulder model, shoulder mobility is the
     candidate the measured frequencies ask for first, by a wide margin."""
-    from handarm.analysis.calibration import table5_targets
     from handarm.analysis.diagnosis import diagnose_frequencies
+    from handarm.reference import table5_column
 
-    d = diagnose_frequencies(table5_targets("oma_arma_hz"), fixed_family, sigma=0.022, max_effects=1)
+    d = diagnose_frequencies(table5_column("oma_arma_hz"), fixed_family, sigma=0.022, max_effects=1)
     first = d.ranking[0]
     assert first[0]["candidate"] == "shoulder_mobility"
     assert first[0]["delta_bic"] > 10 and first[0]["delta_bic"] > 2 * first[1]["delta_bic"]

@@ -7,8 +7,9 @@ import pytest
 import scipy.sparse.linalg as spla
 
 from handarm.errors import DataFileError, ParameterError
+from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import Material, Parameters, default_parameters, load_parameters
-from handarm.fem.model import CONDITIONS, ArmModel
+from handarm.fem.model import ArmModel
 
 
 def test_matrices_symmetric(arm_model, params):
@@ -23,8 +24,8 @@ def test_total_mass_is_sum_of_rho_t_area(arm_model, params):
     ones_x = np.zeros(arm_model.basis.N)
     ones_x[arm_model.components[0]] = 1.0
     areas = arm_model.region_areas()
-    expected = sum(params.material_of(r, d["material"]).rho * d["thickness"] * areas[r]
-                   for r, d in arm_model.regions.items())
+    expected = sum(arm_model.material(params, r).rho * reg.thickness * areas[r]
+                   for r, reg in arm_model.regions.items())
     assert ones_x @ (M @ ones_x) == pytest.approx(expected, rel=1e-10)
     # And the arm + half trunk weigh what Dempster says, within the density spread of the materials (~ +-40 %).
     assert 15 < expected < 40
@@ -49,8 +50,9 @@ def test_K_positive_definite_after_bc(arm_model, params, condition):
 def test_recombination_is_linear(arm_model, params):
     """K(2E) = 2 K(E), M(3 rho) = 3 M(rho): no reassembly, exact scaling."""
     E, rho = arm_model.weights(params)
-    K1, M1 = arm_model.unit.combine(E, rho)
-    K2, M2 = arm_model.unit.combine(2 * E, 3 * rho)
+    unit = arm_model.unit_matrices(params)
+    K1, M1 = unit.combine(E, rho)
+    K2, M2 = unit.combine(2 * E, 3 * rho)
     assert abs(K2 - 2 * K1).max() <= 1e-12 * abs(K1).max()
     assert abs(M2 - 3 * M1).max() <= 1e-12 * abs(M1).max()
 
@@ -101,12 +103,54 @@ def test_wrong_mesh_file(tmp_path):
     bad = tmp_path / "arm.msh"
     bad.write_text("this is not a mesh")
     (tmp_path / "arm.json").write_text("{}")
-    with pytest.raises(DataFileError, match="arm.msh"):
-        ArmModel(bad)
+    with pytest.raises(DataFileError, match="arm.json"):
+        ArmModel.from_file(bad)  # the layout is read first: "{}" has no field "subject"
+    (tmp_path / "arm.json").write_text("[1, 2]")
+    with pytest.raises(DataFileError, match="arm.json"):
+        ArmModel.from_file(bad)
     with pytest.raises(DataFileError, match="not found"):
-        ArmModel(tmp_path / "missing.msh")
+        ArmModel.from_file(tmp_path / "missing.msh")
 
 
 def test_unknown_condition(arm_model, params):
     with pytest.raises(ParameterError, match="condition"):
         arm_model.system(params, "floating")
+
+
+def test_poisson_ratio_from_a_parameter_file_changes_the_arm(tmp_path, arm_model, params):
+    """The file's nu is used (it was once read and then ignored): muscle/tissue at 0.45 lowers the frequencies."""
+    from handarm.fem.modal import modal_analysis
+
+    p = params.with_material("muscle_tissue", nu=0.45)
+    path = tmp_path / "p.toml"
+    path.write_text(p.to_toml())
+    loaded = load_parameters(path)
+    assert loaded.materials["muscle_tissue"].nu == pytest.approx(0.45)
+    f0 = modal_analysis(arm_model.system(params, "fixed_shoulder"), 6).frequencies_hz
+    f1 = modal_analysis(arm_model.system(loaded, "fixed_shoulder"), 6).frequencies_hz
+    assert np.max(np.abs(f1 / f0 - 1)) > 1e-3
+    assert arm_model.unit_matrices(loaded) is arm_model.unit_matrices(loaded)  # assembled once per ratio
+
+
+def test_overrides_are_range_checked_and_must_name_a_region(arm_model, params):
+    import dataclasses
+
+    soft = dataclasses.replace(params, overrides={"forearm_muscle": Material(10e6, 1100.0)})
+    with pytest.raises(ParameterError, match="forearm_muscle.E"):
+        arm_model.matrices(soft)
+    arm_model.matrices(dataclasses.replace(soft, allow_out_of_range=True))  # allowed when asked for
+    with pytest.raises(ParameterError, match="overrides"):
+        arm_model.matrices(dataclasses.replace(params, overrides={"knee_muscle": Material(400e6, 1100.0)}))
+
+
+def test_parameter_file_refuses_unknown_entries(tmp_path):
+    path = tmp_path / "p.toml"
+    path.write_text("[materials.bone]\nE_MPa = 8000\nrho = 1900\n")
+    with pytest.raises(DataFileError, match="bone"):
+        load_parameters(path)
+    path.write_text("[materials.trunk]\nE_MPa = 30\nrho = 1000\ndensity = 5\n")
+    with pytest.raises(DataFileError, match="density"):
+        load_parameters(path)
+    path.write_text("materials = 3\n")
+    with pytest.raises(DataFileError, match="materials"):
+        load_parameters(path)

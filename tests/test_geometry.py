@@ -60,7 +60,7 @@ def test_bent_arm_meshes(tmp_path):
     path = build_mesh(layout, tmp_path / "bent.msh", mesh_size=0.02, wall_elements=1)
     from handarm.fem.model import ArmModel
 
-    model = ArmModel(path)  # checks the partition and that all sensors are mesh nodes
+    model = ArmModel.from_file(path)  # checks the partition and that all sensors are mesh nodes
     # At 90 deg the palm end is above the elbow: the forearm points along +y.
     palm = np.array(layout.palm_edge).mean(axis=0)
     assert palm[1] > 0.2 and abs(palm[0] - layout.subject.upper_arm_length) < 0.1

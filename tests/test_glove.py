@@ -7,9 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from handarm.analysis.glove import H_E, H_S, H_UA, IDENTIFIED, LOCATIONS, paper_parameters, topology, values
-from handarm.analysis.glove_fit import Targets, fit, iso10819_ratios, load_targets_csv, synthetic_targets
+from handarm.analysis.inverse.glove_fit import Targets, fit, iso10819_ratios, load_targets_csv, synthetic_targets
 from handarm.errors import DataFileError, ParameterError
+from handarm.fem.glove_arm import H_E, H_S, H_UA, IDENTIFIED, paper_parameters, topology, values
+from handarm.fem.glove_arm import OUTPUT_LOCATIONS as LOCATIONS
 from handarm.fem.lumped import transmissibility_direct, transmissibility_modal
 
 F = np.geomspace(2.5, 500, 400)
@@ -99,12 +100,15 @@ def test_bad_input(tmp_path):
         check_values(v)
     with pytest.raises(ParameterError, match="k99"):
         values({"k99": 1.0})
-    with pytest.raises(DataFileError, match="NaN"):
+    with pytest.raises(ParameterError, match="NaN"):
         Targets(F, {"palm": np.where(F > 100, np.nan, 1.0)})
-    with pytest.raises(DataFileError, match="increasing"):
+    with pytest.raises(ParameterError, match="increasing"):
         Targets(F[::-1], {"palm": np.ones_like(F)})
     p = tmp_path / "t.csv"
     p.write_text("frequency_hz,palm\n10,1\n5,1\n20,1\n")
     with pytest.raises(DataFileError, match="t.csv"):
+        load_targets_csv(p)
+    p.write_text("frequency_hz,palm,knee\n5,1,1\n10,1,1\n20,1,1\n")
+    with pytest.raises(DataFileError, match="knee"):
         load_targets_csv(p)
     assert dataclasses.is_dataclass(Targets)

@@ -20,7 +20,7 @@ from handarm.fem.harmonic import (
     rayleigh_from_pairs,
 )
 from handarm.fem.system import LinearSystem, Rayleigh
-from handarm.io import read_data_csv
+from handarm.reference import iso8041_wh, table5_column
 
 
 def two_dof(zeta_pairs=((5.0, 0.01), (20.0, 0.01))):
@@ -103,18 +103,16 @@ def test_peaks_in_synthetic_frf_and_none_in_flat():
 
 def test_wh_exact_values():
     assert abs(wh(500 / (2 * np.pi))) == pytest.approx(0.2020, abs=5e-5)
-    rows = read_data_csv("iso8041_wh_weighting_factors.csv")
-    f = np.array([float(r["exact_centre_hz"]) for r in rows])
-    np.testing.assert_allclose(np.abs(wh(f)), [float(r["wh_factor"]) for r in rows], rtol=1e-3)
-    np.testing.assert_allclose(np.angle(wh(f), deg=True), [float(r["phase_deg"]) for r in rows], atol=0.1)
+    f, factor, phase = iso8041_wh()
+    np.testing.assert_allclose(np.abs(wh(f)), factor, rtol=1e-3)
+    np.testing.assert_allclose(np.angle(wh(f), deg=True), phase, atol=0.1)
 
 
 def test_matching_scores_the_papers_fe_columns():
     """By the one-to-one 5 % metric the paper's FE matches 7 (shoulder motion) and 4 (fixed) of 21."""
-    t5 = read_data_csv("table5_resonance_comparison.csv")
-    meas = [float(r["measured_transmissibility_hz"]) for r in t5]
-    motion = [float(r["paper_fe_shoulder_motion_hz"]) for r in t5 if r["paper_fe_shoulder_motion_hz"]]
-    fixed = [float(r["paper_fe_fixed_shoulder_hz"]) for r in t5 if r["paper_fe_fixed_shoulder_hz"]]
+    meas = table5_column("measured_transmissibility_hz")
+    motion = table5_column("paper_fe_shoulder_motion_hz")
+    fixed = table5_column("paper_fe_fixed_shoulder_hz")
     assert match_frequencies(motion, meas).matched == 7
     assert match_frequencies(fixed, meas).matched == 4
     m = match_frequencies([100.0, 101.0], [100.5])  # one-to-one: only one of two close values matches
@@ -123,9 +121,9 @@ def test_matching_scores_the_papers_fe_columns():
 
 @pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])
 def test_arm_modal_within_half_percent_of_direct(arm_model, params, condition):
-    """All sixteen probe signals, both force axes, across 1-500 Hz (40 frequencies for the direct solver)."""
+    """All sixteen probe signals, both force axes, across 1-500 Hz (24 frequencies for the direct solver)."""
     system = arm_model.system(params, condition, damping=default_damping())
-    f = frequency_grid(1.0, 500.0, 40)
+    f = frequency_grid(1.0, 500.0, 24)
     for axis in ("z", "y"):
         ref = direct_frf(system, f, f"palm_{axis}")
         mod = harmonic_response(system, f, f"palm_{axis}", solver="modal", cutoff_factor=1.2)

@@ -55,7 +55,8 @@ def test_strain_energy_identity(arm_model, params, arm_modes):
     modes, _ = arm_modes["shoulder_motion"]
     full = arm_model.expand(modes.shapes, "shoulder_motion")
     E, _ = arm_model.weights(params)
-    total = sum(E[i] * np.einsum("ik,ik->k", full, arm_model.unit.K_region(i) @ full)
+    unit = arm_model.unit_matrices(params)
+    total = sum(E[i] * np.einsum("ik,ik->k", full, unit.K_region(i) @ full)
                 for i in range(len(E)))
     np.testing.assert_allclose(total, modes.eigenvalues, rtol=1e-8)
 
@@ -64,7 +65,7 @@ def test_mesh_refinement_changes_first_10_by_less_than_1_percent(tmp_path, layou
     from handarm.fem.model import ArmModel
     from handarm.geometry.arm import build_mesh
 
-    fine = ArmModel(build_mesh(layout, tmp_path / "fine.msh", mesh_size=0.0075, wall_elements=2))
+    fine = ArmModel.from_file(build_mesh(layout, tmp_path / "fine.msh", mesh_size=0.0075, wall_elements=2))
     for condition in ("fixed_shoulder", "shoulder_motion"):
         f_fine = modal_analysis(fine.system(params, condition), 10).frequencies_hz
         f_coarse = arm_modes[condition][0].frequencies_hz[:10]

@@ -1,0 +1,83 @@
+"""What a diagnosis fits: a model *family* and its library of candidate effects.
+
+A family (:class:`Family`) predicts the measured quantity (complex transmissibility per channel) from its base
+(nuisance) parameters and a list of effects, each a :class:`Candidate` with its parameters in fit units: logarithms
+for factors, frequencies and damping ratios (relative scale, positivity), kg or loss factor where zero must be
+reachable. The FE family is :class:`~handarm.analysis.diagnosis.fe_family.FEFamily`, the glove-hand-arm family
+:class:`~handarm.analysis.diagnosis.glove_family.GloveFamily`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One candidate effect: a small extension of the model with 1-3 parameters (in fit units, see the family)."""
+
+    family: str
+    location: str
+    names: tuple[str, ...]
+    x0: tuple[float, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    starts: tuple[tuple[float, ...], ...] = ()
+    description: str = ""
+
+    @property
+    def label(self) -> str:
+        return f"{self.family}@{self.location}" if self.location else self.family
+
+
+class Family(Protocol):
+    """The interface :func:`~handarm.analysis.diagnosis.loop.diagnose` fits."""
+
+    name: str
+    channels: tuple[str, ...]
+    #: relative accuracy of the family's predictions (added to the noise variance; 0 = exact)
+    model_accuracy: float
+    base_names: tuple[str, ...]  # physical names of the base parameters (``exp`` of the fit values)
+    base_x0: np.ndarray
+    base_lower: np.ndarray
+    base_upper: np.ndarray
+
+    def candidates(self) -> list[Candidate]: ...
+
+    def compatible(self, candidate: Candidate, accepted: list[Candidate]) -> bool: ...
+
+    def predict(self, base_x: np.ndarray, effects: list[tuple[Candidate, np.ndarray]],
+                f_hz: np.ndarray) -> np.ndarray: ...
+
+    def physical(self, candidate: Candidate, x: np.ndarray, sd: np.ndarray) -> dict: ...
+
+
+LOG3 = float(np.log(3.0))
+STRAP_STARTS = tuple((float(np.log(f)), float(np.log(0.1))) for f in np.geomspace(15.0, 600.0, 14))
+
+
+def strap_candidate(location: str) -> Candidate:
+    return Candidate("strap", location, ("log_f_hz", "log_zeta"), (float(np.log(100.0)), float(np.log(0.1))),
+                     (float(np.log(8.0)), float(np.log(0.01))), (float(np.log(1500.0)), float(np.log(0.7))),
+                     STRAP_STARTS, "sensor on a compliant mount (strap/skin resonance)")
+
+
+def physical(c: Candidate, x, sd) -> dict:
+    out = {"effect": c.label}
+    for name, v, s in zip(c.names, np.asarray(x, float), np.asarray(sd, float)):
+        if name.startswith("log_"):
+            # a log parameter: value and a multiplicative one-sigma factor
+            out[name[4:]] = float(np.exp(v))
+            out[name[4:] + "_sd_factor"] = float(np.exp(min(s, 50.0))) if np.isfinite(s) else None
+        else:
+            out[name] = float(v)
+            out[name + "_sd"] = float(s) if np.isfinite(s) else None
+    return out
+
+
+def compatible(c: Candidate, accepted: list[Candidate]) -> bool:
+    # one effect per family and location; one strap per location; one glove layer, one damping model
+    return all(a.label != c.label for a in accepted)

@@ -1,0 +1,252 @@
+"""The closed loop: fit the base model, add library candidates while the evidence asks for them, and decide.
+
+Method, statistics and sources: :mod:`handarm.analysis.diagnosis`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+from tqdm import tqdm
+
+from handarm.analysis.diagnosis.family import Candidate, Family
+from handarm.analysis.diagnosis.observation import (
+    ALPHA,
+    Observation,
+    as_estimated,
+    chi2_stats,
+    error_per_channel,
+    fine_grid,
+    residual,
+    residual_map,
+)
+from handarm.errors import ParameterError
+from handarm.settings import Settings, require_in, require_int
+
+#: An effect is added when it lowers BIC by more than this ("very strong" evidence, Kass & Raftery 1995).
+DELTA_BIC = 10.0
+MAX_EFFECTS = 2
+
+
+@dataclass(frozen=True)
+class DiagnosisSettings(Settings):
+    """Run parameters of :func:`diagnose` and of the observation it works on.
+
+    ``fmin``/``fmax``/``nperseg``/``smooth_bins``: the H1 band, Welch segment and the smoothing of the repetition
+    scatter (:func:`~handarm.analysis.diagnosis.observation.observe`); ``max_effects``: most effects added;
+    ``delta_bic``: evidence needed to add one; ``alpha``: level of the residual test; ``n_joint``: candidates
+    refitted jointly with the base after the one-at-a-time stage.
+    """
+
+    fmin: float = 5.0
+    fmax: float = 500.0
+    nperseg: int = 8192
+    smooth_bins: int = 5
+    max_effects: int = MAX_EFFECTS
+    delta_bic: float = DELTA_BIC
+    alpha: float = ALPHA
+    n_joint: int = 3
+
+    def validate(self) -> None:
+        if not 0 < self.fmin < self.fmax:
+            raise ParameterError("fmin", f"need 0 < fmin < fmax, got {self.fmin}, {self.fmax}")
+        require_int("nperseg", self.nperseg, 16)
+        require_int("smooth_bins", self.smooth_bins, 0)
+        require_int("max_effects", self.max_effects, 0)
+        require_int("n_joint", self.n_joint, 1)
+        require_in("alpha", self.alpha, 0.0, 1.0)
+        require_in("delta_bic", self.delta_bic, 0.0, float("inf"))
+
+
+@dataclass
+class Fit:
+    effects: list[tuple[Candidate, np.ndarray]]
+    base_x: np.ndarray
+    chi2: float
+    k: int
+    bic: float
+    p_noise: float
+    uncertainty: list[np.ndarray]
+    predicted: np.ndarray
+    n_eval: int
+
+    def physical(self, family) -> list[dict]:
+        return [family.physical(c, x, s) for (c, x), s in zip(self.effects, self.uncertainty)]
+
+
+def fit_effects(obs: Observation, family: Family, effects: list[Candidate], *, base_x0=None, prior_x=(),
+                fit_base: bool = True, max_nfev: int = 60) -> Fit:
+    """Least-squares fit of the base parameters (optionally) and the given effects' parameters jointly.
+
+    ``prior_x`` are starting values for the first effects (earlier fits); the others start from their ``x0``,
+    the last one from the best of its ``starts`` when it lists some.
+    """
+    f_fine = fine_grid(obs)
+    b0 = np.asarray(family.base_x0 if base_x0 is None else base_x0, float)
+    nb = b0.size if fit_base else 0
+    x0s = [np.asarray(x, float) for x in prior_x] + [np.asarray(c.x0, float) for c in effects[len(prior_x):]]
+    sizes = [len(c.names) for c in effects]
+    lo = np.concatenate([family.base_lower[:nb]] + [np.asarray(c.lower, float) for c in effects])
+    hi = np.concatenate([family.base_upper[:nb]] + [np.asarray(c.upper, float) for c in effects])
+    calls = [0]
+
+    def split(x):
+        base = x[:nb] if fit_base else b0
+        xs, i = [], nb
+        for s in sizes:
+            xs.append(x[i:i + s])
+            i += s
+        return base, xs
+
+    def predict(x):
+        calls[0] += 1
+        base, xs = split(x)
+        return as_estimated(family.predict(base, list(zip(effects, xs)), f_fine), obs)
+
+    def fun(x):
+        return residual(obs, predict(x))
+
+    def solve(start):
+        start = np.clip(start, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+        return least_squares(fun, start, bounds=(lo, hi), method="trf", x_scale="jac", diff_step=1e-4,
+                             xtol=1e-10, ftol=1e-10, max_nfev=max_nfev)
+
+    x_start = np.concatenate([b0[:nb]] + x0s) if (nb or x0s) else np.zeros(0)
+    if x_start.size == 0:
+        P = predict(x_start)
+        chi2 = float(np.sum(residual(obs, P) ** 2))
+        k = 0 if fit_base else b0.size
+        bic, p = chi2_stats(obs, chi2, k)
+        return Fit([], b0, chi2, k, bic, p, [], P, calls[0])
+    # Multi-start over the candidates' listed starting points (e.g. a strap frequency grid): the cheap
+    # effect-only cost picks the start, then the joint fit polishes.
+    if len(effects) > len(prior_x) and effects[-1].starts:
+        best = None
+        for st in effects[-1].starts:
+            x = x_start.copy()
+            x[-sizes[-1]:] = st
+            c = float(np.sum(fun(np.clip(x, lo, hi)) ** 2))
+            if best is None or c < best[0]:
+                best = (c, x)
+        x_start = best[1]
+    sol = solve(x_start)
+    x = sol.x
+    chi2 = float(2 * sol.cost)
+    k = x.size + (0 if fit_base else b0.size)  # the base parameters were fitted too, earlier
+    # Parameter uncertainty from the Gauss-Newton covariance, inflated by kappa and the residual level.
+    J = sol.jac
+    try:
+        cov = np.linalg.pinv(J.T @ J) * obs.kappa * max(chi2 / max(obs.n_data - k, 1), 1.0)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0))
+    except np.linalg.LinAlgError:
+        sd = np.full(k, np.nan)
+    base, xs = split(x)
+    _, sds = split(sd)
+    bic, p = chi2_stats(obs, chi2, k)
+    return Fit(list(zip(effects, xs)), np.asarray(base), chi2, k, bic, p, sds, predict(x), calls[0])
+
+
+@dataclass
+class Diagnosis:
+    observation: Observation
+    family: str
+    base: Fit
+    steps: list[dict]
+    final: Fit
+    claimed: list[dict]
+    verdict: str
+    explained: bool
+    ranking: list[list[dict]]
+    error_before: dict[str, float]
+    error_after: dict[str, float]
+    residual_before: list[dict]
+    residual_after: list[dict]
+    seconds: float
+    settings: DiagnosisSettings | None = None
+
+
+def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | None = None, *,
+             progress: bool = False) -> Diagnosis:
+    """Fit the base model, then add library candidates while the evidence asks for them (package docstring)."""
+    s = settings or DiagnosisSettings()
+    t0 = time.perf_counter()
+    if tuple(obs.channels) != tuple(family.channels):
+        missing = [c for c in family.channels if c not in obs.channels]
+        note = f" (missing {missing[0]!r})" if missing else ""
+        raise ParameterError("channels", f"channels {list(obs.channels)} do not match the {family.name} "
+                                         f"model's {list(family.channels)}{note}")
+    eps = float(family.model_accuracy)
+    if eps > 0:
+        # the model's own numerical accuracy is an error term too (relative, per bin): without it a tiny
+        # parameter tweak that absorbs reduced-model error can look like evidence
+        obs = dataclasses.replace(obs, var=obs.var + (eps * np.abs(obs.H)) ** 2)
+    base = fit_effects(obs, family, [])
+    current, accepted, steps, ranking = base, [], [], []
+    for _ in range(s.max_effects):
+        cands = [c for c in family.candidates() if c.label not in {a.label for a in accepted}
+                 and family.compatible(c, accepted)]
+        joint, table = _rank(obs, family, cands, accepted, current, s.n_joint, progress)
+        ranking.append(table)
+        if not joint:
+            break
+        best_bic, best_c, best_fit = joint[0]
+        gain = current.bic - best_bic
+        steps.append({"candidate": best_c.label, "delta_bic": float(gain), "p_noise_before": current.p_noise,
+                      "p_noise_after": best_fit.p_noise, "accepted": bool(gain > s.delta_bic)})
+        if gain <= s.delta_bic:
+            break
+        accepted.append(best_c)
+        current = best_fit
+        if current.p_noise >= s.alpha:
+            break
+    claimed, verdict, explained = _verdict(family, base, current, accepted, steps, s.alpha)
+    final = current if claimed else base
+    return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
+                     error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
+                     residual_map(obs, base.predicted), residual_map(obs, final.predicted),
+                     time.perf_counter() - t0, s)
+
+
+def _rank(obs, family, cands, accepted, current, n_joint, progress):
+    """One step's candidates: each alone on the current fit (base fixed), then the best ``n_joint`` refitted
+    jointly with the base parameters from two starts; returns the joint fits sorted by BIC and the step's table."""
+    prev_x = [x for _, x in current.effects]
+    quick = []
+    for c in tqdm(cands, desc="candidates", disable=not progress, leave=False):
+        fit = fit_effects(obs, family, accepted + [c], base_x0=current.base_x, fit_base=False, prior_x=prev_x)
+        quick.append((fit.bic, c, fit))
+    quick.sort(key=lambda t: t[0])
+    joint = []
+    for _, c, fit in quick[:n_joint]:
+        # from the current base estimate and from the nominal one (the base fit may have absorbed part of the
+        # effect and sit in a poor basin)
+        tries = [fit_effects(obs, family, accepted + [c], base_x0=b, prior_x=[x for _, x in fit.effects],
+                             max_nfev=200) for b in (current.base_x, family.base_x0)]
+        j = min(tries, key=lambda t: t.chi2)
+        joint.append((j.bic, c, j))
+    joint.sort(key=lambda t: t[0])
+
+    def row(c, f, **extra):
+        return {"candidate": c.label, "bic": float(f.bic), "delta_bic": float(current.bic - f.bic),
+                "p_noise": f.p_noise, "error_all": error_per_channel(obs, f.predicted)["all"],
+                "parameters": f.physical(family)[-1], **extra}
+
+    table = [row(c, f) for _, c, f in joint] + [row(c, f, stage="alone") for _, c, f in quick[n_joint:]]
+    return joint, table
+
+
+def _verdict(family, base: Fit, current: Fit, accepted, steps, alpha) -> tuple[list[dict], str, bool]:
+    """Claim effects only if the residual after them passes the noise test; else say what is unexplained."""
+    if accepted and current.p_noise >= alpha:
+        return current.physical(family), ("explained: the residual is traced to "
+                                          + " + ".join(c.label for c in accepted)
+                                          + f"; what is left passes the noise test (p = {current.p_noise:.2f})"), True
+    if not accepted and base.p_noise >= alpha:
+        return [], f"no effect: the base model's residual is what noise explains (p = {base.p_noise:.2f})", True
+    tried = ", ".join(s["candidate"] for s in steps) or "none"
+    return [], ("unexplained: no library candidate brings the residual down to the noise level "
+                f"(best tried: {tried}; p = {current.p_noise:.2g} after); no effect is attributed"), False

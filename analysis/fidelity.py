@@ -1,0 +1,79 @@
+"""Fidelity: where a model resonates, counted the way the experiment counted, and scored against the measurements.
+
+The first paper measured transmissibility from the handle (driven along z_h) to accelerometers on the wrist,
+elbow and shoulder, along z_h and y_h (section 2.2), and tabulated the resonances of those curves per location and
+axis (Table 4: ranges over six subjects) and over all channels (Table 5). A model is compared with that on equal
+terms here:
+
+- :func:`model_resonances`: the FE arm driven as in the experiment (enforced palm motion, :mod:`handarm.fem.reduced`:
+  within 2e-4 of full FE solutions), its transmissibility at the six measured channels, and the peaks picked by the
+  rule that picks measured peaks (:func:`handarm.analysis.measurement.transmissibility.resonances`);
+- :func:`table4_score` and :func:`table5_score`: the one honest score (:mod:`handarm.analysis.scoring`) against
+  Table 4's ranges per location and axis, and against Table 5's measured and OMA columns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
+from handarm.analysis.resonances import merge_close
+from handarm.analysis.scoring import Score, score
+from handarm.fem.harmonic import default_damping
+from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.geometry.sensors import CHANNEL_PROBES
+from handarm.reference import table4_measured, table4_paper_fe, table5_column
+
+#: The measured band of the paper's resonances (Table 4 and 5 list 2.3-450 Hz).
+BAND_HZ = (2.0, 500.0)
+
+
+def model_resonances(model, params, condition: str, *, damping=None, n: int = 4000, data: BasisData | None = None
+                     ) -> list[dict]:
+    """Resonances of the model's handle-to-sensor transmissibility, per measured channel (``location``, ``axis``,
+    ``frequency_hz``, ``damping_ratio``), on ``n`` log-spaced frequencies over :data:`BAND_HZ`."""
+    data = data or BasisData(model, params, condition)
+    arm = ReducedArm(data, damping or default_damping())
+    f = np.geomspace(*BAND_HZ, n)
+    T = arm.transmissibility(Modification(), f)
+    rows = []
+    for i, ch in enumerate(CHANNEL_PROBES):
+        location, axis = ch.split(".")
+        for r in resonances(TransmissibilityCurve(f, T[:, i], np.ones(f.size), ch)):
+            rows.append({"location": location, "axis": axis, "frequency_hz": r["frequency_hz"],
+                         "damping_ratio": r["damping_ratio"]})
+    return rows
+
+
+def _by_group(rows) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for r in rows:
+        out.setdefault(f"{r['location']}.{r['axis']}", []).append(float(r["frequency_hz"]))
+    return out
+
+
+def table4_ranges() -> dict[str, list[tuple[float, float]]]:
+    """Table 4's measured ranges per ``location.axis``."""
+    out: dict[str, list[tuple[float, float]]] = {}
+    for r in table4_measured():
+        out.setdefault(f"{r.location}.{r.axis}", []).append((r.low_hz, r.high_hz))
+    return out
+
+
+def paper_table4(condition: str) -> dict[str, list[float]]:
+    """The paper's FE resonances of Table 4 for one condition, per ``location.axis``."""
+    fe = table4_paper_fe()
+    return {g: list(fe.get((g.split(".")[0], condition, g.split(".")[1]), ())) for g in table4_ranges()}
+
+
+def table4_score(resonance_rows: list[dict] | dict[str, list[float]], **kw) -> Score:
+    """Score per location and axis against Table 4's subject ranges (a resonance counts inside a range widened by
+    the slack, one to one per location and axis)."""
+    model = resonance_rows if isinstance(resonance_rows, dict) else _by_group(resonance_rows)
+    ranges = table4_ranges()
+    return score({g: model.get(g, []) for g in ranges}, ranges, **kw)
+
+
+def table5_score(frequencies, column: str = "measured_transmissibility_hz", **kw) -> Score:
+    """Score a list of model resonances (all channels merged within 1 %) against a Table 5 column."""
+    return score(merge_close(frequencies), table5_column(column), **kw)

@@ -1,0 +1,157 @@
+"""Figures, kept apart from the algorithms and imported lazily by the pipeline steps.
+
+Every figure is drawn here and saved through :func:`handarm.io.save_figure` (off-screen, atomic). Mode-shape images
+(pyvista) are :mod:`handarm.analysis.render`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from handarm.fem.lumped import GROUND, HANDLE
+from handarm.geometry.sensors import LOCATIONS, TISSUES, probe_name
+from handarm.io import pyplot, save_figure
+
+plt = pyplot()
+
+
+def stability_figure(result, path, title: str = "", reference=(), reference_label: str = "reference") -> Path:
+    """Frequency and damping stability diagrams (Fig. 3 of the first paper), stable poles marked.
+
+    ``reference``: frequencies to mark for comparison (e.g. a model's natural frequencies), dashed.
+    """
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 5))
+    for pl, st in zip(result.poles, result.stable):
+        o = np.full(pl.frequency_hz.size, pl.order)
+        a1.plot(pl.frequency_hz[~st], o[~st], ".", ms=1.5, color="0.75")
+        a1.plot(pl.frequency_hz[st], o[st], "o", ms=2.5, mfc="none", color="C0")
+        a2.plot(pl.frequency_hz[st], 100 * pl.damping[st], "o", ms=2.5, mfc="none", color="C0")
+    for f in reference:
+        a1.axvline(f, color="k", lw=0.8, ls="--", alpha=0.7)
+    for m in result.modes:
+        a1.axvline(m["frequency_hz"], color="C3", lw=0.6, alpha=0.6)
+        a2.errorbar(m["frequency_hz"], 100 * m["damping_ratio"], yerr=100 * m["damping_std"], fmt="s", color="C3")
+    fmax = result.settings["fmax"]
+    a1.set(xlim=(0, fmax), xlabel="frequency (Hz)", ylabel="model order p",
+           title=f"frequency stability diagram {title} (AIC-best order {result.best_order})"
+           + (f"\nred: OMA modes, dashed: {reference_label}" if len(reference) else ""))
+    a2.set(xlim=(0, fmax), ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
+           ylabel="damping ratio (%)", title="damping of stable poles; modes (red) with std")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def transmissibility_figure(curves: dict[str, dict[str, object]], path) -> Path:
+    """|H1| per channel (one panel each), one line per subject: ``curves[subject][channel]`` has ``f_hz``, ``T``."""
+    channels = sorted({ch for chans in curves.values() for ch in chans})
+    fig, axs = plt.subplots(2, (len(channels) + 1) // 2, figsize=(14, 7), sharex=True, squeeze=False)
+    for chans in curves.values():
+        for k, ch in enumerate(channels):
+            if ch in chans:
+                axs.flat[k].plot(chans[ch].f_hz, np.abs(chans[ch].T), lw=0.8)
+    for k, ch in enumerate(channels):
+        axs.flat[k].set(title=ch, xscale="log", xlabel="frequency (Hz)", ylabel="|T|")
+        axs.flat[k].grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=100)
+
+
+def response_figures(frfs: dict, condition: str, out_dir: Path, force_n: float) -> list[Path]:
+    """First paper's Fig. 5: displacement magnitude at X1-X4, bone (solid) vs muscle (dashed), linear and log."""
+    paths = []
+    for axis, frf in frfs.items():
+        fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
+        for ax, log in zip(axs, (False, True)):
+            for i, loc in enumerate(LOCATIONS):
+                for tissue, ls in zip(TISSUES, ("-", "--")):
+                    name = probe_name(loc, tissue)
+                    ax.plot(frf.frequencies_hz, 1e3 * np.abs(frf.column(f"{name}.{axis}")), ls=ls, color=f"C{i}",
+                            label=name)
+            ax.set_xscale("log")
+            if log:
+                ax.set_yscale("log")
+            ax.set_xlabel("frequency (Hz)")
+            ax.set_ylabel(f"|{axis}_h displacement| (mm) for {force_n:.0f} N")
+            ax.grid(True, which="both", alpha=0.3)
+        axs[0].set_title(f"{condition.replace('_', ' ')}: force along {axis}_h (linear)")
+        axs[1].set_title("(logarithmic)")
+        axs[1].legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        paths.append(save_figure(fig, Path(out_dir) / f"response_{axis}.png"))
+    return paths
+
+
+def diagnosis_figure(d, path) -> Path:
+    """Measured |T| per channel with the base model and the final model (after the claimed effects)."""
+    o = d.observation
+    n = len(o.channels)
+    fig, axes = plt.subplots((n + 1) // 2, 2, figsize=(10, 2.4 * ((n + 1) // 2)), sharex=True, squeeze=False)
+    for i, ch in enumerate(o.channels):
+        ax = axes.flat[i]
+        ax.loglog(o.f_hz, np.abs(o.H[:, i]), ".", ms=2, color="0.3", label="measured (mean)")
+        ax.loglog(o.f_hz, np.abs(d.base.predicted[:, i]), lw=1.2, label="base model")
+        if d.claimed:
+            ax.loglog(o.f_hz, np.abs(d.final.predicted[:, i]), lw=1.2, ls="--", label="with claimed effects")
+        ax.set_title(ch, fontsize=9)
+        ax.set_ylabel("|T|")
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("frequency (Hz)")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(d.verdict[:110], fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+#: Drawing positions of the glove-hand-arm DOFs and the two references (data for the figure only).
+POS = {HANDLE: (0.0, 0.5), "z_tf": (1.0, 0.85), "z_tp": (1.0, 0.15), "z_f1": (2.0, 1.0), "z_f2": (2.0, 0.7),
+       "z_p": (3.0, 0.35), "z_fa": (4.0, 0.35), "z_ua": (5.0, 0.9), "th_ua": (5.0, 1.35), "th_b": (6.0, 1.35),
+       GROUND: (6.0, 0.1)}
+
+
+def glove_topology_figure(top, path) -> Path:
+    """Draw a declared lumped topology: DOFs as boxes, each connection as a line labelled with its k and c."""
+    fig, ax = plt.subplots(figsize=(12, 5))
+    for con in top.connections:
+        a = next(iter(k for k in con.a if k in POS), GROUND)
+        b = next(iter(k for k in con.b if k in POS), GROUND)
+        (xa, ya), (xb, yb) = POS[a], POS[b]
+        if a == b:
+            continue
+        ax.plot([xa, xb], [ya, yb], "-", color="0.4", lw=1.2, zorder=1)
+        ax.text((xa + xb) / 2, (ya + yb) / 2 + 0.03, f"{con.k}, {con.c}", fontsize=8, ha="center", color="C3")
+    labels = {d.name: f"{d.name}\n{d.inertia}" for d in top.dofs}
+    labels.update({HANDLE: "handle\nz_hh (input)", GROUND: "ground"})
+    glove = {v: k for k, v in top.attached.items()}
+    for name, (x, y) in POS.items():
+        text = labels[name] + (f"\n+ {glove[name]}" if name in glove else "")
+        ax.text(x, y, text, ha="center", va="center", fontsize=9, zorder=2,
+                bbox={"boxstyle": "round", "fc": "#ddeeff" if name not in (HANDLE, GROUND) else "#eeeeee"})
+    ax.set_xlim(-0.5, 6.6)
+    ax.set_ylim(-0.1, 1.6)
+    ax.axis("off")
+    ax.set_title("Glove-hand-arm model (9 DOF, bent arm): declared topology; glove masses mg1-mg5 attached to the "
+                 "DOFs shown", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def glove_fit_figure(f_hz, target, identified, paper, location: str, rms: float, path) -> Path:
+    """Target |T| at one location with the identified model and the model at the paper's Table 3 values."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(f_hz, target, ".", ms=3, color="0.5", label="target")
+    ax.plot(f_hz, identified, "-", color="C0", label="identified model")
+    ax.plot(f_hz, paper, "--", color="C3", lw=1, label="paper Table 3 values")
+    ax.set_xscale("log")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel(f"|T| {location.replace('_', ' ')}")
+    ax.set_title(f"{location.replace('_', ' ')}: RMS error {rms:.3g}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -1,0 +1,66 @@
+"""Enforced motion of the palm: the handle drives the hand, as in the experiment (first paper, section 2.2).
+
+The palm-contact DOFs ``b`` move with the handle along z_h and are held along y_h (the hand clamped in the
+handle): ``u_b = r z_h``. The remaining unclamped DOFs ``F`` of a boundary condition respond. With the static
+constraint mode ``psi = -K_FF^-1 K_Fb r`` the absolute motion is ``u_F = psi z_h + y`` and the relative motion
+``y`` obeys
+
+    M_FF y'' + C_FF y' + K_FF y = -L z_h'' (+ damping terms),    L = M_FF psi + M_Fb r,
+
+``L`` being the inertial load of the quasi-static motion (Craig & Kurdila, *Fundamentals of Structural Dynamics*,
+ch. 17, constraint modes). This module is the one owner of that partition; the virtual laboratory and the reduced
+arm both build on it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+@dataclass(frozen=True)
+class PalmPartition:
+    """DOF sets of the base-excited arm under one boundary condition."""
+
+    palm: np.ndarray  # palm-contact DOFs (prescribed)
+    r: np.ndarray  # their motion per unit handle displacement: 1 along z_h, 0 along y_h
+    free: np.ndarray  # the responding DOFs
+
+    def index(self, n: int) -> np.ndarray:
+        """``global DOF -> position in free`` (-1 where not free)."""
+        out = -np.ones(n, int)
+        out[self.free] = np.arange(self.free.size)
+        return out
+
+
+def palm_partition(model, condition: str) -> PalmPartition:
+    """The palm-contact DOFs of ``model`` (an :class:`~handarm.fem.model.ArmModel`) and the free DOFs besides."""
+    palm = model.basis.get_dofs("palm_contact").flatten()
+    r = np.zeros(palm.size)
+    r[np.isin(palm, model.components[0])] = 1.0  # z_h moves with the handle, y_h held
+    return PalmPartition(palm, r, np.setdiff1d(model.free_dofs(condition), palm))
+
+
+@dataclass
+class EnforcedMotion:
+    """The solved static pieces of one partition: ``K_FF``, ``M_FF``, its LU, the constraint mode and ``L``."""
+
+    part: PalmPartition
+    KFF: sp.csc_matrix
+    MFF: sp.csc_matrix
+    lu: object
+    psi: np.ndarray
+    L: np.ndarray
+
+
+def enforced_motion(K: sp.spmatrix, M: sp.spmatrix, part: PalmPartition) -> EnforcedMotion:
+    """Factorise ``K_FF`` once and compute the constraint mode ``psi`` and the inertial load ``L``."""
+    K, M = sp.csr_matrix(K), sp.csr_matrix(M)
+    f, b = part.free, part.palm
+    KFF, MFF = K[f][:, f].tocsc(), M[f][:, f].tocsc()
+    lu = spla.splu(KFF)
+    psi = -lu.solve(K[f][:, b] @ part.r)
+    return EnforcedMotion(part, KFF, MFF, lu, psi, MFF @ psi + M[f][:, b] @ part.r)

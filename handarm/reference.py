@@ -1,0 +1,151 @@
+"""The papers' tables, parsed once: the single owner of every packaged reference table (``handarm/data``).
+
+Sources (``handarm/data/SOURCES.md``): the first paper, *Modal parameters of the human hand-arm using finite
+element and operational modal analysis* (Adewusi, Thomas, Vu & Li), Tables 1-5; the second paper, *Biodynamic
+modelling of the glove-arm system* (Ji), Tables 2 and 3; ISO 8041-1 Annex B (the Wh weighting factors).
+
+Every table is read on first use and cached; callers get typed rows (SI units where a unit conversion is part of
+the table's meaning), never CSV dictionaries.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+
+import numpy as np
+
+from handarm.errors import DataFileError, ParameterError
+
+DATA = resources.files("handarm") / "data"
+
+
+def _rows(name: str) -> list[dict[str, str]]:
+    with resources.as_file(DATA / name) as path:
+        if not path.exists():
+            raise DataFileError(path, "packaged reference table not found")
+        with open(path, newline="") as fh:
+            return list(csv.DictReader(fh))
+
+
+def _num(v: str) -> float | None:
+    return float(v) if v not in ("", None) else None
+
+
+# --- first paper ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Table1Row:
+    """One anthropometric dimension of Table 1 (six subjects), in the table's unit."""
+
+    parameter: str
+    unit: str
+    low: float
+    high: float
+    mean: float
+    std: float
+
+
+@cache
+def table1() -> dict[str, Table1Row]:
+    """Table 1: hand-arm dimensions (range, mean, std over the six subjects), by parameter name."""
+    return {r["parameter"]: Table1Row(r["parameter"], r["unit"], float(r["range_low"]), float(r["range_high"]),
+                                      float(r["mean"]), float(r["std"])) for r in _rows(
+        "table1_anthropometry_six_subjects.csv")}
+
+
+@cache
+def table2() -> dict[str, dict[str, tuple[float, float]]]:
+    """Table 2: ``material -> {"E"|"rho"|"nu": (low, high)}`` in SI units (Pa, kg/m^3)."""
+    scale = {"MPa": 1e6, "kg/m3": 1.0, "-": 1.0}
+    key = {"youngs_modulus": "E", "density": "rho", "poisson_ratio": "nu"}
+    out: dict[str, dict[str, tuple[float, float]]] = {}
+    for r in _rows("table2_material_property_ranges.csv"):
+        k = scale[r["unit"]]
+        out.setdefault(r["material"], {})[key[r["property"]]] = (float(r["low"]) * k, float(r["high"]) * k)
+    return out
+
+
+@dataclass(frozen=True)
+class Table3Row:
+    """One mode of the paper's ANSYS model (Table 3), both boundary conditions."""
+
+    mode: int
+    fixed_shoulder_hz: float
+    fixed_shoulder_remark: str
+    shoulder_motion_hz: float
+    shoulder_motion_remark: str
+
+
+@cache
+def table3() -> tuple[Table3Row, ...]:
+    """Table 3: the first 20 natural frequencies of the paper's FE model with its remarks."""
+    return tuple(Table3Row(int(r["mode"]), float(r["fixed_shoulder_hz"]), r["fixed_shoulder_remark"],
+                           float(r["shoulder_motion_hz"]), r["shoulder_motion_remark"])
+                 for r in _rows("table3_paper_fe_natural_frequencies.csv"))
+
+
+@dataclass(frozen=True)
+class MeasuredRange:
+    """A measured transmissibility resonance of Table 4: range and mean over the six subjects."""
+
+    location: str
+    axis: str
+    low_hz: float
+    high_hz: float
+    mean_hz: float
+
+
+@cache
+def table4_measured() -> tuple[MeasuredRange, ...]:
+    """Table 4, measured part: resonance ranges per location (wrist, elbow, shoulder) and axis (z, y)."""
+    return tuple(MeasuredRange(r["location"], r["axis"], float(r["range_low_hz"]), float(r["range_high_hz"]),
+                               float(r["mean_hz"])) for r in _rows("table4_measured_transmissibility_resonances.csv"))
+
+
+@cache
+def table4_paper_fe() -> dict[tuple[str, str, str], tuple[float, ...]]:
+    """Table 4, the paper's FE harmonic resonances: ``(location, condition, axis) -> frequencies``."""
+    out: dict[tuple[str, str, str], list[float]] = {}
+    for r in _rows("table4_paper_fe_harmonic_resonances.csv"):
+        out.setdefault((r["location"], r["boundary_condition"], r["axis"]), []).append(float(r["resonance_hz"]))
+    return {k: tuple(v) for k, v in out.items()}
+
+
+#: Table 5's columns: the measured transmissibility resonances, the paper's FE (both conditions), OMA-ARMA.
+TABLE5_COLUMNS = ("measured_transmissibility_hz", "paper_fe_shoulder_motion_hz", "paper_fe_fixed_shoulder_hz",
+                  "oma_arma_hz")
+
+
+@cache
+def table5() -> tuple[dict[str, float | None], ...]:
+    """Table 5 rows: ``column -> frequency`` (None where the paper gives no value)."""
+    return tuple({c: _num(r[c]) for c in TABLE5_COLUMNS} for r in _rows("table5_resonance_comparison.csv"))
+
+
+def table5_column(column: str = "oma_arma_hz") -> np.ndarray:
+    """The values of one Table 5 column (blanks dropped), in the table's order."""
+    if column not in TABLE5_COLUMNS:
+        raise ParameterError("column", f"unknown Table 5 column {column!r}; known: {list(TABLE5_COLUMNS)}")
+    return np.array([r[column] for r in table5() if r[column] is not None])
+
+
+# --- second paper and ISO 8041 -------------------------------------------------------------------------------
+@cache
+def glove_table2() -> dict[str, float]:
+    """Second paper, Table 2: the Air1 glove's masses ``mg1..mg7`` (kg)."""
+    return {r["mass"]: float(r["kg"]) for r in _rows("glove_arm_table2_glove_masses_air1.csv")}
+
+
+@cache
+def glove_table3() -> dict[str, float]:
+    """Second paper, Table 3: the PSO-identified stiffness and damping values (SI units)."""
+    return {r["parameter"]: float(r["value"]) for r in _rows("glove_arm_table3_identified_parameters.csv")}
+
+
+@cache
+def iso8041_wh() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ISO 8041-1 Annex B: exact band centres (Hz), |Wh| and its phase (deg)."""
+    rows = _rows("iso8041_wh_weighting_factors.csv")
+    return tuple(np.array([float(r[k]) for r in rows]) for k in ("exact_centre_hz", "wh_factor", "phase_deg"))

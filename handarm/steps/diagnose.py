@@ -1,0 +1,140 @@
+"""Pipeline steps of model-discrepancy diagnosis: ``handarm diagnose DATA --model fe|glove`` and the paper's
+Table 5 run (``handarm diagnose-table5``). Read measurement files or the packaged tables, call
+:mod:`handarm.analysis.diagnosis`, write ``report.md``, ``report.json`` and figures. Never a ground-truth file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from handarm.analysis.diagnosis.fe_family import FEFamily
+from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_scatter
+from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
+from handarm.analysis.diagnosis.session import diagnose_set
+from handarm.analysis.diagnosis.summary import family_base, summarise, unmatched_resonances
+from handarm.fem.materials import default_parameters
+from handarm.fem.model import ArmModel
+from handarm.fem.reduced import BasisData
+from handarm.io import write_json, write_text
+from handarm.reference import table5, table5_column
+
+
+def diagnose_step(data: str | Path, out_dir: str | Path, *, model: str = "fe",
+                  settings: DiagnosisSettings | None = None, **family_kw) -> dict:
+    """``handarm diagnose``: ``report.md``, ``report.json`` and ``fit.png`` in ``out_dir``."""
+    from handarm.analysis.plots import diagnosis_figure
+
+    d, family = diagnose_set(data, model, settings=settings, **family_kw)
+    out_dir = Path(out_dir)
+    js = summarise(d, family)
+    diagnosis_figure(d, out_dir / "fit.png")
+    write_json(out_dir / "report.json", js)
+    name = Path(data).resolve()
+    name = name.parent.name if name.name == "measurements" else name.name
+    write_text(out_dir / "report.md", markdown(d, family, f"Diagnosis of {name} ({model} model)"))
+    return js
+
+
+def markdown(d: Diagnosis, family, title: str = "Diagnosis") -> str:
+    o = d.observation
+    lines = [f"# {title}", "", f"**Verdict: {d.verdict}.**", "",
+             f"Model family `{d.family}`; {o.n_reps} repetitions, {len(o.channels)} channels, "
+             f"{o.f_hz[0]:.1f}-{o.f_hz[-1]:.0f} Hz at {o.df_hz:.2f} Hz ({o.n_data} real data, bin correlation "
+             f"kappa = {o.kappa:.2f}). Noise from the coherence, checked against the repetitions' scatter "
+             f"(scatter / coherence-predicted variance = {o.scatter_ratio:.2f}; the larger is used); the residual "
+             "test is an F test at 1 %; evidence is BIC (an effect is added when it lowers BIC by more than 10).",
+             "",
+             "## Residual of the fitted base model", "",
+             f"chi2 per datum {d.base.chi2 / o.n_data:.3g} (1 = noise), p = {d.base.p_noise:.3g}; base "
+             "parameters: " + ", ".join(f"{k} {v:.4g}" for k, v in family_base(family, d.base.base_x).items()),
+             "", "| channel | band (Hz) | mean square / noise | p (noise) | rel. error |", "|---|---|---:|---:|---:|"]
+    for r in d.residual_before:
+        flag = " **" if r["p_noise"] < 0.01 else ""
+        lines.append(f"| {r['channel']} | {r['band_hz']} | {r['mean_square']:.3g}{flag} | {r['p_noise']:.2g} | "
+                     f"{100 * r['rel_error']:.2f} % |")
+    lines += ["", "Resonances (peaks of |T|) without a partner within 5 %, base model:", "",
+              "| channel | measured peaks (Hz) | measured, no model partner | model, no measured partner |",
+              "|---|---|---|---|"]
+    for r in unmatched_resonances(d, d.base):
+        lines.append(f"| {r['channel']} | {', '.join(f'{x:g}' for x in r['measured_peaks_hz']) or '-'} | "
+                     f"{', '.join(f'{x:g}' for x in r['measured_without_model_partner_hz']) or '-'} | "
+                     f"{', '.join(f'{x:g}' for x in r['model_without_measured_partner_hz']) or '-'} |")
+    lines += ["", "## Steps", ""]
+    for i, (s, table) in enumerate(zip(d.steps, d.ranking), 1):
+        lines += [f"Step {i}: best candidate `{s['candidate']}`, delta BIC {s['delta_bic']:.1f} "
+                  f"({'accepted' if s['accepted'] else 'not enough evidence'}); residual p before "
+                  f"{s['p_noise_before']:.2g}, after {s['p_noise_after']:.2g}.", "",
+                  "| candidate | delta BIC | p (noise) after | rel. error after | parameters |",
+                  "|---|---:|---:|---:|---|"]
+        for row in table[:8]:
+            par = ", ".join(f"{k} {v:.4g}" for k, v in row["parameters"].items()
+                            if k != "effect" and isinstance(v, float))
+            lines.append(f"| {row['candidate']} | {row['delta_bic']:.1f} | {row['p_noise']:.2g} | "
+                         f"{100 * row['error_all']:.2f} % | {par} |")
+        lines.append("")
+    lines += ["## Error before and after", "", "| quantity | before | after |", "|---|---:|---:|"]
+    for k in d.error_before:
+        lines.append(f"| {k} | {100 * d.error_before[k]:.2f} % | {100 * d.error_after[k]:.2f} % |")
+    if d.claimed:
+        lines += ["", "Claimed effects (value, one-sigma):", ""]
+        for c in d.claimed:
+            lines.append("- " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                          for k, v in c.items() if v is not None))
+    lines += ["", f"({d.seconds:.0f} s.)"]
+    return "\n".join(lines) + "\n"
+
+
+def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/diagnosis/table5", *,
+                params=None, f_basis: float = 800.0) -> dict:
+    """Frequency-only diagnosis of the paper's measured resonances (Table 5) from the fixed-shoulder model.
+
+    ``params`` default to the Table 2 set, not the calibrated one: the calibration was fitted to Table 5's OMA
+    column, and the diagnosis starts from the uncalibrated model, as the paper did.
+    """
+    model = ArmModel.from_file(mesh)
+    params = params or default_parameters()
+    family = FEFamily(model, params, "fixed_shoulder", data=BasisData(model, params, "fixed_shoulder",
+                                                                     f_basis=f_basis))
+    rows = table5()
+    sigma, n_pairs = paired_scatter([r["measured_transmissibility_hz"] for r in rows], [r["oma_arma_hz"] for r in rows])
+    out = {"sigma": sigma, "sigma_from_pairs": n_pairs, "runs": {}}
+    lines = ["# Diagnosis of the paper's measured resonances (Table 5), from the fixed-shoulder model", "",
+             f"Targets: a measured column of Table 5; model: this project's FE arm with the default (Table 2) "
+             f"parameters, shoulder fixed. Frequency scatter sigma = {100 * sigma:.1f} % (robust spread of the "
+             f"relative difference between the two measured columns over {n_pairs} rows that report both, / "
+             "sqrt 2). Each target pairs one-to-one with a model frequency within 10 %; a target without a "
+             "partner counts as a 10 % error. Evidence: BIC = chi2 + k ln n; an effect is added when BIC drops "
+             "by more than 10.", "",
+             "Caveat, read before the numbers: releasing the shoulder adds the trunk's modes (the column *model "
+             "modes without partner*). A frequency-list score cannot penalise model modes that a measurement did "
+             "not report (a resonance can be invisible at the sensors), so a denser spectrum pairs targets more "
+             "easily and the delta BIC of `shoulder_mobility` overstates the evidence. What the run does show "
+             "is that no other candidate of the library comes close (next best in the ranking), i.e. the "
+             "measured resonances the fixed-shoulder model misses are ones only a moving shoulder provides, "
+             "as the paper concluded; the curve-based diagnosis (transmissibility per channel, where extra "
+             "modes do cost) is the stronger test.", ""]
+    for column in ("measured_transmissibility_hz", "oma_arma_hz"):
+        targets = table5_column(column)
+        d = diagnose_frequencies(targets, family, sigma=sigma)
+        out["runs"][column] = {"verdict": d.verdict, "claimed": d.claimed, "steps": d.steps,
+                               "score_before": d.score_before, "score_after": d.score_after,
+                               "ranking": d.ranking, "base_frequencies_hz": d.base_frequencies.tolist(),
+                               "final_frequencies_hz": d.final_frequencies.tolist()}
+        sb, sa = d.score_before, d.score_after
+        lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", "",
+                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes without "
+                  "partner |", "|---|---:|---:|---:|---:|",
+                  f"| before (fixed shoulder) | {sb['matched_5pct']} | {sb['matched_within_tolerance']} | "
+                  f"{100 * sb['rms_relative_error']:.1f} % | {sb['model_unmatched']} |",
+                  f"| after | {sa['matched_5pct']} | {sa['matched_within_tolerance']} | "
+                  f"{100 * sa['rms_relative_error']:.1f} % | {sa['model_unmatched']} |", "",
+                  "| step | candidate ranking (delta BIC, parameter) |", "|---|---|"]
+        for i, table in enumerate(d.ranking, 1):
+            cells = "; ".join(f"`{r['candidate']}` {r['delta_bic']:.1f} ("
+                              + ", ".join(f"{k} {v:.3g}" for k, v in r["parameters"].items()
+                                          if isinstance(v, float)) + ")" for r in table[:6])
+            lines.append(f"| {i} | {cells} |")
+        lines.append("")
+    write_json(Path(out_dir) / "report.json", out)
+    write_text(Path(out_dir) / "report.md", "\n".join(lines) + "\n")
+    return out

@@ -1,0 +1,85 @@
+"""Pipeline step ``handarm fidelity``: every model variant and the paper's FE columns scored against the measured
+resonances (Table 4 per location and axis, Table 5's measured and OMA columns), with precision and chance level.
+
+Writes ``results/transmissibility/model/<variant>/resonances.csv`` (the model's resonances counted the way the
+experiment counted them) and ``results/fidelity/score.json`` and ``report.md`` (one table; REPORT.md shows it
+first). Library: :mod:`handarm.analysis.fidelity`, :mod:`handarm.analysis.scoring`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tqdm import tqdm
+
+from handarm.analysis.fidelity import BAND_HZ, model_resonances, paper_table4, table4_score, table5_score
+from handarm.analysis.scoring import N_RANDOM, SLACK, Score
+from handarm.fem.conditions import CONDITIONS
+from handarm.fem.materials import resolve_parameters
+from handarm.fem.model import ArmModel
+from handarm.io import write_csv, write_json, write_text
+from handarm.reference import table5_column
+
+TARGETS = (("table4", "Table 4 ranges, per location and axis"),
+           ("table5_measured", "Table 5 measured transmissibility"), ("table5_oma", "Table 5 OMA-ARMA"))
+
+
+def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, params=None,
+                  model_dir="results/transmissibility/model") -> dict:
+    """Score every variant on every measured list; write the model resonances, ``score.json`` and ``report.md``."""
+    p = resolve_parameters(params)
+    model = ArmModel.from_file(mesh)
+    variants: dict[str, dict] = {}
+    for condition in tqdm(CONDITIONS, desc="model transmissibility", unit="condition"):
+        rows = model_resonances(model, p, condition)
+        write_csv(Path(model_dir) / condition / "resonances.csv", rows,
+                  ["location", "axis", "frequency_hz", "damping_ratio"])
+        f = [r["frequency_hz"] for r in rows]
+        variants[f"handarm {condition}"] = {
+            "fitted_to": "Table 5 OMA-ARMA (calibration)" if "calibrated" in p.name else "nothing (Table 2 set)",
+            "table4": table4_score(rows), "table5_measured": table5_score(f),
+            "table5_oma": table5_score(f, "oma_arma_hz")}
+    for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
+                              ("fixed_shoulder", "paper_fe_fixed_shoulder_hz")):
+        printed = table5_column(column)
+        variants[f"paper FE {condition}"] = {
+            "fitted_to": "by hand to OMA-ARMA (paper 2.1.3); Table 5 values chosen for the comparison",
+            "table4": table4_score(paper_table4(condition)), "table5_measured": table5_score(printed),
+            "table5_oma": table5_score(printed, "oma_arma_hz")}
+    out = {"parameters": p.name, "slack": SLACK, "band_hz": list(BAND_HZ), "n_random": N_RANDOM,
+           "variants": {v: {k: (s.as_dict() if isinstance(s, Score) else s) for k, s in d.items()}
+                        for v, d in variants.items()}}
+    write_json(Path(out_dir) / "score.json", out)
+    write_text(Path(out_dir) / "report.md", markdown(out))
+    return out
+
+
+def score_table(out: dict) -> list[str]:
+    """The one table: per variant and measured list, matched / measured, model resonances, precision, chance."""
+    lines = ["| model | fitted to | scored on | matched | model resonances | precision | chance (mean +- sd) "
+             "| p(chance >= matched) |", "|---|---|---|---:|---:|---:|---:|---:|"]
+    for v, d in out["variants"].items():
+        for key, label in TARGETS:
+            s = d[key]
+            lines.append(f"| {v} | {d['fitted_to']} | {label} | {s['matched']} of {s['n_measured']} | "
+                         f"{s['n_model']} | {s['precision']:.2f} | {s['chance_mean']:.1f} +- {s['chance_std']:.1f} "
+                         f"| {s['p_chance']:.3f} |")
+    return lines
+
+
+def markdown(out: dict) -> str:
+    lo, hi = out["band_hz"]
+    lines = ["# Fidelity: the model's resonances against the measured ones", "",
+             f"Parameter set `{out['parameters']}`. Model resonances are counted as the experiment counted them: the "
+             "handle drives the palm along z_h, the transmissibility to the wrist, elbow and shoulder sensors along "
+             "z_h and y_h is computed, and its peaks are picked by the rule that picks measured peaks "
+             "(prominence >= 0.05 decades). A model resonance matches a measured one when it lies within "
+             f"{100 * out['slack']:.0f} % of it (of the subject range, for Table 4), one to one (per location and "
+             "axis for Table 4; all channels merged within 1 % for Table 5). *Chance* is the same score for "
+             f"{out['n_random']} random lists of the same length per location and axis, log-uniform on "
+             f"{lo:g}-{hi:g} Hz; *p* the fraction of them that match at least as many.", ""]
+    lines += score_table(out)
+    lines += ["", "A model that is better than chance has a small p; precision says how many of its resonances "
+              "the measurement shows. The paper's Table 5 FE values were printed beside the measured ones they "
+              "were meant to match, so their precision there is not evidence."]
+    return "\n".join(lines) + "\n"

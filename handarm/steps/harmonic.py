@@ -1,0 +1,99 @@
+"""Pipeline step ``handarm harmonic``: the 50 N harmonic response at X1-X4 for both conditions, its resonances,
+the Tables 4 and 5 comparisons, the Wh-weighted peaks and the Fig. 5 plots (library: :mod:`handarm.analysis.harmonic`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from handarm.analysis.harmonic import FORCE_N, resonance_rows, sweep, table5_scores, weighted_peaks
+from handarm.analysis.resonances import merge_close
+from handarm.fem.conditions import CONDITIONS
+from handarm.fem.harmonic import default_damping
+from handarm.fem.materials import resolve_parameters
+from handarm.fem.model import ArmModel
+from handarm.geometry.sensors import AXES
+from handarm.io import atomic_path, write_csv, write_json, write_text
+from handarm.reference import table4_measured, table4_paper_fe, table5
+
+
+def table4_markdown(res: dict[str, list[dict]]) -> str:
+    """The measured ranges of Table 4 beside the paper's FE resonances and this model's, per location and axis."""
+    measured: dict = {}
+    for r in table4_measured():
+        measured.setdefault((r.location, r.axis), []).append(r)
+    paper = table4_paper_fe()
+    lines = ["# Table 4 comparison: resonances at X1-X4", "",
+             "Measured transmissibility (range and mean over six subjects), the paper's FE harmonic resonances,",
+             "and this model's (peaks of the bone-probe response along the force axis; 50 N at the palm).", "",
+             "| location | axis | measured range (Hz) | measured mean (Hz) | paper FE fixed | paper FE motion "
+             "| handarm fixed | handarm motion |", "|---|---|---|---|---|---|---|---|"]
+    fmt = lambda xs: ", ".join(f"{x:.0f}" for x in xs) or "-"  # noqa: E731
+    for loc in ("wrist", "elbow", "shoulder", "palm"):
+        for axis in AXES:
+            m = measured.get((loc, axis), [])
+            ours = {c: sorted(merge_close(r["frequency_hz"] for r in res[c] if r["location"] == loc
+                                          and r["axis"] == axis and r["tissue"] == "bone")) for c in CONDITIONS}
+            ranges = "; ".join(f"{r.low_hz:g}-{r.high_hz:g}" for r in m) or "-"
+            lines.append(f"| {loc} | {axis}_h | {ranges} | {', '.join(f'{r.mean_hz:g}' for r in m) or '-'} "
+                         f"| {fmt(paper.get((loc, 'fixed_shoulder', axis), []))} "
+                         f"| {fmt(paper.get((loc, 'shoulder_motion', axis), []))} "
+                         f"| {fmt(ours['fixed_shoulder'])} | {fmt(ours['shoulder_motion'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def table5_markdown(res: dict[str, list[dict]]) -> tuple[str, dict]:
+    """Each measured Table 5 resonance with its one-to-one partner in each FE column; the columns' scores."""
+    cols, matches = table5_scores(res)
+    lines = ["# Table 5 comparison", "",
+             "Each measured-transmissibility resonance with its one-to-one partner (within 5 %) in each FE column.",
+             "The paper's FE columns are its printed values; handarm's are all its harmonic resonances of that",
+             "condition (every probe and axis, merged within 1 %). The same function scores all four.", "",
+             "| measured (Hz) | OMA-ARMA (Hz) | " + " | ".join(cols) + " |", "|---:|---:|" + "---:|" * len(cols)]
+    for r in table5():
+        me, oma = r["measured_transmissibility_hz"], r["oma_arma_hz"]
+        cells = [f"{p:.1f}" if (p := matches[k].partner(me)) is not None else "" for k in cols]
+        lines.append(f"| {me:.1f} | {'' if oma is None else f'{oma:.1f}'} | " + " | ".join(cells) + " |")
+    lines += ["", "| column | matched of 21 | RMS rel. error (matched) | model resonances without a measured partner |",
+              "|---|---:|---:|---:|"]
+    for k, mt in matches.items():
+        lines.append(f"| {k} | {mt.matched} | {100 * mt.rms_relative_error:.2f} % | {len(mt.model_unmatched)} "
+                     f"of {len(cols[k])} |")
+    return "\n".join(lines) + "\n", {k: v.summary() for k, v in matches.items()}
+
+
+def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, params=None, fmin=1.0, fmax=500.0,
+                  n=1000) -> dict:
+    """Run the harmonic analysis for both conditions and write every table and figure."""
+    from handarm.analysis.plots import response_figures
+
+    out_dir = Path(out_dir)
+    p = resolve_parameters(params)
+    model = ArmModel.from_file(mesh)
+    res, weighted, timing = {}, [], {}
+    for condition in tqdm(CONDITIONS, desc="harmonic analysis", unit="condition"):
+        t0 = time.perf_counter()
+        frfs = sweep(model, p, condition, fmin=fmin, fmax=fmax, n=n)
+        timing[f"{condition}_s"] = time.perf_counter() - t0
+        cdir = out_dir / condition
+        res[condition] = resonance_rows(frfs)
+        write_csv(cdir / "resonances.csv", res[condition],
+                  ["location", "tissue", "axis", "frequency_hz", "damping_ratio", "displacement_m"])
+        weighted += [r | {"condition": condition} for r in weighted_peaks(frfs)]
+        with atomic_path(cdir / "frf.npz") as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **{f"f_{a}": frfs[a].frequencies_hz for a in AXES},
+                                **{f"H_{a}": frfs[a].H for a in AXES}, outputs=np.array(frfs["z"].outputs))
+        response_figures(frfs, condition, cdir, FORCE_N)
+    write_text(out_dir / "table4_comparison.md", table4_markdown(res))
+    text, scores = table5_markdown(res)
+    write_text(out_dir / "table5_comparison.md", text)
+    write_csv(out_dir / "weighted_peaks.csv", weighted,
+              ["condition", "location", "axis", "frequency_hz", "weighted_acceleration_ms2"])
+    d = default_damping()
+    write_json(out_dir / "summary.json", {"scores": scores, "timing": timing, "parameters": p.name,
+                                          "rayleigh": {"alpha": d.alpha, "beta": d.beta}})
+    return {"scores": scores, "timing": timing}

@@ -1,0 +1,104 @@
+"""Pipeline steps of the laboratory side (they know a ground truth): ``handarm simulate``, ``handarm oma-check``
+and ``handarm diagnose-study``. Library: :mod:`handarm.lab`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from handarm.fem.materials import resolve_parameters
+from handarm.io import write_csv, write_json, write_text
+from handarm.lab.oma_check import F_TOL, VISIBLE_DB, ZETA_TOL, check_oma
+
+
+def simulate_step(out_dir: str | Path, *, effects=(), params=None, **kw):
+    """``handarm simulate``: virtual subjects x repetitions on the FE arm
+    (:func:`handarm.lab.dataset.simulate_dataset`)."""
+    from handarm.lab.dataset import simulate_dataset
+
+    return simulate_dataset(out_dir, params=resolve_parameters(params), effects=effects, **kw)
+
+
+def oma_check_step(out_dir: str | Path, *, params=None, **kw) -> dict:
+    """``handarm oma-check``: OMA-ARMA on the FE virtual lab scored against its modes; table, figure, report."""
+    from handarm.analysis.plots import stability_figure
+
+    out_dir = Path(out_dir)
+    c = check_oma(params=resolve_parameters(params), **kw)
+    write_csv(out_dir / "modes.csv", c.rows, ["frequency_hz", "damping_ratio", "visibility_db", "separated",
+                                              "visible", "found", "oma_frequency_hz", "oma_damping_ratio"])
+    stability_figure(c.oma, out_dir / "stability.png", title="(FE virtual lab, mean subject)",
+                     reference=c.visible_hz, reference_label=f"FE modes > {VISIBLE_DB:.0f} dB above the noise")
+    write_text(out_dir / "report.md", oma_check_markdown(c.summary, c.rows))
+    write_json(out_dir / "summary.json", c.summary)  # last: make's target, so an interrupted run is redone whole
+    return c.summary
+
+
+def diagnose_study_step(out_dir: str | Path, **kw) -> dict:
+    """``handarm diagnose-study``: the blind diagnosis study; ``study.json`` and ``study.md`` in ``out_dir``."""
+    from handarm.lab.study import run_study
+
+    summary, rows = run_study(out_dir, **kw)
+    write_json(Path(out_dir) / "study.json", {"summary": summary, "cases": rows})
+    write_text(Path(out_dir) / "study.md", study_markdown(rows, summary))
+    return summary
+
+
+def oma_check_markdown(s: dict, rows: list[dict]) -> str:
+    lines = [f"OMA-ARMA on the FE virtual lab (mean subject, {100 * s['noise']:.0f} % sensor noise, "
+             f"{s['duration_s']:.0f} s, orders 1..{s['p_max']}, {s['oma_seconds']:.1f} s): "
+             f"**{s['visible_found']} of {s['visible']}** FE modes more than {VISIBLE_DB:.0f} dB above the noise "
+             f"found within {100 * F_TOL:.0f} % / {100 * ZETA_TOL:.0f} % (the separated ones: "
+             f"{s['separated_visible_found']} of {s['separated_visible']}); "
+             f"{len(s['spurious'])} spurious modes (allowed {s['spurious_allowed']:.0f}"
+             + (", offsets from the nearest FE mode "
+                + ", ".join(f"{o:+.1f} %" for o in s["spurious_offset_from_nearest_fe_mode_percent"])
+                if s["spurious"] else "") + "). "
+             f"Issue 4's criterion (all visible modes): **{'met' if s['criterion_met'] else 'not met'}**; "
+             f"for the separated modes: **{'met' if s['separated_criterion_met'] else 'not met'}**.", "",
+             "Missed modes lie in groups whose half-power bands overlap (zeta 5-17 %, rising with frequency from "
+             "the Rayleigh beta term); one multichannel AR model of data driven by one handle does not resolve "
+             "them (see 'Choice of p_max' in `analysis/measurement/oma.py`).", "",
+             "| FE f (Hz) | FE zeta | above noise (dB) | separated | OMA f (Hz) | OMA zeta | found |",
+             "|---:|---:|---:|:---:|---:|---:|:---:|"]
+    for x in rows:
+        if not x["visible"] and not x["found"]:
+            continue
+        lines.append(f"| {x['frequency_hz']:.1f} | {x['damping_ratio']:.3f} | {x['visibility_db']:.0f} | "
+                     f"{'yes' if x['separated'] else 'no'} | {_num(x['oma_frequency_hz'], 1)} | "
+                     f"{_num(x['oma_damping_ratio'], 3)} | {'yes' if x['found'] else '**no**'} |")
+    return "\n".join(lines) + "\n"
+
+
+def _num(v: float, digits: int) -> str:
+    return "—" if not np.isfinite(v) else f"{v:.{digits}f}"
+
+
+def study_markdown(rows: list[dict], summary: dict) -> str:
+    lines = ["# Diagnosis study: measurements with an undeclared effect", "",
+             "Each case: the virtual laboratory draws an effect (or none) at random, writes three repetitions "
+             "(30 s, 30 dB sensor noise) and a separate truth file; the diagnosis sees only the measurement "
+             "files; the truth is read afterwards to score it.", "",
+             "| family | cases | library effects right (effect and location) | error halved | no-effect cases "
+             "with a claim | outside-library cases misattributed | median s |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for fam, s in summary.items():
+        lines.append(f"| {fam} | {s['cases']} | {s['right_effect_and_location']}/{s['with_library_effect']} | "
+                     f"{s['error_halved']}/{s['right_effect_and_location']} | "
+                     f"{s['no_effect_false_claims']}/{s['no_effect_cases']} | "
+                     f"{s['outside_misattributed']}/{s['outside_cases']} | {s['median_seconds']:.0f} |")
+    lines += ["", "Errors: the model error in excess of the measurement noise, in units of the noise, "
+              "`sqrt(max(chi2/n - 1, 0))` (0 = the model explains the data to the noise); the raw relative "
+              "RMS transmissibility errors are the last two columns.", "",
+              "| case | truth | claimed | right | excess error before | after | verdict | raw before | after |",
+              "|---|---|---|---|---:|---:|---|---:|---:|"]
+    for r in rows:
+        detail = r["truth_detail"][0] if r["truth_detail"] else {}
+        d = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in detail.items()
+                      if v not in ("", 0.0) and k not in ("property",))
+        lines.append(f"| {r['case']} | {r['truth']} ({d}) | {', '.join(r['claimed']) or '-'} | "
+                     f"{'yes' if r['correct'] else '**no**'} | {r['error_before']:.3g} | "
+                     f"{r['error_after']:.3g} | {r['verdict'][:90]} | {100 * r['error_before_raw']:.2f} % | "
+                     f"{100 * r['error_after_raw']:.2f} % |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,134 @@
+"""Pipeline steps of the modal analysis: ``handarm mesh``, ``handarm modal``, ``handarm images``.
+
+Each reads its inputs, calls the library (:mod:`handarm.geometry`, :mod:`handarm.fem`), and writes its outputs
+atomically, so an interrupted run never leaves a file that a later step trusts, and ``make`` re-runs exactly the
+steps whose outputs are missing or older than their inputs.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from handarm.fem.conditions import CONDITIONS
+from handarm.fem.materials import resolve_parameters
+from handarm.fem.modal import describe_modes, modal_analysis
+from handarm.fem.model import ArmModel
+from handarm.geometry.anthropometry import resolve_subject
+from handarm.geometry.arm import MESH_SIZE, build_mesh
+from handarm.geometry.layout import build_layout
+from handarm.io import read_csv, write_csv, write_json, write_text
+from handarm.reference import table3
+
+
+def mesh_step(out: str | Path = "results/mesh/arm.msh", *, subject: str = "mean", elbow_angle_deg: float = 180.0,
+              mesh_size: float = MESH_SIZE) -> Path:
+    """Anthropometry -> layout -> gmsh mesh (``.msh`` + layout ``.json``)."""
+    layout = build_layout(resolve_subject(subject), elbow_angle_deg=elbow_angle_deg)
+    return build_mesh(layout, out, mesh_size=mesh_size)
+
+
+def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/modal", *,
+               params: str | Path | None = None, n_modes: int = 20) -> dict:
+    """Modes of both boundary conditions: ``<condition>/modes.csv`` and ``modes.vtu``, and the Table 3 comparison.
+
+    Returns a dict of wall times (s) for assembly and each condition's eigensolution.
+    """
+    from handarm.analysis.render import write_modes_vtu
+
+    out_dir = Path(out_dir)
+    p = resolve_parameters(params)
+    t0 = time.perf_counter()
+    model = ArmModel.from_file(mesh)
+    timing = {"assembly_s": time.perf_counter() - t0, "n_dofs": int(model.basis.N)}
+    rows = {}
+    for condition in tqdm(CONDITIONS, desc="modal analysis", unit="condition"):
+        t0 = time.perf_counter()
+        modes = modal_analysis(model.system(p, condition), n_modes)
+        timing[f"{condition}_eigsh_s"] = time.perf_counter() - t0
+        rows[condition] = mode_rows(modes.frequencies_hz, describe_modes(model, p, condition, modes), modes.residuals)
+        write_modes_csv(out_dir / condition / "modes.csv", rows[condition])
+        write_modes_vtu(model, model.expand(modes.shapes, condition), modes.frequencies_hz,
+                        out_dir / condition / "modes.vtu")
+    write_table3(out_dir / "table3_comparison.md", rows, p.name)
+    write_json(out_dir / "timing.json", timing | {"parameters": p.name})
+    return timing
+
+
+def images_step(modal_dir: str | Path = "results/modal", *, n_images: int = 8) -> list[Path]:
+    """Off-screen PNGs of the first ``n_images`` modes of each condition (``<condition>/mode_01.png`` ...), drawn
+    from the ``modes.vtu`` and ``modes.csv`` the modal step wrote (no FE assembly)."""
+    from handarm.analysis.render import read_modes_vtu, render_mode
+
+    written = []
+    jobs = [(c, k) for c in CONDITIONS for k in range(n_images)]
+    data = {c: (read_modes_vtu(Path(modal_dir) / c / "modes.vtu"), read_csv(Path(modal_dir) / c / "modes.csv"))
+            for c in CONDITIONS}
+    for c, k in tqdm(jobs, desc="mode images", unit="image"):
+        (points, cells, shapes), rows = data[c]
+        name = next((n for n in shapes if n.startswith(f"mode_{k + 1:02d}_")), None)
+        if name is None or k >= len(rows):
+            continue
+        title = f"{c.replace('_', ' ')} - mode {k + 1}: {float(rows[k]['frequency_hz']):.1f} Hz\n{rows[k]['remark']}"
+        written.append(render_mode(points, cells, shapes[name], Path(modal_dir) / c / f"mode_{k + 1:02d}.png",
+                                   title=title))
+    return written
+
+
+MODE_COLUMNS = ["mode", "frequency_hz", "region", "region_share", "segment", "axis", "axis_share",
+                "rigid_rotation", "rigid_fit", "strain_region", "strain_share", "residual", "remark"]
+
+
+def mode_rows(frequencies, descriptions, residuals) -> list[dict]:
+    """One row per mode, in the ``modes.csv`` layout."""
+    return [{"mode": k + 1, "frequency_hz": float(f), "region": d.region, "region_share": d.region_share,
+             "segment": d.segment, "axis": d.axis, "axis_share": d.axis_share,
+             "rigid_rotation": d.rigid_rotation, "rigid_fit": d.rigid_fit, "strain_region": d.strain_region,
+             "strain_share": d.strain_share, "residual": float(r), "remark": d.remark}
+            for k, (f, d, r) in enumerate(zip(frequencies, descriptions, residuals))]
+
+
+def write_modes_csv(path: str | Path, rows: list[dict]) -> Path:
+    return write_csv(path, rows, MODE_COLUMNS)
+
+
+def table3_markdown(rows: dict[str, list[dict]], params_name: str = "default") -> str:
+    """Markdown table: this model's modes for both conditions beside the paper's Table 3."""
+    paper = table3()
+    fs, sm = rows["fixed_shoulder"], rows["shoulder_motion"]
+    out = [
+        "# Table 3 comparison: first 20 natural frequencies",
+        "",
+        f"This model (handarm, parameter set `{params_name}`) beside the paper's ANSYS model (Adewusi et al., "
+        "Table 3).",
+        "Remarks here are computed from each mode's kinetic energy (largest segments, dominant axis, rigid-body fit",
+        "about the shoulder); the paper's came from watching animations.",
+        "",
+        "| mode | fixed: handarm (Hz) | fixed: paper (Hz) | fixed: handarm remark | fixed: paper remark "
+        "| motion: handarm (Hz) | motion: paper (Hz) | motion: handarm remark | motion: paper remark |",
+        "|---:|---:|---:|---|---|---:|---:|---|---|",
+    ]
+    for k in range(max(len(fs), len(sm))):
+        p = paper[k] if k < len(paper) else None
+        f = fs[k] if k < len(fs) else {}
+        s = sm[k] if k < len(sm) else {}
+        out.append(
+            f"| {k + 1} | {f.get('frequency_hz', float('nan')):.1f} | {_paper(p, 'fixed_shoulder_hz')} | "
+            f"{f.get('remark', '')} | {_paper(p, 'fixed_shoulder_remark')} | "
+            f"{s.get('frequency_hz', float('nan')):.1f} | {_paper(p, 'shoulder_motion_hz')} | "
+            f"{s.get('remark', '')} | {_paper(p, 'shoulder_motion_remark')} |")
+    return "\n".join(out) + "\n"
+
+
+def _paper(row, field: str) -> str:
+    """A Table 3 cell as the paper prints it (frequencies to 0.1 Hz)."""
+    if row is None:
+        return ""
+    v = getattr(row, field)
+    return f"{v:.1f}" if isinstance(v, float) else v
+
+
+def write_table3(path: str | Path, rows: dict[str, list[dict]], params_name: str = "default") -> Path:
+    return write_text(path, table3_markdown(rows, params_name))

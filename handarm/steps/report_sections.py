@@ -1,0 +1,146 @@
+"""Report sections of the later pipeline steps (each returns nothing when its step has not run)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from handarm.fem.conditions import CONDITIONS
+from handarm.io import read_csv
+
+
+def _harmonic(results: Path) -> list[str]:
+    h = results / "harmonic"
+    if not (h / "summary.json").exists():
+        return []
+    summary = json.loads((h / "summary.json").read_text())
+    r = summary["rayleigh"]
+    out = ["## Harmonic response at X1-X4 (first paper, section 3.2)", "",
+           f"50 N at the palm contact edge, in z_h and in y_h; Rayleigh damping alpha = {r['alpha']:.3g} 1/s, "
+           f"beta = {r['beta']:.3g} s. Resonances: [fixed shoulder](harmonic/fixed_shoulder/resonances.csv), "
+           "[shoulder motion](harmonic/shoulder_motion/resonances.csv). Comparisons: "
+           "[Table 4](harmonic/table4_comparison.md), [Table 5](harmonic/table5_comparison.md).", "",
+           "Scored against the 21 measured-transmissibility resonances of Table 5 by one function (one-to-one, "
+           "within 5 %):", "", "| FE column | matched | RMS rel. error |", "|---|---:|---:|"]
+    for k, v in summary["scores"].items():
+        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % |")
+    rows = read_csv(h / "weighted_peaks.csv")
+    out += ["", "Frequency of the largest ISO 5349-1 Wh-weighted acceleration (bone probes, response along the "
+            "force axis):", "", "| condition | axis | palm | wrist | elbow | shoulder |",
+            "|---|---|---:|---:|---:|---:|"]
+    for c in CONDITIONS:
+        for axis in ("z", "y"):
+            cells = {r["location"]: float(r["frequency_hz"]) for r in rows if r["condition"] == c and r["axis"] == axis}
+            out.append(f"| {c} | {axis}_h | " + " | ".join(f"{cells[k]:.1f} Hz" for k in
+                                                          ("palm", "wrist", "elbow", "shoulder")) + " |")
+    out.append("")
+    for c in CONDITIONS:
+        for axis in ("z", "y"):
+            if (h / c / f"response_{axis}.png").exists():
+                out.append(f"![{c} {axis}](harmonic/{c}/response_{axis}.png)")
+    return out + [""]
+
+
+def _calibration(results: Path) -> list[str]:
+    c = results / "calibration"
+    if not (c / "summary.json").exists():
+        return []
+    s = json.loads((c / "summary.json").read_text())
+    out = ["## Calibration", "",
+           f"{s['n_parameters_fitted']} parameters of the shoulder-motion model fitted to the Table 5 OMA-ARMA "
+           f"frequencies ({s['n_eigensolutions']} eigensolutions, {s['seconds']:.0f} s): "
+           + ", ".join(f"{k} = {v / 1e6 if k.endswith('.E') else v:.4g}{' MPa' if k.endswith('.E') else ''}"
+                       f"{' (at bound)' if s['at_bound'][k] else ''}" for k, v in s["parameters"].items())
+           + ". Every later step uses this set ([parameters.toml](calibration/parameters.toml)); "
+           "details in [before_after.md](calibration/before_after.md).", "",
+           "Scored on the independent measured-transmissibility column (21 values), natural frequencies <= 520 Hz:",
+           "", "| model | matched | RMS rel. error |", "|---|---:|---:|"]
+    for k, v in s["scores"].items():
+        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % |")
+    return out + [""]
+
+
+def _glove(results: Path) -> list[str]:
+    g = results / "glove"
+    if not (g / "fit_summary.json").exists():
+        return []
+    s = json.loads((g / "fit_summary.json").read_text())
+    out = ["## Glove-hand-arm lumped model (second paper)", "",
+           "![topology](glove/model.png)", "",
+           f"Identification (pymoo PSO 50 x 300 + least-squares polish) on {s['targets']}: composite RMS "
+           f"{s['composite_rms']:.3g} in {s['seconds']:.1f} s; "
+           f"{sum(s['identifiable'].values())} of {len(s['identifiable'])} parameters determined by the curves. "
+           "[identified_parameters.csv](glove/identified_parameters.csv) (paper's Table 3 layout). "
+           "Glove assessment: [assessment.md](glove/assessment.md).", ""]
+    out += [" ".join(f"![{p.stem}](glove/{p.name})" for p in sorted(g.glob("fit_*.png")))]
+    return out + [""]
+
+
+def _measurement(results: Path) -> list[str]:
+    out = ["## Measurement side: virtual laboratory, transmissibility, OMA-ARMA", ""]
+    v = results / "oma" / "verification" / "report.md"
+    if v.exists():
+        out += ["### OMA-ARMA against the FE modes that made the data", "", v.read_text().strip(), "",
+                "![verification](oma/verification/stability.png)", ""]
+    o = results / "oma" / "default"
+    if not (o / "modes.csv").exists():
+        return out if v.exists() else []
+    modes = read_csv(o / "modes.csv")
+    s = json.loads((o / "summary.json").read_text())
+    out += ["### Six virtual subjects x three repetitions (`make lab`)", "",
+            f"OMA-ARMA on {s['files']} simulated measurements (order 1..{s['settings']['p_max']}, "
+            f"{s['seconds']:.0f} s): {len(modes)} modes found in at least half of the files. "
+            "[modes.csv](oma/default/modes.csv), [stability diagram](oma/default/stability.png), "
+            "[H1 curves](transmissibility/default/transmissibility.png), "
+            "[resonances](transmissibility/default/resonances_summary.csv).", "",
+            "![stability](oma/default/stability.png)", ""]
+    return out
+
+
+def _diagnosis(results: Path) -> list[str]:
+    d = results / "diagnosis"
+    t5 = d / "table5" / "report.json"
+    if not t5.exists():
+        return []
+    r = json.loads(t5.read_text())
+    out = ["## Diagnosis: residual -> the effect the model lacks", "",
+           f"The paper's measured resonances (Table 5) from the fixed-shoulder model, frequency scatter "
+           f"{100 * r['sigma']:.1f} % (from Table 5's two measured columns):", ""]
+    for col, run in r["runs"].items():
+        first = run["ranking"][0]
+        out.append(f"- `{col}`: first step `{first[0]['candidate']}` (delta BIC {first[0]['delta_bic']:.0f}; next "
+                   f"`{first[1]['candidate']}` {first[1]['delta_bic']:.0f}); matched within 5 %: "
+                   f"{run['score_before']['matched_5pct']} before, {run['score_after']['matched_5pct']} after. "
+                   f"Verdict: {run['verdict']}.")
+    out += ["", "Details: [table5/report.md](diagnosis/table5/report.md)."]
+    st = d / "study.json"
+    if st.exists():
+        s = json.loads(st.read_text())["summary"]
+        out += ["", "Blind study on virtual-lab sets with an undeclared random effect "
+                "([study.md](diagnosis/study.md)):",
+                "", "| family | cases | library effects right | no-effect false claims | outside-library "
+                "misattributed |", "|---|---:|---:|---:|---:|"]
+        for fam, v in s.items():
+            out.append(f"| {fam} | {v['cases']} | {v['right_effect_and_location']}/{v['with_library_effect']} | "
+                       f"{v['no_effect_false_claims']}/{v['no_effect_cases']} | "
+                       f"{v['outside_misattributed']}/{v['outside_cases']} |")
+    return out + [""]
+
+
+def _bench(results: Path) -> list[str]:
+    files = sorted((results / "bench").glob("*.json"))
+    if not files:
+        return []
+    out = ["## Benchmarks (`make bench`)", "", "| benchmark | baseline (s) | handarm (s) | speedup | max rel. error |",
+           "|---|---:|---:|---:|---:|"]
+    for f in files:
+        b = json.loads(f.read_text())
+        out.append(f"| {b['name']} | {b['baseline_s']:.1f} | {b['handarm_s']:.1f} | {b['speedup']:.1f}x | "
+                   f"{b['max_rel_error']:.1e} |")
+    return out + [""]
+
+
+def extra_sections(results: Path) -> list[list[str]]:
+    """Sections for steps beyond the modal analysis, in pipeline order."""
+    return [s for s in (_calibration(results), _harmonic(results), _glove(results), _measurement(results),
+                               _diagnosis(results), _bench(results)) if s]

@@ -1,0 +1,79 @@
+"""Physical effects the virtual laboratory adds to the experiment, and the analysis model may lack.
+
+Kinds (:class:`Effect`):
+
+- ``point_mass``: ``value`` kg at a sensor location;
+- ``spring``: ``value`` N/m between ``location`` and ``to``, or to ground when ``to`` is empty, on both axes;
+- ``dashpot``: ``value`` N s/m, the same ends (non-proportional damping, see :func:`handarm.lab.fe.fe_base_model`);
+- ``region``: factor ``value`` on one region's ``property`` (``E`` or ``rho``; for lumped models a connection's
+  ``k`` or ``c``);
+- ``strap``: the sensor on a compliant mount, a base-excited oscillator of frequency ``f_hz`` and damping ``zeta``
+  between the skin and the accelerometer;
+- ``damping``: an added constant loss factor ``value`` = eta on every mode (zeta_k += eta / 2: hysteretic tissue
+  damping instead of pure Rayleigh);
+- ``misaligned``: the accelerometer at a location rotated by ``value`` degrees in the y_h-z_h plane (its channels
+  mix);
+- ``absorber`` (lumped models only): a mass ``value`` kg on a spring-dashpot of natural frequency ``f_hz`` and
+  damping ``zeta`` attached at a DOF, e.g. a loose tool part or a vibrating strap buckle;
+- ``glove`` (lumped only): the Air1 glove's elements, stiffness and damping times ``value``.
+
+The effects applied are written to a separate ground-truth file, never read by analysis code.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from handarm.errors import ParameterError
+from handarm.geometry.sensors import LOCATION_PROBES
+
+EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove")
+#: Effects that act on the sensor signals, not on the structure.
+SIGNAL_EFFECTS = ("strap", "misaligned")
+
+
+@dataclass(frozen=True)
+class Effect:
+    """A physical effect added to the simulated experiment; see the module docstring for the kinds."""
+
+    kind: str
+    location: str = ""
+    value: float = 0.0
+    region: str = ""
+    property: str = "E"
+    f_hz: float = 0.0
+    zeta: float = 0.0
+    to: str = ""  # spring / dashpot: the other end ("" = ground)
+
+    def __post_init__(self) -> None:
+        if self.kind not in EFFECT_KINDS:
+            raise ParameterError("effect.kind", f"unknown effect {self.kind!r}; known: {EFFECT_KINDS}")
+        if self.kind in ("spring", "dashpot") and not (np.isfinite(self.value) and self.value > 0):
+            raise ParameterError("effect.value", f"a {self.kind} needs a positive finite coefficient, "
+                                 f"got {self.value!r}")
+        if self.to and self.to == self.location:
+            raise ParameterError("effect.to", f"both ends of the {self.kind} are at {self.location!r}")
+
+
+def probe_of(location: str) -> str:
+    """The FE probe an effect at ``location`` acts on."""
+    if location not in LOCATION_PROBES:
+        raise ParameterError("effect.location", f"unknown location {location!r}; known: {list(LOCATION_PROBES)}")
+    return LOCATION_PROBES[location]
+
+
+def effects_from_json(text: str) -> list[Effect]:
+    """Effects from a JSON list of objects (``handarm simulate --effects``)."""
+    try:
+        items = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ParameterError("effects", f"not valid JSON ({exc})") from None
+    if not isinstance(items, list) or not all(isinstance(e, dict) for e in items):
+        raise ParameterError("effects", "must be a JSON list of objects")
+    try:
+        return [Effect(**e) for e in items]
+    except TypeError as exc:
+        raise ParameterError("effects", f"unknown field ({exc})") from None

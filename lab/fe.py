@@ -1,0 +1,141 @@
+"""The FE arm in the virtual laboratory: base-excitation pole-residue model with the laboratory's effects.
+
+Enforced motion of the palm contact edge (:mod:`handarm.fem.base_excitation`: z_h = handle motion, y_h = 0, the
+hand clamped in the handle). With constraint modes ``Psi = -K_FF^-1 K_Fb r`` the relative motion obeys
+``M_FF y'' + C_FF y' + K_FF y = -(M_FF Psi + M_Fb r)(a + alpha v)`` for Rayleigh damping (the beta term cancels
+since ``K_FF Psi + K_Fb r = 0``); each mode's acceleration is ``-Gamma_k s (s + alpha) / (s^2 + 2 zeta w s + w^2)``
+times the handle acceleration, and the sensor reads ``Psi + sum phi_k (...)``. Modes up to ``f_modes`` (default
+:data:`handarm.fem.reduced.F_BASIS_HZ`, 1500 Hz) are kept; the analysis band is below 600 Hz. Rayleigh damping
+(plus an optional loss factor) keeps the modes uncoupled: closed-form residues per mode. Discrete dashpots make the
+damping non-proportional: the kept modes, augmented with the dashpots' static attachment vectors, are then coupled
+in a first-order state space (:func:`_nonproportional`; within 3e-6 of direct complex solves in the tests).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.sparse as sp
+
+from handarm.errors import ParameterError
+from handarm.fem.base_excitation import enforced_motion, palm_partition
+from handarm.fem.harmonic import default_damping
+from handarm.fem.modal import Modes, modes_up_to
+from handarm.fem.reduced import F_BASIS_HZ
+from handarm.fem.system import LinearSystem
+from handarm.geometry.sensors import CHANNEL_PROBES
+from handarm.lab.effects import probe_of
+from handarm.lab.pole_residue import PoleResidue
+
+
+def _with_effects(model, params, effects) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    """``K``, ``M`` and the discrete dashpots' ``C_x`` of the model with the structural effects applied."""
+    for e in effects:
+        if e.kind == "region":
+            if e.region not in model.regions:
+                raise ParameterError("effect.region", f"unknown region {e.region!r}")
+            base = model.material(params, e.region)
+            new = dataclasses.replace(base, **{e.property: getattr(base, e.property) * e.value})
+            params = dataclasses.replace(params, overrides={**params.overrides, e.region: new},
+                                         allow_out_of_range=True)
+    K, M = model.matrices(params)
+    K, M = K.tolil(), M.tolil()
+    Cx = sp.lil_matrix(K.shape)  # discrete dashpots (non-proportional damping)
+    for e in effects:
+        if e.kind == "point_mass":
+            for dof in model.sensor_dofs[probe_of(e.location)]:
+                M[dof, dof] += e.value
+        elif e.kind in ("spring", "dashpot"):
+            target = K if e.kind == "spring" else Cx
+            a = model.sensor_dofs[probe_of(e.location)]
+            b = model.sensor_dofs[probe_of(e.to)] if e.to else [None] * len(a)
+            for da, db in zip(a, b):  # one element per axis: +v on the diagonal, -v between the ends
+                target[da, da] += e.value
+                if db is not None:
+                    target[db, db] += e.value
+                    target[da, db] -= e.value
+                    target[db, da] -= e.value
+    return K.tocsr(), M.tocsr(), Cx.tocsr()
+
+
+def fe_base_model(model, params, condition: str = "shoulder_motion", damping=None, effects=(),
+                  f_modes: float = F_BASIS_HZ) -> PoleResidue:
+    """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations)."""
+    damping = damping or default_damping()
+    eta = sum(e.value for e in effects if e.kind == "damping")
+    K, M, Cx = _with_effects(model, params, effects)
+    em = enforced_motion(K, M, palm_partition(model, condition))
+    free, palm, r, lu = em.part.free, em.part.palm, em.part.r, em.lu
+    modes = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), f_modes)
+    CFF = Cx[free][:, free]
+    if Cx.nnz:
+        modes = _with_attachments(modes, em.KFF, em.MFF, lu, CFF)
+    index = em.part.index(model.basis.N)
+    rows = np.array([index[model.sensor_dofs[probe][comp]] for probe, comp in CHANNEL_PROBES.values()])
+    if (rows < 0).any():
+        raise ParameterError("condition", "a sensor is clamped")
+    w = modes.omega
+    zeta = damping.zeta_omega(w) + eta / 2
+    gamma = modes.shapes.T @ em.L
+    phi_s = modes.shapes[rows]  # (n_out, n_modes)
+    D = em.psi[rows] - phi_s @ gamma
+    Sv = None
+    if Cx.nnz == 0:
+        # -Gamma s (s + alpha) / (s^2 + 2 zeta w s + w^2) = -Gamma + -Gamma ((alpha - 2 zeta w) s - w^2) / (...)
+        mu = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
+        res = -gamma * ((damping.alpha - 2 * zeta * w) * mu - w**2) / (mu - mu.conj())
+        R = np.concatenate([res[:, None] * phi_s.T, (res.conj())[:, None] * phi_s.T])
+        mu = np.concatenate([mu, mu.conj()])
+    else:
+        c_psi = CFF @ em.psi + Cx[free][:, palm] @ r  # dashpot forces of the quasi-static motion
+        mu, R = _nonproportional(w, zeta, gamma, phi_s, modes.shapes, CFF, c_psi, damping.alpha)
+        Sv = lu.solve(c_psi)[rows] - phi_s @ ((modes.shapes.T @ c_psi) / w**2)
+    # Mode-acceleration residual: the static response to the inertial load minus the kept modes' share.
+    S = lu.solve(em.L)[rows] - phi_s @ (gamma / w**2)
+    return PoleResidue(mu, R, D, tuple(CHANNEL_PROBES), S, damping.alpha, damping.beta, Sv)
+
+
+def _with_attachments(modes, KFF, MFF, lu, CFF):
+    """The kept modes plus the static responses to unit dashpot forces, as one K- and M-orthogonal Ritz basis.
+
+    A dashpot between two points is a local load that modes converge on slowly (with modes to 1500 Hz alone, a
+    300 N s/m wrist-elbow dashpot is off by 1.7 % of a channel's peak at 200 Hz; modes to 3000 Hz only bring the
+    largest error from 6e-3 to 4e-3 of the largest peak; with the vectors: 3e-6). Its static attachment
+    vectors ``K^-1 C_x e_j`` make the static part exact; the reduced eigenproblem on ``[Phi, X]`` gives the
+    basis back as (pseudo-)modes, so everything downstream stays modal.
+    """
+    import scipy.linalg as sla
+
+    cols = np.unique(CFF.nonzero()[1])
+    X = lu.solve(CFF[:, cols].toarray())
+    T = np.linalg.qr(np.column_stack([modes.shapes, X]))[0]
+    lam, V = sla.eigh(T.T @ (KFF @ T), T.T @ (MFF @ T))
+    shapes = T @ V
+    return Modes(eigenvalues=lam, shapes=shapes, residuals=np.zeros(lam.size))
+
+
+def _nonproportional(w, zeta, gamma, phi_s, shapes, C_free, c_psi, alpha):
+    """Poles and residues of the kept modes coupled by discrete dashpots ``C_free`` (free DOFs).
+
+    Modal coordinates q obey ``q'' + C_m q' + W^2 q = -(s^2 g1 + s g2) U / s^2`` for handle acceleration U, with
+    ``C_m = diag(2 zeta w) + Phi^T C_x Phi`` (no longer diagonal), ``g1 = Gamma`` and
+    ``g2 = alpha Gamma + Phi^T C_x Psi`` (the dashpots also feel the quasi-static motion Psi: ``c_psi``). Writing
+    ``s^2 g1 + s g2 = Z(s) g1 - (s b1 + b0)`` with ``Z = s^2 + s C_m + W^2``, ``b1 = C_m g1 - g2``,
+    ``b0 = W^2 g1``, the sensors read ``D + Phi_s Z^-1 (s b1 + b0)``; the first-order form ``x = [q; q']``,
+    ``A = [[0, I], [-W^2, -C_m]]`` and its eigenvectors turn ``Z^-1`` into poles and residues. With C_x = 0 this is
+    exactly the proportional-damping formula above (tested). The truncated modes answer the dashpot forces on the
+    quasi-static motion statically (``PoleResidue.Sv``); their coupling through the dashpots is neglected.
+    """
+    m = w.size
+    Cm = np.diag(2 * zeta * w) + shapes.T @ (C_free @ shapes)
+    g1 = gamma
+    g2 = alpha * gamma + shapes.T @ c_psi
+    b1, b0 = Cm @ g1 - g2, w**2 * g1
+    A = np.block([[np.zeros((m, m)), np.eye(m)], [-np.diag(w**2), -Cm]])
+    lam, V = np.linalg.eig(A)
+    Vinv = np.linalg.inv(V)
+    # Z^-1 (s b1 + b0) = [I 0] (sI - A)^-1 [0; I] b0 + [0 I] (sI - A)^-1 [0; I] b1
+    proj = Vinv[:, m:] @ np.column_stack([b0, b1])  # (2m, 2)
+    R = (V[:m] * proj[:, 0]).T @ phi_s.T + (V[m:] * proj[:, 1]).T @ phi_s.T  # (2m, n_out)
+    return lam, R

@@ -1,0 +1,250 @@
+"""The diagnosis study: virtual-laboratory measurement sets with an effect drawn at random (or none), diagnosed
+blind, then scored against the ground truth.
+
+Structure that keeps the diagnosis blind: :meth:`Lab.simulate_case` writes ``<case>/measurements/*.npz`` and
+``<case>/truth.json``; :func:`handarm.analysis.diagnosis.session.diagnose_set` is given the ``measurements``
+folder only and returns its verdict; only then :func:`score_case` opens ``truth.json``. No module of the blind
+side imports this package (``tests/test_architecture.py``), and a diagnosis run with ``open`` patched to fail on
+a truth file works (``tests/test_diagnosis.py``).
+
+Effects drawn (seeded), per family:
+
+- FE (mean subject, shoulder-motion model): none; ``point_mass`` 0.02-0.10 kg at palm/wrist/elbow/shoulder;
+  ``strap`` 40-300 Hz, zeta 0.05-0.2 at wrist/elbow/shoulder; joint band modulus x0.4-0.6 or x1.8-3 (wrist,
+  elbow, shoulder joint); muscle region modulus x1.4-2 (palm, forearm, upper arm); constant loss factor
+  0.04-0.10; the shoulder's mobility itself (``shoulder``: the lab's arm has the free shoulder, as always, but
+  the analyst starts from the fixed-shoulder model, the first paper's situation); and, outside the library, a
+  sensor misaligned by 15-30 degrees.
+- glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
+  palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
+  shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from handarm.analysis.diagnosis.loop import DiagnosisSettings
+from handarm.analysis.diagnosis.session import diagnose_set, fe_family_for, read_set
+from handarm.analysis.diagnosis.summary import summarise
+from handarm.analysis.measurement.format import write
+from handarm.fem.glove_arm import SEGMENT_DOF, topology, values
+from handarm.fem.materials import default_parameters
+from handarm.fem.model import ArmModel
+from handarm.fem.reduced import F_BASIS_HZ
+from handarm.geometry.anthropometry import subject
+from handarm.geometry.arm import STUDY_MESH_SIZE
+from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
+from handarm.geometry.sensors import LOCATIONS, channel_name
+from handarm.io import write_json
+from handarm.lab.effects import SIGNAL_EFFECTS, Effect
+from handarm.lab.experiment import measure
+from handarm.lab.fe import fe_base_model
+from handarm.lab.lumped import lumped_base_model, lumped_with_effects
+
+FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder")
+GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber")
+
+
+def _factor(rng) -> float:
+    return float(rng.uniform(0.4, 0.6) if rng.random() < 0.5 else rng.uniform(1.8, 3.0))
+
+
+def draw_case(rng: np.random.Generator, family: str, kind: str | None = None) -> tuple[str, list[Effect]]:
+    """One case's kind and the lab's effects (none for ``none`` and ``shoulder``; module docstring)."""
+    kinds = FE_KINDS if family == "fe" else GLOVE_KINDS
+    kind = kind or kinds[int(rng.integers(len(kinds)))]
+    return kind, draw_effects(rng, family, kind)
+
+
+def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effect]:
+    """The lab's effects of one case of ``kind`` (module docstring): none for ``none``, and none for ``shoulder``,
+    where the lab's arm is the same and the analysis model differs (see :func:`run_study`)."""
+    if kind in ("none", "shoulder"):
+        return []
+    pick = lambda xs: xs[int(rng.integers(len(xs)))]  # noqa: E731
+    strap = lambda locs: Effect("strap", pick(locs), f_hz=float(rng.uniform(40, 300)),  # noqa: E731
+                                zeta=float(rng.uniform(0.05, 0.2)))
+    if family == "fe":
+        return [{"point_mass": lambda: Effect("point_mass", pick(LOCATIONS),
+                                              float(rng.uniform(0.02, 0.10))),
+                 "strap": lambda: strap(("wrist", "elbow", "shoulder")),
+                 "joint": lambda: Effect("region", region=pick(JOINT_REGIONS),
+                                         property="E", value=_factor(rng)),
+                 "stiffening": lambda: Effect("region", region=pick(MUSCLE_REGIONS),
+                                              property="E", value=float(rng.uniform(1.4, 2.0))),
+                 "damping": lambda: Effect("damping", value=float(rng.uniform(0.04, 0.10))),
+                 "misaligned": lambda: Effect("misaligned", pick(("wrist", "elbow", "shoulder")),
+                                              float(rng.uniform(15, 30)))}[kind]()]
+    return [{"glove": lambda: Effect("glove", value=float(rng.uniform(0.7, 1.4))),
+             "point_mass": lambda: Effect("point_mass", pick(tuple(SEGMENT_DOF)), float(rng.uniform(0.01, 0.06))),
+             "strap": lambda: strap(("palm", "wrist", "elbow", "shoulder")),
+             "joint": lambda: Effect("region", region=pick(("wrist", "elbow", "shoulder")), property="k",
+                                     value=_factor(rng)),
+             "absorber": lambda: Effect("absorber", pick(("wrist", "palm")), float(rng.uniform(0.05, 0.15)),
+                                        f_hz=float(rng.uniform(30, 150)), zeta=0.05)}[kind]()]
+
+
+def expected_label(family: str, effects: list[Effect], analysis_condition: str = "shoulder_motion") -> str:
+    """What a correct diagnosis names: ``none``, a library label, or ``outside`` (not in the library)."""
+    if family == "fe" and analysis_condition == "fixed_shoulder":
+        return "shoulder_mobility"  # the lab's shoulder moves; the analysis model's does not
+    if not effects:
+        return "none"
+    e = effects[0]
+    if e.kind in ("misaligned", "absorber", "spring", "dashpot"):
+        return "outside"
+    if e.kind == "point_mass":
+        return f"point_mass@{e.location}"
+    if e.kind == "strap":
+        return f"strap@{e.location}"
+    if e.kind == "damping":
+        return "tissue_damping"
+    if e.kind == "glove":
+        return "glove_layer"
+    if e.kind == "region":
+        if family == "glove":
+            return f"joint_stiffness@{e.region}"
+        return (f"joint_stiffness@{e.region}" if e.region.endswith("_joint") else f"stiffening@{e.region}")
+    return "outside"
+
+
+class Lab:
+    """The virtual laboratory of the study (one subject, three repetitions per case, 30 dB sensor noise)."""
+
+    def __init__(self, family: str, *, mesh_size: float = STUDY_MESH_SIZE, duration_s: float = 30.0, n_reps: int = 3,
+                 snr_db: float = 30.0, f_modes: float = F_BASIS_HZ, work_dir: str | Path | None = None):
+        self.family, self.duration_s, self.n_reps, self.snr_db, self.f_modes = family, duration_s, n_reps, \
+            snr_db, f_modes
+        self._base = None
+        if family == "fe":
+            self.subject = subject("mean")
+            self.model = ArmModel.of_subject(self.subject, mesh_size=mesh_size, work_dir=work_dir)
+            self.params = default_parameters()
+            self.anthropometry = {f.name: getattr(self.subject, f.name) for f in dataclasses.fields(self.subject)
+                                  if f.name != "name"}
+
+    def model_of(self, effects):
+        structural = [e for e in effects if e.kind not in SIGNAL_EFFECTS]
+        if not structural and self._base is not None:
+            return self._base
+        if self.family == "fe":
+            pr = fe_base_model(self.model, self.params, "shoulder_motion", effects=structural,
+                               f_modes=self.f_modes)
+        else:
+            top, v = lumped_with_effects(topology(), values(glove="bare"), structural, SEGMENT_DOF)
+            pr = lumped_base_model(top, v, outputs=list(topology().outputs))
+        if not structural:
+            self._base = pr
+        return pr
+
+    def simulate_case(self, case_dir: str | Path, effects: list[Effect], seed: int,
+                      analysis_condition: str = "shoulder_motion") -> Path:
+        """``<case>/measurements/rep<r>.npz`` and the separate ``<case>/truth.json``.
+
+        ``analysis_condition``: the boundary condition of the model the analyst will start from (FE); the lab's
+        arm always has the free shoulder, so ``fixed_shoulder`` makes the shoulder's mobility the undeclared
+        effect. It goes to the truth file, for scoring.
+        """
+        case_dir = Path(case_dir)
+        pr = self.model_of(effects)
+        cmap = None if self.family == "fe" else {o: channel_name(o, "z") for o in pr.outputs}
+        meta = {"subject": "virtual", "posture": "extended arm (180 deg)", "grip_force_n": 30.0,
+                "push_force_n": 50.0}
+        if self.family == "fe":
+            meta["anthropometry"] = self.anthropometry
+        for r in range(1, self.n_reps + 1):
+            m = measure(pr, duration_s=self.duration_s, snr_db=self.snr_db, seed=seed * 100 + r, effects=effects,
+                        meta={**meta, "repetition": r}, channel_map=cmap, method="periodic")
+            write(m, case_dir / "measurements" / f"rep{r}.npz")
+        write_json(case_dir / "truth.json", {"family": self.family, "seed": seed,
+                                             "effects": [dataclasses.asdict(e) for e in effects],
+                                             "lab_condition": "shoulder_motion",
+                                             "analysis_condition": analysis_condition})
+        return case_dir / "measurements"
+
+
+def score_case(case_dir: str | Path, result: dict) -> dict:
+    """Compare a finished diagnosis (``report.json`` content) with the case's ground truth (read here only)."""
+    truth = json.loads((Path(case_dir) / "truth.json").read_text())
+    effects = [Effect(**e) for e in truth["effects"]]
+    condition = truth.get("analysis_condition", "shoulder_motion")
+    expected = expected_label(truth["family"], effects, condition)
+    claimed = [c["effect"] for c in result["claimed"]]
+    if expected == "none":
+        correct = not claimed and result["explained"]
+    elif expected == "outside":
+        correct = not claimed
+    else:
+        correct = claimed[:1] == [expected]
+    before, after = result["excess_before"], result["excess_after"]
+    detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
+                                  if condition == "fixed_shoulder" else [])
+    return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected,
+            "truth_detail": detail, "claimed": claimed, "verdict": result["verdict"],
+            "correct": bool(correct), "error_before": before, "error_after": after,
+            "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
+            "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
+
+
+def run_study(out_dir: str | Path, *, n_fe: int = 16, n_glove: int = 24, seed: int = 7,
+              mesh_size: float = STUDY_MESH_SIZE, fe_kw: dict | None = None, lab_kw: dict | None = None,
+              settings: DiagnosisSettings | None = None, fe_kinds: tuple[str, ...] = FE_KINDS,
+              progress: bool = True) -> tuple[dict, list[dict]]:
+    """Draw, simulate, diagnose blind, score: the study's summary and one scored row per case.
+
+    Each case is ``<out_dir>/cases/<family>_<i>/`` (measurements, truth, the diagnosis's ``diagnosis.json``).
+    ``fe_kw`` goes to the FE lab (e.g. ``f_modes``) with its ``family`` entry to the FE family (``f_basis``);
+    ``lab_kw`` to both labs (``duration_s``, ``snr_db``); ``settings`` to the diagnosis (band, Welch segment).
+    The first cases of each family take every effect kind once, in order (``fe_kinds`` for FE); the rest are
+    drawn at random. A ``shoulder`` case is diagnosed from the fixed-shoulder model.
+    """
+    out_dir = Path(out_dir)
+    rng = np.random.default_rng(seed)
+    plan = []
+    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, fe_kinds)):
+        # every kind at least once, the rest at random
+        plan += [(fam, i, kinds[i] if i < len(kinds) else None) for i in range(n)]
+    labs, families, rows = {}, {}, []
+    for fam, i, kind in tqdm(plan, desc="diagnosis study", unit="case", disable=not progress):
+        if fam not in labs:
+            extra = {} if fam == "glove" else {k: v for k, v in (fe_kw or {}).items() if k != "family"}
+            labs[fam] = Lab(fam, mesh_size=mesh_size, **(lab_kw or {}), **extra)
+        kind, effects = draw_case(rng, fam, kind)
+        condition = "fixed_shoulder" if kind == "shoulder" else "shoulder_motion"
+        case_dir = out_dir / "cases" / f"{fam}_{i:02d}"
+        data = labs[fam].simulate_case(case_dir, effects, seed=seed * 1000 + i + (500 if fam == "fe" else 0),
+                                       analysis_condition=condition)
+        key = (fam, condition)
+        if key not in families:
+            families[key] = None if fam == "glove" else fe_family_for(
+                read_set(data)[0], mesh_size=mesh_size, condition=condition, **(fe_kw or {}).get("family", {}))
+        d, family = diagnose_set(data, fam, family=families[key], settings=settings, progress=False)
+        families[key] = family
+        result = summarise(d, family)
+        write_json(case_dir / "diagnosis.json", result)
+        rows.append(score_case(case_dir, result))
+    return tally(rows), rows
+
+
+def tally(rows: list[dict]) -> dict:
+    """Per family and over all: how many library effects were found, false claims, misattributions."""
+    out = {}
+    for fam in sorted({r["family"] for r in rows}) + ["all"]:
+        rs = [r for r in rows if fam in ("all", r["family"])]
+        eff = [r for r in rs if r["truth"] not in ("none", "outside")]
+        out[fam] = {"cases": len(rs), "with_library_effect": len(eff),
+                    "right_effect_and_location": sum(r["correct"] for r in eff),
+                    "fraction_right": sum(r["correct"] for r in eff) / max(len(eff), 1),
+                    "error_halved": sum(r["error_reduction"] >= 0.5 for r in eff if r["correct"]),
+                    "no_effect_cases": sum(r["truth"] == "none" for r in rs),
+                    "no_effect_false_claims": sum(bool(r["claimed"]) for r in rs if r["truth"] == "none"),
+                    "outside_cases": sum(r["truth"] == "outside" for r in rs),
+                    "outside_misattributed": sum(bool(r["claimed"]) for r in rs if r["truth"] == "outside"),
+                    "median_seconds": float(np.median([r["seconds"] for r in rs])) if rs else 0.0}
+    return out

@@ -1,0 +1,41 @@
+"""Fidelity: the model's resonances counted the way the experiment counted them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def test_model_resonances_are_the_peaks_a_noise_free_laboratory_measures(arm_model, params):
+    """The transmissibility path (reduced arm, enforced palm motion, the measured peak rule) finds the same peaks
+    as H1 of noise-free virtual-lab records of the same arm (the lab's pole-residue model, exact periodic
+    simulation): every lab peak in 20-400 Hz has a model peak within 2 %, on the same channel, and vice versa
+    (both models keep the modes below 1 kHz here, to keep the test short)."""
+    from handarm.analysis.fidelity import model_resonances
+    from handarm.analysis.measurement.transmissibility import h1, resonances
+    from handarm.fem.reduced import BasisData
+    from handarm.lab.experiment import measure
+    from handarm.lab.fe import fe_base_model
+
+    data = BasisData(arm_model, params, "shoulder_motion", f_basis=1000.0)
+    model = model_resonances(arm_model, params, "shoulder_motion", data=data)
+    m = measure(fe_base_model(arm_model, params, f_modes=1000.0), duration_s=30.0, snr_db=200.0, seed=4,
+                method="periodic")
+    for ch in ("wrist.z", "wrist.y", "elbow.z", "elbow.y", "shoulder.z", "shoulder.y"):
+        lab = [r["frequency_hz"] for r in resonances(h1(m, ch, fmin=2.5, fmax=500.0))]
+        ours = [r["frequency_hz"] for r in model if f"{r['location']}.{r['axis']}" == ch]
+        assert lab and ours, ch
+        for a, b in ((lab, ours), (ours, lab)):
+            for f in a:
+                if 20 < f < 400:
+                    assert np.min(np.abs(np.array(b) / f - 1)) < 0.02, (ch, f, b)
+
+
+def test_scores_of_a_model_list_by_location_and_axis():
+    from handarm.analysis.fidelity import table4_ranges, table4_score
+
+    ranges = table4_ranges()
+    assert sum(len(v) for v in ranges.values()) == 54
+    # a model with one resonance at the centre of every measured range scores 54 of 54, far above chance
+    centre = {g: [float(np.sqrt(lo * hi)) for lo, hi in v] for g, v in ranges.items()}
+    s = table4_score(centre)
+    assert s.matched == 54 and s.precision == 1.0 and s.p_chance < 0.001

@@ -1,0 +1,72 @@
+"""The one honest score: constructed lists (a perfect list, a random list near chance, a dense list that gains
+recall and loses precision), ranges, groups, and the paper's FE columns."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handarm.analysis.scoring import match_count, score
+from handarm.errors import ParameterError
+
+MEASURED = [3.0, 7.4, 12.0, 22.0, 40.0, 75.0, 130.0, 210.0, 320.0]
+
+
+def test_a_perfect_list_scores_everything_far_above_chance():
+    s = score(MEASURED, MEASURED)
+    assert s.matched == 9 and s.recall == 1.0 and s.precision == 1.0 and s.unmatched_model == 0
+    assert s.chance_mean < 3 and s.p_chance < 0.001
+
+
+def test_a_random_list_scores_near_chance():
+    rng = np.random.default_rng(5)
+    ps = [score(np.exp(rng.uniform(np.log(2), np.log(500), 9)), MEASURED, seed=k).p_chance for k in range(20)]
+    assert 0.2 < np.median(ps) < 0.8  # a random list is typical of chance, not better
+
+
+def test_a_dense_list_gains_recall_and_loses_precision_and_chance_sees_it():
+    dense = np.exp(np.random.default_rng(2).uniform(np.log(2), np.log(500), 60))  # a dense, unrelated spectrum
+    s = score(dense, MEASURED)
+    sparse = score(dense[:9], MEASURED)
+    assert s.recall > 0.4 and s.precision < 0.15 and s.p_chance > 0.05  # many matches, all of them luck
+    # what density buys on average: recall up (0.16 -> 0.66 expected), precision down (0.16 -> 0.10)
+    assert s.chance_mean / 9 > 3 * sparse.chance_mean / 9
+    assert s.chance_mean / 60 < 0.75 * sparse.chance_mean / 9
+    # an evenly spaced grid (about two slacks apart) covers every measured value: better than random, but
+    # precision 0.15 says what it is
+    grid = score(np.geomspace(2, 500, 60), MEASURED)
+    assert grid.recall == 1.0 and grid.precision == 0.15
+
+
+def test_ranges_slack_and_one_to_one():
+    assert match_count([10.0, 10.2], [(9.0, 11.0)]) == 1  # one to one
+    assert match_count([11.5], [(9.0, 11.0)]) == 1  # 11.5 <= 1.05 * 11
+    assert match_count([11.6], [(9.0, 11.0)]) == 0
+    assert match_count([100.0], [95.0]) == 0 and match_count([100.0], [96.0]) == 1  # 5 % of the measured value
+    # the assignment maximises the count: 10 could take either range, 12 only the second
+    assert match_count([10.0, 12.0], [(9.5, 12.5), (9.0, 10.5)]) == 2
+
+
+def test_groups_are_matched_separately_and_add_up():
+    s = score({"wrist.z": [12.0], "elbow.z": [40.0]}, {"wrist.z": [(11.0, 13.0)], "elbow.z": [12.0, 41.0]})
+    assert s.matched == 2 and s.n_measured == 3 and s.n_model == 2
+    assert s.groups["wrist.z"]["matched"] == 1
+    assert score({"wrist.z": [40.0]}, {"wrist.z": [12.0], "elbow.z": [40.0]}).matched == 0  # wrong group
+    with pytest.raises(ParameterError, match="model"):
+        score({"knee.z": [1.0]}, {"wrist.z": [12.0]})
+    with pytest.raises(ParameterError, match="slack"):
+        score([1.0], [1.0], slack=2.0)
+
+
+def test_the_papers_columns_by_the_same_function():
+    """Table 5: the paper's printed FE values match 7 (shoulder motion) and 4 (fixed) of 21, as with the one-to-one
+    5 % rule; Table 4 per location and axis: 8 (shoulder motion) and 4 (fixed) of 54 in range."""
+    from handarm.analysis.fidelity import paper_table4, table4_score, table5_score
+    from handarm.reference import table5_column
+
+    assert table5_score(table5_column("paper_fe_shoulder_motion_hz")).matched == 7
+    assert table5_score(table5_column("paper_fe_fixed_shoulder_hz")).matched == 4
+    motion, fixed = table4_score(paper_table4("shoulder_motion")), table4_score(paper_table4("fixed_shoulder"))
+    assert (motion.n_measured, motion.n_model, fixed.n_model) == (54, 15, 11)
+    assert (motion.matched, fixed.matched) == (8, 4)
+    assert motion.p_chance > 0.2  # not better than a random list of the same density
