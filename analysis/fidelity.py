@@ -26,13 +26,17 @@ from handarm.reference import table4_measured, table4_paper_fe, table5_column
 
 #: The measured band of the paper's resonances (Table 4 and 5 list 2.3-450 Hz).
 BAND_HZ = (2.0, 500.0)
+#: Modes kept for the transmissibility: twice the band (the reduced arm's static vectors carry the rest). On the
+#: pipeline's mesh the peaks agree with a 1500 Hz basis to 4e-5 (measured) in half the time, and with the
+#: laboratory's noise-free H1 within 2 % (tests/test_fidelity.py).
+F_BASIS_HZ = 1000.0
 
 
 def model_resonances(model, params, condition: str, *, damping=None, n: int = 4000, data: BasisData | None = None
                      ) -> list[dict]:
     """Resonances of the model's handle-to-sensor transmissibility, per measured channel (``location``, ``axis``,
     ``frequency_hz``, ``damping_ratio``), on ``n`` log-spaced frequencies over :data:`BAND_HZ`."""
-    data = data or BasisData(model, params, condition)
+    data = data or BasisData(model, params, condition, f_basis=F_BASIS_HZ)
     arm = ReducedArm(data, damping or default_damping())
     f = np.geomspace(*BAND_HZ, n)
     T = arm.transmissibility(Modification(), f)

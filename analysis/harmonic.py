@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from handarm.analysis.resonances import Match, find_resonances, match_frequencies, merge_close, refine_grid
+from handarm.analysis.scoring import Score, score
 from handarm.analysis.weighting import wh
 from handarm.fem.harmonic import FRF, default_damping, frequency_grid, modal_basis, modal_frf
 from handarm.fem.modal import modes_up_to
@@ -76,12 +77,13 @@ def model_resonance_set(rows: list[dict]) -> list[float]:
     return merge_close(r["frequency_hz"] for r in rows)
 
 
-def table5_scores(resonances: dict[str, list[dict]]) -> tuple[dict[str, list[float]], dict[str, Match]]:
+def table5_scores(resonances: dict[str, list[dict]]
+                  ) -> tuple[dict[str, list[float]], dict[str, Match], dict[str, Score]]:
     """The paper's two FE columns and this model's resonance sets (per condition), each matched one-to-one
-    against Table 5's measured-transmissibility column."""
+    against Table 5's measured-transmissibility column: the pairs and the score with its chance level."""
     meas = table5_column("measured_transmissibility_hz")
     cols = {"paper FE motion": table5_column("paper_fe_shoulder_motion_hz").tolist(),
             "paper FE fixed": table5_column("paper_fe_fixed_shoulder_hz").tolist(),
             "handarm motion": model_resonance_set(resonances["shoulder_motion"]),
             "handarm fixed": model_resonance_set(resonances["fixed_shoulder"])}
-    return cols, {k: match_frequencies(v, meas) for k, v in cols.items()}
+    return cols, {k: match_frequencies(v, meas) for k, v in cols.items()}, {k: score(v, meas) for k, v in cols.items()}

@@ -67,6 +67,11 @@ class Score:
                 "chance_std": self.chance_std, "p_chance": self.p_chance, "groups": self.groups}
 
 
+def format_p(p: float) -> str:
+    """A Monte Carlo p-value as printed: three decimals, or "< 0.001" at the resolution of the draws."""
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
+
+
 def _intervals(measured) -> np.ndarray:
     """(n, 2) intervals from values (n,) or (low, high) pairs (n, 2)."""
     a = np.asarray(measured, float)

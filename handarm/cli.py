@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from handarm.analysis.scoring import format_p
 from handarm.errors import HandarmError
 from handarm.fem.conditions import CONDITIONS
 from handarm.geometry.arm import CONVERGENCE_SIZES, MESH_SIZE, STUDY_MESH_SIZE
@@ -37,6 +38,12 @@ def _name(path: str) -> str:
     return (p.parent.name if p.name == "measurements" else p.name) or "data"
 
 
+def _score_line(name: str, v: dict) -> str:
+    return (f"{name}: {v['matched']} of {v['n_measured']} matched (precision {v['precision']:.2f}; chance "
+            f"{v['chance_mean']:.1f} +- {v['chance_std']:.1f}, p {format_p(v['p_chance'])}), RMS "
+            f"{100 * v['rms_relative_error']:.2f} %")
+
+
 def _mesh(a):
     from handarm.steps.modal import mesh_step
 
@@ -55,9 +62,7 @@ def _fidelity(a):
 
     out = fidelity_step(a.mesh, a.out, params=a.params)
     for v, d in out["variants"].items():
-        s = d["table4"]
-        print(f"{v}: Table 4 {s['matched']} of {s['n_measured']} (precision {s['precision']:.2f}, chance "
-              f"{s['chance_mean']:.1f} +- {s['chance_std']:.1f}, p {s['p_chance']:.3f})")
+        print(_score_line(f"{v}, Table 4", d["table4"]))
 
 
 def _calibrate(a):
@@ -65,7 +70,7 @@ def _calibrate(a):
 
     s = calibration_step(a.mesh, a.out, targets=a.targets)
     for k, v in s["scores"].items():
-        print(f"{k}: {v['matched']} of 21 matched, RMS {100 * v['rms_relative_error']:.2f} %")
+        print(_score_line(k, v))
 
 
 def _modal(a):
@@ -87,7 +92,7 @@ def _harmonic(a):
 
     r = harmonic_step(a.mesh, a.out, params=a.params, fmin=a.band[0], fmax=a.band[1], n=a.n)
     for k, v in r["scores"].items():
-        print(f"{k}: {v['matched']} of 21 matched, RMS {100 * v['rms_relative_error']:.2f} %")
+        print(_score_line(k, v))
 
 
 def _glove(a):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handarm.analysis.scoring import match_count, score
+from handarm.analysis.scoring import format_p, match_count, score
 from handarm.errors import ParameterError
 
 MEASURED = [3.0, 7.4, 12.0, 22.0, 40.0, 75.0, 130.0, 210.0, 320.0]
@@ -15,7 +15,7 @@ MEASURED = [3.0, 7.4, 12.0, 22.0, 40.0, 75.0, 130.0, 210.0, 320.0]
 def test_a_perfect_list_scores_everything_far_above_chance():
     s = score(MEASURED, MEASURED)
     assert s.matched == 9 and s.recall == 1.0 and s.precision == 1.0 and s.unmatched_model == 0
-    assert s.chance_mean < 3 and s.p_chance < 0.001
+    assert s.chance_mean < 3 and s.p_chance < 0.001 and format_p(s.p_chance) == "< 0.001"
 
 
 def test_a_random_list_scores_near_chance():

@@ -14,6 +14,8 @@ import numpy as np
 
 from handarm.analysis.inverse.calibration import FREE, before_after_rows, calibrate, default_bounds, load_targets
 from handarm.analysis.resonances import match_frequencies
+from handarm.analysis.scoring import format_p
+from handarm.analysis.scoring import score as honest_score
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import default_parameters
 from handarm.fem.modal import modal_analysis
@@ -23,6 +25,7 @@ from handarm.reference import table5_column
 
 #: Natural frequencies scored against the measured resonances (the measured band, 2-450 Hz, and a margin).
 F_MAX_SCORE = 520.0
+BAND = (2.0, F_MAX_SCORE)
 
 
 @dataclass(frozen=True)
@@ -70,10 +73,10 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
             f = known.get((cond, tag))
             if f is None:
                 f = modal_analysis(model.system(p, cond), 40).frequencies_hz
-            scores[f"handarm {cond} {tag}"] = match_frequencies(f[f <= F_MAX_SCORE], score).summary()
+            scores[f"handarm {cond} {tag}"] = honest_score(f, score, band_hz=BAND).as_dict()
     for col, label in (("paper_fe_shoulder_motion_hz", "paper FE shoulder_motion"),
                        ("paper_fe_fixed_shoulder_hz", "paper FE fixed_shoulder")):
-        scores[label] = match_frequencies(table5_column(col), score).summary()
+        scores[label] = honest_score(table5_column(col), score, band_hz=BAND).as_dict()
     bounds = default_bounds()
     value = lambda p, m, q: getattr(p.materials[m], q)  # noqa: E731
     summary = CalibrationSummary(
@@ -113,7 +116,10 @@ def before_after_markdown(rows: list[dict], summary: CalibrationSummary) -> str:
                      f"{100 * r['rel_error_after']:+.1f} % | {'yes' if r['within_5pct_after'] else 'no'} |")
     lines += ["", f"Scored on the independent column `{summary.score_column}` (21 values) with the shared one-to-one "
               "5 % metric, natural frequencies up to 520 Hz:", "",
-              "| model | matched | RMS rel. error | model frequencies without partner |", "|---|---:|---:|---:|"]
+              "| model | matched | RMS rel. error | model frequencies without partner | precision | chance | p |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
     for k, v in summary.scores.items():
-        lines.append(f"| {k} | {v['matched']} | {100 * v['rms_relative_error']:.2f} % | {v['model_unmatched']} |")
+        lines.append(f"| {k} | {v['matched']} | {100 * v['rms_relative_error']:.2f} % | {v['unmatched_model']} of "
+                     f"{v['n_model']} | {v['precision']:.2f} | {v['chance_mean']:.1f} +- {v['chance_std']:.1f} | "
+                     f"{format_p(v['p_chance'])} |")
     return "\n".join(lines) + "\n"

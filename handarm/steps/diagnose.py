@@ -12,6 +12,7 @@ from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_
 from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set
 from handarm.analysis.diagnosis.summary import family_base, summarise, unmatched_resonances
+from handarm.analysis.scoring import format_p, score
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import BasisData
@@ -121,13 +122,17 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
                                "ranking": d.ranking, "base_frequencies_hz": d.base_frequencies.tolist(),
                                "final_frequencies_hz": d.final_frequencies.tolist()}
         sb, sa = d.score_before, d.score_after
+        hb, ha = (score(f, targets).as_dict() for f in (d.base_frequencies, d.final_frequencies))
+        out["runs"][column] |= {"honest_score_before": hb, "honest_score_after": ha}
         lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", "",
-                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes without "
-                  "partner |", "|---|---:|---:|---:|---:|",
+                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes | "
+                  "precision | chance (5 %) | p |", "|---|---:|---:|---:|---:|---:|---:|---:|",
                   f"| before (fixed shoulder) | {sb['matched_5pct']} | {sb['matched_within_tolerance']} | "
-                  f"{100 * sb['rms_relative_error']:.1f} % | {sb['model_unmatched']} |",
+                  f"{100 * sb['rms_relative_error']:.1f} % | {hb['n_model']} | {hb['precision']:.2f} | "
+                  f"{hb['chance_mean']:.1f} +- {hb['chance_std']:.1f} | {format_p(hb['p_chance'])} |",
                   f"| after | {sa['matched_5pct']} | {sa['matched_within_tolerance']} | "
-                  f"{100 * sa['rms_relative_error']:.1f} % | {sa['model_unmatched']} |", "",
+                  f"{100 * sa['rms_relative_error']:.1f} % | {ha['n_model']} | {ha['precision']:.2f} | "
+                  f"{ha['chance_mean']:.1f} +- {ha['chance_std']:.1f} | {format_p(ha['p_chance'])} |", "",
                   "| step | candidate ranking (delta BIC, parameter) |", "|---|---|"]
         for i, table in enumerate(d.ranking, 1):
             cells = "; ".join(f"`{r['candidate']}` {r['delta_bic']:.1f} ("

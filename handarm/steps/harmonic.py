@@ -12,6 +12,7 @@ from tqdm import tqdm
 
 from handarm.analysis.harmonic import FORCE_N, resonance_rows, sweep, table5_scores, weighted_peaks
 from handarm.analysis.resonances import merge_close
+from handarm.analysis.scoring import format_p
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
@@ -48,7 +49,7 @@ def table4_markdown(res: dict[str, list[dict]]) -> str:
 
 def table5_markdown(res: dict[str, list[dict]]) -> tuple[str, dict]:
     """Each measured Table 5 resonance with its one-to-one partner in each FE column; the columns' scores."""
-    cols, matches = table5_scores(res)
+    cols, matches, scores = table5_scores(res)
     lines = ["# Table 5 comparison", "",
              "Each measured-transmissibility resonance with its one-to-one partner (within 5 %) in each FE column.",
              "The paper's FE columns are its printed values; handarm's are all its harmonic resonances of that",
@@ -58,12 +59,16 @@ def table5_markdown(res: dict[str, list[dict]]) -> tuple[str, dict]:
         me, oma = r["measured_transmissibility_hz"], r["oma_arma_hz"]
         cells = [f"{p:.1f}" if (p := matches[k].partner(me)) is not None else "" for k in cols]
         lines.append(f"| {me:.1f} | {'' if oma is None else f'{oma:.1f}'} | " + " | ".join(cells) + " |")
-    lines += ["", "| column | matched of 21 | RMS rel. error (matched) | model resonances without a measured partner |",
-              "|---|---:|---:|---:|"]
-    for k, mt in matches.items():
-        lines.append(f"| {k} | {mt.matched} | {100 * mt.rms_relative_error:.2f} % | {len(mt.model_unmatched)} "
-                     f"of {len(cols[k])} |")
-    return "\n".join(lines) + "\n", {k: v.summary() for k, v in matches.items()}
+    lines += ["", "Scored by the one honest score (`handarm.analysis.scoring`): precision is the share of the column's "
+              "resonances that match, chance the score of random lists of the same length (log-uniform 2-500 Hz), "
+              "p the probability that such a list matches at least as many. The paper's columns were printed beside "
+              "the measured values they match; handarm's are every resonance of the condition.", "",
+              "| column | matched of 21 | RMS rel. error (matched) | model resonances | precision | chance | p |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
+    for k, s in scores.items():
+        lines.append(f"| {k} | {s.matched} | {100 * s.rms_relative_error:.2f} % | {s.n_model} | {s.precision:.2f} | "
+                     f"{s.chance_mean:.1f} +- {s.chance_std:.1f} | {format_p(s.p_chance)} |")
+    return "\n".join(lines) + "\n", {k: v.as_dict() for k, v in scores.items()}
 
 
 def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, params=None, fmin=1.0, fmax=500.0,

@@ -5,8 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from handarm.analysis.scoring import format_p
 from handarm.fem.conditions import CONDITIONS
 from handarm.io import read_csv
+
+
+def _chance_cells(v: dict) -> str:
+    """``precision | chance mean +- sd | p`` of a score (``Score.as_dict``)."""
+    return f"{v['precision']:.2f} | {v['chance_mean']:.1f} +- {v['chance_std']:.1f} | {format_p(v['p_chance'])}"
 
 
 def _harmonic(results: Path) -> list[str]:
@@ -20,10 +26,13 @@ def _harmonic(results: Path) -> list[str]:
            f"beta = {r['beta']:.3g} s. Resonances: [fixed shoulder](harmonic/fixed_shoulder/resonances.csv), "
            "[shoulder motion](harmonic/shoulder_motion/resonances.csv). Comparisons: "
            "[Table 4](harmonic/table4_comparison.md), [Table 5](harmonic/table5_comparison.md).", "",
-           "Scored against the 21 measured-transmissibility resonances of Table 5 by one function (one-to-one, "
-           "within 5 %):", "", "| FE column | matched | RMS rel. error |", "|---|---:|---:|"]
+           "Scored against the 21 measured-transmissibility resonances of Table 5 by the one honest score (one-to-one, "
+           "within 5 %; chance: random lists of the same length):", "",
+           "| FE column | matched | RMS rel. error | model resonances | precision | chance | p |",
+           "|---|---:|---:|---:|---:|---:|---:|"]
     for k, v in summary["scores"].items():
-        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % |")
+        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % | {v['n_model']} | "
+                   f"{_chance_cells(v)} |")
     rows = read_csv(h / "weighted_peaks.csv")
     out += ["", "Frequency of the largest ISO 5349-1 Wh-weighted acceleration (bone probes, response along the "
             "force axis):", "", "| condition | axis | palm | wrist | elbow | shoulder |",
@@ -53,10 +62,13 @@ def _calibration(results: Path) -> list[str]:
                        f"{' (at bound)' if s['at_bound'][k] else ''}" for k, v in s["parameters"].items())
            + ". Every later step uses this set ([parameters.toml](calibration/parameters.toml)); "
            "details in [before_after.md](calibration/before_after.md).", "",
-           "Scored on the independent measured-transmissibility column (21 values), natural frequencies <= 520 Hz:",
-           "", "| model | matched | RMS rel. error |", "|---|---:|---:|"]
+           "Scored on the independent measured-transmissibility column (21 values), natural frequencies <= 520 Hz, "
+           "with precision and chance level:", "",
+           "| model | matched | RMS rel. error | model frequencies | precision | chance | p |",
+           "|---|---:|---:|---:|---:|---:|---:|"]
     for k, v in s["scores"].items():
-        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % |")
+        out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % | {v['n_model']} | "
+                   f"{_chance_cells(v)} |")
     return out + [""]
 
 
@@ -110,7 +122,11 @@ def _diagnosis(results: Path) -> list[str]:
         first = run["ranking"][0]
         out.append(f"- `{col}`: first step `{first[0]['candidate']}` (delta BIC {first[0]['delta_bic']:.0f}; next "
                    f"`{first[1]['candidate']}` {first[1]['delta_bic']:.0f}); matched within 5 %: "
-                   f"{run['score_before']['matched_5pct']} before, {run['score_after']['matched_5pct']} after. "
+                   f"{run['score_before']['matched_5pct']} before, {run['score_after']['matched_5pct']} after "
+                   f"(precision {run['honest_score_before']['precision']:.2f} -> "
+                   f"{run['honest_score_after']['precision']:.2f}; chance "
+                   f"{run['honest_score_after']['chance_mean']:.1f}, "
+                   f"p {format_p(run['honest_score_after']['p_chance'])}). "
                    f"Verdict: {run['verdict']}.")
     out += ["", "Details: [table5/report.md](diagnosis/table5/report.md)."]
     st = d / "study.json"
