@@ -32,11 +32,12 @@ BAND_HZ = (2.0, 500.0)
 F_BASIS_HZ = 1000.0
 
 
-def model_resonances(model, params, condition: str, *, damping=None, n: int = 4000, data: BasisData | None = None
-                     ) -> list[dict]:
+def model_resonances(model, params, condition: str, *, grip: str = "held", damping=None, n: int = 4000,
+                     data: BasisData | None = None) -> list[dict]:
     """Resonances of the model's handle-to-sensor transmissibility, per measured channel (``location``, ``axis``,
-    ``frequency_hz``, ``damping_ratio``), on ``n`` log-spaced frequencies over :data:`BAND_HZ`."""
-    data = data or BasisData(model, params, condition, f_basis=F_BASIS_HZ)
+    ``frequency_hz``, ``damping_ratio``), on ``n`` log-spaced frequencies over :data:`BAND_HZ`; ``grip``: how the
+    handle holds the palm laterally (:mod:`handarm.fem.base_excitation`)."""
+    data = data or BasisData(model, params, condition, f_basis=F_BASIS_HZ, grip=grip)
     arm = ReducedArm(data, damping or default_damping())
     f = np.geomspace(*BAND_HZ, n)
     T = arm.transmissibility(Modification(), f)

@@ -1,9 +1,12 @@
 """Enforced motion of the palm: the handle drives the hand, as in the experiment (first paper, section 2.2).
 
-The palm-contact DOFs ``b`` move with the handle along z_h and are held along y_h (the hand clamped in the
-handle): ``u_b = r z_h``. The remaining unclamped DOFs ``F`` of a boundary condition respond. With the static
-constraint mode ``psi = -K_FF^-1 K_Fb r`` the absolute motion is ``u_F = psi z_h + y`` and the relative motion
-``y`` obeys
+The palm-contact DOFs ``b`` move with the handle along z_h; along y_h they are either held (``grip="held"``: the
+hand clamped in the handle, the virtual laboratory's assumption) or free (``grip="free_y"``: the handle drives z_h
+only and restrains nothing laterally): ``u_b = r z_h``. A real grip (30 N on a cylindrical handle in the first
+paper's experiment) restrains the palm laterally through compliant soft tissue, between the two bounds; which bound
+the measured resonances favour is measured by :mod:`handarm.analysis.fidelity`. The remaining unclamped DOFs ``F``
+of a boundary condition respond. With the static constraint mode ``psi = -K_FF^-1 K_Fb r`` the absolute motion is
+``u_F = psi z_h + y`` and the relative motion ``y`` obeys
 
     M_FF y'' + C_FF y' + K_FF y = -L z_h'' (+ damping terms),    L = M_FF psi + M_Fb r,
 
@@ -19,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from handarm.errors import ParameterError
 
 
 @dataclass(frozen=True)
@@ -36,11 +41,20 @@ class PalmPartition:
         return out
 
 
-def palm_partition(model, condition: str) -> PalmPartition:
-    """The palm-contact DOFs of ``model`` (an :class:`~handarm.fem.model.ArmModel`) and the free DOFs besides."""
+#: How the handle holds the palm laterally (module docstring).
+GRIPS = ("held", "free_y")
+
+
+def palm_partition(model, condition: str, grip: str = "held") -> PalmPartition:
+    """The prescribed palm-contact DOFs of ``model`` (an :class:`~handarm.fem.model.ArmModel`) and the free DOFs."""
+    if grip not in GRIPS:
+        raise ParameterError("grip", f"unknown grip {grip!r}; known: {', '.join(GRIPS)}")
     palm = model.basis.get_dofs("palm_contact").flatten()
-    r = np.zeros(palm.size)
-    r[np.isin(palm, model.components[0])] = 1.0  # z_h moves with the handle, y_h held
+    along_z = np.isin(palm, model.components[0])
+    if grip == "free_y":
+        palm = palm[along_z]
+        along_z = np.ones(palm.size, bool)
+    r = along_z.astype(float)  # z_h moves with the handle; y_h held (or not prescribed)
     return PalmPartition(palm, r, np.setdiff1d(model.free_dofs(condition), palm))
 
 

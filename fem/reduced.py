@@ -104,16 +104,18 @@ class BasisData:
     """The expensive part of a :class:`ReducedArm` (factorisations, modes), shared by every reduced arm built on
     the same model, parameters and base condition."""
 
-    def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = F_BASIS_HZ):
+    def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = F_BASIS_HZ, *,
+                 grip: str = "held"):
         self.model, self.params, self.condition, self.f_basis = model, params, check_condition(condition), f_basis
+        self.grip = grip
         self.K, self.M = model.matrices(params)
-        union = palm_partition(model, "shoulder_motion")  # the union space of both conditions
+        union = palm_partition(model, "shoulder_motion", grip)  # the union space of both conditions
         self.palm, self.r, self.free = union.palm, union.r, union.free
         self.index = union.index(model.basis.N)
         conds = [condition] + (["shoulder_motion"] if condition == "fixed_shoulder" else [])
         self.blocks: dict[str, _Block] = {}
         for cond in conds:
-            em = enforced_motion(self.K, self.M, palm_partition(model, cond))
+            em = enforced_motion(self.K, self.M, palm_partition(model, cond, grip))
             f = em.part.free
             modes = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), f_basis)
             loc = em.part.index(model.basis.N)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 
 def test_model_resonances_are_the_peaks_a_noise_free_laboratory_measures(arm_model, params):
@@ -39,3 +40,26 @@ def test_scores_of_a_model_list_by_location_and_axis():
     centre = {g: [float(np.sqrt(lo * hi)) for lo, hi in v] for g, v in ranges.items()}
     s = table4_score(centre)
     assert s.matched == 54 and s.precision == 1.0 and s.p_chance < 0.001
+
+
+def test_a_laterally_free_palm_shows_the_low_arm_modes_a_held_palm_suppresses(arm_model, params):
+    """With the palm held along y_h by the handle, the arm has no transmissibility peak below 20 Hz at any sensor
+    (the hand cannot move sideways, so the rigid rotation about the shoulder is blocked); with the palm free along
+    y_h the rotation about the shoulder appears (5-10 Hz, the paper's Table 3 mode 1), as in Table 4's 5-9 Hz
+    measured ranges. The free partition prescribes only the z_h DOFs."""
+    from handarm.analysis.fidelity import model_resonances
+    from handarm.errors import ParameterError
+    from handarm.fem.base_excitation import palm_partition
+    from handarm.fem.reduced import BasisData
+
+    held, free = palm_partition(arm_model, "shoulder_motion"), palm_partition(arm_model, "shoulder_motion", "free_y")
+    assert free.palm.size * 2 == held.palm.size and np.all(free.r == 1.0) and free.free.size > held.free.size
+    low = {}
+    for grip in ("held", "free_y"):
+        rows = model_resonances(arm_model, params, "shoulder_motion", grip=grip,
+                                data=BasisData(arm_model, params, "shoulder_motion", f_basis=600.0, grip=grip))
+        low[grip] = [r["frequency_hz"] for r in rows if r["frequency_hz"] < 20]
+    assert not low["held"]
+    assert low["free_y"] and all(4.0 < f < 11.0 for f in low["free_y"])
+    with pytest.raises(ParameterError, match="grip"):
+        palm_partition(arm_model, "shoulder_motion", "glued")

@@ -6,9 +6,6 @@ the arm (clamped on the ``pelvis`` edge, loaded on the ``palm_contact`` edge).
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -37,18 +34,21 @@ def test_timoshenko_reference_tends_to_euler_bernoulli():
     np.testing.assert_array_less(-rel, [2e-4, 1e-3, 2.5e-3])
 
 
+def _strip(model: ArmModel, nu: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """First ``n`` frequencies of a strip and each mode's kinetic-energy share along x (axial)."""
+    params = Parameters(materials={"strip": Material(E, RHO, nu)}, name="strip")
+    modes = modal_analysis(model.system(params, "shoulder_motion"), n)
+    full = model.expand(modes.shapes, "shoulder_motion")
+    _, M = model.matrices(params)
+    xd = model.components[0]
+    return modes.frequencies_hz, np.array([full[xd, k] @ (M[xd][:, xd] @ full[xd, k]) for k in range(len(modes))])
+
+
 @pytest.fixture(scope="module")
 def strip_modes(tmp_path_factory):
     path = build_mesh(cantilever_layout(L, H, T), tmp_path_factory.mktemp("strip") / "strip.msh",
                       mesh_size=H / 4)
-    model = ArmModel.from_file(path)
-    params = Parameters(materials={"strip": Material(E, RHO, NU)}, name="strip")
-    modes = modal_analysis(model.system(params, "shoulder_motion"), 8)
-    full = model.expand(modes.shapes, "shoulder_motion")
-    _, M = model.matrices(params)
-    xd = model.components[0]
-    x_share = np.array([full[xd, k] @ (M[xd][:, xd] @ full[xd, k]) for k in range(len(modes))])
-    return modes.frequencies_hz, x_share
+    return _strip(ArmModel.from_file(path), NU, 8)
 
 
 def test_strip_bending_within_1_percent_of_timoshenko(strip_modes):
@@ -67,22 +67,17 @@ def test_strip_axial_within_half_percent_of_rod_theory(strip_modes):
     assert axial == pytest.approx(rod_axial_cantilever(E, RHO, L), rel=0.005)
 
 
-def test_poisson_ratio_is_honoured_and_matches_theory():
+def test_poisson_ratio_is_honoured_and_matches_theory(tmp_path):
     """A user-set Poisson ratio changes the shear stiffness: a stubby strip's bending frequencies follow Timoshenko
     with G = E / 2(1 + nu) and Cowper's kappa(nu) at nu = 0.45 too, and the second mode (where shear matters most)
     drops by about what the theory says (theory -0.9 %; the FE's clamped edge also restrains the Poisson
     contraction, which offsets part of it: -0.7 % measured)."""
-    path = build_mesh(cantilever_layout(L / 4, H, T), Path(tempfile.mkdtemp()) / "stubby.msh", mesh_size=H / 4)
+    path = build_mesh(cantilever_layout(L / 4, H, T), tmp_path / "stubby.msh", mesh_size=H / 4)
     model = ArmModel.from_file(path)  # L/h = 6.25: shear matters, so nu shows
     f, theory = {}, {}
     for nu in (0.3, 0.45):
-        params = Parameters(materials={"strip": Material(E, RHO, nu)}, name="strip")
-        modes = modal_analysis(model.system(params, "shoulder_motion"), 6)
-        full = model.expand(modes.shapes, "shoulder_motion")
-        _, M = model.matrices(params)
-        xd = model.components[0]
-        x_share = np.array([full[xd, k] @ (M[xd][:, xd] @ full[xd, k]) for k in range(len(modes))])
-        f[nu] = modes.frequencies_hz[x_share < 0.5][:2]
+        freqs, x_share = _strip(model, nu, 6)
+        f[nu] = freqs[x_share < 0.5][:2]
         G, kappa = E / (2 * (1 + nu)), 10 * (1 + nu) / (12 + 11 * nu)
         ref = timoshenko_cantilever(E, G, kappa, RHO, H * T, T * H**3 / 12, L / 4, n_modes=2)
         np.testing.assert_allclose(f[nu], ref, rtol=0.01)

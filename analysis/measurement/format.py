@@ -297,7 +297,7 @@ def _read_csv(path: Path) -> Measurement:
     if not body:
         raise DataFileError(path, "no data rows")
     try:
-        data = np.loadtxt(body, delimiter=",", ndmin=2)
+        data = np.loadtxt(body, delimiter=",", ndmin=2, comments=None)
     except ValueError as exc:
         raise DataFileError(path, f"non-numeric data or ragged rows ({exc})") from None
     _check_names(header, src)

@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from handarm.analysis.fidelity import BAND_HZ, model_resonances, paper_table4, table4_score, table5_score
 from handarm.analysis.scoring import N_RANDOM, SLACK, Score, format_p
+from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
@@ -30,12 +31,14 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
     p = resolve_parameters(params)
     model = ArmModel.from_file(mesh)
     variants: dict[str, dict] = {}
-    for condition in tqdm(CONDITIONS, desc="model transmissibility", unit="condition"):
-        rows = model_resonances(model, p, condition)
-        write_csv(Path(model_dir) / condition / "resonances.csv", rows,
+    for condition, grip in tqdm([(c, g) for c in CONDITIONS for g in GRIPS], desc="model transmissibility",
+                                unit="variant"):
+        rows = model_resonances(model, p, condition, grip=grip)
+        name = condition if grip == "held" else f"{condition}_palm_{grip}"
+        write_csv(Path(model_dir) / name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
         f = [r["frequency_hz"] for r in rows]
-        variants[f"handarm {condition}"] = {
+        variants[f"handarm {name}"] = {
             "fitted_to": "Table 5 OMA-ARMA (calibration)" if "calibrated" in p.name else "nothing (Table 2 set)",
             "table4": table4_score(rows), "table5_measured": table5_score(f),
             "table5_oma": table5_score(f, "oma_arma_hz")}
@@ -73,7 +76,9 @@ def markdown(out: dict) -> str:
              f"Parameter set `{out['parameters']}`. Model resonances are counted as the experiment counted them: the "
              "handle drives the palm along z_h, the transmissibility to the wrist, elbow and shoulder sensors along "
              "z_h and y_h is computed, and its peaks are picked by the rule that picks measured peaks "
-             "(prominence >= 0.05 decades). A model resonance matches a measured one when it lies within "
+             "(prominence >= 0.05 decades). The palm is held along y_h by the handle (the virtual laboratory's "
+             "assumption) or, in the `palm_free_y` variants, free along y_h (the handle drives z_h only). "
+             "A model resonance matches a measured one when it lies within "
              f"{100 * out['slack']:.0f} % of it (of the subject range, for Table 4), one to one (per location and "
              "axis for Table 4; all channels merged within 1 % for Table 5). *Chance* is the same score for "
              f"{out['n_random']} random lists of the same length per location and axis, log-uniform on "
