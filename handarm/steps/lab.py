@@ -56,7 +56,7 @@ def oma_check_markdown(s: dict, rows: list[dict]) -> str:
              + (", offsets from the nearest FE mode "
                 + ", ".join(f"{o:+.1f} %" for o in s["spurious_offset_from_nearest_fe_mode_percent"])
                 if s["spurious"] else "") + "). "
-             f"Issue 4's criterion (all visible modes): **{'met' if s['criterion_met'] else 'not met'}**; "
+             f"The criterion (every visible mode): **{'met' if s['criterion_met'] else 'not met'}**; "
              f"for the separated modes: **{'met' if s['separated_criterion_met'] else 'not met'}**.", "",
              "Missed modes lie in groups whose half-power bands overlap (zeta 5-17 %, rising with frequency from "
              "the Rayleigh beta term); one multichannel AR model of data driven by one handle does not resolve "

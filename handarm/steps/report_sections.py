@@ -60,7 +60,9 @@ def _calibration(results: Path) -> list[str]:
            f"frequencies ({s['n_eigensolutions']} eigensolutions, {s['seconds']:.0f} s): "
            + ", ".join(f"{k} = {v / 1e6 if k.endswith('.E') else v:.4g}{' MPa' if k.endswith('.E') else ''}"
                        f"{' (at bound)' if s['at_bound'][k] else ''}" for k, v in s["parameters"].items())
-           + ". Every later step uses this set ([parameters.toml](calibration/parameters.toml)); "
+           + ". The modal, harmonic, OMA-check, fidelity and laboratory steps use this set "
+           "([parameters.toml](calibration/parameters.toml)); the Table 5 diagnosis starts from the Table 2 set, "
+           "since this one was fitted to Table 5; "
            "details in [before_after.md](calibration/before_after.md).", "",
            "Scored on the independent measured-transmissibility column (21 values), natural frequencies <= 520 Hz, "
            "with precision and chance level:", "",
