@@ -287,7 +287,7 @@ def test_mode_aggregation_per_subject_then_over_subjects(tmp_path):
 
 
 def test_oma_on_fe_virtual_lab_finds_the_separated_modes(arm_model, params):
-    """Issue 4's FE criterion on virtual-lab data (5 % sensor noise, 60 s, six channels, p = 1..60).
+    """The FE virtual laboratory's OMA criterion on its data (5 % sensor noise, 60 s, six channels, p = 1..60).
 
     Modes that the measurement can show (peak >= 10 dB above the noise floor) and that stand apart (half-power
     band overlapping no comparable mode's, inside the analysis band; :func:`mode_visibility`) are all found
