@@ -21,7 +21,7 @@ from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import Score, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
-from handarm.geometry.sensors import CHANNEL_PROBES
+from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table4_measured, table4_paper_fe, table5_column
 
 #: The measured band of the paper's resonances (Table 4 and 5 list 2.3-450 Hz).
@@ -43,7 +43,7 @@ def model_resonances(model, params, condition: str, *, grip: str = "held", dampi
     T = arm.transmissibility(Modification(), f)
     rows = []
     for i, ch in enumerate(CHANNEL_PROBES):
-        location, axis = ch.split(".")
+        location, axis = channel_parts(ch)
         for r in resonances(TransmissibilityCurve(f, T[:, i], np.ones(f.size), ch)):
             rows.append({"location": location, "axis": axis, "frequency_hz": r["frequency_hz"],
                          "damping_ratio": r["damping_ratio"]})
@@ -53,7 +53,7 @@ def model_resonances(model, params, condition: str, *, grip: str = "held", dampi
 def _by_group(rows) -> dict[str, list[float]]:
     out: dict[str, list[float]] = {}
     for r in rows:
-        out.setdefault(f"{r['location']}.{r['axis']}", []).append(float(r["frequency_hz"]))
+        out.setdefault(channel_name(r["location"], r["axis"]), []).append(float(r["frequency_hz"]))
     return out
 
 
@@ -61,14 +61,14 @@ def table4_ranges() -> dict[str, list[tuple[float, float]]]:
     """Table 4's measured ranges per ``location.axis``."""
     out: dict[str, list[tuple[float, float]]] = {}
     for r in table4_measured():
-        out.setdefault(f"{r.location}.{r.axis}", []).append((r.low_hz, r.high_hz))
+        out.setdefault(channel_name(r.location, r.axis), []).append((r.low_hz, r.high_hz))
     return out
 
 
 def paper_table4(condition: str) -> dict[str, list[float]]:
     """The paper's FE resonances of Table 4 for one condition, per ``location.axis``."""
     fe = table4_paper_fe()
-    return {g: list(fe.get((g.split(".")[0], condition, g.split(".")[1]), ())) for g in table4_ranges()}
+    return {g: list(fe.get((channel_parts(g)[0], condition, channel_parts(g)[1]), ())) for g in table4_ranges()}
 
 
 def table4_score(resonance_rows: list[dict] | dict[str, list[float]], **kw) -> Score:

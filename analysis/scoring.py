@@ -72,6 +72,12 @@ def format_p(p: float) -> str:
     return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
+def chance_cells(s: dict) -> str:
+    """The markdown cells ``precision | chance mean +- sd | p`` of a score (:meth:`Score.as_dict`), as every report
+    prints them."""
+    return f"{s['precision']:.2f} | {s['chance_mean']:.1f} +- {s['chance_std']:.1f} | {format_p(s['p_chance'])}"
+
+
 def _intervals(measured) -> np.ndarray:
     """(n, 2) intervals from values (n,) or (low, high) pairs (n, 2)."""
     a = np.asarray(measured, float)

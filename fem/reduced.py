@@ -107,7 +107,6 @@ class BasisData:
     def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = F_BASIS_HZ, *,
                  grip: str = "held"):
         self.model, self.params, self.condition, self.f_basis = model, params, check_condition(condition), f_basis
-        self.grip = grip
         self.K, self.M = model.matrices(params)
         union = palm_partition(model, "shoulder_motion", grip)  # the union space of both conditions
         self.palm, self.r, self.free = union.palm, union.r, union.free

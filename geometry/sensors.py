@@ -40,6 +40,12 @@ def channel_name(location: str, axis: str) -> str:
     return f"{location}.{axis}"
 
 
+def channel_parts(channel: str) -> tuple[str, str]:
+    """``(location, axis)`` of a channel name (the inverse of :func:`channel_name`)."""
+    location, _, axis = channel.rpartition(".")
+    return location, axis
+
+
 #: The measured response channels of the experiment (paper section 2.2): wrist, elbow, shoulder, z_h then y_h.
 RESPONSE_CHANNELS = tuple(channel_name(loc, ax) for loc in ("wrist", "elbow", "shoulder") for ax in AXES)
 #: Every channel a hand-arm measurement file must carry.

@@ -34,13 +34,17 @@ F_TOL, ZETA_TOL, VISIBLE_DB = 0.01, 0.30, 10.0
 
 @dataclass
 class OMACheck:
-    """The scored identification: ``summary`` (counts, criterion), ``rows`` (one per FE mode shown or found),
-    the OMA result and the FE modes above the noise (for the stability diagram)."""
+    """The scored identification: ``summary`` (counts, criterion), ``rows`` (one per FE mode shown or found) and
+    the OMA result."""
 
     summary: dict
     rows: list[dict]
     oma: OMAResult
-    visible_hz: list[float]
+
+    @property
+    def visible_hz(self) -> list[float]:
+        """The FE modes above the noise (marked on the stability diagram)."""
+        return [x["frequency_hz"] for x in self.rows if x["visible"]]
 
 
 def check_oma(*, params=None, mesh_size: float = STUDY_MESH_SIZE, noise: float = 0.05, duration_s: float = 60.0,
@@ -73,7 +77,7 @@ def check_oma(*, params=None, mesh_size: float = STUDY_MESH_SIZE, noise: float =
                "criterion_met": bool(all(x["found"] for x in visible) and len(spurious) <= fmax / 100.0),
                "separated_criterion_met": bool(all(x["found"] for x in required)
                                                and len(spurious) <= fmax / 100.0)}
-    return OMACheck(summary, rows, r, [x["frequency_hz"] for x in visible])
+    return OMACheck(summary, rows, r)
 
 
 def _score(fe: list[dict], found: np.ndarray) -> tuple[list[dict], set]:

@@ -14,8 +14,7 @@ import numpy as np
 
 from handarm.analysis.inverse.calibration import FREE, before_after_rows, calibrate, default_bounds, load_targets
 from handarm.analysis.resonances import match_frequencies
-from handarm.analysis.scoring import format_p
-from handarm.analysis.scoring import score as honest_score
+from handarm.analysis.scoring import chance_cells, score
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import default_parameters
 from handarm.fem.modal import modal_analysis
@@ -57,7 +56,7 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
     """
     out_dir = Path(out_dir)
     tgt = table5_column("oma_arma_hz") if targets is None else load_targets(targets)
-    score = table5_column(score_column)
+    measured = table5_column(score_column)
     model = ArmModel.from_file(mesh)
     base = default_parameters()
     result = calibrate(model, base, tgt)
@@ -73,10 +72,10 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
             f = known.get((cond, tag))
             if f is None:
                 f = modal_analysis(model.system(p, cond), 40).frequencies_hz
-            scores[f"handarm {cond} {tag}"] = honest_score(f, score, band_hz=BAND).as_dict()
+            scores[f"handarm {cond} {tag}"] = score(f, measured, band_hz=BAND).as_dict()
     for col, label in (("paper_fe_shoulder_motion_hz", "paper FE shoulder_motion"),
                        ("paper_fe_fixed_shoulder_hz", "paper FE fixed_shoulder")):
-        scores[label] = honest_score(table5_column(col), score, band_hz=BAND).as_dict()
+        scores[label] = score(table5_column(col), measured, band_hz=BAND).as_dict()
     bounds = default_bounds()
     value = lambda p, m, q: getattr(p.materials[m], q)  # noqa: E731
     summary = CalibrationSummary(
@@ -120,6 +119,5 @@ def before_after_markdown(rows: list[dict], summary: CalibrationSummary) -> str:
               "|---|---:|---:|---:|---:|---:|---:|"]
     for k, v in summary.scores.items():
         lines.append(f"| {k} | {v['matched']} | {100 * v['rms_relative_error']:.2f} % | {v['unmatched_model']} of "
-                     f"{v['n_model']} | {v['precision']:.2f} | {v['chance_mean']:.1f} +- {v['chance_std']:.1f} | "
-                     f"{format_p(v['p_chance'])} |")
+                     f"{v['n_model']} | {chance_cells(v)} |")
     return "\n".join(lines) + "\n"

@@ -12,7 +12,7 @@ from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_
 from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set
 from handarm.analysis.diagnosis.summary import family_base, summarise, unmatched_resonances
-from handarm.analysis.scoring import format_p, score
+from handarm.analysis.scoring import chance_cells, score
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import BasisData
@@ -128,11 +128,9 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
                   "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes | "
                   "precision | chance (5 %) | p |", "|---|---:|---:|---:|---:|---:|---:|---:|",
                   f"| before (fixed shoulder) | {sb['matched_5pct']} | {sb['matched_within_tolerance']} | "
-                  f"{100 * sb['rms_relative_error']:.1f} % | {hb['n_model']} | {hb['precision']:.2f} | "
-                  f"{hb['chance_mean']:.1f} +- {hb['chance_std']:.1f} | {format_p(hb['p_chance'])} |",
+                  f"{100 * sb['rms_relative_error']:.1f} % | {hb['n_model']} | {chance_cells(hb)} |",
                   f"| after | {sa['matched_5pct']} | {sa['matched_within_tolerance']} | "
-                  f"{100 * sa['rms_relative_error']:.1f} % | {ha['n_model']} | {ha['precision']:.2f} | "
-                  f"{ha['chance_mean']:.1f} +- {ha['chance_std']:.1f} | {format_p(ha['p_chance'])} |", "",
+                  f"{100 * sa['rms_relative_error']:.1f} % | {ha['n_model']} | {chance_cells(ha)} |", "",
                   "| step | candidate ranking (delta BIC, parameter) |", "|---|---|"]
         for i, table in enumerate(d.ranking, 1):
             cells = "; ".join(f"`{r['candidate']}` {r['delta_bic']:.1f} ("

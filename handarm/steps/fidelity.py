@@ -13,7 +13,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from handarm.analysis.fidelity import BAND_HZ, model_resonances, paper_table4, table4_score, table5_score
-from handarm.analysis.scoring import N_RANDOM, SLACK, Score, format_p
+from handarm.analysis.scoring import N_RANDOM, SLACK, Score, chance_cells
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import resolve_parameters
@@ -65,8 +65,7 @@ def score_table(out: dict) -> list[str]:
         for key, label in TARGETS:
             s = d[key]
             lines.append(f"| {v} | {d['fitted_to']} | {label} | {s['matched']} of {s['n_measured']} | "
-                         f"{s['n_model']} | {s['precision']:.2f} | {s['chance_mean']:.1f} +- {s['chance_std']:.1f} "
-                         f"| {format_p(s['p_chance'])} |")
+                         f"{s['n_model']} | {chance_cells(s)} |")
     return lines
 
 

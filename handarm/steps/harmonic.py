@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from handarm.analysis.harmonic import FORCE_N, resonance_rows, sweep, table5_scores, weighted_peaks
 from handarm.analysis.resonances import merge_close
-from handarm.analysis.scoring import format_p
+from handarm.analysis.scoring import chance_cells
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
@@ -66,8 +66,8 @@ def table5_markdown(res: dict[str, list[dict]]) -> tuple[str, dict]:
               "| column | matched of 21 | RMS rel. error (matched) | model resonances | precision | chance | p |",
               "|---|---:|---:|---:|---:|---:|---:|"]
     for k, s in scores.items():
-        lines.append(f"| {k} | {s.matched} | {100 * s.rms_relative_error:.2f} % | {s.n_model} | {s.precision:.2f} | "
-                     f"{s.chance_mean:.1f} +- {s.chance_std:.1f} | {format_p(s.p_chance)} |")
+        lines.append(f"| {k} | {s.matched} | {100 * s.rms_relative_error:.2f} % | {s.n_model} | "
+                     f"{chance_cells(s.as_dict())} |")
     return "\n".join(lines) + "\n", {k: v.as_dict() for k, v in scores.items()}
 
 

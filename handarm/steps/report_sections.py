@@ -5,14 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from handarm.analysis.scoring import format_p
+from handarm.analysis.scoring import chance_cells, format_p
 from handarm.fem.conditions import CONDITIONS
 from handarm.io import read_csv
-
-
-def _chance_cells(v: dict) -> str:
-    """``precision | chance mean +- sd | p`` of a score (``Score.as_dict``)."""
-    return f"{v['precision']:.2f} | {v['chance_mean']:.1f} +- {v['chance_std']:.1f} | {format_p(v['p_chance'])}"
 
 
 def _harmonic(results: Path) -> list[str]:
@@ -32,7 +27,7 @@ def _harmonic(results: Path) -> list[str]:
            "|---|---:|---:|---:|---:|---:|---:|"]
     for k, v in summary["scores"].items():
         out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % | {v['n_model']} | "
-                   f"{_chance_cells(v)} |")
+                   f"{chance_cells(v)} |")
     rows = read_csv(h / "weighted_peaks.csv")
     out += ["", "Frequency of the largest ISO 5349-1 Wh-weighted acceleration (bone probes, response along the "
             "force axis):", "", "| condition | axis | palm | wrist | elbow | shoulder |",
@@ -70,7 +65,7 @@ def _calibration(results: Path) -> list[str]:
            "|---|---:|---:|---:|---:|---:|---:|"]
     for k, v in s["scores"].items():
         out.append(f"| {k} | {v['matched']} of 21 | {100 * v['rms_relative_error']:.2f} % | {v['n_model']} | "
-                   f"{_chance_cells(v)} |")
+                   f"{chance_cells(v)} |")
     return out + [""]
 
 
