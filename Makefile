@@ -1,5 +1,5 @@
 # handarm pipeline: mesh -> calibrate -> modal -> images -> harmonic -> glove -> oma-check -> diagnose-table5 ->
-# convergence -> report (each step calls the CLI; make skips up-to-date steps).
+# convergence -> fidelity -> biodynamics -> report (each step calls the CLI; make skips up-to-date steps).
 # Every step writes its outputs atomically, so an interrupted run leaves no half-written file behind.
 PY      ?= .venv/bin/python
 HANDARM ?= .venv/bin/handarm
@@ -8,7 +8,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py handarm/steps/*.py geometry/*.py fem/*.py analysis/*.py analysis/*/*.py lab/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh convergence fidelity calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
+.PHONY: all results install test lint bench mesh convergence fidelity biodynamics calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
@@ -87,8 +87,21 @@ diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py
 	$(HANDARM) diagnose-study --out results/diagnosis
 
+# Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~4 min): the FE arm in
+# both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the
+# pipeline's mesh), and the glove-hand-arm model bare and with the Air1 glove.
+BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 glove_bare glove_air1
+GOST := handarm/data/gost_12_4_094_table23_impedance_yh.csv
+BIO_SRC := fem/driving_point.py fem/lumped.py fem/glove_arm.py analysis/biodynamics.py handarm/steps/biodynamics.py
+biodynamics: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json)
+results/biodynamics/%/impedance.json: $(M) $(P) $(BIO_SRC) $(GOST)
+	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE) --reference $(GOST)) --out results/biodynamics
+.PRECIOUS: results/biodynamics/%/impedance.json
+results/biodynamics/%/power.json: results/biodynamics/%/impedance.json
+	$(HANDARM) power --model $* --out results/biodynamics
+
 report: results/REPORT.md
-results/REPORT.md: results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json handarm/steps/report.py handarm/steps/report_sections.py
+results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json handarm/steps/report.py handarm/steps/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed
@@ -102,4 +115,4 @@ bench: .venv/.installed $(M)
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf results/mesh results/verification results/fidelity results/transmissibility/model results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/oma/verification results/REPORT.md
+	rm -rf results/mesh results/verification results/fidelity results/transmissibility/model results/calibration results/modal results/harmonic results/glove results/diagnosis/table5 results/oma/verification results/biodynamics results/REPORT.md

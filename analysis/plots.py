@@ -155,3 +155,68 @@ def glove_fit_figure(f_hz, target, identified, paper, location: str, rms: float,
     ax.legend(fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def impedance_figure(f_hz, impedance: dict[str, np.ndarray], path, *, title: str = "", reference=None,
+                     reference_axis: str | None = None) -> Path:
+    """Modulus and phase of the driving-point impedance per drive axis (``axis -> complex Z``); a
+    :class:`~handarm.analysis.biodynamics.Reference` drawn as points with its band where it has one."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for i, (axis, z) in enumerate(impedance.items()):
+        a1.loglog(f_hz, np.abs(z), color=f"C{i}", label=f"model, {axis}_h")
+        a2.semilogx(f_hz, np.degrees(np.angle(z)), color=f"C{i}")
+    if reference is not None:
+        c = f"C{list(impedance).index(reference_axis)}" if reference_axis in impedance else "k"
+        lab = f"reference, {reference_axis}_h" if reference_axis else "reference"
+        a1.plot(reference.frequency_hz, reference.modulus, "s", mfc="none", color=c, label=lab)
+        b = ~np.isnan(reference.lower)
+        a1.errorbar(reference.frequency_hz[b], reference.modulus[b], fmt="none", ecolor=c, capsize=4,
+                    yerr=[reference.modulus[b] - reference.lower[b], reference.upper[b] - reference.modulus[b]])
+        a2.plot(reference.frequency_hz, reference.phase_deg, "s", mfc="none", color=c)
+    a1.set_ylabel("|Z| (N s/m)")
+    a2.set_ylabel("phase (deg)")
+    a2.set_xlabel("frequency (Hz)")
+    a2.set_ylim(-100, 100)
+    a1.legend(fontsize=8)
+    a1.set_title(title)
+    for a in (a1, a2):
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def absorbed_power_figure(f_hz, power: dict[str, np.ndarray], input_w, path, *, title: str = "") -> Path:
+    """Absorbed power per segment, stacked, with the driving-point input power (which their sum equals); below,
+    each segment's share of the input."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
+    labels = [k.replace("_", " ") for k in power]
+    a1.stackplot(f_hz, *power.values(), labels=labels, alpha=0.85)
+    a1.plot(f_hz, input_w, "k--", lw=1, label="input (driving point)")
+    a2.stackplot(f_hz, *[v / input_w for v in power.values()], alpha=0.85)
+    a1.set_xscale("log")
+    a1.set_ylabel("power per (1 m/s$^2$ rms)$^2$ (W)")
+    a2.set_ylabel("share of the input")
+    a2.set_ylim(0, 1)
+    a2.set_xlabel("frequency (Hz)")
+    a1.set_title(title)
+    a1.legend(fontsize=8, ncol=2)
+    for a in (a1, a2):
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def weightings_figure(f_hz, weightings: dict[str, np.ndarray], wh_abs, path, *, title: str = "") -> Path:
+    """Weightings derived from absorbed power per segment beside ISO 5349-1's Wh."""
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for name, w in weightings.items():
+        ax.loglog(f_hz, w, label=name.replace("_", " "))
+    ax.loglog(f_hz, wh_abs, "k", lw=2.5, label="Wh (ISO 5349-1)")
+    ax.set_ylim(1e-3, 1.5)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("weighting factor")
+    ax.set_title(title)
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -31,7 +31,7 @@ class PalmPartition:
     """DOF sets of the base-excited arm under one boundary condition."""
 
     palm: np.ndarray  # palm-contact DOFs (prescribed)
-    r: np.ndarray  # their motion per unit handle displacement: 1 along z_h, 0 along y_h
+    r: np.ndarray  # their motion per unit handle displacement (the drive direction's component on each DOF)
     free: np.ndarray  # the responding DOFs
 
     def index(self, n: int) -> np.ndarray:
@@ -45,16 +45,24 @@ class PalmPartition:
 GRIPS = ("held", "free_y")
 
 
-def palm_partition(model, condition: str, grip: str = "held") -> PalmPartition:
-    """The prescribed palm-contact DOFs of ``model`` (an :class:`~handarm.fem.model.ArmModel`) and the free DOFs."""
+def palm_partition(model, condition: str, grip: str = "held", direction=None) -> PalmPartition:
+    """The prescribed palm-contact DOFs of ``model`` (an :class:`~handarm.fem.model.ArmModel`) and the free DOFs.
+
+    ``direction``: the handle's motion as a unit vector in model coordinates; by default the model's x (z_h of the
+    extended arm, the experiment's drive). ``grip="free_y"`` prescribes the palm along the drive only (free across
+    it: along y_h for the experiment's z_h drive); it needs a drive along a model axis.
+    """
     if grip not in GRIPS:
         raise ParameterError("grip", f"unknown grip {grip!r}; known: {', '.join(GRIPS)}")
+    d = np.array([1.0, 0.0]) if direction is None else np.asarray(direction, float).ravel()
+    if d.shape != (2,) or not np.all(np.isfinite(d)) or abs(np.hypot(*d) - 1.0) > 1e-9:
+        raise ParameterError("direction", f"must be a unit vector (dx, dy), got {direction!r}")
     palm = model.basis.get_dofs("palm_contact").flatten()
-    along_z = np.isin(palm, model.components[0])
+    r = d[np.isin(palm, model.components[1]).astype(int)]  # each DOF moves with its component of the drive
     if grip == "free_y":
-        palm = palm[along_z]
-        along_z = np.ones(palm.size, bool)
-    r = along_z.astype(float)  # z_h moves with the handle; y_h held (or not prescribed)
+        if np.count_nonzero(d) != 1:
+            raise ParameterError("grip", f"free_y needs a drive along a model axis, got direction {d.tolist()}")
+        palm, r = palm[r != 0], r[r != 0]
     return PalmPartition(palm, r, np.setdiff1d(model.free_dofs(condition), palm))
 
 

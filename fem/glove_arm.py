@@ -54,6 +54,7 @@ import numpy as np
 
 from handarm.errors import ParameterError
 from handarm.fem.lumped import GROUND, HANDLE, Connection, Dof, Topology, check_values
+from handarm.fem.lumped import driving_point as lumped_driving_point
 from handarm.reference import glove_table2, glove_table3
 
 H_S = 0.50  # shoulder height above the pelvic joint (m)
@@ -146,3 +147,32 @@ def values(params: dict[str, float] | None = None, *, glove: str | dict = "air1"
         v.update({f"mg{i}": np.asarray(float(g.get(f"mg{i}", 0.0))) for i in range(1, 6)})
     check_values(v)
     return v
+
+
+#: Where each connection's dashpot dissipates (absorbed power per segment; the glove is its own segment).
+CONNECTION_SEGMENT = {
+    "glove_finger": "glove", "glove_palm": "glove", "glove_index_palm": "glove", "glove_middle_palm": "glove",
+    "skin_index": "fingers", "skin_middle": "fingers", "index_palm": "fingers", "middle_palm": "fingers",
+    "skin_palm": "palm", "wrist": "wrist", "elbow": "elbow", "elbow_rot": "elbow", "shoulder": "shoulder",
+    "shoulder_rot": "shoulder", "pelvis_rot": "trunk",
+}
+#: Segments of :data:`CONNECTION_SEGMENT`, distal first.
+SEGMENTS = ("glove", "fingers", "palm", "wrist", "elbow", "shoulder", "trunk")
+
+
+def driving_point(f_hz, params: dict[str, float] | None = None, *, glove: str | dict = "air1"
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Handle force per unit handle displacement (n_f,) of the glove-hand-arm model along z_h and the power
+    absorbed per segment (``segment -> (n_f,)``, W per (m/s^2 rms)^2; :func:`handarm.fem.lumped.driving_point`).
+
+    The glove masses on the handle side (mg6, mg7; zero for Air1 in Table 2) move with the handle, so they are
+    part of what the handle drives: they count in the driving-point force (unlike in a transmissibility).
+    """
+    v = values(params, glove=glove)
+    g = {} if glove == "bare" else (air1_masses() if glove == "air1" else dict(glove))
+    handle = float(g.get("mg6", 0.0)) + float(g.get("mg7", 0.0))
+    force, power = lumped_driving_point(topology(), v, f_hz, handle_mass=handle)
+    by_segment = {s: np.zeros(force.shape[1]) for s in SEGMENTS}
+    for con, p in power.items():
+        by_segment[CONNECTION_SEGMENT[con]] += p[0]
+    return force[0], by_segment

@@ -181,3 +181,32 @@ def mount_transmissibility(f_hz, f0: float, zeta: float) -> np.ndarray:
     s = 2j * np.pi * np.asarray(f_hz, float)
     w = 2 * np.pi * f0
     return (2 * zeta * w * s + w**2) / (s**2 + 2 * zeta * w * s + w**2)
+
+
+def driving_point(top: Topology, values: dict[str, np.ndarray], f_hz, *, handle_mass: float = 0.0
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Handle force per unit handle displacement ``F / z_h`` (P, n_f) and the power each connection's dashpot
+    dissipates per unit rms handle acceleration squared (``name -> (P, n_f)``, W per (m/s^2)^2).
+
+    A connection with elongation ``e = d . x + dh z_h`` pulls the handle back with ``(k + i w c) e dh``, so the
+    handle must supply ``F = sum (k + i w c) e dh - w^2 m_h z_h`` (``handle_mass``: mass moving rigidly with the
+    handle, e.g. a glove's outer layer). A dashpot dissipates ``w^2 c |e|^2 / 2`` on average for a peak
+    amplitude; per unit rms acceleration (``|z_h| = sqrt(2) / w^2``) that is ``c |e|^2 / w^2``, and the sum over
+    connections equals the input power ``Re(F / (i w)) / w^2`` (tested).
+    """
+    M, K, C, fk, fc = top.assemble(values)
+    w = 2 * np.pi * np.asarray(f_hz, float)
+    P = M.shape[0]
+    A = K[:, None] - (w**2)[None, :, None, None] * M[:, None] + 1j * w[None, :, None, None] * C[:, None]
+    rhs = fk[:, None, :] + 1j * w[None, :, None] * fc[:, None, :]
+    x = np.linalg.solve(A, rhs[..., None])[..., 0]  # (P, n_f, n)
+    get = lambda name: np.broadcast_to(np.asarray(values[name], float), (P,))[:, None]  # noqa: E731
+    force = -(w**2)[None, :] * handle_mass + np.zeros((P, w.size), complex)
+    power = {}
+    for con in top.connections:
+        va, ha = top._vec(con.a)
+        vb, hb = top._vec(con.b)
+        e = x @ (va - vb) + (ha - hb)
+        force += (get(con.k) + 1j * w[None, :] * get(con.c)) * e * (ha - hb)
+        power[con.name] = get(con.c) * np.abs(e) ** 2 / w[None, :] ** 2
+    return force, power

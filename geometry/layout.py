@@ -57,6 +57,10 @@ from handarm.geometry.sensors import LOCATIONS, TISSUES, probe_name
 #: Region names the model's effects and candidates refer to (each a named physical group of the mesh).
 JOINT_REGIONS = ("wrist_joint", "elbow_joint", "shoulder_joint")
 MUSCLE_REGIONS = ("palm_muscle", "forearm_muscle", "upper_arm_muscle")
+#: Body segments, distal first: the units in which absorbed power is reported (every region has one).
+SEGMENTS = ("palm", "wrist", "forearm", "elbow", "upper_arm", "shoulder", "trunk")
+#: Tissue classes of absorbed power: the marrow canal counts as bone (it is inside the bone, moving with it).
+TISSUE_CLASSES = ("bone", "muscle", "joint", "trunk")
 
 
 @dataclass(frozen=True)
@@ -79,6 +83,15 @@ class Region:
     def area(self) -> float:
         """Polygon area (shoelace formula)."""
         return area(self.polygon)
+
+
+def tissue_class(region: Region) -> str:
+    """The tissue class (:data:`TISSUE_CLASSES`) of a region, from its material and name."""
+    if region.material == "joint" or region.material == "trunk":
+        return region.material
+    if region.material.endswith("_bone") or region.name.endswith("_marrow"):
+        return "bone"
+    return "muscle"
 
 
 @dataclass(frozen=True)
@@ -105,6 +118,14 @@ class Layout:
     def region_names(self) -> list[str]:
         """Region names, each once, in layout order."""
         return list(self.by_name)
+
+    def hand_axes(self) -> dict[str, np.ndarray]:
+        """Unit vectors of the ISO 5349-1 hand axes in model coordinates: ``y_h`` along the palm-contact edge
+        (the handle's axis), ``z_h`` normal to it, pointing distally (the model's x at 180 deg)."""
+        (x0, y0), (x1, y1) = self.palm_edge
+        y = np.array([x1 - x0, y1 - y0]) / np.hypot(x1 - x0, y1 - y0)
+        z = np.array([y[1], -y[0]])
+        return {"z": np.where(np.abs(z) < 1e-12, 0.0, z), "y": np.where(np.abs(y) < 1e-12, 0.0, y)}
 
     @property
     def by_name(self) -> dict[str, Region]:

@@ -169,6 +169,30 @@ def _diagnose_study(a):
               f"{v['outside_misattributed']}/{v['outside_cases']} outside-library misattributed")
 
 
+def _impedance(a):
+    from handarm.steps.biodynamics import impedance_step
+
+    s = impedance_step(a.out, model=a.model, mesh=a.mesh, params=a.params, subject=a.subject,
+                       mesh_size=a.mesh_size, reference=a.reference, reference_axis=a.reference_axis)
+    at = {r["nominal_hz"]: r["modulus_ns_per_m"] for r in s["third_octave"] if r["axis"] == "z"}
+    print(f"{a.model}: |Z| along z_h {at[16.0]:.0f} / {at[80.0]:.0f} / {at[250.0]:.0f} N s/m at 16 / 80 / 250 Hz"
+          f" ({s['seconds']:.1f} s) -> {a.out}/{a.model}")
+    if "reference" in s:
+        r = s["reference"]
+        print(f"reference {r['file']} ({r['axis']}_h): {r['inside_band']} of {r['n_with_band']} banded values "
+              f"inside, rms error {r['rms_error_db']:.1f} dB, {r['rms_error_deg']:.0f} deg")
+
+
+def _power(a):
+    from handarm.steps.biodynamics import power_step
+
+    s = power_step(a.out, model=a.model, signal=a.signal, channel=a.channel, hours=a.hours)
+    top = max(s["power_share"], key=s["power_share"].get)
+    a8 = {r["weighting"]: r["a8_ms2"] for r in s["exposure"]}
+    print(f"{a.model}: most power absorbed in the {top} ({100 * s['power_share'][top]:.0f} %); A(8) Wh "
+          f"{a8['wh']:.2f} m/s^2; power identity to {s['identity_rel_error']:.1e} -> {a.out}/{a.model}")
+
+
 def _report(a):
     from handarm.steps.report import write_report
 
@@ -236,6 +260,20 @@ COMMANDS = (
             _diagnose_study, (arg("--out", default="results/diagnosis"), arg("--fe-cases", type=int, default=16),
                               arg("--glove-cases", type=int, default=24), arg("--seed", type=int, default=7),
                               arg("--mesh-size", type=float, default=STUDY_MESH_SIZE))),
+    Command("impedance", "driving-point impedance and apparent mass (ISO 10068 quantities) of one model",
+            _impedance, (arg("--model", required=True, help="fe_<condition>_elbow<angle> | glove_bare | glove_air1"),
+                         _mesh_arg, _params_arg, arg("--subject", default="mean", help="FE models: mean | low | "
+                                                      "high or a TOML file (the mesh is used when it matches)"),
+                         arg("--mesh-size", type=float, default=MESH_SIZE, help="FE mesh size when meshing"),
+                         arg("--reference", default=None, help="CSV: frequency_hz, modulus, phase_deg[, lower, "
+                             "upper]; drawn and scored"),
+                         arg("--reference-axis", choices=("z", "y"), default="y"),
+                         arg("--out", default="results/biodynamics"))),
+    Command("power", "absorbed power per segment, derived weightings and A(8) exposures (after impedance)",
+            _power, (arg("--model", required=True), arg("--signal", default=None, help="measurement file whose "
+                     "handle channel is the exposure signal (default: flat one-third-octave spectrum)"),
+                     arg("--channel", default="handle.z"), arg("--hours", type=float, default=4.0,
+                     help="daily exposure time (h)"), arg("--out", default="results/biodynamics"))),
     Command("report", "write results/REPORT.md from the tables the other steps wrote", _report,
             (arg("--results", default="results"),)),
 )

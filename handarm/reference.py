@@ -2,7 +2,8 @@
 
 Sources (``handarm/data/SOURCES.md``): the first paper, *Modal parameters of the human hand-arm using finite
 element and operational modal analysis* (Adewusi, Thomas, Vu & Li), Tables 1-5; the second paper, *Biodynamic
-modelling of the glove-arm system* (Ji), Tables 2 and 3; ISO 8041-1 Annex B (the Wh weighting factors).
+modelling of the glove-arm system* (Ji), Tables 2 and 3; ISO 8041-1 Annex B (the Wh weighting factors); GOST
+12.4.094-88 Table 23 (hand-arm driving-point impedance).
 
 Every table is read on first use and cached; callers get typed rows (SI units where a unit conversion is part of
 the table's meaning), never CSV dictionaries.
@@ -149,3 +150,17 @@ def iso8041_wh() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ISO 8041-1 Annex B: exact band centres (Hz), |Wh| and its phase (deg)."""
     rows = _rows("iso8041_wh_weighting_factors.csv")
     return tuple(np.array([float(r[k]) for r in rows]) for k in ("exact_centre_hz", "wh_factor", "phase_deg"))
+
+
+# --- driving-point impedance ---------------------------------------------------------------------------------
+#: GOST 12.4.094-88, Table 23: hand-arm impedance along y_h (push 25 N, grip 50 N, elbow 90 deg), the one public
+#: driving-point table found; read by :func:`handarm.analysis.biodynamics.read_reference`.
+GOST_IMPEDANCE_YH = "gost_12_4_094_table23_impedance_yh.csv"
+
+
+def reference_path(name: str):
+    """The file system path of a packaged reference table (for readers that take a path)."""
+    with resources.as_file(DATA / name) as path:
+        if not path.exists():
+            raise DataFileError(path, "packaged reference table not found")
+        return path

@@ -153,7 +153,52 @@ def _bench(results: Path) -> list[str]:
     return out + [""]
 
 
+def _biodynamics(results: Path) -> list[str]:
+    root = results / "biodynamics"
+    models = sorted(p.parent.name for p in root.glob("*/impedance.json")) if root.exists() else []
+    if not models:
+        return []
+    out = ["## Driving-point impedance and absorbed power (ISO 10068 quantities)", "",
+           "The handle moves the palm (held) along z_h or y_h; impedance Z = F / v at the contact, modal solver "
+           "(checked against direct solves in the tests). Absorbed power per unit rms handle acceleration along z_h, "
+           "per segment; its sum equals the driving-point input power (identity error in the last column). "
+           "Reference: GOST 12.4.094-88 Table 23 (y_h, elbow 90 deg, grip 50 N, push 25 N), one-third-octave "
+           "values 5-200 Hz compared inside the computed 10-500 Hz; its band is printed at 5, 80 and 200 Hz only.", "",
+           "| model | Z along z_h at 16 / 80 / 250 Hz (modulus, N s/m) | Z along y_h at 16 / 80 / 250 Hz | reference "
+           "(y_h): in band, rms dB, rms deg | most power absorbed in | identity |", "|---|---|---|---|---|---:|"]
+    for m in models:
+        imp = json.loads((root / m / "impedance.json").read_text())
+        pw = json.loads((root / m / "power.json").read_text()) if (root / m / "power.json").exists() else {}
+        at = {(r["axis"], r["nominal_hz"]): r["modulus_ns_per_m"] for r in imp["third_octave"]}
+        cells = [" / ".join(f"{at[(a, f)]:.0f}" for f in (16.0, 80.0, 250.0)) if (a, 16.0) in at else "-"
+                 for a in ("z", "y")]
+        r = imp.get("reference")
+        ref = (f"{r['inside_band']} of {r['n_with_band']}, {r['rms_error_db']:.1f} dB, {r['rms_error_deg']:.0f} deg"
+               if r else "-")
+        share = pw.get("power_share", {})
+        top = ", ".join(f"{k} {100 * v:.0f} %" for k, v in sorted(share.items(), key=lambda kv: -kv[1])[:2])
+        ident = f"{pw['identity_rel_error']:.0e}" if pw else "-"
+        out.append(f"| [{m}](biodynamics/{m}/impedance.png) | {cells[0]} | {cells[1]} | {ref} | {top or '-'} | "
+                   f"{ident} |")
+    out += ["", "Frequency of the maximum of the weighting derived from each segment's absorbed power (W = "
+            "sqrt(P / P_max): a unit weighted acceleration dissipates the same power at every frequency), beside "
+            "Wh's; and A(8) for 4 h of a flat spectrum (1 m/s^2 rms in every one-third-octave band 10-500 Hz):", "",
+            "| model | Wh max | segment weighting maxima (Hz) | A(8) Wh | A(8) by segment weighting (m/s^2) |",
+            "|---|---:|---|---:|---|"]
+    for m in models:
+        if not (root / m / "power.json").exists():
+            continue
+        pw = json.loads((root / m / "power.json").read_text())
+        mx = pw["weighting_maximum_hz"]
+        seg = ", ".join(f"{k[:-6]} {v:.0f}" for k, v in mx.items() if k.endswith("_power"))
+        a8 = {e["weighting"]: e["a8_ms2"] for e in pw["exposure"]}
+        segs = ", ".join(f"{k[:-6]} {v:.2f}" for k, v in a8.items() if k.endswith("_power"))
+        out.append(f"| [{m}](biodynamics/{m}/weightings.png) | {mx['wh']:.1f} Hz | {seg} | {a8['wh']:.2f} | "
+                   f"{segs} |")
+    return out + [""]
+
+
 def extra_sections(results: Path) -> list[list[str]]:
     """Sections for steps beyond the modal analysis, in pipeline order."""
     return [s for s in (_calibration(results), _harmonic(results), _glove(results), _measurement(results),
-                               _diagnosis(results), _bench(results)) if s]
+                               _diagnosis(results), _biodynamics(results), _bench(results)) if s]

@@ -1,0 +1,241 @@
+"""Driving-point response of the FE arm: the force the handle needs to move the hand, and where its power goes.
+
+Problem
+-------
+The handle moves the palm contact edge ``b`` harmonically along a hand axis, ``u_b = r U e^{iwt}``
+(:func:`~handarm.fem.base_excitation.palm_partition`, ``r`` the drive direction on each contact DOF; held grip:
+the palm follows the handle rigidly, as in an impedance rig). With the dynamic stiffness
+
+    D(w) = (1 + i eta) K - w^2 M + i w C,    C = alpha M + beta K + sum_d C_d,
+
+(Rayleigh damping, an added hysteretic loss factor ``eta`` of the tissue, and discrete dashpots ``C_d``), the free
+DOFs solve ``D_FF u_F = -D_Fb r U`` and the handle supplies the driving force (along the drive)
+
+    F = r^T (D_bF u_F + D_bb r U).
+
+ISO 10068 reports the driving-point mechanical impedance ``Z = F / v`` (``v = i w U``) and the apparent mass
+``F / a`` (``a = -w^2 U``).
+
+Power
+-----
+The time-averaged power dissipated in a region ``j`` is ``P_j = w/2 [(eta + w beta) u^H K_j u + w alpha u^H M_j u]``
+(and ``w^2/2 u^H C_d u`` in a dashpot) for a peak displacement amplitude; since ``u^H D u = conj(U) F`` on the
+solution, their sum is the input power ``Re(F conj(v)) / 2``: the identity the tests check. Everything is stated
+per unit *rms* handle acceleration (W per (m/s^2)^2; multiply by the squared rms acceleration), i.e. the input
+power is ``Re(Z) / w^2``.
+
+Solvers
+-------
+- ``direct``: a sparse complex LU of ``D_FF`` per frequency; exact.
+- ``modal``: a Galerkin projection on ``W = [psi, V]``: the static constraint mode ``psi`` (``-K_FF^-1 K_Fb r`` on
+  ``F``, ``r`` on ``b``) and ``V`` = the normal modes of the ``F`` partition up to ``cutoff_factor x fmax``, the
+  Krylov vectors of the inertial load ``K_FF^-1 L, (K_FF^-1 M_FF) K_FF^-1 L, ...`` (modal truncation
+  augmentation, as in :mod:`handarm.fem.harmonic`) and the static attachment vectors of the dashpot DOFs. The
+  projected region matrices make every frequency a dense solve of a few dozen unknowns, and the power identity
+  holds exactly on the projection too (``F = psi^T D W c``). Within 0.5 % of ``direct`` (tests).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from handarm.errors import ParameterError
+from handarm.fem.base_excitation import PalmPartition, enforced_motion, palm_partition
+from handarm.fem.harmonic import default_damping
+from handarm.fem.modal import modes_up_to
+from handarm.fem.system import LinearSystem, Rayleigh
+
+#: Drive axes of the hand (ISO 5349-1): z_h normal to the handle, y_h along it.
+DRIVE_AXES = ("z", "y")
+SOLVERS = ("modal", "direct")
+
+
+@dataclass(frozen=True)
+class DrivingPoint:
+    """Driving-point response on ``frequencies_hz`` for a drive along hand axis ``axis``.
+
+    ``force``: driving force per unit handle displacement (N/m, complex); ``power`` and ``strain_energy``:
+    ``name -> (n_f,)`` time-averaged power dissipated (W) and strain energy stored (J) per unit rms handle
+    acceleration squared, one entry per region and per dashpot (``dashpot:<name>``).
+    """
+
+    frequencies_hz: np.ndarray
+    axis: str
+    force: np.ndarray
+    power: Mapping[str, np.ndarray] = field(default_factory=dict)
+    strain_energy: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def omega(self) -> np.ndarray:
+        return 2 * np.pi * self.frequencies_hz
+
+    @property
+    def impedance(self) -> np.ndarray:
+        """Mechanical impedance ``F / v`` (N s/m)."""
+        return self.force / (1j * self.omega)
+
+    @property
+    def apparent_mass(self) -> np.ndarray:
+        """Apparent mass ``F / a`` (kg)."""
+        return self.force / (-self.omega**2)
+
+    @property
+    def input_power(self) -> np.ndarray:
+        """Power the handle puts in per unit rms acceleration squared, ``Re(Z) / w^2`` (W per (m/s^2)^2)."""
+        return self.impedance.real / self.omega**2
+
+
+@dataclass(frozen=True)
+class _Terms:
+    """The damping model: Rayleigh, added loss factor, named discrete dashpots (full ``N x N`` matrices)."""
+
+    rayleigh: Rayleigh
+    eta: float
+    dashpots: Mapping[str, sp.spmatrix]
+
+    def dynamic(self, w: float, K, M, C_d):
+        """``D(w)`` from total ``K``, ``M`` and the summed dashpot matrix."""
+        a, b = self.rayleigh.alpha, self.rayleigh.beta
+        return (1 + 1j * (self.eta + w * b)) * K + (-(w**2) + 1j * w * a) * M + 1j * w * C_d
+
+    def region_power(self, w, uKu, uMu) -> np.ndarray:
+        """Power (peak amplitude) dissipated by the Rayleigh and loss-factor terms of a region."""
+        return 0.5 * w * ((self.eta + w * self.rayleigh.beta) * uKu + w * self.rayleigh.alpha * uMu)
+
+
+def _terms(damping, eta, dashpots, n) -> _Terms:
+    if not np.isfinite(eta) or eta < 0:
+        raise ParameterError("eta", f"loss factor must be finite and >= 0, got {eta!r}")
+    dashpots = dict(dashpots or {})
+    for name, C in dashpots.items():
+        if C.shape != (n, n):
+            raise ParameterError("dashpots", f"dashpot {name!r} has shape {C.shape}, the model has {n} DOFs")
+    return _Terms(damping or default_damping(), float(eta), {k: sp.csr_matrix(v) for k, v in dashpots.items()})
+
+
+def _quad(c: np.ndarray, A) -> np.ndarray:
+    """``c_f^H A c_f`` (real part) for each row ``c_f`` of ``c``."""
+    return np.einsum("fi,fi->f", c.conj(), np.asarray(c @ A.T)).real
+
+
+def _direct(model, K, M, parts, part: PalmPartition, t: _Terms, f: np.ndarray):
+    N = model.basis.N
+    C_d = sum(t.dashpots.values(), sp.csr_matrix((N, N)))
+    Fi, b = part.free, part.palm
+    ub = np.zeros(N)
+    ub[b] = part.r
+    force, rows = np.empty(f.size, complex), []
+    for i, w in enumerate(2 * np.pi * f):
+        D = t.dynamic(w, K, M, C_d).tocsr()
+        u = ub.astype(complex)
+        u[Fi] = spla.splu(D[Fi][:, Fi].tocsc()).solve(-(D[Fi][:, b] @ part.r))
+        force[i] = part.r @ (D[b] @ u)
+        rows.append(u)
+    return force, np.array(rows), parts
+
+
+def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor: float, n_krylov: int,
+                cache: dict) -> np.ndarray:
+    """``W = [psi, V]`` on all DOFs (module docstring); the normal modes are shared through ``cache`` by drives
+    with the same free DOFs (a held palm: z_h and y_h)."""
+    em = enforced_motion(K, M, part)
+    Fi, b, N = part.free, part.palm, K.shape[0]
+    key = (Fi.tobytes(), cutoff_factor * fmax)
+    if key not in cache:
+        cache[key] = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), cutoff_factor * fmax)
+    modes = cache[key]
+    cols, v = [modes.shapes], em.lu.solve(em.L)
+    for _ in range(int(n_krylov)):
+        cols.append(v[:, None])
+        v = em.lu.solve(em.MFF @ v)
+    for C in t.dashpots.values():  # static attachment vectors of every DOF a dashpot touches
+        C = sp.csr_matrix(C)
+        touched = np.unique(C.nonzero()[0])
+        loc = part.index(N)[touched]
+        if (loc < 0).any():
+            raise ParameterError("dashpots", "a dashpot acts on a prescribed or clamped DOF")
+        E = np.zeros((Fi.size, touched.size))
+        E[loc, np.arange(touched.size)] = 1.0
+        cols.append(em.lu.solve(E))
+    V = np.hstack(cols)
+    V, R = np.linalg.qr(V / np.linalg.norm(V, axis=0))
+    V = V[:, np.abs(np.diag(R)) > 1e-10]
+    W = np.zeros((N, 1 + V.shape[1]))
+    W[Fi, 0], W[b, 0], W[Fi, 1:] = em.psi, part.r, V
+    return W
+
+
+def _modal(W: np.ndarray, parts, t: _Terms, f: np.ndarray):
+    """Force and reduced coordinates ``c = [1, q]`` per frequency on the projection ``W``."""
+    Kw = {k: W.T @ (K @ W) for k, (K, _) in parts.items()}
+    Mw = {k: W.T @ (M @ W) for k, (_, M) in parts.items()}
+    Cw = {k: W.T @ (C @ W) for k, C in t.dashpots.items()}
+    K, M = sum(Kw.values()), sum(Mw.values())
+    C_d = sum(Cw.values(), np.zeros_like(K))
+    c = np.zeros((f.size, W.shape[1]), complex)
+    force = np.empty(f.size, complex)
+    for i, w in enumerate(2 * np.pi * f):
+        D = t.dynamic(w, K, M, C_d)
+        c[i, 0] = 1.0
+        c[i, 1:] = np.linalg.solve(D[1:, 1:], -D[1:, 0])
+        force[i] = D[0] @ c[i]
+    return force, c, {k: (Kw[k], Mw[k]) for k in parts}, Cw
+
+
+def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip: str = "held",
+                   damping: Rayleigh | None = None, eta: float = 0.0,
+                   dashpots: Mapping[str, sp.spmatrix] | None = None, solver: str = "modal",
+                   cutoff_factor: float = 1.5, n_krylov: int = 6) -> dict[str, DrivingPoint]:
+    """Driving-point force, impedance and per-region absorbed power of ``model`` under ``params`` and
+    ``condition``, for the handle moving the palm along each hand axis of ``axes`` (module docstring).
+
+    Parameters
+    ----------
+    f_hz
+        Frequencies (Hz), positive.
+    axes
+        Drive axes (:data:`DRIVE_AXES`); with a held palm they share one set of normal modes.
+    damping, eta, dashpots
+        Rayleigh coefficients (default :func:`~handarm.fem.harmonic.default_damping`), an added constant loss
+        factor, and named discrete dashpot matrices (``N x N``, on free DOFs).
+    solver
+        ``"modal"`` (default) or ``"direct"``.
+    """
+    f = np.asarray(f_hz, float).ravel()
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ParameterError("frequencies", "must be a non-empty array of positive frequencies")
+    for axis in axes:
+        if axis not in DRIVE_AXES:
+            raise ParameterError("axis", f"unknown drive axis {axis!r}; known: {', '.join(DRIVE_AXES)}")
+    if solver not in SOLVERS:
+        raise ParameterError("solver", f"unknown solver {solver!r}; known: {', '.join(SOLVERS)}")
+    unit = model.unit_matrices(params)
+    E, rho = model.weights(params)
+    parts = {r: (E[i] * unit.K_region(i), rho[i] * unit.M_region(i)) for i, r in enumerate(model.region_names)}
+    t = _terms(damping, eta, dashpots, model.basis.N)
+    K, M = unit.combine(E, rho)
+    w, cache, out = 2 * np.pi * f, {}, {}
+    for axis in axes:
+        part = palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis])
+        if solver == "direct":
+            force, c, proj = _direct(model, K, M, parts, part, t, f)
+            Cw = t.dashpots
+        else:
+            W = _ritz_basis(K, M, part, t, float(f.max()), cutoff_factor, n_krylov, cache)
+            force, c, proj, Cw = _modal(W, parts, t, f)
+        scale = 2 / w**4  # peak displacement amplitude 1 -> unit rms acceleration
+        power = {r: scale * t.region_power(w, _quad(c, Kj), _quad(c, Mj)) for r, (Kj, Mj) in proj.items()}
+        power.update({f"dashpot:{k}": scale * 0.5 * w**2 * _quad(c, C) for k, C in Cw.items()})
+        energy = {r: scale * 0.25 * _quad(c, Kj) for r, (Kj, _) in proj.items()}
+        out[axis] = DrivingPoint(f, axis, force, power, energy)
+    return out
+
+
+def driving_point(model, params, condition: str, f_hz, *, axis: str = "z", **kw) -> DrivingPoint:
+    """:func:`driving_points` for one drive axis."""
+    return driving_points(model, params, condition, f_hz, axes=(axis,), **kw)[axis]

@@ -1,0 +1,228 @@
+"""Pipeline steps ``handarm impedance`` and ``handarm power``: the driving-point impedance and apparent mass, the
+absorbed power per segment and tissue, the weightings derived from it and the daily exposures with them, one
+folder per model under ``results/biodynamics/<model>/`` (libraries: :mod:`handarm.fem.driving_point`,
+:func:`handarm.fem.glove_arm.driving_point`, :mod:`handarm.analysis.biodynamics`).
+
+Models: ``fe_<condition>_elbow<angle>`` (the FE arm of the mean subject, or of ``--subject``; the pipeline's mesh
+when its posture matches, otherwise meshed in memory at the same size) and ``glove_bare`` / ``glove_air1`` (the
+glove-hand-arm lumped model, z_h only). ``impedance`` writes the driving-point curves and the solved powers
+(``driving_point.npz``, not committed); ``power`` reads them.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handarm.analysis.biodynamics import (
+    ISO10068_BAND_HZ,
+    daily_exposure,
+    derived_weighting,
+    interpolate,
+    read_reference,
+    reference_score,
+    third_octave_centres,
+    third_octave_spectrum,
+    weighted_rms,
+)
+from handarm.analysis.weighting import wh
+from handarm.errors import DataFileError, ParameterError
+from handarm.fem.conditions import CONDITIONS
+from handarm.geometry.arm import MESH_SIZE
+from handarm.geometry.layout import SEGMENTS, TISSUE_CLASSES, tissue_class
+from handarm.io import atomic_path, write_csv, write_json
+
+#: The pipeline's models (``make biodynamics``): both conditions in the standard's posture (elbow 90 deg) and the
+#: paper's (180 deg), and the glove-hand-arm model bare and with the Air1 glove.
+PIPELINE_MODELS = tuple(f"fe_{c}_elbow{a}" for a in (90, 180) for c in CONDITIONS) + ("glove_bare", "glove_air1")
+GLOVES = {"glove_bare": "bare", "glove_air1": "air1"}
+#: The default handle signal of the exposure table: 1 m/s^2 rms in every one-third-octave band of the band.
+FLAT_BAND_RMS = 1.0
+
+
+def parse_model(name: str) -> tuple[str, str | None, float | None]:
+    """``("fe", condition, elbow angle)`` or ``("glove", glove, None)`` of a model name."""
+    if name in GLOVES:
+        return "glove", GLOVES[name], None
+    m = re.fullmatch(r"fe_(\w+?)_elbow(\d+(?:\.\d+)?)", name)
+    if not m or m.group(1) not in CONDITIONS:
+        raise ParameterError("model", f"unknown model {name!r}; use fe_<{'|'.join(CONDITIONS)}>_elbow<angle> "
+                                      f"or {' | '.join(GLOVES)}")
+    return "fe", m.group(1), float(m.group(2))
+
+
+def _grid(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The fine log grid over the band with the one-third-octave centres in it; and the centres."""
+    exact, nominal = third_octave_centres(*ISO10068_BAND_HZ)
+    f = np.unique(np.r_[np.geomspace(*ISO10068_BAND_HZ, n), exact])
+    return f, exact, nominal
+
+
+def _arm(mesh, elbow: float, subject: str, mesh_size: float):
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.anthropometry import resolve_subject
+
+    if mesh and Path(mesh).exists():
+        model = ArmModel.from_file(mesh)
+        if model.layout.elbow_angle_deg == elbow and model.layout.subject == resolve_subject(subject):
+            return model, str(mesh)
+    return ArmModel.of_subject(resolve_subject(subject), elbow_angle_deg=elbow, mesh_size=mesh_size), \
+        f"{subject} subject, elbow {elbow:g} deg, {1000 * mesh_size:g} mm (in memory)"
+
+
+def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tuple[dict, dict, dict, dict]:
+    """Force per axis, power and strain energy per part (z_h drive), and the part -> segment/tissue maps."""
+    kind, what, elbow = parse_model(name)
+    if kind == "glove":
+        from handarm.fem.glove_arm import driving_point
+
+        if params is not None:
+            raise ParameterError("params", f"{name} uses the second paper's Table 3; --params is for FE models")
+        force, power = driving_point(f, glove=what)
+        return {"z": force}, power, {}, {"source": "glove-hand-arm lumped model (second paper)", "parameters":
+                                         "Table 3", "segment": {k: k for k in power}, "tissue": {},
+                                         "order": list(power)}
+    from handarm.fem.driving_point import driving_points
+    from handarm.fem.materials import resolve_parameters
+
+    model, source = _arm(mesh, elbow, subject, mesh_size)
+    p = resolve_parameters(params)
+    dps = driving_points(model, p, what, f)
+    regions = model.layout.by_name
+    meta = {"source": source, "parameters": p.name, "n_dofs": int(model.basis.N),
+            "segment": {r: regions[r].segment for r in model.region_names},
+            "tissue": {r: tissue_class(regions[r]) for r in model.region_names},
+            "order": [*SEGMENTS, *TISSUE_CLASSES]}
+    return {a: d.force for a, d in dps.items()}, dict(dps["z"].power), dict(dps["z"].strain_energy), meta
+
+
+def _curve_rows(f, forces, quantity) -> list[dict]:
+    w = 2 * np.pi * f
+    rows = []
+    for axis, F in forces.items():
+        v = F / (1j * w) if quantity == "impedance" else F / -(w**2)
+        key = "modulus_ns_per_m" if quantity == "impedance" else "modulus_kg"
+        rows += [{"frequency_hz": float(fi), "axis": axis, key: float(abs(x)), "phase_deg": float(np.degrees(
+            np.angle(x)))} for fi, x in zip(f, v)]
+    return rows
+
+
+def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/mesh/arm.msh", params=None,
+                   subject: str = "mean", mesh_size: float = MESH_SIZE, reference=None, reference_axis: str = "y",
+                   n: int = 300) -> dict:
+    """Driving-point impedance and apparent mass of one model; the solved powers for :func:`power_step`."""
+    from handarm.analysis.plots import impedance_figure
+
+    out = Path(out_root) / model
+    f, exact, nominal = _grid(n)
+    t0 = time.perf_counter()
+    forces, power, energy, meta = _solve(model, f, mesh=mesh, params=params, subject=subject, mesh_size=mesh_size)
+    seconds = time.perf_counter() - t0
+    write_csv(out / "impedance.csv", _curve_rows(f, forces, "impedance"),
+              ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
+    write_csv(out / "apparent_mass.csv", _curve_rows(f, forces, "apparent_mass"),
+              ["frequency_hz", "axis", "modulus_kg", "phase_deg"])
+    w = 2 * np.pi * f
+    Z = {a: F / (1j * w) for a, F in forces.items()}
+    third = [{"nominal_hz": float(fn), "axis": a, "modulus_ns_per_m": float(abs(z)),
+              "phase_deg": float(np.degrees(np.angle(z))), "apparent_mass_kg": float(abs(z) / (2 * np.pi * fe))}
+             for a in Z for fn, fe, z in zip(nominal, exact, interpolate(f, Z[a], exact))]
+    write_csv(out / "impedance_third_octave.csv", third)
+    with atomic_path(out / "driving_point.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, frequency_hz=f, **{f"force_{a}": v for a, v in forces.items()},
+                            **{f"power:{k}": v for k, v in power.items()},
+                            **{f"energy:{k}": v for k, v in energy.items()}, meta=json.dumps(meta))
+    summary = {"model": model, **{k: meta[k] for k in ("source", "parameters") if k in meta},
+               "band_hz": list(ISO10068_BAND_HZ), "seconds": round(seconds, 2), "third_octave": third}
+    ref = None
+    if reference:
+        if reference_axis not in Z:
+            raise ParameterError("reference_axis", f"model {model} has no {reference_axis}_h drive; has "
+                                                   f"{', '.join(Z)}")
+        ref = read_reference(reference)
+        summary["reference"] = {"file": Path(reference).name, "axis": reference_axis,
+                                **reference_score(f, Z[reference_axis], ref)}
+    impedance_figure(f, Z, out / "impedance.png", title=f"driving-point impedance: {model}", reference=ref,
+                     reference_axis=reference_axis)
+    write_json(out / "impedance.json", summary)
+    return summary
+
+
+def _load(out: Path) -> tuple[np.ndarray, dict, dict, dict, dict]:
+    path = out / "driving_point.npz"
+    if not path.exists():
+        raise DataFileError(path, f"not found: run `handarm impedance --model {out.name}` first")
+    with np.load(path) as z:
+        meta = json.loads(str(z["meta"]))
+        power = {k.split(":", 1)[1]: z[k] for k in z.files if k.startswith("power:")}
+        energy = {k.split(":", 1)[1]: z[k] for k in z.files if k.startswith("energy:")}
+        return z["frequency_hz"], {"z": z["force_z"]}, power, energy, meta
+
+
+def _group(parts: dict[str, np.ndarray], groups: dict[str, str], order: list[str]) -> dict[str, np.ndarray]:
+    """Sum parts (regions, connections) into groups, in ``order`` (distal first); unmapped parts (discrete
+    dashpots) keep their own name and come last."""
+    out: dict[str, np.ndarray] = {}
+    for k, v in parts.items():
+        g = groups.get(k, k)
+        out[g] = out.get(g, 0) + v
+    rank = {g: i for i, g in enumerate(order)}
+    return dict(sorted(out.items(), key=lambda kv: rank.get(kv[0], len(rank))))
+
+
+def _handle_bands(signal, channel: str, exact) -> tuple[np.ndarray, str]:
+    if signal is None:
+        return np.full(exact.size, FLAT_BAND_RMS), f"flat: {FLAT_BAND_RMS:g} m/s^2 rms in every one-third-octave band"
+    from handarm.analysis.measurement.format import read
+
+    m = read(signal)
+    m.require([channel])
+    return third_octave_spectrum(m.channels[channel], m.fs_hz, exact), f"{Path(signal).name}, channel {channel}"
+
+
+def power_step(out_root="results/biodynamics", *, model: str, signal=None, channel: str = "handle.z",
+               hours: float = 4.0) -> dict:
+    """Absorbed power per segment (and tissue), derived weightings and daily exposures of one model (z_h drive)."""
+    from handarm.analysis.plots import absorbed_power_figure, weightings_figure
+
+    parse_model(model)
+    out = Path(out_root) / model
+    f, forces, power, energy, meta = _load(out)
+    w = 2 * np.pi * f
+    input_w = (forces["z"] / (1j * w)).real / w**2
+    seg_p, seg_e = (_group(x, meta["segment"], meta.get("order", [])) for x in (power, energy))
+    write_csv(out / "absorbed_power.csv", [{"frequency_hz": float(fi), "input_w": float(input_w[i]),
+                                            **{f"{s}_w": float(v[i]) for s, v in seg_p.items()}}
+                                           for i, fi in enumerate(f)])
+    if meta["tissue"]:
+        tis = _group(power, meta["tissue"], meta.get("order", []))
+        write_csv(out / "absorbed_power_tissue.csv", [{"frequency_hz": float(fi), "input_w": float(input_w[i]),
+                                                       **{f"{t}_w": float(v[i]) for t, v in tis.items()}}
+                                                      for i, fi in enumerate(f)])
+    weights = {f"{s}_power": derived_weighting(v) for s, v in seg_p.items() if np.max(v) > 0}
+    weights |= {f"{s}_strain_energy": derived_weighting(v) for s, v in seg_e.items() if np.max(v) > 0}
+    wh_abs = np.abs(wh(f))
+    write_csv(out / "weightings.csv", [{"frequency_hz": float(fi), "wh": float(wh_abs[i]),
+                                        **{k: float(v[i]) for k, v in weights.items()}} for i, fi in enumerate(f)])
+    maxima = {"wh": float(f[np.argmax(wh_abs)]), **{k: float(f[np.argmax(v)]) for k, v in weights.items()}}
+    exact, nominal = third_octave_centres(*ISO10068_BAND_HZ)
+    bands, label = _handle_bands(signal, channel, exact)
+    exposure = [{"weighting": "wh", "a_w_ms2": weighted_rms(bands, wh(exact))}]
+    exposure += [{"weighting": k, "a_w_ms2": weighted_rms(bands, np.interp(np.log(exact), np.log(f), v))}
+                 for k, v in weights.items()]
+    for r in exposure:
+        r["a8_ms2"] = daily_exposure(r["a_w_ms2"], hours)
+    write_csv(out / "exposure.csv", exposure, ["weighting", "a_w_ms2", "a8_ms2"])
+    absorbed_power_figure(f, seg_p, input_w, out / "absorbed_power.png", title=f"absorbed power: {model} (z_h)")
+    weightings_figure(f, {k: v for k, v in weights.items() if k.endswith("_power")}, wh_abs,
+                      out / "weightings.png", title=f"weightings derived from absorbed power: {model}")
+    share = {s: float(np.trapezoid(v, np.log(f)) / np.trapezoid(input_w, np.log(f))) for s, v in seg_p.items()}
+    identity = float(np.max(np.abs(sum(power.values()) - input_w) / np.abs(input_w)))
+    summary = {"model": model, "weighting_maximum_hz": maxima, "power_share": share, "identity_rel_error":
+               identity, "signal": label, "hours": hours, "exposure": exposure}
+    write_json(out / "power.json", summary)
+    return summary
