@@ -110,7 +110,10 @@ def interpolate(f_hz, values, at_hz) -> np.ndarray:
 
 def reference_score(f_hz, values, ref: Reference) -> dict:
     """Model ``values`` (complex, on ``f_hz``) against ``ref`` inside the computed band: how many reference
-    frequencies with a band hold the model modulus, and the rms modulus error (dB) and phase error (deg)."""
+    frequencies with a band hold the model modulus, and the rms modulus error (dB) and phase error (deg).
+
+    The uninformed baseline beside them: the rms errors of the best constant (the reference's own spread in dB
+    and degrees), which a model must beat to say more about the curve's shape than its level."""
     keep = (ref.frequency_hz >= np.min(f_hz)) & (ref.frequency_hz <= np.max(f_hz))
     if not keep.any():
         raise ParameterError("reference", f"{ref.source}: no reference frequency inside the computed band")
@@ -119,9 +122,11 @@ def reference_score(f_hz, values, ref: Reference) -> dict:
     inside = banded & (np.abs(m) >= np.nan_to_num(ref.lower[keep])) & (np.abs(m) <= np.nan_to_num(ref.upper[keep]))
     err_db = 20 * np.log10(np.abs(m) / ref.modulus[keep])
     err_deg = (np.degrees(np.angle(m)) - ref.phase_deg[keep] + 180) % 360 - 180
+    ref_db, ref_deg = 20 * np.log10(ref.modulus[keep]), ref.phase_deg[keep]
     return {"n_compared": int(keep.sum()), "n_with_band": int(banded.sum()), "inside_band": int(inside.sum()),
             "rms_error_db": float(np.sqrt(np.mean(err_db**2))), "rms_error_deg": float(np.sqrt(np.mean(err_deg**2))),
-            "mean_error_db": float(np.mean(err_db))}
+            "mean_error_db": float(np.mean(err_db)), "constant_rms_error_db": float(np.std(ref_db)),
+            "constant_rms_error_deg": float(np.std(ref_deg))}
 
 
 def derived_weighting(quantity: np.ndarray) -> np.ndarray:

@@ -40,6 +40,8 @@ from handarm.io import atomic_path, write_csv, write_json
 #: paper's (180 deg), and the glove-hand-arm model bare and with the Air1 glove.
 PIPELINE_MODELS = tuple(f"fe_{c}_elbow{a}" for a in (90, 180) for c in CONDITIONS) + ("glove_bare", "glove_air1")
 GLOVES = {"glove_bare": "bare", "glove_air1": "air1"}
+#: Segments absorbing less than this share of the input (over the band, log-frequency average) get no weighting.
+MIN_SHARE = 1e-4
 #: The default handle signal of the exposure table: 1 m/s^2 rms in every one-third-octave band of the band.
 FLAT_BAND_RMS = 1.0
 
@@ -203,8 +205,11 @@ def power_step(out_root="results/biodynamics", *, model: str, signal=None, chann
         write_csv(out / "absorbed_power_tissue.csv", [{"frequency_hz": float(fi), "input_w": float(input_w[i]),
                                                        **{f"{t}_w": float(v[i]) for t, v in tis.items()}}
                                                       for i, fi in enumerate(f)])
-    weights = {f"{s}_power": derived_weighting(v) for s, v in seg_p.items() if np.max(v) > 0}
-    weights |= {f"{s}_strain_energy": derived_weighting(v) for s, v in seg_e.items() if np.max(v) > 0}
+    share = {s: float(np.trapezoid(v, np.log(f)) / np.trapezoid(input_w, np.log(f))) for s, v in seg_p.items()}
+    # a segment that absorbs (next to) nothing (a clamped trunk, the bare hand's rigid contact) gets no weighting
+    weights = {f"{s}_power": derived_weighting(v) for s, v in seg_p.items() if share[s] > MIN_SHARE}
+    weights |= {f"{s}_strain_energy": derived_weighting(v) for s, v in seg_e.items() if share.get(s, 1) > MIN_SHARE
+                and np.max(v) > 0}
     wh_abs = np.abs(wh(f))
     write_csv(out / "weightings.csv", [{"frequency_hz": float(fi), "wh": float(wh_abs[i]),
                                         **{k: float(v[i]) for k, v in weights.items()}} for i, fi in enumerate(f)])
@@ -220,9 +225,8 @@ def power_step(out_root="results/biodynamics", *, model: str, signal=None, chann
     absorbed_power_figure(f, seg_p, input_w, out / "absorbed_power.png", title=f"absorbed power: {model} (z_h)")
     weightings_figure(f, {k: v for k, v in weights.items() if k.endswith("_power")}, wh_abs,
                       out / "weightings.png", title=f"weightings derived from absorbed power: {model}")
-    share = {s: float(np.trapezoid(v, np.log(f)) / np.trapezoid(input_w, np.log(f))) for s, v in seg_p.items()}
     identity = float(np.max(np.abs(sum(power.values()) - input_w) / np.abs(input_w)))
-    summary = {"model": model, "weighting_maximum_hz": maxima, "power_share": share, "identity_rel_error":
-               identity, "signal": label, "hours": hours, "exposure": exposure}
+    summary = {"model": model, "weighting_maximum_hz": maxima, "power_share": share, "identity_rel_error": identity,
+               "signal": label, "hours": hours, "exposure": exposure}
     write_json(out / "power.json", summary)
     return summary

@@ -163,7 +163,9 @@ def _biodynamics(results: Path) -> list[str]:
            "(checked against direct solves in the tests). Absorbed power per unit rms handle acceleration along z_h, "
            "per segment; its sum equals the driving-point input power (identity error in the last column). "
            "Reference: GOST 12.4.094-88 Table 23 (y_h, elbow 90 deg, grip 50 N, push 25 N), one-third-octave "
-           "values 5-200 Hz compared inside the computed 10-500 Hz; its band is printed at 5, 80 and 200 Hz only.", "",
+           "values 5-200 Hz compared inside the computed 10-500 Hz; its band is printed at 5, 80 and 200 Hz only. "
+           "Beside each rms error, the best constant's (the reference's own spread): a model below it tells "
+           "the curve's shape.", "",
            "| model | Z along z_h at 16 / 80 / 250 Hz (modulus, N s/m) | Z along y_h at 16 / 80 / 250 Hz | reference "
            "(y_h): in band, rms dB, rms deg | most power absorbed in | identity |", "|---|---|---|---|---|---:|"]
     for m in models:
@@ -174,7 +176,7 @@ def _biodynamics(results: Path) -> list[str]:
                  for a in ("z", "y")]
         r = imp.get("reference")
         ref = (f"{r['inside_band']} of {r['n_with_band']}, {r['rms_error_db']:.1f} dB, {r['rms_error_deg']:.0f} deg"
-               if r else "-")
+               f" (constant: {r['constant_rms_error_db']:.1f} dB, {r['constant_rms_error_deg']:.0f} deg)" if r else "-")
         share = pw.get("power_share", {})
         top = ", ".join(f"{k} {100 * v:.0f} %" for k, v in sorted(share.items(), key=lambda kv: -kv[1])[:2])
         ident = f"{pw['identity_rel_error']:.0e}" if pw else "-"
