@@ -72,6 +72,51 @@ def test_recovery_of_known_parameters(arm_model, params):
     assert 345e6 <= r.parameters.materials["muscle_tissue"].E <= 888e6
 
 
+def test_ritz_frequencies_are_exact_at_the_base_and_close_far_from_it(arm_model, params):
+    """The Ritz basis reproduces the full solution at its base set, bounds it from above elsewhere and, with the
+    derivative vectors, stays within 1e-3 for a 2x stiffer, 10 % lighter trunk; its sensitivities equal
+    central differences of its own frequencies."""
+    from handarm.fem.reduced_modal import ModalRitz
+
+    groups = [[arm_model.region_names.index("trunk")]] * 2
+    ritz = ModalRitz(arm_model, params, "shoulder_motion", groups, n_modes=12, n_extra=8)
+    full0 = modal_analysis(arm_model.system(params, "shoulder_motion"), 12)
+    E, rho = arm_model.weights(params)
+    lam, phi = ritz.solve(E, rho)
+    np.testing.assert_allclose(lam, full0.eigenvalues, rtol=1e-8)
+    moved = params.with_material("trunk", E=2 * params.materials["trunk"].E, rho=0.9 * params.materials["trunk"].rho)
+    full = modal_analysis(arm_model.system(moved, "shoulder_motion"), 12).frequencies_hz
+    lam, phi = ritz.solve(*arm_model.weights(moved))
+    f = np.sqrt(lam) / (2 * np.pi)
+    assert np.all(f >= full * (1 - 1e-9)) and np.max(f / full - 1) < 1e-3
+    E, rho = arm_model.weights(moved)
+    dl = ritz.sensitivities(phi, lam, E, rho, groups, ["E", "rho"])
+    h, i = 1e-5, groups[0][0]
+    for k, w in enumerate((E, rho)):
+        up, down = w.copy(), w.copy()
+        up[i] *= np.exp(h)
+        down[i] *= np.exp(-h)
+        args = [(up, rho), (down, rho)] if k == 0 else [(E, up), (E, down)]
+        fd = (ritz.solve(*args[0])[0] - ritz.solve(*args[1])[0]) / (2 * h)
+        np.testing.assert_allclose(dl[:, k], fd, rtol=1e-5, atol=1e-6 * np.abs(dl).max())
+
+
+def test_reduced_calibration_agrees_with_the_full_one(arm_model, params):
+    """Both solvers reach the same optimum (frequencies within 1e-4); the reduced one is confirmed by a full
+    solve within its tolerance and needs far fewer full eigensolutions."""
+    from handarm.reference import table5_column
+
+    targets = table5_column("oma_arma_hz")
+    red = calibrate(arm_model, params, targets, CalibrationSettings(n_modes=24))
+    full = calibrate(arm_model, params, targets, CalibrationSettings(n_modes=24, solver="full"))
+    assert red.pairs == full.pairs
+    np.testing.assert_allclose(red.frequencies_after, full.frequencies_after, rtol=1e-4)
+    assert red.reduced_vs_full <= 1e-3 and red.n_reduced > 0
+    assert red.n_eigensolutions < full.n_eigensolutions
+    with pytest.raises(ParameterError, match="solver"):
+        CalibrationSettings(solver="fast")
+
+
 def test_table5_targets():
     from handarm.reference import table5_column
 

@@ -38,6 +38,7 @@ from handarm.fem.conditions import check_condition
 from handarm.fem.materials import RANGES, Parameters
 from handarm.fem.modal import Modes, modal_analysis
 from handarm.fem.model import ArmModel
+from handarm.fem.reduced_modal import ModalRitz
 from handarm.io import read_csv
 from handarm.settings import Settings, require_in, require_int
 
@@ -99,7 +100,10 @@ class CalibrationSettings(Settings):
     ``condition``: the boundary condition calibrated; ``free``: (material, property) pairs fitted; ``bounds``:
     their bounds (default :func:`default_bounds`); ``pair_tolerance``: relative error within which a model mode and
     a target may pair; ``n_modes``: modes computed per evaluation; ``max_rounds``: re-pairing rounds;
-    ``jacobian``: ``analytic`` sensitivities or ``fd`` finite differences (the benchmark's baseline).
+    ``jacobian``: ``analytic`` sensitivities or ``fd`` finite differences; ``solver``: ``reduced`` (every evaluation
+    on a Ritz basis, :mod:`handarm.fem.reduced_modal`, confirmed by a full solve at the optimum and rebuilt there
+    until the two agree within ``tolerance``) or ``full`` (a full eigensolution per evaluation: the benchmark's
+    baseline).
     """
 
     condition: str = "shoulder_motion"
@@ -109,6 +113,8 @@ class CalibrationSettings(Settings):
     n_modes: int = 40
     max_rounds: int = 6
     jacobian: str = "analytic"
+    solver: str = "reduced"
+    tolerance: float = 1e-3
 
     def validate(self) -> None:
         check_condition(self.condition)
@@ -120,6 +126,9 @@ class CalibrationSettings(Settings):
         require_int("max_rounds", self.max_rounds, 1)
         if self.jacobian not in ("analytic", "fd"):
             raise ParameterError("jacobian", f"must be 'analytic' or 'fd', got {self.jacobian!r}")
+        if self.solver not in ("reduced", "full"):
+            raise ParameterError("solver", f"must be 'reduced' or 'full', got {self.solver!r}")
+        require_in("tolerance", self.tolerance, 0.0, 0.1)
 
 
 @dataclass
@@ -136,6 +145,8 @@ class CalibrationResult:
     n_eigensolutions: int
     seconds: float
     history: list[float] = field(default_factory=list)
+    n_reduced: int = 0  # reduced-basis evaluations (solver "reduced")
+    reduced_vs_full: float | None = None  # largest relative difference of the two at the optimum
 
 
 def _set(params: Parameters, free, x: np.ndarray) -> Parameters:
@@ -185,29 +196,30 @@ class FrequencyModel:
         return J
 
 
-def calibrate(model: ArmModel, base: Parameters, targets,
-              settings: CalibrationSettings | None = None) -> CalibrationResult:
-    """Fit the free parameters so that paired model frequencies match ``targets`` (Hz).
+class ReducedFrequencyModel(FrequencyModel):
+    """:class:`FrequencyModel` on a Ritz basis built at ``at`` (:class:`~handarm.fem.reduced_modal.ModalRitz`)."""
 
-    ``settings.jacobian="fd"`` uses scipy's 2-point finite differences instead of the analytic sensitivities (one
-    extra eigensolution per parameter and iteration): the baseline of ``benchmarks/calibration.py``.
-    """
-    s = settings or CalibrationSettings()
-    condition, free, pair_tolerance, jacobian = s.condition, s.free, s.pair_tolerance, s.jacobian
-    bounds, n_modes, max_rounds = s.bounds, s.n_modes, s.max_rounds
-    t0 = time.perf_counter()
-    targets = check_targets(targets)
-    bounds = bounds or default_bounds(free)
-    lo = np.log([bounds.low[k] for k in free])
-    hi = np.log([bounds.high[k] for k in free])
-    x0 = np.log([getattr(base.materials[m], p) for m, p in free])
-    if np.any(x0 < lo - 1e-12) or np.any(x0 > hi + 1e-12):
-        raise ParameterError("initial", "the starting parameters are outside the calibration bounds")
-    fm = FrequencyModel(model, base, condition, free, n_modes)
-    modes0, _ = fm.solve(x0)
-    f_before = modes0.frequencies_hz
-    x = x0.copy()
-    pairs = _pair(f_before, targets, pair_tolerance)
+    def __init__(self, model: ArmModel, base: Parameters, condition: str, free=FREE, n_modes: int = 40, *,
+                 at: Parameters, modes: Modes | None = None):
+        super().__init__(model, base, condition, free, n_modes)
+        self.ritz = ModalRitz(model, at, condition, self.index, n_modes=n_modes, n_extra=N_EXTRA, modes=modes)
+
+    def solve(self, x: np.ndarray) -> tuple[Modes, Parameters]:
+        p = _set(self.base, self.free, x)
+        self.calls += 1
+        lam, phi = self.ritz.solve(*self.model.weights(p))
+        return Modes(lam, phi, np.zeros(lam.size)), p
+
+    def jacobian(self, modes: Modes, params: Parameters, which: list[int]) -> np.ndarray:
+        lam = modes.eigenvalues[which]
+        dl = self.ritz.sensitivities(modes.shapes[:, which], lam, *self.model.weights(params), self.index,
+                                     [prop for _, prop in self.free])
+        return dl / (8 * np.pi**2 * (np.sqrt(lam) / (2 * np.pi)))[:, None]
+
+
+def _fit(fm: FrequencyModel, x, targets, pairs, lo, hi, s: CalibrationSettings):
+    """Least squares on the paired relative errors, re-pairing until the pairs no longer change; returns the
+    optimum, its pairs, the rms history and the optimum's (modes, parameters)."""
     history = []
     cache: dict[bytes, tuple[Modes, Parameters]] = {}
 
@@ -218,7 +230,7 @@ def calibrate(model: ArmModel, base: Parameters, targets,
             cache[key] = fm.solve(xv)
         return cache[key]
 
-    for _ in range(max_rounds):
+    for _ in range(s.max_rounds):
         if not pairs:
             break
         ti = np.array([p[0] for p in pairs])
@@ -232,26 +244,90 @@ def calibrate(model: ArmModel, base: Parameters, targets,
             modes, p = solved(xv)
             return fm.jacobian(modes, p, mj) / targets[ti][:, None]
 
-        sol = least_squares(fun, x, jac=jac if jacobian == "analytic" else "2-point", bounds=(lo, hi),
+        sol = least_squares(fun, x, jac=jac if s.jacobian == "analytic" else "2-point", bounds=(lo, hi),
                             method="trf", loss="soft_l1", f_scale=0.05,
                             x_scale=1.0, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=50)
         x = sol.x
         history.append(float(np.sqrt(np.mean(sol.fun**2))))
         modes, _ = solved(x)
-        new_pairs = _pair(modes.frequencies_hz, targets, pair_tolerance)
+        new_pairs = _pair(modes.frequencies_hz, targets, s.pair_tolerance)
         if new_pairs == pairs:
             break
         pairs = new_pairs
+    return x, pairs, history, solved(x)
 
-    modes, p = solved(x)
+
+#: Basis rebuilds of the reduced calibration before it gives up on agreeing with the full solve.
+MAX_REBUILDS = 4
+#: Modes beyond ``n_modes`` in the reduced calibration's basis (modes that may move down into the first
+#: ``n_modes`` as the parameters change; a mode that comes from further up shows in the confirmation and
+#: triggers a rebuild).
+N_EXTRA = 10
+
+
+def _fit_reduced(model, base, targets, x0, lo, hi, s: CalibrationSettings):
+    """The reduced calibration: fit on the basis, confirm by a full solve, rebuild the basis there if needed."""
+    need = s.n_modes + N_EXTRA
+    full = modal_analysis(model.system(base, s.condition), need)
+    f_before = full.frequencies_hz[: s.n_modes]
+    pairs = _pair(f_before, targets, s.pair_tolerance)
+    x, at, history, n_full, n_red = x0, base, [], 1, 0
+    for _ in range(MAX_REBUILDS):
+        fm = ReducedFrequencyModel(model, base, s.condition, s.free, s.n_modes, at=at, modes=full)
+        x, pairs, h, (reduced, _) = _fit(fm, x, targets, pairs, lo, hi, s)
+        history += h
+        at = _set(base, s.free, x)
+        full = modal_analysis(model.system(at, s.condition), s.n_modes)  # the confirmation
+        n_full, n_red = n_full + 1, n_red + fm.calls
+        red = reduced.frequencies_hz
+        err = float(np.max(np.abs(red - full.frequencies_hz[: s.n_modes]) / full.frequencies_hz[: s.n_modes]))
+        if err <= s.tolerance:
+            break
+        full = modal_analysis(model.system(at, s.condition), need)  # the next basis
+        n_full += 1
+    n = s.n_modes
+    modes = Modes(full.eigenvalues[:n], full.shapes[:, :n], full.residuals[:n])
+    return f_before, x, _pair(modes.frequencies_hz, targets, s.pair_tolerance), history, modes, \
+        (n_full, n_red, err)
+
+
+def calibrate(model: ArmModel, base: Parameters, targets,
+              settings: CalibrationSettings | None = None) -> CalibrationResult:
+    """Fit the free parameters so that paired model frequencies match ``targets`` (Hz).
+
+    By default every evaluation is on a Ritz basis and the optimum is confirmed by a full solve (``solver``);
+    ``settings.jacobian="fd"`` uses scipy's 2-point finite differences instead of the analytic sensitivities.
+    ``solver="full"`` (a full eigensolution per evaluation) is the baseline of ``benchmarks/calibration.py``.
+    """
+    s = settings or CalibrationSettings()
+    condition, free, n_modes = s.condition, s.free, s.n_modes
+    t0 = time.perf_counter()
+    targets = check_targets(targets)
+    bounds = s.bounds or default_bounds(free)
+    lo = np.log([bounds.low[k] for k in free])
+    hi = np.log([bounds.high[k] for k in free])
+    x0 = np.log([getattr(base.materials[m], p) for m, p in free])
+    if np.any(x0 < lo - 1e-12) or np.any(x0 > hi + 1e-12):
+        raise ParameterError("initial", "the starting parameters are outside the calibration bounds")
+    fm = FrequencyModel(model, base, condition, free, n_modes)
+    counts = (0, 0, None)
+    if s.solver == "reduced":
+        f_before, x, pairs, history, modes, counts = _fit_reduced(model, base, targets, x0, lo, hi, s)
+        p = _set(base, free, x)
+    else:
+        modes0, _ = fm.solve(x0)
+        f_before = modes0.frequencies_hz
+        x, pairs, history, (modes, p) = _fit(fm, x0.copy(), targets, _pair(f_before, targets, s.pair_tolerance),
+                                             lo, hi, s)
     mj = [q[1] for q in pairs]
     ti = np.array([q[0] for q in pairs])
     J = fm.jacobian(modes, p, mj) / targets[ti][:, None] if pairs else np.zeros((0, len(free)))
-    s, ident = identifiability(J, free)
+    sv, ident = identifiability(J, free)
     unmatched = [float(targets[i]) for i in range(targets.size) if i not in {q[0] for q in pairs}]
     p = dataclasses.replace(p, name=f"calibrated_{condition}")
-    return CalibrationResult(p, base, targets, pairs, unmatched, f_before, modes.frequencies_hz, s, ident,
-                             fm.calls, time.perf_counter() - t0, history)
+    return CalibrationResult(p, base, targets, pairs, unmatched, f_before, modes.frequencies_hz, sv, ident,
+                             counts[0] if s.solver == "reduced" else fm.calls, time.perf_counter() - t0, history,
+                             n_reduced=counts[1], reduced_vs_full=counts[2])
 
 
 def identifiability(J: np.ndarray, free=FREE, rel: float = 1e-2) -> tuple[np.ndarray, dict[str, bool]]:

@@ -45,6 +45,8 @@ class CalibrationSummary:
     scores: dict[str, dict]
     n_eigensolutions: int
     seconds: float
+    n_reduced: int = 0
+    reduced_vs_full: float | None = None
 
 
 def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration", *, targets=None,
@@ -89,7 +91,8 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
         unmatched_targets=result.unmatched_targets,
         fit_on_targets={tag: match_frequencies(f[f <= F_MAX_SCORE], tgt).summary()
                         for tag, f in (("before", result.frequencies_before), ("after", result.frequencies_after))},
-        score_column=score_column, scores=scores, n_eigensolutions=result.n_eigensolutions, seconds=result.seconds)
+        score_column=score_column, scores=scores, n_eigensolutions=result.n_eigensolutions, seconds=result.seconds,
+        n_reduced=result.n_reduced, reduced_vs_full=result.reduced_vs_full)
     write_json(out_dir / "summary.json", dataclasses.asdict(summary))
     write_text(out_dir / "parameters.toml", result.parameters.to_toml())
     write_text(out_dir / "before_after.md", before_after_markdown(rows, summary))

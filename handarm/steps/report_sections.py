@@ -52,7 +52,9 @@ def _calibration(results: Path) -> list[str]:
     s = json.loads((c / "summary.json").read_text())
     out = ["## Calibration", "",
            f"{s['n_parameters_fitted']} parameters of the shoulder-motion model fitted to the Table 5 OMA-ARMA "
-           f"frequencies ({s['n_eigensolutions']} eigensolutions, {s['seconds']:.0f} s): "
+           f"frequencies ({s['n_eigensolutions']} full eigensolutions"
+           + (f" and {s['n_reduced']} on a Ritz basis, which the last full one confirms to "
+              f"{s['reduced_vs_full']:.0e}" if s.get("n_reduced") else "") + f"; {s['seconds']:.0f} s): "
            + ", ".join(f"{k} = {v / 1e6 if k.endswith('.E') else v:.4g}{' MPa' if k.endswith('.E') else ''}"
                        f"{' (at bound)' if s['at_bound'][k] else ''}" for k, v in s["parameters"].items())
            + ". The modal, harmonic, OMA-check, fidelity and laboratory steps use this set "
