@@ -2,8 +2,11 @@
 
 Eigenproblem ``K phi = lambda M phi`` by ``scipy.sparse.linalg.eigsh`` in shift-invert mode. The shift is slightly
 negative (``sigma = -(2 pi f_shift)^2``), so ``K - sigma M`` is positive definite even if a boundary condition
-leaves a rigid-body mode, and the modes nearest zero come out first. One SuperLU factorisation of
-``K - sigma M`` serves all iterations. The start vector is fixed, so runs are deterministic.
+leaves a rigid-body mode, and the modes nearest zero come out first. One factorisation of ``K - sigma M`` serves
+all iterations: a sparse Cholesky (CHOLMOD with a METIS ordering, through the ``cholespy`` wheel) since the
+matrix is symmetric positive definite, with SuperLU as the fallback (:func:`factorise`; on the pipeline's mesh
+the Cholesky solves are about 3x faster and the eigensolution about 1.6x, ``results/bench/modal.json``). The
+start vector is fixed, so runs are deterministic.
 
 The "Remarks" column of the paper's Table 3 came from watching animations; here it is computed from each mode
 (:func:`describe_modes`): the substructure with the largest share of kinetic energy, the dominant axis, and whether
@@ -42,10 +45,51 @@ class Modes:
         return self.eigenvalues.size
 
 
-def shift_invert_operator(K, M, sigma: float) -> spla.LinearOperator:
-    """``(K - sigma M)^-1`` as a LinearOperator from one SuperLU factorisation."""
-    lu = spla.splu(sp.csc_matrix(K - sigma * M))
-    return spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+#: How :func:`factorise` factorises by default: ``cholesky`` (CHOLMOD via cholespy) or ``superlu``.
+FACTORISATIONS = ("cholesky", "superlu")
+FACTORISATION = "cholesky"
+
+
+class _Cholesky:
+    """A sparse Cholesky factor of a symmetric positive definite matrix (cholespy's CHOLMOD binding)."""
+
+    def __init__(self, A):
+        from cholespy import CholeskySolverD, MatrixType
+
+        A = sp.csr_matrix(A, dtype=float)
+        A.sort_indices()
+        self.shape = A.shape
+        self._factor = CholeskySolverD(A.shape[0], A.indptr.astype(np.int32), A.indices.astype(np.int32),
+                                       np.ascontiguousarray(A.data), MatrixType.CSR)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        b = np.ascontiguousarray(b, dtype=float)
+        x = np.empty_like(b)
+        self._factor.solve(b, x)
+        return x
+
+
+def factorise(A, method: str | None = None):
+    """A factor of the symmetric positive definite sparse ``A`` with a ``solve(b)`` method (``b``: (n,) or (n, k)).
+
+    ``method``: one of :data:`FACTORISATIONS` (default :data:`FACTORISATION`). The Cholesky falls back to SuperLU
+    when its wheel is missing or the matrix is not positive definite.
+    """
+    method = FACTORISATION if method is None else method
+    if method not in FACTORISATIONS:
+        raise ParameterError("factorisation", f"unknown {method!r}; known: {', '.join(FACTORISATIONS)}")
+    if method == "cholesky":
+        try:
+            return _Cholesky(A)
+        except (ImportError, RuntimeError, ValueError):
+            pass
+    return spla.splu(sp.csc_matrix(A))
+
+
+def shift_invert_operator(K, M, sigma: float, method: str | None = None) -> spla.LinearOperator:
+    """``(K - sigma M)^-1`` as a LinearOperator from one factorisation (:func:`factorise`)."""
+    factor = factorise(K - sigma * M, method)
+    return spla.LinearOperator(K.shape, matvec=factor.solve, dtype=float)
 
 
 def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float = 0.5,

@@ -22,11 +22,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse.linalg as spla
 
 from handarm.errors import ParameterError
 from handarm.fem.materials import Parameters
-from handarm.fem.modal import Modes, modal_analysis
+from handarm.fem.modal import Modes, factorise, modal_analysis
 from handarm.fem.model import ArmModel
 
 
@@ -65,7 +64,7 @@ class ModalRitz:
         E, rho = model.weights(params)
         Kf = [unit.K_region(i)[free][:, free].tocsr() for i in range(len(model.region_names))]
         Mf = [unit.M_region(i)[free][:, free].tocsr() for i in range(len(model.region_names))]
-        lu = spla.splu(system.K.tocsc())
+        lu = factorise(system.K)
         phi = modes.shapes[:, :n_modes]
         cols = [modes.shapes[:, :need]]
         for g in groups:

@@ -75,3 +75,31 @@ def test_mesh_refinement_changes_first_10_by_less_than_1_percent(tmp_path, layou
 def test_bad_mode_count(arm_model, params):
     with pytest.raises(ParameterError, match="n_modes"):
         modal_analysis(arm_model.system(params, "fixed_shoulder"), 0)
+
+
+def test_cholesky_and_superlu_give_the_same_modes(arm_model, params):
+    """The sparse Cholesky shift-invert (CHOLMOD) and SuperLU agree on the arm's modes; an indefinite matrix falls
+    back to SuperLU and an unknown method is an error naming the parameter."""
+    import numpy as np
+    import pytest
+    import scipy.sparse as sp
+
+    from handarm.errors import ParameterError
+    from handarm.fem import modal
+    from handarm.fem.modal import factorise, modal_analysis
+
+    system = arm_model.system(params, "shoulder_motion")
+    assert type(factorise(system.K)).__name__ == "_Cholesky"
+    b = np.random.default_rng(0).standard_normal((system.n, 2))
+    np.testing.assert_allclose(factorise(system.K).solve(b), factorise(system.K, "superlu").solve(b), rtol=1e-7,
+                               atol=1e-9 * np.abs(factorise(system.K, "superlu").solve(b)).max())
+    chol = modal_analysis(system, 12)
+    try:
+        modal.FACTORISATION = "superlu"
+        lu = modal_analysis(system, 12)
+    finally:
+        modal.FACTORISATION = "cholesky"
+    np.testing.assert_allclose(chol.frequencies_hz, lu.frequencies_hz, rtol=1e-8)
+    assert type(factorise(sp.diags([1.0, -1.0, 2.0]))).__name__ == "SuperLU"
+    with pytest.raises(ParameterError, match="factorisation"):
+        factorise(system.K, "qr")
