@@ -249,8 +249,9 @@ class ArmModel:
         edge clamped (section 2.1.2).
         """
         check_condition(condition)
-        if condition == "fixed_shoulder" and "trunk" in self.mesh.subdomains:
-            return self.basis.get_dofs(elements="trunk").flatten()
+        trunk = [r for r, reg in self.regions.items() if reg.segment == "trunk" and r in self.mesh.subdomains]
+        if condition == "fixed_shoulder" and trunk:  # the trunk block with its bands, when it has them
+            return np.unique(np.concatenate([self.basis.get_dofs(elements=r).flatten() for r in trunk]))
         return self.basis.get_dofs("pelvis").flatten()
 
     def free_dofs(self, condition: str) -> np.ndarray:

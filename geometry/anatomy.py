@@ -45,6 +45,14 @@ class Anatomy:
       The block stands for half of the trunk (the side of the measured arm): half of Dempster's trunk mass.
     - Joint band 8 mm: two articular cartilage layers of 1-3 mm plus the joint space and capsule.
     - Shoulder cap 30 mm: trunk tissue above the arm (acromion and trapezius).
+    - Trunk bands (``trunk_bands=True``; off by default, so the paper's homogeneous trunk block is the default
+      model): the trunk as a stiff core with two compliant bands, regions ``lumbar_band`` and
+      ``shoulder_girdle`` (material ``trunk`` until a parameter set overrides them). The lumbar band, at the pelvis
+      end, stands for the five lumbar intervertebral discs (10-12 mm each, White & Panjabi, *Clinical
+      Biomechanics of the Spine*, 2nd ed., 1990, ch. 1) and the soft tissue of the waist: 0.11 of the trunk
+      length. The shoulder-girdle band, on the arm's side of the trunk, stands for the scapulothoracic
+      interface (subscapularis and serratus anterior between scapula and thorax, 2-4 cm; Gray's Anatomy, ch. 46):
+      30 mm deep, over the scapula's height of 15 cm (Gray's Anatomy, ch. 47) below the shoulder cap.
     """
 
     humerus_diameter: float = 0.022
@@ -62,14 +70,19 @@ class Anatomy:
     joint_band: float = 0.008
     shoulder_cap: float = 0.030
     sensor_depth_fraction: float = 0.8
+    trunk_bands: bool = False
+    lumbar_band_fraction: float = 0.11
+    girdle_depth: float = 0.030
+    scapula_height: float = 0.15
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            require_positive(f.name, getattr(self, f.name))
+            if f.name != "trunk_bands":
+                require_positive(f.name, getattr(self, f.name))
         for name in ("trabecular_end_fraction",):
             if getattr(self, name) >= 0.5:
                 raise ParameterError(name, "must be < 0.5 (two trabecular ends cannot cover the whole bone)")
         for name in ("carpal_width_fraction", "carpal_length_fraction", "palm_length_ratio",
-                     "sensor_depth_fraction", "trunk_length_ratio"):
+                     "sensor_depth_fraction", "trunk_length_ratio", "lumbar_band_fraction"):
             if getattr(self, name) >= 1.0:
                 raise ParameterError(name, "must be a fraction < 1")

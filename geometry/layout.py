@@ -57,6 +57,8 @@ from handarm.geometry.sensors import LOCATIONS, TISSUES, probe_name
 #: Region names the model's effects and candidates refer to (each a named physical group of the mesh).
 JOINT_REGIONS = ("wrist_joint", "elbow_joint", "shoulder_joint")
 MUSCLE_REGIONS = ("palm_muscle", "forearm_muscle", "upper_arm_muscle")
+#: The compliant bands of a banded trunk (``Anatomy(trunk_bands=True)``).
+TRUNK_BAND_REGIONS = ("lumbar_band", "shoulder_girdle")
 #: Body segments, distal first: the units in which absorbed power is reported (every region has one).
 SEGMENTS = ("palm", "wrist", "forearm", "elbow", "upper_arm", "shoulder", "trunk")
 #: Tissue classes of absorbed power: the marrow canal counts as bone (it is inside the bone, moving with it).
@@ -302,11 +304,25 @@ def _distal(s: Subject, a: Anatomy, f: _Frame, outlines: dict, t: dict) -> tuple
     return regions, sensors, palm_edge
 
 
+def _trunk_bands(s: Subject, a: Anatomy, trunk: np.ndarray, t: dict) -> list[Region]:
+    """The compliant lumbar and shoulder-girdle bands of a banded trunk (:class:`Anatomy`), none by default."""
+    if not a.trunk_bands:
+        return []
+    x0, x1 = float(trunk[:, 0].min()), float(trunk[:, 0].max())
+    y0, y1 = float(trunk[:, 1].min()), float(trunk[:, 1].max())
+    depth, length = x1 - x0, y1 - y0
+    if a.girdle_depth >= depth / 2 or a.scapula_height + a.lumbar_band_fraction * length >= length:
+        raise ParameterError("girdle_depth", "the trunk bands do not fit inside the trunk block")
+    lumbar = rect(x0, x1, y0, y0 + a.lumbar_band_fraction * length)
+    girdle = rect(x1 - a.girdle_depth, x1, y1 - a.shoulder_cap - a.scapula_height, y1)
+    return [Region("lumbar_band", "trunk", "trunk", lumbar, t["trunk"], 1),
+            Region("shoulder_girdle", "trunk", "trunk", girdle, t["trunk"], 1)]
+
+
 def _proximal(s: Subject, a: Anatomy, f: _Frame, outlines: dict, trunk: np.ndarray, t: dict):
     """Trunk, shoulder band, upper arm and humerus, with the elbow and shoulder sensors."""
     ua = outlines["upper_arm"]
-    regions = [
-        Region("trunk", "trunk", "trunk", trunk, t["trunk"]),
+    regions = [Region("trunk", "trunk", "trunk", trunk, t["trunk"]), *_trunk_bands(s, a, trunk, t),
         Region("shoulder_joint", "joint", "shoulder", rect(0.0, f.x_sh1, -s.upper_arm_width / 2,
                                                             s.upper_arm_width / 2), t["upper_arm"]),
         Region("upper_arm_muscle", "muscle_tissue", "upper_arm", ua, t["upper_arm"]),

@@ -117,3 +117,39 @@ def test_anatomy_fractions_checked():
         Anatomy(trabecular_end_fraction=0.6)
     with pytest.raises(ParameterError, match="joint_band"):
         dataclasses.replace(Anatomy(), joint_band=0.0)
+
+
+@pytest.mark.parametrize("name", ["low", "mean", "high"])
+def test_banded_trunk_meshes_for_every_subject_and_posture(tmp_path, name):
+    """The banded trunk (stiff core, lumbar and shoulder-girdle bands) meshes for the low, mean and high subjects
+    at elbow 90 and 180 deg, each band a named region of its documented size inside the trunk block."""
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.layout import TRUNK_BAND_REGIONS
+
+    a = Anatomy(trunk_bands=True)
+    for angle in (90.0, 180.0):
+        layout = build_layout(subject(name), elbow_angle_deg=angle, anatomy=a)
+        model = ArmModel.from_file(build_mesh(layout, tmp_path / f"{name}_{angle:g}.msh", mesh_size=0.02))
+        areas = model.region_areas()
+        trunk = layout.region("trunk").polygon
+        depth, length = np.ptp(trunk[:, 0]), np.ptp(trunk[:, 1])
+        assert set(TRUNK_BAND_REGIONS) <= set(model.region_names)
+        assert areas["lumbar_band"] == pytest.approx(depth * a.lumbar_band_fraction * length, rel=1e-6)
+        assert areas["shoulder_girdle"] == pytest.approx(a.girdle_depth * (a.scapula_height + a.shoulder_cap),
+                                                         rel=1e-6)
+        assert areas["trunk"] + areas["lumbar_band"] + areas["shoulder_girdle"] == pytest.approx(depth * length)
+    with pytest.raises(ParameterError, match="girdle_depth"):
+        build_layout(subject(name), anatomy=Anatomy(trunk_bands=True, girdle_depth=0.2))
+
+
+def test_banded_trunk_of_trunk_material_is_the_trunk_block(params):
+    """With the bands made of the trunk's material the model is the block's (first 6 frequencies of both
+    conditions within 0.5 %): the fixed shoulder clamps the bands with the trunk."""
+    from handarm.fem.modal import modal_analysis
+    from handarm.fem.model import ArmModel
+
+    block = ArmModel.of_subject(subject("mean"), mesh_size=0.02)
+    banded = ArmModel.of_layout(build_layout(subject("mean"), anatomy=Anatomy(trunk_bands=True)), mesh_size=0.02)
+    for c in ("fixed_shoulder", "shoulder_motion"):
+        f0, f1 = (modal_analysis(m.system(params, c), 6).frequencies_hz for m in (block, banded))
+        np.testing.assert_allclose(f1, f0, rtol=5e-3)
