@@ -44,15 +44,13 @@ import numpy as np
 from handarm.errors import DataFileError, ParameterError, require_positive
 from handarm.geometry.anatomy import (
     REFERENCE_FOREARM_LENGTH,
-    REFERENCE_STATURE,
     REFERENCE_UPPER_ARM_LENGTH,
-    SEGMENT_DENSITY,
-    SEGMENT_MASS_FRACTION,
     Anatomy,
 )
 from handarm.geometry.anthropometry import Subject
 from handarm.geometry.polygons import area, convex_hull, outline, rect, rotate, width_at
 from handarm.geometry.sensors import LOCATIONS, TISSUES, probe_name
+from handarm.geometry.trunk import trunk_and_thickness, trunk_bands
 
 #: Region names the model's effects and candidates refer to (each a named physical group of the mesh).
 JOINT_REGIONS = ("wrist_joint", "elbow_joint", "shoulder_joint")
@@ -257,25 +255,6 @@ def _outlines(s: Subject, f: _Frame) -> dict[str, np.ndarray]:
     }
 
 
-def _trunk_and_thickness(s: Subject, a: Anatomy, outlines: dict) -> tuple[np.ndarray, dict[str, float]]:
-    """The trunk block and each segment's out-of-plane thickness.
-
-    Each segment's 2D area times its thickness times Dempster's density equals Dempster's segment mass (Winter
-    2009, Table 4.1). The palm's thickness is measured (Table 1). The trunk block is half the trunk.
-    """
-    def mass_thickness(seg: str, poly: np.ndarray, share: float = 1.0) -> float:
-        return share * SEGMENT_MASS_FRACTION[seg] * s.weight / (SEGMENT_DENSITY[seg] * area(poly))
-
-    t_ua, t_fa, t_pa = mass_thickness("upper_arm", outlines["upper_arm"]), \
-        mass_thickness("forearm", outlines["forearm"]), s.hand_thickness
-    trunk_len = a.trunk_length_ratio * s.height
-    trunk_depth = a.trunk_depth * s.height / REFERENCE_STATURE
-    trunk = rect(-trunk_depth, 0.0, -trunk_len, s.upper_arm_width / 2 + a.shoulder_cap)
-    thickness = {"trunk": mass_thickness("trunk", trunk, share=0.5), "upper_arm": t_ua, "forearm": t_fa,
-                 "palm": t_pa, "shoulder": t_ua, "elbow": 0.5 * (t_ua + t_fa), "wrist": 0.5 * (t_fa + t_pa)}
-    return trunk, thickness
-
-
 def _distal(s: Subject, a: Anatomy, f: _Frame, outlines: dict, t: dict) -> tuple[list[Region], dict, np.ndarray]:
     """Forearm, wrist and palm built straight (before flexion), their sensors and the palm contact edge."""
     y_rad = f.gap / 2 + f.rad_d / 2
@@ -304,25 +283,11 @@ def _distal(s: Subject, a: Anatomy, f: _Frame, outlines: dict, t: dict) -> tuple
     return regions, sensors, palm_edge
 
 
-def _trunk_bands(s: Subject, a: Anatomy, trunk: np.ndarray, t: dict) -> list[Region]:
-    """The compliant lumbar and shoulder-girdle bands of a banded trunk (:class:`Anatomy`), none by default."""
-    if not a.trunk_bands:
-        return []
-    x0, x1 = float(trunk[:, 0].min()), float(trunk[:, 0].max())
-    y0, y1 = float(trunk[:, 1].min()), float(trunk[:, 1].max())
-    depth, length = x1 - x0, y1 - y0
-    if a.girdle_depth >= depth / 2 or a.scapula_height + a.lumbar_band_fraction * length >= length:
-        raise ParameterError("girdle_depth", "the trunk bands do not fit inside the trunk block")
-    lumbar = rect(x0, x1, y0, y0 + a.lumbar_band_fraction * length)
-    girdle = rect(x1 - a.girdle_depth, x1, y1 - a.shoulder_cap - a.scapula_height, y1)
-    return [Region("lumbar_band", "trunk", "trunk", lumbar, t["trunk"], 1),
-            Region("shoulder_girdle", "trunk", "trunk", girdle, t["trunk"], 1)]
-
-
 def _proximal(s: Subject, a: Anatomy, f: _Frame, outlines: dict, trunk: np.ndarray, t: dict):
     """Trunk, shoulder band, upper arm and humerus, with the elbow and shoulder sensors."""
     ua = outlines["upper_arm"]
-    regions = [Region("trunk", "trunk", "trunk", trunk, t["trunk"]), *_trunk_bands(s, a, trunk, t),
+    bands = [Region(name, "trunk", "trunk", poly, t["trunk"], 1) for name, poly in trunk_bands(a, trunk).items()]
+    regions = [Region("trunk", "trunk", "trunk", trunk, t["trunk"]), *bands,
         Region("shoulder_joint", "joint", "shoulder", rect(0.0, f.x_sh1, -s.upper_arm_width / 2,
                                                             s.upper_arm_width / 2), t["upper_arm"]),
         Region("upper_arm_muscle", "muscle_tissue", "upper_arm", ua, t["upper_arm"]),
@@ -367,7 +332,7 @@ def build_layout(subject: Subject, *, elbow_angle_deg: float = 180.0, anatomy: A
         raise ParameterError("elbow_angle_deg", f"must be within [90, 180] deg, got {elbow_angle_deg!r}")
     f = _frame(s, a)
     outlines = _outlines(s, f)
-    trunk, thickness = _trunk_and_thickness(s, a, outlines)
+    trunk, thickness = trunk_and_thickness(s, a, outlines)
     regions, proximal_sensors = _proximal(s, a, f, outlines, trunk, thickness)
     distal, distal_sensors, palm_edge = _distal(s, a, f, outlines, thickness)
 
