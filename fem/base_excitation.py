@@ -78,11 +78,12 @@ class EnforcedMotion:
     L: np.ndarray
 
 
-def enforced_motion(K: sp.spmatrix, M: sp.spmatrix, part: PalmPartition) -> EnforcedMotion:
-    """Factorise ``K_FF`` once and compute the constraint mode ``psi`` and the inertial load ``L``."""
+def enforced_motion(K: sp.spmatrix, M: sp.spmatrix, part: PalmPartition, lu=None) -> EnforcedMotion:
+    """Factorise ``K_FF`` once (or reuse ``lu``, a factor of the same ``K_FF``: drives that prescribe the same DOFs
+    share it) and compute the constraint mode ``psi`` and the inertial load ``L``."""
     K, M = sp.csr_matrix(K), sp.csr_matrix(M)
     f, b = part.free, part.palm
     KFF, MFF = K[f][:, f].tocsc(), M[f][:, f].tocsc()
-    lu = spla.splu(KFF)
+    lu = spla.splu(KFF) if lu is None else lu
     psi = -lu.solve(K[f][:, b] @ part.r)
     return EnforcedMotion(part, KFF, MFF, lu, psi, MFF @ psi + M[f][:, b] @ part.r)

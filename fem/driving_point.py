@@ -48,6 +48,7 @@ from handarm.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion, palm_partition
 from handarm.fem.harmonic import default_damping
 from handarm.fem.modal import modes_up_to
+from handarm.fem.reduced_modal import project
 from handarm.fem.system import LinearSystem, Rayleigh
 
 #: Drive axes of the hand (ISO 5349-1): z_h normal to the handle, y_h along it.
@@ -141,14 +142,14 @@ def _direct(model, K, M, parts, part: PalmPartition, t: _Terms, f: np.ndarray):
 
 def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor: float, n_krylov: int,
                 cache: dict) -> np.ndarray:
-    """``W = [psi, V]`` on all DOFs (module docstring); the normal modes are shared through ``cache`` by drives
-    with the same free DOFs (a held palm: z_h and y_h)."""
-    em = enforced_motion(K, M, part)
+    """``W = [psi, V]`` on all DOFs (module docstring); the factor of ``K_FF`` and the normal modes are shared
+    through ``cache`` by drives with the same free DOFs (a held palm: z_h and y_h)."""
     Fi, b, N = part.free, part.palm, K.shape[0]
     key = (Fi.tobytes(), cutoff_factor * fmax)
+    em = enforced_motion(K, M, part, lu=cache[key][0] if key in cache else None)
     if key not in cache:
-        cache[key] = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), cutoff_factor * fmax)
-    modes = cache[key]
+        cache[key] = em.lu, modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), cutoff_factor * fmax)
+    modes = cache[key][1]
     cols, v = [modes.shapes], em.lu.solve(em.L)
     for _ in range(int(n_krylov)):
         cols.append(v[:, None])
@@ -172,9 +173,9 @@ def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor
 
 def _modal(W: np.ndarray, parts, t: _Terms, f: np.ndarray):
     """Force and reduced coordinates ``c = [1, q]`` per frequency on the projection ``W``."""
-    Kw = {k: W.T @ (K @ W) for k, (K, _) in parts.items()}
-    Mw = {k: W.T @ (M @ W) for k, (_, M) in parts.items()}
-    Cw = {k: W.T @ (C @ W) for k, C in t.dashpots.items()}
+    Kw = {k: project(K, W) for k, (K, _) in parts.items()}
+    Mw = {k: project(M, W) for k, (_, M) in parts.items()}
+    Cw = {k: project(C, W) for k, C in t.dashpots.items()}
     K, M = sum(Kw.values()), sum(Mw.values())
     C_d = sum(Cw.values(), np.zeros_like(K))
     c = np.zeros((f.size, W.shape[1]), complex)

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from handarm.errors import ParameterError
 from handarm.fem.materials import Parameters
@@ -29,8 +30,9 @@ from handarm.fem.modal import Modes, factorise, modal_analysis
 from handarm.fem.model import ArmModel
 
 
-def _project(A, V: np.ndarray) -> np.ndarray:
-    """``V^T A V`` for a sparse ``A`` that touches few DOFs (one region's matrix): on its rows only."""
+def project(A, V: np.ndarray) -> np.ndarray:
+    """``V^T A V`` for a sparse ``A`` that touches few DOFs (one region's matrix, a dashpot): on its rows only."""
+    A = sp.csr_matrix(A)
     dofs = np.unique(A.nonzero()[0])
     Vs = V[dofs]
     return Vs.T @ (A[dofs][:, dofs] @ Vs)
@@ -87,8 +89,8 @@ class ModalRitz:
         T[need:, need:] = U[:, keep] / np.sqrt(g[keep])
         V = np.hstack([Phi, W])
         self.V, self.T = V, T
-        self.Kr = np.array([T.T @ _project(K, V) @ T for K in Kf])
-        self.Mr = np.array([T.T @ _project(M, V) @ T for M in Mf])
+        self.Kr = np.array([T.T @ project(K, V) @ T for K in Kf])
+        self.Mr = np.array([T.T @ project(M, V) @ T for M in Mf])
 
     @property
     def size(self) -> int:

@@ -65,13 +65,20 @@ def _grid(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _arm(mesh, elbow: float, subject: str, mesh_size: float):
+    """The model of the pipeline's mesh when its layout (read first, without the mesh) has this posture and
+    subject; otherwise a mesh of the subject in memory."""
     from handarm.fem.model import ArmModel
     from handarm.geometry.anthropometry import resolve_subject
+    from handarm.geometry.layout import Layout
 
-    if mesh and Path(mesh).exists():
-        model = ArmModel.from_file(mesh)
-        if model.layout.elbow_angle_deg == elbow and model.layout.subject == resolve_subject(subject):
-            return model, str(mesh)
+    meta = Path(mesh).with_suffix(".json") if mesh else None
+    if meta is not None and meta.exists() and Path(mesh).exists():
+        try:
+            layout = Layout.from_dict(json.loads(meta.read_text()), source=str(meta))
+        except json.JSONDecodeError:
+            raise DataFileError(meta, "not valid JSON") from None
+        if layout.elbow_angle_deg == elbow and layout.subject == resolve_subject(subject):
+            return ArmModel.from_file(mesh), str(mesh)
     return ArmModel.of_subject(resolve_subject(subject), elbow_angle_deg=elbow, mesh_size=mesh_size), \
         f"{subject} subject, elbow {elbow:g} deg, {1000 * mesh_size:g} mm (in memory)"
 
