@@ -33,11 +33,13 @@ def stability_figure(result, path, title: str = "", reference=(), reference_labe
     for m in result.modes:
         a1.axvline(m["frequency_hz"], color="C3", lw=0.6, alpha=0.6)
         a2.errorbar(m["frequency_hz"], 100 * m["damping_ratio"], yerr=100 * m["damping_std"], fmt="s", color="C3")
-    fmax = result.settings["fmax"]
-    a1.set(xlim=(0, fmax), xlabel="frequency (Hz)", ylabel="model order p",
-           title=f"frequency stability diagram {title} (AIC-best order {result.best_order})"
+    band = (result.settings["fmin"], result.settings["fmax"])
+    method = result.settings.get("method", "arma")
+    a1.set(xlim=band, xlabel="frequency (Hz)",
+           ylabel="AR order p" if method == "arma" else f"order p (state order {result.settings['channels']} p)",
+           title=f"{method} stability diagram {title} (BIC order {result.best_order})"
            + (f"\nred: OMA modes, dashed: {reference_label}" if len(reference) else ""))
-    a2.set(xlim=(0, fmax), ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
+    a2.set(xlim=band, ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
            ylabel="damping ratio (%)", title="damping of stable poles; modes (red) with std")
     for a in (a1, a2):
         a.grid(alpha=0.3)

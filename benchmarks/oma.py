@@ -17,14 +17,8 @@ import numpy as np
 import scipy.signal as ss
 from threadpoolctl import threadpool_limits
 
-from handarm.analysis.measurement.oma import (
-    OMASettings,
-    ar_r_factor,
-    coefficients,
-    companion_poles,
-    oma_arma,
-    poles_all_orders,
-)
+from handarm.analysis.measurement.arma import ar_r_factor, coefficients, companion_poles, poles_all_orders
+from handarm.analysis.measurement.oma import OMASettings, oma_arma
 from handarm.io import write_json
 
 
@@ -70,7 +64,7 @@ def run(out: str | Path = "results/bench/oma.json", p_max: int = 100) -> dict:
     err = max(float(np.max(np.abs(np.sort_complex(a) - np.sort_complex(b)) / np.abs(b).max()))
               for a, b in zip(fast, slow))
     t0 = time.perf_counter()
-    oma_arma(_signals(60.0, fs, seed=1), fs, OMASettings(fmax=600.0, p_max=220, decimate_to_fmax=False))
+    oma_arma(_signals(60.0, fs, seed=1), fs, OMASettings(fmax=600.0, p_max=220, decimate=1))
     default_s = time.perf_counter() - t0
     result = {"name": "oma", "baseline_s": baseline_s, "handarm_s": handarm_s, "speedup": baseline_s / handarm_s,
               "max_rel_error": err, "p_max": p_max, "channels": d, "seconds_default_p220_60s": default_s,

@@ -126,7 +126,19 @@ def _oma(a):
     from handarm.analysis.measurement.oma import OMASettings
     from handarm.steps.measurement import oma_step
 
-    print(oma_step(a.data, a.out or f"results/oma/{_name(a.data)}", settings=OMASettings(fmax=a.fmax, p_max=a.order)))
+    methods = ("arma", "ssi-cov") if a.method == "both" else (a.method,)
+    settings = OMASettings(fmin=a.fmin, fmax=a.fmax, decimate=a.decimate, fs_target=a.fs_target, p_max=a.order)
+    out = a.out or f"results/oma/{_name(a.data)}"
+    s = oma_step(a.data, out, settings=settings, channels=a.channels, methods=methods, rep_tol=a.rep_tol,
+                 subject_tol=a.subject_tol)
+    for method, m in s["methods"].items():
+        used = m["settings_last_file"]
+        per_file = ", ".join(f"{k}: {v}" for k, v in list(m["modes_per_file"].items())[:6])
+        print(f"{method}: {m['modes']} modes{' over ' + str(m['files']) + ' files' if m['files'] > 1 else ''} "
+              f"({per_file}{', ...' if m['files'] > 6 else ''}) in {used['fmin']:.3g}-{used['fmax']:.3g} Hz, "
+              f"{len(m['channels'])} channels, decimation {used['decimate']}, orders 1..{used['p_max']} "
+              f"(BIC order {used['p_bic']}), {m['seconds']:.1f} s")
+    print(f"-> {out}")
 
 
 def _oma_check(a):
@@ -235,10 +247,22 @@ COMMANDS = (
             '"elbow", "value": 0.05}]\''))),
     Command("transmissibility", "H1 transmissibility and resonances of a measurement folder", _transmissibility,
             (arg("data"), arg("--out", default=None))),
-    Command("oma", "OMA-ARMA stability diagram and modes of a measurement folder", _oma, (
-        arg("data"), arg("--fmax", type=float, default=600.0),
-        arg("--order", type=int, default=220, help="largest AR order (the paper's 220; for data driven by one "
-            "handle about 60 gives far fewer spurious modes: 'Choice of p_max' in analysis/measurement/oma.py)"),
+    Command("oma", "output-only modal analysis (OMA-ARMA, SSI-cov) of any measured structure", _oma, (
+        arg("data", help="a measurement file or a folder of them (repetitions, subjects)"),
+        arg("--channels", nargs="+", default=None, help="response channels, names or globs (default: every "
+            "channel but the input handle.* and the file's 'inputs')"),
+        arg("--method", choices=("arma", "ssi-cov", "both"), default="arma",
+            help="arma: the first paper's OMA-ARMA; ssi-cov: pyOMA-2's covariance SSI; both: both + comparison.csv"),
+        arg("--fmin", type=float, default=None, help="lowest mode frequency, Hz (default 20 cycles of the record)"),
+        arg("--fmax", type=float, default=None, help="highest mode frequency, Hz (default 0.4 fs)"),
+        arg("--decimate", type=int, default=None, help="decimation factor (default: largest with fs/q >= 2.5 fmax; "
+            "1: none); zero-phase FIR anti-alias filter"),
+        arg("--fs-target", type=float, default=None, help="decimate to the rate nearest this (Hz) instead"),
+        arg("--order", type=int, default=None, help="largest model order (default: 1.25 x the order that "
+            "minimises Schwarz's BIC, at least 20; the paper used 220: 'The model order' in "
+            "analysis/measurement/oma.py)"),
+        arg("--rep-tol", type=float, default=0.02, help="relative tolerance grouping a subject's repetitions"),
+        arg("--subject-tol", type=float, default=0.10, help="relative tolerance grouping subjects' modes"),
         arg("--out", default=None))),
     Command("oma-check", "OMA-ARMA on FE virtual-lab data scored against the FE modes (lab side)", _oma_check, (
         arg("--out", default="results/oma/verification"),

@@ -1,4 +1,5 @@
-"""Measurement side: file format and its errors, H1, OMA-ARMA on analytic systems, virtual laboratory."""
+"""Measurement side: file format and its errors, H1, the virtual laboratory and the OMA on its data (the OMA
+on analytic systems and on any structure: ``test_oma.py``)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 import scipy.signal as ss
 
 from handarm.analysis.measurement import format as mio
-from handarm.analysis.measurement.oma import OMASettings, ar_r_factor, coefficients, companion_poles, oma_arma
+from handarm.analysis.measurement.oma import OMASettings, oma_arma
 from handarm.errors import DataFileError, ParameterError
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES, REQUIRED_CHANNELS
 from handarm.lab.effects import Effect
@@ -67,74 +68,6 @@ def test_bad_files(tmp_path):
         mio.read(tmp_path / "x.npz")
     with pytest.raises(DataFileError, match="format"):
         mio.write(m, tmp_path / "m.xlsx")
-
-
-THREE = (np.diag([1.0, 1.5, 2.0]), np.array([[2e5, -1e5, 0], [-1e5, 2e5, -1e5], [0, -1e5, 1e5]]))
-TWO = (np.diag([1.0, 2.0]), np.array([[3e5, -1e5], [-1e5, 1e5]]))
-
-
-def _three_dof(duration=300.0, fs=1000.0, zeta=0.02, noise=0.01, seed=0, system=THREE):
-    """Exact discrete simulation (ZOH state space, exact for the piecewise-constant white input)."""
-    m, k = system
-    nd = m.shape[0]
-    w2, V = np.linalg.eig(np.linalg.solve(m, k))
-    o = np.argsort(w2.real)
-    w2, V = w2.real[o], V.real[:, o]
-    V = V / np.sqrt(np.einsum("ik,ij,jk->k", V, m, V))
-    C = m @ V @ np.diag(2 * zeta * np.sqrt(w2)) @ V.T @ m
-    A = np.block([[np.zeros((nd, nd)), np.eye(nd)], [-np.linalg.solve(m, k), -np.linalg.solve(m, C)]])
-    B = np.vstack([np.zeros((nd, nd)), np.linalg.inv(m)])
-    Ad, Bd, Cd, Dd, _ = ss.cont2discrete((A, B, np.hstack([np.eye(nd), np.zeros((nd, nd))]), np.zeros((nd, nd))),
-                                         1 / fs, method="zoh")
-    rng = np.random.default_rng(seed)
-    n = int(duration * fs)
-    _, y, _ = ss.dlsim((Ad, Bd, Cd, Dd, 1 / fs), rng.standard_normal((n, nd)))
-    y = y + noise * y.std(axis=0) * rng.standard_normal(y.shape)
-    lam = np.log(np.linalg.eigvals(Ad)) * fs
-    lam = lam[lam.imag > 0]
-    order = np.argsort(np.abs(lam))
-    return y, fs, np.abs(lam[order]) / (2 * np.pi), (-lam.real / np.abs(lam))[order]
-
-
-@pytest.mark.parametrize("system", [TWO, THREE], ids=["2dof", "3dof"])
-def test_oma_analytic_within_tolerances(system):
-    """Frequencies within 0.2 %, damping within 10 % (1 % noise, 300 s)."""
-    y, fs, f_true, z_true = _three_dof(system=system)
-    r = oma_arma(y, fs, OMASettings(fmax=300.0, p_max=30, decimate_to_fmax=False))
-    found = np.array([m["frequency_hz"] for m in r.modes])
-    for f, z in zip(f_true, z_true):
-        j = int(np.argmin(np.abs(found - f)))
-        assert abs(found[j] / f - 1) < 0.002
-        assert abs(r.modes[j]["damping_ratio"] / z - 1) < 0.10
-
-
-def test_one_factorisation_equals_separate_fits():
-    y, fs, _, _ = _three_dof(duration=30.0)
-    y = (y - y.mean(0)) / y.std(0)
-    p_max, n = 25, y.shape[0]
-    R = ar_r_factor(y, p_max, block=4096)  # blocked TSQR
-    for p in (3, 11, 25):
-        A1, _ = coefficients(R, 3, p, p_max)
-        X = np.stack([y[p_max - i:n - i] for i in range(1, p + 1)], axis=1).reshape(n - p_max, -1)
-        theta = np.linalg.lstsq(X, y[p_max:], rcond=None)[0]
-        A2 = theta.T.reshape(3, p, 3).transpose(1, 0, 2)
-        z1 = np.sort_complex(companion_poles(A1, fs).z)
-        z2 = np.sort_complex(companion_poles(A2, fs).z)
-        np.testing.assert_allclose(z1, z2, rtol=1e-6)
-
-
-def test_oma_bad_input():
-    with pytest.raises(ParameterError, match="NaN"):
-        oma_arma(np.full((100, 2), np.nan), 100.0)
-    with pytest.raises(ParameterError, match="p_max"):
-        oma_arma(np.random.default_rng(0).standard_normal((50, 3)), 100.0,
-                 OMASettings(p_max=40, decimate_to_fmax=False))
-    with pytest.raises(ParameterError, match="p_max"):
-        OMASettings(p_max=1)
-    with pytest.raises(ParameterError, match="fmin"):
-        OMASettings(fmin=700.0)
-    with pytest.raises(ParameterError, match="order"):
-        OMASettings.of({"order": 60})
 
 
 def test_recursion_is_exact_for_linear_input_and_keeps_poles():
@@ -261,10 +194,9 @@ def test_fe_lab_dashpot_and_spring_between_points_match_direct_solution(arm_mode
         Effect("spring", "wrist", 1.0, to="wrist")
 
 
-def test_mode_aggregation_per_subject_then_over_subjects(tmp_path):
+def test_mode_aggregation_per_subject_then_over_subjects():
     """Modes seen in most repetitions of most subjects survive; a one-off does not; a dense band cannot chain."""
     from handarm.analysis.measurement.modes import aggregate_modes
-    from handarm.io import write_csv
 
     rows = []
     for s in range(4):
@@ -277,8 +209,7 @@ def test_mode_aggregation_per_subject_then_over_subjects(tmp_path):
                      for k in range(30)]
     rows.append({"file": "s0_r0", "subject": "s0", "frequency_hz": 150.0, "frequency_std_hz": 0.0,
                  "damping_ratio": 0.05, "damping_std": 0.0, "n_poles": 12})
-    write_csv(tmp_path / "modes_per_measurement.csv", rows)
-    modes = aggregate_modes(tmp_path)
+    modes, _ = aggregate_modes(rows)
     f = np.array([m["frequency_hz"] for m in modes])
     assert np.min(np.abs(f - 36.0)) < 0.05 * 36.0  # grouping from the lowest member biases the mean low
     assert not np.any(np.abs(f - 150.0) < 5)

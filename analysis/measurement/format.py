@@ -34,18 +34,25 @@ from handarm.geometry.sensors import REQUIRED_CHANNELS
 from handarm.io import atomic_path
 
 SUFFIXES = (".npz", ".csv", ".uff", ".unv")
-UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665}
+# unit -> (quantity, SI unit, factor to SI)
+UNITS = {"m/s^2": ("acceleration", "m/s^2", 1.0), "m/s2": ("acceleration", "m/s^2", 1.0),
+         "g": ("acceleration", "m/s^2", 9.80665), "m/s": ("velocity", "m/s", 1.0),
+         "mm/s": ("velocity", "m/s", 1e-3), "m": ("displacement", "m", 1.0), "mm": ("displacement", "m", 1e-3),
+         "um": ("displacement", "m", 1e-6), "arbitrary": ("arbitrary", "arbitrary", 1.0)}
+SI_QUANTITY = {si: q for q, si, _ in UNITS.values()}
 META_KEYS = ("subject", "posture", "grip_force_n", "push_force_n", "repetition")
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """Synchronous acceleration signals (m/s^2) sampled at ``fs_hz``."""
+    """Synchronous signals sampled at ``fs_hz``, in SI units: ``units`` maps a channel to its SI unit (a key of
+    ``UNITS``' SI column; a channel not named is an acceleration in m/s^2)."""
 
     fs_hz: float
     channels: dict[str, np.ndarray]
     meta: dict = field(default_factory=dict)
     source: str = "<memory>"
+    units: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         src = self.source
@@ -69,6 +76,19 @@ class Measurement:
                 raise DataFileError(src, f"channel {name!r} has {x.size} samples, others {n}")
             n = x.size
         object.__setattr__(self, "channels", channels)
+        for name, unit in self.units.items():
+            if name not in channels:
+                raise DataFileError(src, f"units given for {name!r}, which is not a channel")
+            if unit not in SI_QUANTITY:
+                raise DataFileError(src, f"channel {name!r}: unit {unit!r} is not one of {', '.join(SI_QUANTITY)}")
+
+    def unit(self, name: str) -> str:
+        """SI unit of a channel (``m/s^2`` unless the file said otherwise)."""
+        return self.units.get(name, "m/s^2")
+
+    def quantity(self, name: str) -> str:
+        """``acceleration``, ``velocity``, ``displacement`` or ``arbitrary``."""
+        return SI_QUANTITY[self.unit(name)]
 
     @property
     def n_samples(self) -> int:
@@ -93,10 +113,27 @@ class Measurement:
         return np.stack([np.asarray(self.channels[n], float) for n in names], axis=1)
 
 
-def _unit_scale(units, src: str) -> float:
+def _unit_scale(units, src: str) -> tuple[str, float]:
+    """SI unit and factor of one unit name."""
     if not isinstance(units, str) or units not in UNITS:
         raise DataFileError(src, f"unknown unit {units!r}; known: {', '.join(UNITS)}")
-    return UNITS[units]
+    return UNITS[units][1], UNITS[units][2]
+
+
+def _convert(chans: dict[str, np.ndarray], units, src: str) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Channels in SI and their SI units, from ``units`` (one unit name, or a mapping channel -> unit name)."""
+    if isinstance(units, dict):
+        for name in units:
+            if name not in chans:
+                raise DataFileError(src, f"'units' names {name!r}, which is not a channel")
+        per = {n: units.get(n, "m/s^2") for n in chans}
+    else:
+        per = dict.fromkeys(chans, units)
+    out, si = {}, {}
+    for n, x in chans.items():
+        si[n], scale = _unit_scale(per[n], f"{src}:{n}" if isinstance(units, dict) else src)
+        out[n] = x * scale
+    return out, {n: u for n, u in si.items() if u != "m/s^2"}
 
 
 def _check_names(names: list[str], src: str) -> None:
@@ -111,7 +148,9 @@ def write(m: Measurement, path: str | Path) -> Path:
     """Write a measurement as CSV, NPZ or UFF (by extension), atomically."""
     path = Path(path)
     suffix = path.suffix.lower()
-    meta = {"fs_hz": m.fs_hz, "units": "m/s^2", **m.meta}
+    units = {n: m.unit(n) for n in m.channels}
+    meta = {"fs_hz": m.fs_hz, "units": units if len(set(units.values())) > 1 else next(iter(units.values()), "m/s^2"),
+            **m.meta}
     names = list(m.channels)
     with atomic_path(path) as tmp:
         if suffix == ".csv":
@@ -140,7 +179,7 @@ def write(m: Measurement, path: str | Path) -> Path:
                     abscissa_spec_data_type=17, abscissa_len_unit_exp=0, abscissa_force_unit_exp=0,
                     abscissa_temp_unit_exp=0, abscissa_axis_units_lab="s", ordinate_spec_data_type=12,
                     ordinate_len_unit_exp=1, ordinate_force_unit_exp=0, ordinate_temp_unit_exp=0,
-                    ordinate_axis_units_lab="m/s^2", orddenom_spec_data_type=0, orddenom_len_unit_exp=0,
+                    ordinate_axis_units_lab=m.unit(n), orddenom_spec_data_type=0, orddenom_len_unit_exp=0,
                     orddenom_force_unit_exp=0, orddenom_temp_unit_exp=0, orddenom_axis_units_lab="NONE",
                     z_axis_spec_data_type=0, z_axis_len_unit_exp=0, z_axis_force_unit_exp=0, z_axis_temp_unit_exp=0,
                     z_axis_value=0.0, z_axis_axis_units_lab="NONE"))
@@ -173,7 +212,7 @@ def _read_npz(path: Path) -> Measurement:
     if "fs_hz" not in files:
         raise DataFileError(path, "no sampling frequency 'fs_hz'")
     meta = _npz_meta(z, path)
-    scale = _unit_scale(meta.pop("units", "m/s^2"), src)
+    units = meta.pop("units", "m/s^2")
     meta.pop("fs_hz", None)
     _numeric_meta(meta, path)
     try:
@@ -183,8 +222,8 @@ def _read_npz(path: Path) -> Measurement:
         raise DataFileError(path, f"holds an array that is not plain data ({exc})") from None
     if fs.shape != () or fs.dtype.kind not in "iuf":
         raise DataFileError(path, f"'fs_hz' must be one number, got {fs!r}")
-    chans = {k: _numeric_array(v, path, k) * scale for k, v in chans.items()}
-    return Measurement(float(fs), chans, meta, src)
+    chans, si = _convert({k: _numeric_array(v, path, k) for k, v in chans.items()}, units, src)
+    return Measurement(float(fs), chans, meta, src, si)
 
 
 def _numeric_array(v: np.ndarray, path, name: str) -> np.ndarray:
@@ -221,11 +260,9 @@ def _read_uff(path: Path) -> Measurement:
                 k, v = item.split("=", 1)
                 meta[k.strip()] = v.strip()
     _numeric_meta(meta, path)
-    chans = {}
-    for n, s, x in zip(names, sets, data):
-        scale = _unit_scale(str(s.get("ordinate_axis_units_lab", "m/s^2")).strip() or "m/s^2", f"{src}:{n}")
-        chans[n] = x * scale
-    return Measurement(1.0 / next(iter(inc)), chans, meta, src)
+    units = {n: str(s.get("ordinate_axis_units_lab", "m/s^2")).strip() or "m/s^2" for n, s in zip(names, sets)}
+    chans, si = _convert(dict(zip(names, data)), units, src)
+    return Measurement(1.0 / next(iter(inc)), chans, meta, src, si)
 
 
 def _npz_meta(z, path: Path) -> dict:
@@ -319,9 +356,10 @@ def _read_csv(path: Path) -> Measurement:
         fs = fs or fs_t
     if fs is None:
         raise DataFileError(path, "no sampling frequency (give '# fs_hz: ...' or a time_s column)")
-    scale = _unit_scale(meta.pop("units", "m/s^2"), src)
+    units = meta.pop("units", "m/s^2")
     _numeric_meta(meta, path)
-    return Measurement(fs, {k: v * scale for k, v in cols.items()}, meta, src)
+    chans, si = _convert(cols, units, src)
+    return Measurement(fs, chans, meta, src, si)
 
 
 def _numeric_meta(meta: dict, path) -> None:

@@ -37,6 +37,9 @@ def h1(m: Measurement, channel: str, *, fmin: float = 2.5, fmax: float = 500.0, 
         raise ParameterError("fmax", f"{fmax} Hz is above the Nyquist frequency {m.fs_hz / 2} Hz")
     nperseg = nperseg or int(2 ** np.ceil(np.log2(m.fs_hz / 1.0)))  # ~1 Hz resolution: enough averages
     m.require([reference, channel], min_duration_s=2 * nperseg / m.fs_hz)
+    if m.unit(reference) != m.unit(channel):
+        raise DataFileError(m.source, f"channel {channel!r} is in {m.unit(channel)} and the reference {reference!r} "
+                                      f"in {m.unit(reference)}: a transmissibility needs one quantity")
     x, y = np.asarray(m.channels[reference], float), np.asarray(m.channels[channel], float)
     if np.allclose(x, 0):
         raise DataFileError(m.source, f"reference channel {reference!r} is all zero")

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from handarm.analysis.measurement.channels import require_same_channels, select_channels
 from handarm.analysis.measurement.format import measurement_files, read
-from handarm.analysis.measurement.modes import MODE_COLUMNS, aggregate_modes
-from handarm.analysis.measurement.oma import OMASettings, oma_arma
+from handarm.analysis.measurement.modes import GROUP_COLUMNS, MODE_COLUMNS, aggregate_modes
+from handarm.analysis.measurement.oma import OMASettings, identify
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, h1, resonances, summarise_subjects
 from handarm.geometry.sensors import RESPONSE_CHANNELS
 from handarm.io import write_csv, write_json
@@ -49,25 +50,96 @@ def transmissibility_step(data: str | Path, out_dir: str | Path, *, fmin: float 
     return {"subjects": len(curves), "resonances": len(rows)}
 
 
-def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | None = None) -> dict:
-    """OMA-ARMA per measurement on the six response channels; modes per file, per subject and overall."""
+HAND_ARM_FMAX_HZ = 600.0  # the first paper's OMA band (its Fig. 3); the default for hand-arm channels
+
+
+def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | None = None,
+             channels: list[str] | None = None, methods: tuple[str, ...] | None = None, rep_tol: float = 0.02,
+             subject_tol: float = 0.10) -> dict:
+    """OMA of every measurement file in ``data`` on the chosen response channels, by one or both estimators.
+
+    Per method (``out_dir`` itself for one method, ``out_dir/<method>/`` for several): ``per_file/<file>.csv``
+    (each file's modes, never merged), ``modes_per_measurement.csv`` (all of them), ``modes.csv`` (a single
+    file's modes, or the modes over repetitions and subjects), ``modes_per_subject.csv`` (several files),
+    ``stability.png`` (of the last file) and ``summary.json``; with two methods ``comparison.csv`` pairs their
+    modes of each file.
+    """
     from handarm.analysis.plots import stability_figure
 
     settings = settings or OMASettings()
+    methods = tuple(methods or (settings.method,))
     out_dir = Path(out_dir)
     files = measurement_files(data)
-    all_rows, t0, last = [], time.perf_counter(), None
-    for path in tqdm(files, desc="OMA-ARMA", unit="file"):
-        m = read(path)
-        r = oma_arma(m.data(list(RESPONSE_CHANNELS)), m.fs_hz, settings)
-        subj = str(m.meta.get("subject", path.stem))
-        all_rows += [{k: v for k, v in md.items() if k != "shape"} | {"file": path.name, "subject": subj}
-                     for md in r.modes]
-        last = (r, path.stem)
-    write_csv(out_dir / "modes_per_measurement.csv", all_rows, ["file", "subject", *MODE_COLUMNS])
-    overall = aggregate_modes(out_dir)
-    stability_figure(last[0], out_dir / "stability.png", title=f"({last[1]})")
-    result = {"files": len(files), "modes": len(overall), "seconds": time.perf_counter() - t0,
-              "settings": last[0].settings, "best_order_last_file": last[0].best_order}
-    write_json(out_dir / "summary.json", result)
+    first = read(files[0])
+    names = select_channels(first, channels)
+    if settings.fmax is None and set(names) <= set(RESPONSE_CHANNELS):
+        settings = settings.replace(fmax=HAND_ARM_FMAX_HZ)
+    quantities = {c: first.quantity(c) for c in names}
+    rows: dict[str, list[dict]] = {m: [] for m in methods}
+    last, seconds, t0 = {}, dict.fromkeys(methods, 0.0), time.perf_counter()
+    for path in tqdm(files, desc="OMA", unit="file", disable=len(files) == 1):
+        m = first if path == files[0] else read(path)
+        require_same_channels(m, names, files[0].name)
+        y, subj = m.data(names), str(m.meta.get("subject", path.stem))
+        for method in methods:
+            t1 = time.perf_counter()
+            r = identify(y, m.fs_hz, settings.replace(method=method), progress=len(files) == 1)
+            seconds[method] += time.perf_counter() - t1
+            rows[method] += [{k: v for k, v in md.items() if k != "shape"} | {"file": path.name, "subject": subj}
+                             for md in r.modes]
+            last[method] = (r, path.stem)
+    result = {"files": len(files), "channels": names, "quantities": quantities, "methods": {}}
+    for method in methods:
+        folder = out_dir if len(methods) == 1 else out_dir / method
+        for path in files:
+            write_csv(folder / "per_file" / f"{path.stem}.csv", [r for r in rows[method] if r["file"] == path.name],
+                      MODE_COLUMNS)
+        write_csv(folder / "modes_per_measurement.csv", rows[method], ["file", "subject", *MODE_COLUMNS])
+        overall, per_subject = aggregate_modes(rows[method], rep_tol=rep_tol, subject_tol=subject_tol)
+        write_csv(folder / "modes.csv", overall, GROUP_COLUMNS if len(files) > 1 else MODE_COLUMNS + ["n_files"])
+        if len(files) > 1:
+            write_csv(folder / "modes_per_subject.csv", per_subject, ["subject", *GROUP_COLUMNS])
+        r, stem = last[method]
+        stability_figure(r, folder / "stability.png", title=f"({stem})")
+        per_file = {p.name: sum(x["file"] == p.name for x in rows[method]) for p in files}
+        summary = {"method": method, "files": len(files), "modes": len(overall), "modes_per_file": per_file,
+                   "channels": names, "quantities": quantities, "seconds": seconds[method],
+                   "settings_last_file": r.settings, "rep_tol": rep_tol, "subject_tol": subject_tol}
+        write_json(folder / "summary.json", summary)
+        result["methods"][method] = summary
+    if len(methods) == 2:
+        write_csv(out_dir / "comparison.csv", compare_methods(rows[methods[0]], rows[methods[1]], methods),
+                  COMPARISON_COLUMNS)
+    result["seconds"] = time.perf_counter() - t0
     return result
+
+
+COMPARISON_COLUMNS = ["file", "frequency_a_hz", "frequency_b_hz", "frequency_rel_diff", "damping_a",
+                      "damping_b", "damping_rel_diff", "method_a", "method_b"]
+
+
+def compare_methods(a: list[dict], b: list[dict], names: tuple[str, str], tol: float = 0.02) -> list[dict]:
+    """Per file, each mode of method a with the nearest mode of method b within ``tol`` (else unpaired)."""
+    out = []
+    for file in sorted({r["file"] for r in a} | {r["file"] for r in b}):
+        fa = [r for r in a if r["file"] == file]
+        fb = [r for r in b if r["file"] == file]
+        used = set()
+        for ra in fa:
+            d = [abs(rb["frequency_hz"] / ra["frequency_hz"] - 1) for rb in fb]
+            j = int(np.argmin(d)) if d else -1
+            ok = j >= 0 and d[j] <= tol and j not in used
+            rb = fb[j] if ok else None
+            used |= {j} if ok else set()
+            out.append(_pair_row(file, ra, rb, names))
+        out += [_pair_row(file, None, rb, names) for j, rb in enumerate(fb) if j not in used]
+    return sorted(out, key=lambda r: (r["file"], np.nanmin([r["frequency_a_hz"], r["frequency_b_hz"]])))
+
+
+def _pair_row(file: str, ra: dict | None, rb: dict | None, names) -> dict:
+    nan = float("nan")
+    fa, fb = (ra or {}).get("frequency_hz", nan), (rb or {}).get("frequency_hz", nan)
+    za, zb = (ra or {}).get("damping_ratio", nan), (rb or {}).get("damping_ratio", nan)
+    return {"file": file, "frequency_a_hz": fa, "frequency_b_hz": fb, "frequency_rel_diff": fb / fa - 1,
+            "damping_a": za, "damping_b": zb, "damping_rel_diff": zb / za - 1, "method_a": names[0],
+            "method_b": names[1]}
