@@ -144,7 +144,8 @@ def _oma(a):
 def _oma_check(a):
     from handarm.steps.lab import oma_check_step
 
-    s = oma_check_step(a.out, params=a.params, noise=a.noise, duration_s=a.duration, p_max=a.order)
+    s = oma_check_step(a.out, params=a.params, noise=a.noise, duration_s=a.duration, p_max=a.order or None,
+                       method=a.method)
     print({k: s[k] for k in ("visible", "visible_found", "separated_visible", "separated_visible_found",
                              "criterion_met", "separated_criterion_met")} | {"spurious": len(s["spurious"])})
 
@@ -268,7 +269,8 @@ COMMANDS = (
         arg("--out", default="results/oma/verification"),
         arg("--noise", type=float, default=0.05, help="sensor noise, relative rms"),
         arg("--duration", type=float, default=60.0, help="seconds of record"),
-        arg("--order", type=int, default=60), _params_arg)),
+        arg("--order", type=int, default=60, help="largest order (0: the BIC rule of handarm oma)"),
+        arg("--method", choices=("arma", "ssi-cov"), default="arma"), _params_arg)),
     Command("fidelity", "model resonances as the experiment counts them, scored against Tables 4 and 5 with "
             "precision and chance level", _fidelity,
             (_mesh_arg, _params_arg, arg("--out", default="results/fidelity"))),

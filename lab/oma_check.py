@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from handarm.analysis.measurement.oma import OMAResult, OMASettings, oma_arma
+from handarm.analysis.measurement.oma import OMAResult, OMASettings, identify
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.geometry.anthropometry import subject
@@ -48,8 +48,9 @@ class OMACheck:
 
 
 def check_oma(*, params=None, mesh_size: float = STUDY_MESH_SIZE, noise: float = 0.05, duration_s: float = 60.0,
-              p_max: int = 60, fmax: float = 600.0, seed: int = 1) -> OMACheck:
-    """Simulate the mean subject, run OMA-ARMA on the responses, score the modes against the FE modes."""
+              p_max: int | None = 60, fmax: float = 600.0, seed: int = 1, method: str = "arma") -> OMACheck:
+    """Simulate the mean subject, run the OMA (``method``: ``arma`` or ``ssi-cov``; ``p_max`` None: the order
+    rule) on the responses, score the modes against the FE modes."""
     params = params or default_parameters()
     # Problem: the mean subject's FE arm, shoulder free, measured for duration_s at the given noise.
     model = ArmModel.of_subject(subject("mean"), mesh_size=mesh_size)
@@ -58,7 +59,8 @@ def check_oma(*, params=None, mesh_size: float = STUDY_MESH_SIZE, noise: float =
     m = measure(pr, duration_s=duration_s, snr_db=snr_db, seed=seed, method="periodic")
     # Solve: output-only identification on the six response channels.
     t0 = time.perf_counter()
-    r = oma_arma(np.column_stack([m.channels[c] for c in pr.outputs]), m.fs_hz, OMASettings(fmax=fmax, p_max=p_max))
+    r = identify(np.column_stack([m.channels[c] for c in pr.outputs]), m.fs_hz,
+                 OMASettings(method=method, fmax=fmax, p_max=p_max))
     seconds = time.perf_counter() - t0
     # Post-process: match found modes to FE modes.
     fe = mode_visibility(pr, snr_db=snr_db, fmax=fmax)
@@ -69,7 +71,8 @@ def check_oma(*, params=None, mesh_size: float = STUDY_MESH_SIZE, noise: float =
     offsets = [float(100 * (f / f_fe[np.argmin(np.abs(f_fe - f))] - 1)) for f in spurious]
     visible = [x for x in rows if x["visible"]]
     required = [x for x in visible if x["separated"]]
-    summary = {"noise": noise, "duration_s": duration_s, "p_max": p_max, "fmax_hz": fmax, "mesh_size": mesh_size,
+    summary = {"method": method, "noise": noise, "duration_s": duration_s, "p_max": r.settings["p_max"],
+               "fmax_hz": fmax, "mesh_size": mesh_size,
                "oma_seconds": seconds, "modes_found": len(found), "visible": len(visible),
                "visible_found": sum(x["found"] for x in visible), "separated_visible": len(required),
                "separated_visible_found": sum(x["found"] for x in required), "spurious": spurious,

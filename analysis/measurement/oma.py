@@ -33,7 +33,14 @@ order the record supports; the diagram runs to ``1.25 p_BIC`` (a physical pole m
 of orders to be recognised), and to at least 20 orders. Measured: a 5-storey shear frame (5 channels,
 displacement, 90 min) gives ``p_BIC`` 8-9 -> 20; a 5-DOF chain in acceleration 23-39; the FE virtual laboratory
 (6 channels, 60 s, 5 % noise) 50 -> 63, where p = 60 was found best by hand ("Choice of p_max" below). Akaike's
-criterion keeps falling on the laboratory data (it chose 106), which is why it is reported and not used.
+criterion keeps falling on the laboratory data (it chose 106), which is why it is reported and not used. BIC
+is not settled either on long hand-arm records, which are no finite AR process: at 240 s the rule gave 93 and
+ARMA 10 spurious modes (SSI-cov at the rule's order: none); give ``--order 60`` for ARMA on such records.
+
+Known limit of the all-pole model: acceleration spectra vanish at 0 Hz (the s^2 of a second derivative), which
+an AR model represents only at high order, so the lowest, weakly excited modes of acceleration records are
+missed at the default order (a 6-storey frame in acceleration: ARMA 4 of 6 modes at p = 30, 6 of 6 at p = 45-60;
+SSI-cov 6 of 6 at p = 30; ``results/bench/oma_vs_ssi.json``). Displacement and velocity records do not have it.
 
 Choice of p_max on hand-arm data. In the hand-arm experiment one handle drives every channel, so the outputs'
 spectral matrix has rank one plus sensor noise; a multichannel AR model of such data is ill-determined at high

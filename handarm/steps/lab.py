@@ -22,7 +22,7 @@ def simulate_step(out_dir: str | Path, *, effects=(), params=None, **kw):
 
 
 def oma_check_step(out_dir: str | Path, *, params=None, **kw) -> dict:
-    """``handarm oma-check``: OMA-ARMA on the FE virtual lab scored against its modes; table, figure, report."""
+    """``handarm oma-check``: the OMA on the FE virtual lab scored against its modes; table, figure, report."""
     from handarm.analysis.plots import stability_figure
 
     out_dir = Path(out_dir)
@@ -47,7 +47,8 @@ def diagnose_study_step(out_dir: str | Path, **kw) -> dict:
 
 
 def oma_check_markdown(s: dict, rows: list[dict]) -> str:
-    lines = [f"OMA-ARMA on the FE virtual lab (mean subject, {100 * s['noise']:.0f} % sensor noise, "
+    lines = [f"{ {'arma': 'OMA-ARMA', 'ssi-cov': 'SSI-cov'}[s['method']]} on the FE virtual lab (mean subject, "
+             f"{100 * s['noise']:.0f} % sensor noise, "
              f"{s['duration_s']:.0f} s, orders 1..{s['p_max']}, {s['oma_seconds']:.1f} s): "
              f"**{s['visible_found']} of {s['visible']}** FE modes more than {VISIBLE_DB:.0f} dB above the noise "
              f"found within {100 * F_TOL:.0f} % / {100 * ZETA_TOL:.0f} % (the separated ones: "
@@ -59,8 +60,12 @@ def oma_check_markdown(s: dict, rows: list[dict]) -> str:
              f"The criterion (every visible mode): **{'met' if s['criterion_met'] else 'not met'}**; "
              f"for the separated modes: **{'met' if s['separated_criterion_met'] else 'not met'}**.", "",
              "Missed modes lie in groups whose half-power bands overlap (zeta 5-17 %, rising with frequency from "
-             "the Rayleigh beta term); one multichannel AR model of data driven by one handle does not resolve "
-             "them (see 'Choice of p_max' in `analysis/measurement/oma.py`).", "",
+             "the Rayleigh beta term). Tried (2-core machine, this mesh): SSI-cov (pyOMA-2) at the BIC-rule order "
+             "finds the same 9 of 14 with no spurious mode; a 240 s record (4x) finds the same 9 with ARMA at "
+             "p = 60; neither resolves the 203/212/234/257 Hz group or the 557 Hz mode. The six sensors see the "
+             "one handle input (rank-one output spectrum), so more channels of the same input, not a longer "
+             "record, is what the literature asks for there (see 'The model order' in "
+             "`analysis/measurement/oma.py`).", "",
              "| FE f (Hz) | FE zeta | above noise (dB) | separated | OMA f (Hz) | OMA zeta | found |",
              "|---:|---:|---:|:---:|---:|---:|:---:|"]
     for x in rows:

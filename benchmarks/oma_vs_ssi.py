@@ -1,0 +1,62 @@
+"""OMA-ARMA against pyOMA-2's covariance-driven SSI on the same record, the same band and the same order rule.
+
+Data: a 6-storey shear frame (:func:`handarm.lab.ambient.chain`; modes 0.6-5.2 Hz, damping 1-3 %), six channels of
+floor acceleration, 30 min at 100 Hz, 2 % sensor noise (:func:`handarm.lab.ambient.ambient_record`). Both runs are
+the whole :func:`~handarm.analysis.measurement.oma.identify` call with ``fmax = 6 Hz`` (decimation by 4 to 25 Hz,
+the default order rule, the shared stabilisation rule): ``baseline_s`` is SSI-cov (pyOMA-2), ``handarm_s``
+OMA-ARMA. ``max_rel_error``: the largest relative frequency difference of the modes both find (paired within
+2 %). Also recorded: both estimators' largest errors against the true frequencies and damping ratios.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handarm.analysis.measurement.oma import OMASettings, identify
+from handarm.io import write_json
+from handarm.lab.ambient import ambient_record, chain
+
+
+def _errors(modes: list[dict], f_true: np.ndarray, z_true: np.ndarray) -> tuple[float, float, int]:
+    f = np.array([m["frequency_hz"] for m in modes])
+    found, ef, ez = 0, 0.0, 0.0
+    for f0, z0 in zip(f_true, z_true):
+        j = int(np.argmin(np.abs(f - f0))) if f.size else -1
+        if j >= 0 and abs(f[j] / f0 - 1) < 0.02:
+            found += 1
+            ef, ez = max(ef, abs(f[j] / f0 - 1)), max(ez, abs(modes[j]["damping_ratio"] / z0 - 1))
+    return ef, ez, found
+
+
+def run(out: str | Path = "results/bench/oma_vs_ssi.json") -> dict:
+    M, K = chain([1.0e5] * 6, [2.0e7] * 6)
+    rec = ambient_record(M, K, [0.01, 0.015, 0.02, 0.02, 0.025, 0.03], fs=100.0, duration_s=1800.0,
+                         quantity="acceleration", noise=0.02, seed=3)
+    settings = OMASettings(fmax=6.0)
+    t0 = time.perf_counter()
+    arma = identify(rec.y, rec.fs_hz, settings.replace(method="arma"))
+    handarm_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ssi = identify(rec.y, rec.fs_hz, settings.replace(method="ssi-cov"))
+    baseline_s = time.perf_counter() - t0
+    fa = np.array([m["frequency_hz"] for m in arma.modes])
+    fs_ = np.array([m["frequency_hz"] for m in ssi.modes])
+    diffs = [abs(f / fs_[np.argmin(np.abs(fs_ - f))] - 1) for f in fa if fs_.size]
+    common = [d for d in diffs if d < 0.02]
+    ea, za, na = _errors(arma.modes, rec.frequency_hz, rec.damping_ratio)
+    es, zs, ns = _errors(ssi.modes, rec.frequency_hz, rec.damping_ratio)
+    result = {"name": "oma_vs_ssi", "baseline_s": baseline_s, "handarm_s": handarm_s,
+              "speedup": baseline_s / handarm_s, "max_rel_error": float(max(common)) if common else float("nan"),
+              "modes_in_common": len(common), "true_modes": int(rec.frequency_hz.size),
+              "arma": {"modes": len(arma.modes), "true_found": na, "max_frequency_error": ea,
+                       "max_damping_error": za, "p_max": arma.settings["p_max"]},
+              "ssi_cov": {"modes": len(ssi.modes), "true_found": ns, "max_frequency_error": es,
+                          "max_damping_error": zs, "p_max": ssi.settings["p_max"]},
+              "record": "6-storey shear frame, 6 acceleration channels, 30 min at 100 Hz, 2 % noise, fmax 6 Hz",
+              "baseline": "pyOMA-2 SSI-cov (br = p_max + 1, state orders 6..6 p_max) + handarm's stabilisation",
+              "handarm": "OMA-ARMA (one QR for all orders) + the same stabilisation"}
+    write_json(out, result)
+    return result
