@@ -14,6 +14,7 @@ from handarm.analysis.measurement.oma import OMASettings, decimate, identify, om
 from handarm.analysis.measurement.stability import mpc
 from handarm.cli import main
 from handarm.errors import DataFileError, ParameterError
+from handarm.io import read_csv
 from handarm.lab.ambient import ambient_record, chain
 
 # Damping 0.5-5 % mixed over the modes; 600-1200 s of displacement at 2 % sensor noise. The records are long
@@ -117,17 +118,21 @@ def test_any_channels_low_frequencies_displacement_single_file(tmp_path, capsys)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["quantities"] == dict.fromkeys(["floor1.x", "floor2.x", "floor3.x"], "displacement")
     assert summary["settings_last_file"]["fmin"] < 0.05 < rec.frequency_hz[0]  # 20 cycles of 30 min
-    modes = mio_rows(out / "modes.csv")
+    modes = _rows(out / "modes.csv")
     assert len(modes) == 3 and f"{len(modes)} modes" in printed
     np.testing.assert_allclose([r["frequency_hz"] for r in modes], rec.frequency_hz, rtol=2e-3)
     assert (out / "per_file" / "tower.csv").exists() and (out / "stability.png").exists()
 
 
-def mio_rows(path):
-    import csv
+def _rows(path):
+    """A CSV table as dicts, the numeric columns as floats (handarm's one CSV reader)."""
+    def value(v):
+        try:
+            return float(v)
+        except ValueError:
+            return v
 
-    with open(path, newline="") as fh:
-        return [{k: float(v) for k, v in r.items() if k not in ("file", "subject")} for r in csv.DictReader(fh)]
+    return [{k: value(v) for k, v in r.items()} for r in read_csv(path)]
 
 
 def test_single_file_never_merges_close_modes(tmp_path):
@@ -138,7 +143,7 @@ def test_single_file_never_merges_close_modes(tmp_path):
     path = mio.write(mio.Measurement(100.0, {"a.x": rec.y[:, 0], "b.x": rec.y[:, 1]}), tmp_path / "pair.npz")
     out = tmp_path / "oma"
     assert main(["oma", str(path), "--fmax", "40", "--out", str(out)]) == 0
-    modes = mio_rows(out / "modes.csv")
+    modes = _rows(out / "modes.csv")
     assert rec.frequency_hz[1] / rec.frequency_hz[0] - 1 == pytest.approx(0.030, abs=1e-3)
     assert len(modes) == 2
     np.testing.assert_allclose([r["frequency_hz"] for r in modes], rec.frequency_hz, rtol=2e-3)
@@ -155,19 +160,11 @@ def test_five_channels_several_subjects_and_both_methods(tmp_path):
     for method in ("arma", "ssi-cov"):
         per_subject = (out / method / "modes_per_subject.csv").read_text()
         assert "s1" in per_subject and "s2" in per_subject
-        overall = mio_rows(out / method / "modes.csv")
+        overall = _rows(out / method / "modes.csv")
         assert len(overall) == 5 and all(r["n_files"] == 2 for r in overall)
         assert len(list((out / method / "per_file").glob("*.csv"))) == 4
-    pairs = [r for r in mio_rows_any(out / "comparison.csv") if r["frequency_rel_diff"] == r["frequency_rel_diff"]]
+    pairs = [r for r in _rows(out / "comparison.csv") if r["frequency_rel_diff"] == r["frequency_rel_diff"]]
     assert len(pairs) >= 16 and max(abs(r["frequency_rel_diff"]) for r in pairs) < 0.005
-
-
-def mio_rows_any(path):
-    import csv
-
-    with open(path, newline="") as fh:
-        return [{k: (float(v) if k.startswith(("frequency", "damping")) else v) for k, v in r.items()}
-                for r in csv.DictReader(fh)]
 
 
 def test_channel_and_unit_errors_name_the_file_and_what_was_expected(tmp_path, capsys):
