@@ -78,10 +78,17 @@ class ModalRitz:
         # M-orthogonal to them and orthonormalised through their Gram matrix (one BLAS-3 product; the basis is
         # never rotated: projections are taken on the raw columns and transformed by T, near-dependent
         # directions dropped).
-        Phi = cols[0]
-        W = np.hstack(cols[1:]) if len(cols) > 1 else np.zeros((Phi.shape[0], 0))
-        W -= Phi @ (Phi.T @ (system.M @ W))
+        self._M, self._Kf, self._Mf = system.M, Kf, Mf
+        self._Phi = cols[0]
+        self._W = np.zeros((self._Phi.shape[0], 0))
+        self._add(np.hstack(cols[1:]) if len(cols) > 1 else self._W)
+
+    def _add(self, W: np.ndarray) -> None:
+        """Append columns to the basis (M-orthogonalised to the base modes) and project every region on it."""
+        Phi, need = self._Phi, self._Phi.shape[1]
+        W = W - Phi @ (Phi.T @ (self._M @ W))
         W /= np.maximum(np.linalg.norm(W, axis=0), 1e-300)
+        self._W = W = np.hstack([self._W, W])
         g, U = np.linalg.eigh(W.T @ W)
         keep = g > 1e-10 * max(g.max(initial=0.0), 1e-300)
         T = np.zeros((need + W.shape[1], need + int(keep.sum())))
@@ -89,8 +96,14 @@ class ModalRitz:
         T[need:, need:] = U[:, keep] / np.sqrt(g[keep])
         V = np.hstack([Phi, W])
         self.V, self.T = V, T
-        self.Kr = np.array([T.T @ project(K, V) @ T for K in Kf])
-        self.Mr = np.array([T.T @ project(M, V) @ T for M in Mf])
+        self.Kr = np.array([T.T @ project(K, V) @ T for K in self._Kf])
+        self.Mr = np.array([T.T @ project(M, V) @ T for M in self._Mf])
+
+    def enrich(self, shapes: np.ndarray) -> None:
+        """Add vectors (e.g. the full modes of a parameter set far from the base) to the basis: a greedy
+        reduced basis over a wide parameter range (Rozza, Huynh & Patera 2008), used by material studies whose
+        ranges are wider than the derivative vectors reach."""
+        self._add(np.asarray(shapes, float).reshape(self._Phi.shape[0], -1))
 
     @property
     def size(self) -> int:

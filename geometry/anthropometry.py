@@ -38,6 +38,8 @@ _TABLE1_KEYS = {
 }
 
 SUBJECTS = ("mean", "low", "high")
+#: The Table 1 measurements a model is built from, and their factor from Table 1's unit to SI (cm -> m).
+MEASUREMENT_SCALE: dict[str, float] = dict(_TABLE1_KEYS)
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,14 @@ def _fidelity(a):
         print(_score_line(f"{v}, Table 4", d["table4"]))
 
 
+def _study(a):
+    from handarm.steps.study import study_step
+
+    s = study_step(a.study, a.out, scheduler=a.scheduler, workers=a.workers)
+    print(f"study {s['name']}: {s['samples']} samples ({s['computed_now']} computed, {s['reused']} from the store, "
+          f"{s['failed']} failed) in {s['seconds']:.1f} s -> {Path(a.out) / s['name']}")
+
+
 def _calibrate(a):
     from handarm.steps.calibrate import calibration_step
 
@@ -271,6 +279,12 @@ COMMANDS = (
         arg("--duration", type=float, default=60.0, help="seconds of record"),
         arg("--order", type=int, default=60, help="largest order (0: the BIC rule of handarm oma)"),
         arg("--method", choices=("arma", "ssi-cov"), default="arma"), _params_arg)),
+    Command("study", "sensitivity, uncertainty or population study on dask.distributed (resumable)", _study, (
+        arg("study", help="study TOML file (model, inputs and their distributions, design)"),
+        arg("--scheduler", default=None, help="address of a running dask scheduler, e.g. tcp://host:8786 "
+            "(default: a LocalCluster on this machine)"),
+        arg("--workers", type=int, default=None, help="local worker processes (default: the CPU count)"),
+        arg("--out", default="results/studies", help="parent folder; the study writes <out>/<name>/"))),
     Command("fidelity", "model resonances as the experiment counts them, scored against Tables 4 and 5 with "
             "precision and chance level", _fidelity,
             (_mesh_arg, _params_arg, arg("--out", default="results/fidelity"))),
