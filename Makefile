@@ -8,7 +8,7 @@ MESH_SIZE ?= 0.006
 SRC := $(wildcard handarm/*.py handarm/steps/*.py geometry/*.py fem/*.py analysis/*.py analysis/*/*.py lab/*.py)
 M := results/mesh/arm.msh
 
-.PHONY: all results install test lint bench mesh convergence fidelity biodynamics calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
+.PHONY: all results install test lint bench studies mesh convergence fidelity biodynamics calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
@@ -99,6 +99,13 @@ results/biodynamics/%/impedance.json: $(M) $(P) $(BIO_SRC) $(GOST)
 .PRECIOUS: results/biodynamics/%/impedance.json
 results/biodynamics/%/power.json: results/biodynamics/%/impedance.json
 	$(HANDARM) power --model $* --out results/biodynamics
+
+# Studies on dask.distributed (not part of `results`; about 1 min on 2 cores): the Table 2 material sensitivity of
+# each condition (1024-run Saltelli designs on the reduced arm) and the Table 1 population (re-meshed per subject).
+STUDIES := $(wildcard studies/*.toml)
+studies: $(foreach s,$(STUDIES),results/studies/$(basename $(notdir $(s)))/report.md)
+results/studies/%/report.md: studies/%.toml .venv/.installed analysis/study/*.py handarm/steps/study.py
+	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
 results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json handarm/steps/report.py handarm/steps/report_sections.py
