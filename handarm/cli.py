@@ -120,7 +120,8 @@ def _simulate(a):
     from handarm.steps.lab import simulate_step
 
     ds = simulate_step(a.out, effects=effects_from_json(a.effects) if a.effects else [], params=a.params,
-                       n_subjects=a.subjects, n_reps=a.reps, duration_s=a.duration, seed=a.seed, snr_db=a.snr)
+                       n_subjects=a.subjects, n_reps=a.reps, duration_s=a.duration, seed=a.seed, snr_db=a.snr,
+                       workers=a.workers, scheduler=a.scheduler)
     print(f"{len(ds.files)} measurements in {ds.directory / 'measurements'}")
 
 
@@ -183,7 +184,8 @@ def _diagnose_table5(a):
 def _diagnose_study(a):
     from handarm.steps.lab import diagnose_study_step
 
-    s = diagnose_study_step(a.out, n_fe=a.fe_cases, n_glove=a.glove_cases, seed=a.seed, mesh_size=a.mesh_size)
+    s = diagnose_study_step(a.out, n_fe=a.fe_cases, n_glove=a.glove_cases, seed=a.seed, mesh_size=a.mesh_size,
+                            workers=a.workers, scheduler=a.scheduler)
     for fam, v in s.items():
         print(f"{fam}: {v['right_effect_and_location']}/{v['with_library_effect']} right, "
               f"{v['no_effect_false_claims']}/{v['no_effect_cases']} false claims, "
@@ -221,6 +223,11 @@ def _report(a):
 
 
 _mesh_arg, _params_arg = arg("--mesh", default=MESH), arg("--params", default=None, help=PARAMS_HELP)
+_workers_arg = arg("--workers", type=int, default=None, help="local dask worker processes (default: the CPU count; "
+                   "1 runs in this process where the step allows)")
+_scheduler_arg = arg("--scheduler", default=None, help="address of a running dask scheduler, e.g. tcp://host:8786 "
+                     "(default: a LocalCluster on this machine)")
+
 COMMANDS = (
     Command("mesh", "build the gmsh mesh of a subject's hand-arm from the anthropometric table", _mesh, (
         arg("--subject", default="mean", help="mean | low | high (Table 1) or a TOML file of measurements"),
@@ -253,7 +260,7 @@ COMMANDS = (
         arg("--snr", type=float, default=40.0, help="sensor signal-to-noise ratio (dB)"),
         arg("--seed", type=int, default=0), _params_arg,
         arg("--effects", default=None, help='JSON list, e.g. \'[{"kind": "point_mass", "location": '
-            '"elbow", "value": 0.05}]\''))),
+            '"elbow", "value": 0.05}]\''), _workers_arg, _scheduler_arg)),
     Command("transmissibility", "H1 transmissibility and resonances of a measurement folder", _transmissibility,
             (arg("data"), arg("--out", default=None))),
     Command("oma", "output-only modal analysis (OMA-ARMA, SSI-cov) of any measured structure", _oma, (
@@ -281,9 +288,7 @@ COMMANDS = (
         arg("--method", choices=("arma", "ssi-cov"), default="arma"), _params_arg)),
     Command("study", "sensitivity, uncertainty or population study on dask.distributed (resumable)", _study, (
         arg("study", help="study TOML file (model, inputs and their distributions, design)"),
-        arg("--scheduler", default=None, help="address of a running dask scheduler, e.g. tcp://host:8786 "
-            "(default: a LocalCluster on this machine)"),
-        arg("--workers", type=int, default=None, help="local worker processes (default: the CPU count)"),
+        _scheduler_arg, _workers_arg,
         arg("--out", default="results/studies", help="parent folder; the study writes <out>/<name>/"))),
     Command("fidelity", "model resonances as the experiment counts them, scored against Tables 4 and 5 with "
             "precision and chance level", _fidelity,
@@ -299,7 +304,8 @@ COMMANDS = (
     Command("diagnose-study", "blind diagnosis of virtual-lab sets with random undeclared effects",
             _diagnose_study, (arg("--out", default="results/diagnosis"), arg("--fe-cases", type=int, default=16),
                               arg("--glove-cases", type=int, default=24), arg("--seed", type=int, default=7),
-                              arg("--mesh-size", type=float, default=STUDY_MESH_SIZE))),
+                              arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
+                              _workers_arg, _scheduler_arg)),
     Command("impedance", "driving-point impedance and apparent mass (ISO 10068 quantities) of one model",
             _impedance, (arg("--model", required=True, help="fe_<condition>_elbow<angle> | glove_bare | glove_air1"),
                          _mesh_arg, _params_arg, arg("--subject", default="mean", help="FE models: mean | low | "

@@ -192,43 +192,90 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
 
 
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One planned case: its family, index, kind, the lab's effects, the simulation seed and the analysis model's
+    condition (drawn on the client in plan order, so the study does not depend on how tasks are scheduled)."""
+
+    family: str
+    index: int
+    kind: str
+    effects: tuple
+    seed: int
+    condition: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.family}_{self.index:02d}"
+
+
+def plan_cases(*, n_fe: int, n_glove: int, seed: int, fe_kinds: tuple[str, ...] = FE_KINDS) -> list[Case]:
+    """The study's cases: the first of each family take every effect kind once, in order (``fe_kinds`` for FE),
+    the rest are drawn at random; a ``shoulder`` case is diagnosed from the fixed-shoulder model."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, fe_kinds)):
+        for i in range(n):
+            kind, effects = draw_case(rng, fam, kinds[i] if i < len(kinds) else None)
+            out.append(Case(fam, i, kind, tuple(effects), seed * 1000 + i + (500 if fam == "fe" else 0),
+                            "fixed_shoulder" if kind == "shoulder" else "shoulder_motion"))
+    return out
+
+
+#: Labs and model families of this process, keyed by their settings: built once per worker, reused by its cases.
+_CACHE: dict = {}
+
+
+def run_case(case: Case, settings: dict) -> dict:
+    """Simulate one case, diagnose it blind, score it (a task of :func:`run_study`; a case whose
+    ``diagnosis.json`` is already there, from an interrupted run, is only scored again)."""
+    case_dir = Path(settings["out_dir"]) / "cases" / case.name
+    done = case_dir / "diagnosis.json"
+    if done.exists() and (case_dir / "truth.json").exists() \
+            and json.loads((case_dir / "truth.json").read_text()).get("seed") == case.seed:
+        return score_case(case_dir, json.loads(done.read_text()))
+    fe_kw, mesh_size = settings["fe_kw"] or {}, settings["mesh_size"]
+    key = (case.family, repr(sorted(settings.items())))
+    if key not in _CACHE:
+        extra = {} if case.family == "glove" else {k: v for k, v in fe_kw.items() if k != "family"}
+        _CACHE[key] = Lab(case.family, mesh_size=mesh_size, **(settings["lab_kw"] or {}), **extra)
+    data = _CACHE[key].simulate_case(case_dir, list(case.effects), seed=case.seed, analysis_condition=case.condition)
+    fkey = key + (case.condition,)
+    if fkey not in _CACHE:
+        _CACHE[fkey] = None if case.family == "glove" else fe_family_for(
+            read_set(data)[0], mesh_size=mesh_size, condition=case.condition, **fe_kw.get("family", {}))
+    d, _CACHE[fkey] = diagnose_set(data, case.family, family=_CACHE[fkey], settings=settings["settings"],
+                                   progress=False)
+    result = summarise(d, _CACHE[fkey])
+    write_json(done, result)
+    return score_case(case_dir, result)
+
+
 def run_study(out_dir: str | Path, *, n_fe: int = 16, n_glove: int = 24, seed: int = 7,
               mesh_size: float = STUDY_MESH_SIZE, fe_kw: dict | None = None, lab_kw: dict | None = None,
               settings: DiagnosisSettings | None = None, fe_kinds: tuple[str, ...] = FE_KINDS,
-              progress: bool = True) -> tuple[dict, list[dict]]:
+              progress: bool = True, workers: int | None = 1, scheduler: str | None = None) -> tuple[dict, list[dict]]:
     """Draw, simulate, diagnose blind, score: the study's summary and one scored row per case.
 
     Each case is ``<out_dir>/cases/<family>_<i>/`` (measurements, truth, the diagnosis's ``diagnosis.json``).
     ``fe_kw`` goes to the FE lab (e.g. ``f_modes``) with its ``family`` entry to the FE family (``f_basis``);
     ``lab_kw`` to both labs (``duration_s``, ``snr_db``); ``settings`` to the diagnosis (band, Welch segment).
-    The first cases of each family take every effect kind once, in order (``fe_kinds`` for FE); the rest are
-    drawn at random. A ``shoulder`` case is diagnosed from the fixed-shoulder model.
+    Cases are tasks on the project's executor (:mod:`handarm.analysis.study.executor`): ``workers`` local worker
+    processes or a running ``scheduler``; one worker (the default) runs them in this process. Each worker builds
+    a lab and a model family once and reuses them for its cases. An interrupted study resumes: finished cases are
+    scored again from their files, not recomputed.
     """
-    out_dir = Path(out_dir)
-    rng = np.random.default_rng(seed)
-    plan = []
-    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, fe_kinds)):
-        # every kind at least once, the rest at random
-        plan += [(fam, i, kinds[i] if i < len(kinds) else None) for i in range(n)]
-    labs, families, rows = {}, {}, []
-    for fam, i, kind in tqdm(plan, desc="diagnosis study", unit="case", disable=not progress):
-        if fam not in labs:
-            extra = {} if fam == "glove" else {k: v for k, v in (fe_kw or {}).items() if k != "family"}
-            labs[fam] = Lab(fam, mesh_size=mesh_size, **(lab_kw or {}), **extra)
-        kind, effects = draw_case(rng, fam, kind)
-        condition = "fixed_shoulder" if kind == "shoulder" else "shoulder_motion"
-        case_dir = out_dir / "cases" / f"{fam}_{i:02d}"
-        data = labs[fam].simulate_case(case_dir, effects, seed=seed * 1000 + i + (500 if fam == "fe" else 0),
-                                       analysis_condition=condition)
-        key = (fam, condition)
-        if key not in families:
-            families[key] = None if fam == "glove" else fe_family_for(
-                read_set(data)[0], mesh_size=mesh_size, condition=condition, **(fe_kw or {}).get("family", {}))
-        d, family = diagnose_set(data, fam, family=families[key], settings=settings, progress=False)
-        families[key] = family
-        result = summarise(d, family)
-        write_json(case_dir / "diagnosis.json", result)
-        rows.append(score_case(case_dir, result))
+    cases = plan_cases(n_fe=n_fe, n_glove=n_glove, seed=seed, fe_kinds=fe_kinds)
+    conf = {"out_dir": str(out_dir), "mesh_size": mesh_size, "fe_kw": fe_kw, "lab_kw": lab_kw, "settings": settings}
+    if scheduler is None and workers == 1:
+        rows = [run_case(c, conf) for c in tqdm(cases, desc="diagnosis study", unit="case", disable=not progress)]
+    else:
+        from handarm.analysis.study.executor import client, map_unordered
+
+        with client(scheduler, workers) as c:
+            rows = list(map_unordered(c, run_case, cases, conf, progress=progress, desc="diagnosis study"))
+        order = {c.name: k for k, c in enumerate(cases)}
+        rows.sort(key=lambda r: order[r["case"]])
     return tally(rows), rows
 
 

@@ -114,7 +114,7 @@ def glove_study(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("glove_study")
     summary = diagnose_study_step(out, n_fe=0, n_glove=22, seed=11, lab_kw={"duration_s": 15.0},
-                                  settings=DiagnosisSettings(nperseg=4096), progress=False)
+                                  settings=DiagnosisSettings(nperseg=4096), progress=False, workers=2)
     return summary["glove"], out
 
 
@@ -138,7 +138,7 @@ def fe_case_study(tmp_path_factory):
     summary = diagnose_study_step(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
                                   fe_kinds=("none", "point_mass", "strap", "joint", "shoulder"),
                                   fe_kw={"f_modes": 1200.0, "family": {"f_basis": 1200.0}},
-                                  settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False)
+                                  settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=2)
     return summary["fe"], out
 
 

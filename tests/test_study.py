@@ -220,3 +220,20 @@ def _toml(d: dict) -> str:
             for item in v:
                 lines += [f"[[{k}]]"] + [f"{a} = {val(b)}" for a, b in item.items()]
     return "\n".join(lines) + "\n"
+
+
+def test_the_virtual_lab_writes_the_same_files_on_two_workers(tmp_path):
+    """``make lab``'s subjects as executor tasks: the records do not depend on where they ran."""
+    from handarm.analysis.measurement.format import read
+    from handarm.lab.dataset import simulate_dataset
+
+    kw = {"n_subjects": 2, "n_reps": 1, "duration_s": 2.0, "mesh_size": 0.03, "progress": False}
+    a = simulate_dataset(tmp_path / "a", workers=1, **kw)
+    b = simulate_dataset(tmp_path / "b", workers=2, **kw)
+    assert [p.name for p in a.files] == [p.name for p in b.files] == ["subject_1_rep1.npz", "subject_2_rep1.npz"]
+    for pa, pb in zip(a.files, b.files):
+        ma, mb = read(pa), read(pb)
+        assert list(ma.channels) == list(mb.channels)
+        for ch in ma.channels:
+            np.testing.assert_array_equal(ma.channels[ch], mb.channels[ch])
+    assert (tmp_path / "a" / "truth.json").read_text() == (tmp_path / "b" / "truth.json").read_text()
