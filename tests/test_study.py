@@ -201,9 +201,11 @@ def test_a_killed_worker_loses_no_sample_on_a_scheduler_started_here(tmp_path):
     assert _ids(out) == list(range(400))
 
 
-def test_an_unreachable_scheduler_is_an_error_naming_it(tmp_path):
-    with pytest.raises(ParameterError, match="scheduler"):
-        run_study(glove_study(), tmp_path / "g", scheduler="tcp://127.0.0.1:9", progress=False)
+def test_an_unreachable_scheduler_is_an_error_naming_it():
+    from handarm.analysis.study.executor import client
+
+    with pytest.raises(ParameterError, match="scheduler"), client("tcp://127.0.0.1:9", timeout_s=1.0):
+        pass
 
 
 def _toml(d: dict) -> str:
@@ -223,17 +225,22 @@ def _toml(d: dict) -> str:
 
 
 def test_the_virtual_lab_writes_the_same_files_on_two_workers(tmp_path):
-    """``make lab``'s subjects as executor tasks: the records do not depend on where they ran."""
-    from handarm.analysis.measurement.format import read
-    from handarm.lab.dataset import simulate_dataset
+    """``make lab``'s subjects as executor tasks: the records do not depend on where they ran (to rounding: a
+    worker's BLAS runs one thread, this process's two, so sums are taken in another order)."""
+    import json
 
-    kw = {"n_subjects": 2, "n_reps": 1, "duration_s": 2.0, "mesh_size": 0.03, "progress": False}
-    a = simulate_dataset(tmp_path / "a", workers=1, **kw)
-    b = simulate_dataset(tmp_path / "b", workers=2, **kw)
-    assert [p.name for p in a.files] == [p.name for p in b.files] == ["subject_1_rep1.npz", "subject_2_rep1.npz"]
-    for pa, pb in zip(a.files, b.files):
-        ma, mb = read(pa), read(pb)
-        assert list(ma.channels) == list(mb.channels)
-        for ch in ma.channels:
-            np.testing.assert_array_equal(ma.channels[ch], mb.channels[ch])
-    assert (tmp_path / "a" / "truth.json").read_text() == (tmp_path / "b" / "truth.json").read_text()
+    from handarm.analysis.measurement.format import read
+    from handarm.fem.materials import default_parameters
+    from handarm.lab.dataset import _simulate_subject, simulate_dataset
+
+    kw = {"n_subjects": 2, "n_reps": 1, "duration_s": 2.0, "mesh_size": 0.03, "seed": 4}
+    b = simulate_dataset(tmp_path / "b", workers=2, progress=False, **kw)
+    assert [p.name for p in b.files] == ["subject_1_rep1.npz", "subject_2_rep1.npz"]
+    dims = json.loads((tmp_path / "b" / "truth.json").read_text())["subjects"]["subject_2"]
+    conf = {"out": str(tmp_path / "a"), "mesh_size": 0.03, "params": default_parameters(), "effects": (),
+            "condition": "shoulder_motion", "n_reps": 1, "duration_s": 2.0, "snr_db": 40.0, "seed": 4}
+    (pa,) = _simulate_subject((2, dims), conf)  # the same subject in this process
+    ma, mb = read(pa), read(b.files[1])
+    assert list(ma.channels) == list(mb.channels)
+    for ch in ma.channels:
+        np.testing.assert_allclose(ma.channels[ch], mb.channels[ch], rtol=1e-9, atol=1e-12)

@@ -24,16 +24,17 @@ from handarm.errors import ParameterError
 
 
 @contextmanager
-def client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
-    """A dask client on ``scheduler`` (an address such as ``tcp://host:8786``) or on a new ``LocalCluster`` of
-    ``workers`` processes (default: the CPU count), closed on exit."""
+def client(scheduler: str | None = None, workers: int | None = None, *, timeout_s: float = 10.0) -> Iterator[Any]:
+    """A dask client on ``scheduler`` (an address such as ``tcp://host:8786``, which must answer within
+    ``timeout_s``) or on a new ``LocalCluster`` of ``workers`` processes (default: the CPU count), closed on
+    exit."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         if workers is not None:
             raise ParameterError("workers", "applies to the local cluster only; a running scheduler has its own")
         try:
-            c = Client(scheduler, timeout="10s")
+            c = Client(scheduler, timeout=f"{timeout_s}s")
         except (OSError, TimeoutError) as exc:
             raise ParameterError("scheduler", f"no dask scheduler answers at {scheduler!r} ({exc})") from None
         try:
