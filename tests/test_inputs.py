@@ -126,6 +126,50 @@ def test_subject_files_never_raise_raw(tmp_path, values):
         assert s.forearm_length == pytest.approx(0.01 * float(values["forearm_length"]))
 
 
+VALUES = st.one_of(st.floats(-1e3, 1e10), st.integers(-3, 300), st.text(alphabet="abfeglovcinsd_.", max_size=8),
+                   st.booleans(), st.lists(st.floats(0.1, 3), max_size=3))
+
+
+@SETTINGS
+@given(model=st.dictionaries(st.sampled_from(["kind", "condition", "mesh_size", "n_modes", "n_dof", "colour"]),
+                             st.one_of(st.sampled_from(["fe", "glove", "chain", "shoulder_motion", "x"]), VALUES),
+                             max_size=4),
+       design=st.dictionaries(st.sampled_from(["kind", "n", "seed", "subjects", "size"]),
+                              st.one_of(st.sampled_from(["saltelli", "sobol", "lhs", "grid", "subjects"]), VALUES),
+                              max_size=3),
+       inputs=st.lists(st.dictionaries(st.sampled_from(["name", "dist", "low", "high", "mean", "sd", "scale", "x"]),
+                                       st.one_of(st.sampled_from(["trunk.E", "k10", "m1", "subject.hand_length",
+                                                                  "elbow_angle", "normal", "loguniform"]), VALUES),
+                                       max_size=4), max_size=3))
+def test_study_files_never_raise_raw(tmp_path, model, design, inputs):
+    from handarm.analysis.study.design import samples
+    from handarm.analysis.study.evaluators import evaluator_for
+    from handarm.analysis.study.spec import load_study
+
+    lines = []
+    for name, table in (("model", model), ("design", design)):
+        lines.append(f"[{name}]")
+        lines += [f"{k} = {json.dumps(v) if isinstance(v, list) else _toml_value(v)}" for k, v in table.items()]
+    for entry in inputs:
+        lines.append("[[inputs]]")
+        lines += [f"{k} = {json.dumps(v) if isinstance(v, list) else _toml_value(v)}" for k, v in entry.items()]
+    path = tmp_path / "study.toml"
+    path.write_text("\n".join(lines) + "\n")
+
+    def read(p):
+        st_ = load_study(p)
+        evaluator_for(st_)
+        if st_.design.runs(len(st_.inputs)) <= 2000:
+            xs = samples(st_)
+            assert len(xs) == st_.design.runs(len(st_.inputs))
+            for inp in st_.inputs:  # every value inside its bounds
+                lo, hi = inp.low if inp.low is not None else -np.inf, inp.high if inp.high is not None else np.inf
+                assert all(lo - 1e-9 * abs(lo) <= x[inp.name] <= hi + 1e-9 * abs(hi) for x in xs)
+        return st_
+
+    _read_checked(path, read)
+
+
 def test_corrupt_npz_metadata_names_the_file(tmp_path):
     path = tmp_path / "bad.npz"
     np.savez(path, fs_hz=100.0, meta="{not json", **{"handle.z": np.ones(10)})

@@ -247,7 +247,8 @@ def nominal_values(model: Mapping[str, Any]) -> dict[str, float]:
 
         return {**paper_parameters(), **air1_masses()}
     if model.get("kind") == "chain":
-        n = int(model.get("n_dof", 2))
+        n = model.get("n_dof", 2)
+        n = n if isinstance(n, int) and not isinstance(n, bool) and 0 < n <= 100 else 2
         return {f"{p}{i + 1}": v for p, v in (("k", 1e4), ("m", 1.0), ("c", 1.0)) for i in range(n)}
     return {}
 
@@ -269,6 +270,15 @@ def evaluator_for(study):
     if extra:
         raise ParameterError(f"model.{extra[0]}", f"not a setting of the {kind} model; known: "
                              f"{', '.join(MODEL_KEYS[kind])}")
+    from handarm.settings import require_int
+
+    for key in ("n_modes", "checks", "n_dof"):
+        if key in study.model:
+            require_int(f"model.{key}", study.model[key], 1)
+    for key in ("mesh_size", "tolerance", "elbow_angle"):
+        v = study.model.get(key, 1.0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise ParameterError(f"model.{key}", f"must be a positive number, got {v!r}")
     allowed = {"fe": lambda i: i.kind != "parameter",
                "glove": lambda i: i.name in nominal_values(study.model),
                "chain": lambda i: i.name in nominal_values(study.model)}[kind]

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from handarm.errors import DataFileError, HandarmError, ParameterError
+from handarm.errors import DataFileError, ParameterError
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import MATERIALS, RANGES
 from handarm.geometry.anthropometry import MEASUREMENT_SCALE
@@ -47,6 +47,8 @@ else:  # pragma: no cover
 DISTRIBUTIONS = ("uniform", "loguniform", "normal")
 DESIGNS = ("saltelli", "sobol", "lhs", "grid", "subjects")
 MODELS = ("fe", "glove", "chain")
+#: The most model runs one study may ask for (a guard against a typo in ``n``: a grid grows as n^d).
+MAX_RUNS = 10**7
 #: Elbow angles the layout builds (deg): the paper's extended arm to the ISO 10068 right angle.
 ELBOW_RANGE = (90.0, 180.0)
 
@@ -152,8 +154,18 @@ class Design:
             raise ParameterError("design.kind", f"unknown {self.kind!r}; known: {', '.join(DESIGNS)}")
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < (0 if self.kind == "subjects" else 1):
             raise ParameterError("design.n", f"must be a positive integer, got {self.n!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ParameterError("design.seed", f"must be an integer, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("design.seed", f"must be an integer >= 0, got {self.seed!r}")
+        from handarm.geometry.anthropometry import SUBJECTS
+
+        bad = [x for x in self.subjects if x not in SUBJECTS]
+        if bad:
+            raise ParameterError("design.subjects", f"unknown subject {bad[0]!r}; known: {', '.join(SUBJECTS)}")
+
+    def runs(self, d: int) -> int:
+        """How many model runs the design makes over ``d`` inputs."""
+        return {"saltelli": self.n * (d + 2), "grid": self.n ** d,
+                "subjects": len(self.subjects) + self.n}.get(self.kind, self.n)
 
 
 @dataclass(frozen=True)
@@ -185,6 +197,8 @@ class Study:
             raise ParameterError("inputs", "an input is listed twice")
         if not self.inputs and self.design.kind != "subjects":
             raise ParameterError("inputs", "a study needs at least one varied input")
+        if self.design.runs(len(self.inputs)) > MAX_RUNS:
+            raise ParameterError("design.n", f"{self.design.runs(len(self.inputs))} model runs; at most {MAX_RUNS:g}")
         if not 0.0 < self.track_threshold < 1.0:
             raise ParameterError("track_threshold", f"must be in (0, 1), got {self.track_threshold!r}")
         if isinstance(self.chunk, bool) or not isinstance(self.chunk, int) or self.chunk < 0:
@@ -220,11 +234,15 @@ def study_of(data: Mapping[str, Any], nominal: Mapping[str, float] | None = None
         raise ParameterError("model", "a study needs a [model] table with its kind")
     d = {k: v for k, v in design.items() if k != "subjects"}
     if "subjects" in design:
+        if not isinstance(design["subjects"], list):
+            raise ParameterError("design.subjects", "must be a list of subject names")
         d["subjects"] = tuple(design["subjects"])
+    thr = data.get("track_threshold", 0.8)
+    if isinstance(thr, bool) or not isinstance(thr, (int, float)):
+        raise ParameterError("track_threshold", f"must be a number in (0, 1), got {thr!r}")
     return Study(name=str(data.get("name", "study")), model=dict(model),
                  inputs=tuple(make_input(x, nominal, f"inputs[{i}]") for i, x in enumerate(raw)),
-                 design=Design(**d), track_threshold=float(data.get("track_threshold", 0.8)),
-                 chunk=data.get("chunk", 0))
+                 design=Design(**d), track_threshold=float(thr), chunk=data.get("chunk", 0))
 
 
 def load_study(path: str | Path) -> Study:
@@ -240,6 +258,7 @@ def load_study(path: str | Path) -> Study:
         raise DataFileError(path, f"not valid TOML ({exc})") from None
     data.setdefault("name", path.stem)
     try:
-        return study_of(data, nominal_values(data.get("model", {})))
-    except (HandarmError, TypeError) as exc:
+        model = data.get("model")
+        return study_of(data, nominal_values(model if isinstance(model, Mapping) else {}))
+    except (ValueError, TypeError) as exc:  # HandarmError is a ValueError
         raise DataFileError(path, str(exc)) from None
