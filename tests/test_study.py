@@ -94,6 +94,11 @@ def test_a_geometry_change_keeps_the_first_six_modes_tracked():
     t = track(ref.shapes[:, :6], other.shapes, threshold=0.8)
     assert not t.lost.any(), t.mac
     assert abs(other.frequencies[0] / ref.frequencies[0] - 1) > 0.01  # the geometry did change the modes
+    res = FEGeometry.evaluate({"settings": {"mesh_size": 0.02, "outputs": ["modes", "table4"], "grip": "free_y"}},
+                              {}).values  # resonances at the sensors, scored against Table 4
+    assert 0 < res["table4_matched"] <= res["table4_model_resonances"]
+    assert res["table4_precision"] == res["table4_matched"] / res["table4_model_resonances"]
+    assert 0 < res["table4_chance_mean"] < 54 and 0 <= res["table4_p_chance"] <= 1
 
 
 def test_material_study_on_the_reduced_arm_matches_full_fe(tmp_path):

@@ -9,7 +9,11 @@ to every worker) and a light ``evaluate(state, x)`` (one sample, on a worker).
   tolerance joins it too, until the checks pass. The checked samples that never joined the basis are the honest
   validation, reported as ``check`` (frequencies within ``tolerance``, 1e-3 by default).
 - :class:`FEGeometry`: samples that change the subject's measurements or the elbow angle re-mesh, assemble and
-  solve 20 modes with the sparse-Cholesky shift-invert; shapes are compared at corresponding probe points.
+  solve 20 modes with the sparse-Cholesky shift-invert; shapes are compared at corresponding probe points. With
+  ``outputs = ["modes", "table4"]`` each sample also gets its resonances at the sensors, counted as the experiment
+  counted them (:func:`handarm.analysis.fidelity.model_resonances`: handle-driven transmissibility to the six
+  measured channels, ``grip`` held or free_y), and their score against Table 4 (matched, model resonances,
+  precision, chance mean and p); a material study that asks for them runs on this full evaluator.
 - :class:`Glove`: the glove-hand-arm lumped model of the second paper (undamped modes, ISO 10819-style TR_M and
   TR_H at the palm).
 - :class:`Chain`: a fixed-free spring-mass chain, a verification model with closed-form frequencies.
@@ -158,6 +162,8 @@ def evaluate_materials(state: dict, x: Mapping[str, float]) -> Output:
 class FEGeometry:
     """An FE condition re-meshed per sample (module docstring)."""
 
+    heavy = True  # seconds per sample: one sample per task
+
     def __init__(self, model: Mapping[str, Any], inputs: Sequence[str]):
         self.settings, self.inputs = dict(model), list(inputs)
         self.check: dict = {}
@@ -178,9 +184,18 @@ class FEGeometry:
         arm = ArmModel.of_subject(subj, elbow_angle_deg=float(x.get("elbow_angle", s.get("elbow_angle", 180.0))),
                                   mesh_size=float(s.get("mesh_size", 0.012)))
         cond = s.get("condition", "shoulder_motion")
-        modes = modal_analysis(arm.system(_apply_materials(resolve_parameters(s.get("params")), x), cond),
-                               int(s.get("n_modes", 20)))
-        return Output(modes.frequencies_hz, probe_matrix(arm, cond) @ modes.shapes, {"dofs": float(arm.basis.N)})
+        params = _apply_materials(resolve_parameters(s.get("params")), x)
+        modes = modal_analysis(arm.system(params, cond), int(s.get("n_modes", 20)))
+        values = {"dofs": float(arm.basis.N)}
+        if "table4" in s.get("outputs", ()):
+            from handarm.analysis.fidelity import model_resonances, table4_score
+
+            rows = model_resonances(arm, params, cond, grip=s.get("grip", "held"))
+            sc = table4_score(rows, n_random=500)
+            values.update({"table4_matched": float(sc.matched), "table4_model_resonances": float(sc.n_model),
+                           "table4_precision": float(sc.precision), "table4_chance_mean": sc.chance_mean,
+                           "table4_p_chance": sc.p_chance})
+        return Output(modes.frequencies_hz, probe_matrix(arm, cond) @ modes.shapes, values)
 
 
 class Glove:
@@ -255,7 +270,7 @@ def nominal_values(model: Mapping[str, Any]) -> dict[str, float]:
 
 #: The settings each model takes in a study file's ``[model]`` table.
 MODEL_KEYS = {"fe": ("kind", "condition", "subject", "elbow_angle", "mesh_size", "n_modes", "params", "tolerance",
-                     "checks"),
+                     "checks", "outputs", "grip"),
               "glove": ("kind", "glove"), "chain": ("kind", "n_dof")}
 
 
@@ -279,6 +294,12 @@ def evaluator_for(study):
         v = study.model.get(key, 1.0)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             raise ParameterError(f"model.{key}", f"must be a positive number, got {v!r}")
+    outputs = study.model.get("outputs", ["modes"])
+    if not isinstance(outputs, list) or set(outputs) - {"modes", "table4"} or (kind != "fe" and outputs != ["modes"]):
+        raise ParameterError("model.outputs", f"must be a list of 'modes'{', table4' if kind == 'fe' else ''}, "
+                             f"got {outputs!r}")
+    if study.model.get("grip", "held") not in ("held", "free_y"):
+        raise ParameterError("model.grip", "must be 'held' or 'free_y'")
     allowed = {"fe": lambda i: i.kind != "parameter",
                "glove": lambda i: i.name in nominal_values(study.model),
                "chain": lambda i: i.name in nominal_values(study.model)}[kind]
@@ -286,5 +307,6 @@ def evaluator_for(study):
         if not allowed(i):
             raise ParameterError(i.name, f"not an input of the {kind} model")
     if kind == "fe":
-        return FEGeometry(study.model, names) if study.geometric else FEMaterials(study.model, names)
+        full = study.geometric or "table4" in outputs
+        return FEGeometry(study.model, names) if full else FEMaterials(study.model, names)
     return {"glove": Glove, "chain": Chain}[kind](study.model, names)

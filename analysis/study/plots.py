@@ -63,7 +63,7 @@ def scatter(cols: dict[str, np.ndarray], inputs: list[str], outputs: list[str], 
     for i, out in enumerate(outputs):
         for j, inp in enumerate(inputs):
             ax = axes[i, j]
-            ax.plot(cols[inp], cols[out], ".", ms=2, alpha=0.5)
+            ax.plot(cols[inp], cols[out], ".", ms=2 if cols[inp].size > 200 else 5, alpha=0.6)
             if i == len(outputs) - 1:
                 ax.set_xlabel(inp, fontsize=7)
             if j == 0:

@@ -85,7 +85,7 @@ def run_study(study: Study, out_dir: str | Path, *, scheduler: str | None = None
     state = ev.prepare(xs, mid) if todo else {}
     ref = ev.evaluate(state, mid) if todo else None
     if todo:
-        size = study.chunk or (1 if study.geometric else max(1, min(64, len(todo) // (8 * (workers or 2)))))
+        size = study.chunk or (1 if getattr(ev, "heavy", False) else max(1, min(64, len(todo) // (8 * (workers or 2)))))
         chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
         shared = {"evaluate": type(ev).evaluate, "state": state, "ref": ref.shapes,
                   "threshold": study.track_threshold}

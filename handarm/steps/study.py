@@ -37,7 +37,8 @@ def study_step(study: str | Path | Study, out_root: str | Path = "results/studie
         if sobol:
             plots.sobol_bars(sobol, out / "sobol.png")
     plots.bands(cols, tracked, out / "bands.png")
-    inputs = [i.name for i in st.inputs] or [c for c in cols if c.startswith("subject.")][:6]
+    inputs = [i.name for i in st.inputs] or [f"subject.{k}" for k in ("forearm_length", "upper_arm_length",
+                                                                        "hand_length", "weight")]
     plots.scatter(cols, inputs, [f"{r['mode']}_hz" for r in tracked[:6]], out / "scatter.png")
     failed = [(int(s), e) for s, e in zip(cols["sample"], cols["error"]) if e]
     summary = {"name": st.name, "model": dict(st.model), "design": st.design.kind, "samples": int(cols["sample"].size),
@@ -45,8 +46,26 @@ def study_step(study: str | Path | Study, out_root: str | Path = "results/studie
                "sample_seconds_median": float(_median(cols["seconds"])), "check": run.check,
                "sobol_skipped": skipped}
     write_json(out / "summary.json", summary)
-    write_text(out / "report.md", _report(st, summary, tracked, sobol, skipped, failed))
+    write_text(out / "report.md", _report(st, summary, tracked, sobol, skipped, failed) + _per_sample(cols, inputs))
     return summary
+
+
+def _per_sample(cols: dict, inputs: list[str], most: int = 20) -> str:
+    """A table of every sample (inputs, first three tracked modes, further outputs) when there are few."""
+    n = cols["sample"].size
+    if n > most:
+        return ""
+    extra = [c for c in cols if c.startswith("table4_")]
+    heads = ["sample", *inputs[:4], "mode_01_hz", "mode_02_hz", "mode_03_hz", *extra]
+    lines = ["## Every sample", "", "| " + " | ".join(h.replace("subject.", "").replace("table4_", "Table 4 ")
+                                                   for h in heads) + " |", "|" + "---:|" * len(heads)]
+    for k in range(n):
+        lines.append("| " + " | ".join(f"{cols[h][k]:.4g}" for h in heads) + " |")
+    if extra:
+        lines += ["", "Table 4 columns: resonances at the sensors counted as the experiment counted them, matched to "
+                  "Table 4's measured ranges per location and axis (of 54), with the chance level of random lists of "
+                  "the same density (`handarm.analysis.scoring`). Nothing was fitted to Table 4."]
+    return "\n".join(lines) + "\n"
 
 
 def _median(x):
@@ -92,5 +111,5 @@ def _report(st: Study, s: dict, tracked: list[dict], sobol: list[dict], skipped:
         lines += ["Not analysed: " + "; ".join(skipped) + ".", ""]
     if failed:
         lines += ["Failed samples: " + "; ".join(f"{i}: {e}" for i, e in failed[:10]), ""]
-    lines += ["![scatter](scatter.png)", ""]
+    lines += ["![scatter](scatter.png)", "", ""]
     return "\n".join(lines)
