@@ -100,8 +100,9 @@ results/biodynamics/%/impedance.json: $(M) $(P) $(BIO_SRC) $(GOST)
 results/biodynamics/%/power.json: results/biodynamics/%/impedance.json
 	$(HANDARM) power --model $* --out results/biodynamics
 
-# Studies on dask.distributed (not part of `results`; about 1 min on 2 cores): the Table 2 material sensitivity of
-# each condition (1024-run Saltelli designs on the reduced arm) and the Table 1 population (re-meshed per subject).
+# Studies on dask.distributed (not part of `results`; about 3 min on 2 cores): the Table 2 material sensitivity of
+# each condition (1024-run Saltelli designs on the reduced arm), the Table 1 population (re-meshed per subject,
+# resonances at the sensors scored against Table 4) and the Air1 glove over hands (glove-hand-arm model).
 STUDIES := $(wildcard studies/*.toml)
 studies: $(foreach s,$(STUDIES),results/studies/$(basename $(notdir $(s)))/report.md)
 results/studies/%/report.md: studies/%.toml .venv/.installed analysis/study/*.py handarm/steps/study.py

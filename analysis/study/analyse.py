@@ -71,10 +71,11 @@ def sobol_table(study: Study, cols: dict[str, np.ndarray], outputs: list[str]) -
         if not np.isfinite(Y).all():
             skipped.append(f"{out}: missing in {int((~np.isfinite(Y)).sum())} samples (lost or failed)")
             continue
-        if np.ptp(Y) == 0:
-            skipped.append(f"{out}: the same in every sample")
+        cv = float(np.std(Y) / abs(np.mean(Y))) if np.mean(Y) else float(np.std(Y))
+        if cv < 1e-6:  # a variance decomposition of rounding noise would be meaningless
+            skipped.append(f"{out}: the same in every sample (sd/mean {cv:.1e})")
             continue
         r = sobol_indices(names, Y, seed=study.design.seed)
         rows += [{"output": out, "input": n, "S1": float(r["S1"][j]), "S1_conf": float(r["S1_conf"][j]),
-                  "ST": float(r["ST"][j]), "ST_conf": float(r["ST_conf"][j])} for j, n in enumerate(names)]
+                  "ST": float(r["ST"][j]), "ST_conf": float(r["ST_conf"][j]), "cv": cv} for j, n in enumerate(names)]
     return rows, skipped

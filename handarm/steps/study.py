@@ -33,7 +33,7 @@ def study_step(study: str | Path | Study, out_root: str | Path = "results/studie
     sobol, skipped = ([], ["the design is not a Saltelli design"])
     if st.design.kind == "saltelli":
         sobol, skipped = sobol_table(st, cols, outputs_of(cols, len(tracked), [i.name for i in st.inputs]))
-        write_csv(out / "sobol.csv", sobol, ["output", "input", "S1", "S1_conf", "ST", "ST_conf"])
+        write_csv(out / "sobol.csv", sobol, ["output", "input", "S1", "S1_conf", "ST", "ST_conf", "cv"])
         if sobol:
             plots.sobol_bars(sobol, out / "sobol.png")
     plots.bands(cols, tracked, out / "bands.png")
@@ -99,12 +99,12 @@ def _report(st: Study, s: dict, tracked: list[dict], sobol: list[dict], skipped:
     lines += ["", "![bands](bands.png)", ""]
     if sobol:
         lines += ["## Sobol' indices (total index, 95 % bootstrap half-width)", "",
-                  "| output | " + " | ".join(f"`{i.name}`" for i in st.inputs) + " |",
-                  "|---|" + "---:|" * len(st.inputs)]
+                  "| output | spread (sd/mean) | " + " | ".join(f"`{i.name}`" for i in st.inputs) + " |",
+                  "|---|---:|" + "---:|" * len(st.inputs)]
         for out in dict.fromkeys(r["output"] for r in sobol):
             rs = {r["input"]: r for r in sobol if r["output"] == out}
-            lines.append(f"| {out} | " + " | ".join(f"{rs[i.name]['ST']:.2f} +- {rs[i.name]['ST_conf']:.2f}"
-                                                   for i in st.inputs) + " |")
+            cells = [f"{rs[i.name]['ST']:.2f} +- {rs[i.name]['ST_conf']:.2f}" for i in st.inputs]
+            lines.append(f"| {out} | {rs[st.inputs[0].name]['cv']:.1e} | " + " | ".join(cells) + " |")
         lines += ["", "First-order indices with the total ones: `sobol.csv`, `sobol.png`.", "", "![sobol](sobol.png)",
                   ""]
     if skipped:
