@@ -74,9 +74,12 @@ results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/defaul
 	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
 # Fidelity: every variant and the paper's FE columns scored against Tables 4 and 5, with chance levels.
-fidelity: results/fidelity/score.json
-results/fidelity/score.json: $(M) $(P) fem/reduced.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
+fidelity: results/fidelity/score.json results/fidelity/loop.json
+results/fidelity/score.json: $(M) $(P) fem/reduced.py fem/support.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --out results/fidelity
+# The closed loop on the measured tables, scored out of sample (~2 min; 12 mm mesh, reduced arm, full-FE check).
+results/fidelity/loop.json: $(P) fem/reduced.py fem/support.py fem/variant.py analysis/fidelity.py analysis/fidelity_loop.py handarm/steps/fidelity_loop.py
+	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
 # study on virtual-lab sets with random undeclared effects (`make diagnosis`, ~25 min on 2 cores: not in results).
@@ -109,7 +112,7 @@ results/studies/%/report.md: studies/%.toml .venv/.installed analysis/study/*.py
 	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
-results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json handarm/steps/report.py handarm/steps/report_sections.py
+results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json handarm/steps/report.py handarm/steps/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed

@@ -67,6 +67,16 @@ EXTRA_RANGES: dict[str, dict[str, Range]] = {
         "rho": Range(1000.0, 1200.0, "cartilage and soft tissue"),
         "nu": Range(0.3, 0.3, "as Table 2"),
     },
+    # The body's support below the pelvis (handarm.fem.support): E is its total stiffness in N/m along z_h and
+    # y_h (E_MPa in a parameter file is then MN/m); it has no mass (rho is unused, held at 1). The paper's cited
+    # lumped models put the first z_h natural frequency at 2.2-4.6 Hz (Adewusi et al., section 3.1, its ref. 6):
+    # for the model's 24 kg (trunk block and arm, the plane model's mass) translating on the support,
+    # k = (2 pi f)^2 m = 4.6e3-2.0e4 N/m. The range is a decade either side.
+    "support": {
+        "E": Range(4.6e2, 2.0e5, "24 kg model body at 2.2-4.6 Hz (the paper's ref. 6), a decade either side"),
+        "rho": Range(1.0, 1.0, "massless: rho unused"),
+        "nu": Range(0.3, 0.3, "unused"),
+    },
 }
 
 RANGES: dict[str, dict[str, Range]] = {**_table2(), **EXTRA_RANGES}
@@ -178,6 +188,7 @@ def default_parameters() -> Parameters:
             "muscle_tissue": Material(t2["muscle_tissue"]["E"].low, t2["muscle_tissue"]["rho"].high),
             "trunk": Material(25e6, 1030.0),
             "joint": Material(4.5e6, 1100.0),
+            "support": Material(1e4, 1.0),  # (2 pi 3.2 Hz)^2 x 24 kg: the middle of the paper's 2.2-4.6 Hz
         },
     )
 
@@ -196,7 +207,14 @@ def load_parameters(path: str | Path, *, allow_out_of_range: bool = False) -> Pa
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DataFileError(path, f"not valid TOML ({exc})") from None
-    unknown = set(data) - {"name", "materials", "overrides"}
+    return parameters_of(data, path, allow_out_of_range=allow_out_of_range)
+
+
+def parameters_of(data: Mapping, path: str | Path, *, allow_out_of_range: bool = False,
+                  extra: tuple[str, ...] = ()) -> Parameters:
+    """A parameter set from the mapping a parameter file holds (``extra``: further top-level tables a caller
+    reads itself, e.g. a variant's ``[variant]``); errors name ``path``."""
+    unknown = set(data) - {"name", "materials", "overrides", *extra}
     if unknown:
         raise DataFileError(path, f"unknown entry {sorted(unknown)[0]!r}; known: name, materials, overrides")
 

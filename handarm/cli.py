@@ -65,6 +65,14 @@ def _fidelity(a):
         print(_score_line(f"{v}, Table 4", d["table4"]))
 
 
+def _fidelity_loop(a):
+    from handarm.steps.fidelity_loop import fidelity_loop_step
+
+    s = fidelity_loop_step(a.out, params=a.params)
+    for x in s["splits"]:
+        print(_score_line(f"{x['split']} (fit {x['fit']}, held out {x['score_on']})", x["held_out_after"]))
+
+
 def _study(a):
     from handarm.steps.study import study_step
 
@@ -286,6 +294,9 @@ COMMANDS = (
         arg("--duration", type=float, default=60.0, help="seconds of record"),
         arg("--order", type=int, default=60, help="largest order (0: the BIC rule of handarm oma)"),
         arg("--method", choices=("arma", "ssi-cov"), default="arma"), _params_arg)),
+    Command("fidelity-loop", "the closed loop on the measured tables: fit on one, score on another, leave one "
+            "location out; writes the accepted variants", _fidelity_loop,
+            (_params_arg, arg("--out", default="results/fidelity"))),
     Command("study", "sensitivity, uncertainty or population study on dask.distributed (resumable)", _study, (
         arg("study", help="study TOML file (model, inputs and their distributions, design)"),
         _scheduler_arg, _workers_arg,

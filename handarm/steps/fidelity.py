@@ -29,17 +29,21 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
                   model_dir="results/transmissibility/model") -> dict:
     """Score every variant on every measured list; write the model resonances, ``score.json`` and ``report.md``."""
     p = resolve_parameters(params)
-    model = ArmModel.from_file(mesh)
+    models = {False: ArmModel.from_file(mesh)}
     variants: dict[str, dict] = {}
-    for condition, grip in tqdm([(c, g) for c in CONDITIONS for g in GRIPS], desc="model transmissibility",
-                                unit="variant"):
-        rows = model_resonances(model, p, condition, grip=grip)
-        name = condition if grip == "held" else f"{condition}_palm_{grip}"
+    fitted = "Table 5 OMA-ARMA (calibration)" if "calibrated" in p.name else "nothing (Table 2 set)"
+    plan = [(c, g, False) for c in CONDITIONS for g in GRIPS] + [("shoulder_motion", g, True) for g in GRIPS]
+    for condition, grip, support in tqdm(plan, desc="model transmissibility", unit="variant"):
+        if support not in models:
+            models[support] = ArmModel.from_file(mesh, support=True)
+        rows = model_resonances(models[support], p, condition, grip=grip)
+        name = condition + ("" if grip == "held" else f"_palm_{grip}") + ("_supported" if support else "")
         write_csv(Path(model_dir) / name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
         f = [r["frequency_hz"] for r in rows]
         variants[f"handarm {name}"] = {
-            "fitted_to": "Table 5 OMA-ARMA (calibration)" if "calibrated" in p.name else "nothing (Table 2 set)",
+            "fitted_to": fitted + ("; support k = 1e4 N/m, the prior centre from the paper's 2.2-4.6 Hz, not "
+                                   "fitted" if support else ""),
             "table4": table4_score(rows), "table5_measured": table5_score(f),
             "table5_oma": table5_score(f, "oma_arma_hz")}
     for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
@@ -76,13 +80,19 @@ def markdown(out: dict) -> str:
              "handle drives the palm along z_h, the transmissibility to the wrist, elbow and shoulder sensors along "
              "z_h and y_h is computed, and its peaks are picked by the rule that picks measured peaks "
              "(prominence >= 0.05 decades). The palm is held along y_h by the handle (the virtual laboratory's "
-             "assumption) or, in the `palm_free_y` variants, free along y_h (the handle drives z_h only). "
+             "assumption) or, in the `palm_free_y` variants, free along y_h (the handle drives z_h only). In the "
+             "`supported` variants the pelvis rests on a compliant support (`handarm.fem.support`: the subjects "
+             "stood or sat, nobody clamped their pelvis) of stiffness 1e4 N/m, the centre of the range the paper's "
+             "cited 2.2-4.6 Hz lumped-model frequencies give for the model's 24 kg: chosen by that physics, "
+             "not fitted to any table. "
              "A model resonance matches a measured one when it lies within "
              f"{100 * out['slack']:.0f} % of it (of the subject range, for Table 4), one to one (per location and "
              "axis for Table 4; all channels merged within 1 % for Table 5). *Chance* is the same score for "
              f"{out['n_random']} random lists of the same length per location and axis, log-uniform on "
              f"{lo:g}-{hi:g} Hz; *p* the fraction of them that match at least as many.", ""]
     lines += score_table(out)
+    lines += ["", "The closed loop on these tables (fit on one list, scored on another, the evidence rule, the "
+              "variants it wrote): [loop.md](loop.md) (`handarm fidelity-loop`)."]
     lines += ["", "A model that is better than chance has a small p; precision says how many of its resonances "
               "the measurement shows. The paper's Table 5 FE values were printed beside the measured ones they "
               "were meant to match, so their precision there is not evidence."]

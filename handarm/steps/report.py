@@ -49,10 +49,16 @@ def _fidelity_section(results: Path) -> list[str]:
     from handarm.steps.fidelity import score_table
 
     out = json.loads(f.read_text())
-    return ["## Fidelity: the model's resonances against the measured ones", "",
-            "Each model variant and the paper's FE columns, scored on the measured resonances with precision and the "
-            "chance level (random lists of the same density); method: [fidelity/report.md](fidelity/report.md).", "",
-            *score_table(out), ""]
+    lines = ["## Fidelity: the model's resonances against the measured ones", "",
+             "Each model variant and the paper's FE columns, scored on the measured resonances with precision and "
+             "the chance level (random lists of the same density); method: [fidelity/report.md](fidelity/report.md).",
+             "", *score_table(out), ""]
+    loop = results / "fidelity" / "loop.md"
+    if loop.exists():  # the closed loop's out-of-sample table (its first table, without its title)
+        text = loop.read_text().split("\n## ")[0].split("\n", 2)[2]
+        lines += ["### The closed loop on the tables, out of sample", "", text.strip(),
+                  "", "Details and the in-sample support scan: [fidelity/loop.md](fidelity/loop.md).", ""]
+    return lines
 
 
 def write_report(results: str | Path = "results") -> Path:

@@ -1,0 +1,51 @@
+"""The body's support: the pelvis edge on a compliant foundation instead of a clamp.
+
+Why: the first paper clamps the pelvis edge in its shoulder-motion model (section 2.1.2), but its subjects were
+held by nothing but their own body: they gripped the handle with 30 N and pushed it with 50 N (section 2.2, Fig.
+2), the trunk resting on the legs (or a seat), not on a rigid ground. The lumped hand-arm models the paper cites
+put their first natural frequencies at 2.2-4.6 Hz along z_h (its ref. 6, quoted in section 3.1), and Table 4 lists
+a resonance at 2.3-3.9 Hz on every channel, which no clamped-pelvis model has. A Winkler foundation on the pelvis
+edge is the simplest support that lets the body move as a whole: a distributed spring of equal stiffness along z_h
+and y_h, normalised so that a rigid translation of the edge meets the support's **total stiffness** ``k`` (N/m) in
+each direction. It also resists rocking, with the stiffness ``k L^2 / 12`` of springs spread over the edge's length
+``L``.
+
+In the FE model the support is one more unit region (:data:`SUPPORT_REGION`, material :data:`SUPPORT_MATERIAL`):
+its unit stiffness is the edge matrix ``int_pelvis u . v ds / L`` and its unit mass is zero, so ``K = sum E_r K_r``
+carries it with ``E = k`` and every tool that varies a region's modulus (calibration, the reduced arm, studies)
+varies the support's stiffness too. Its documented range is in :data:`handarm.fem.materials.EXTRA_RANGES`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from skfem import BilinearForm, FacetBasis, asm
+from skfem.helpers import dot
+
+from handarm.geometry.layout import Layout, Region
+
+SUPPORT_REGION = "pelvis_support"
+SUPPORT_MATERIAL = "support"
+
+
+@BilinearForm
+def _edge_mass(u, v, w):
+    return dot(u, v)
+
+
+def support_region(layout: Layout) -> Region:
+    """The support as a region (segment ``support``) along the layout's pelvis edge."""
+    return Region(SUPPORT_REGION, SUPPORT_MATERIAL, "support", np.asarray(layout.pelvis_edge, float), 1.0)
+
+
+def support_data(assembler, mesh, basis) -> np.ndarray:
+    """The support's unit stiffness on the assembler's common pattern (module docstring)."""
+    fb = FacetBasis(mesh, basis.elem, facets=mesh.boundaries["pelvis"])
+    S = asm(_edge_mass, fb).tocoo()
+    pos = np.asarray(assembler.position[S.row, S.col]).ravel().astype(np.int64) - 1
+    e = np.zeros(basis.N)
+    e[basis.split_indices()[0]] = 1.0
+    length = float(e @ (S.tocsr() @ e))
+    out = np.zeros(assembler.full.nnz)
+    np.add.at(out, pos, S.data / length)
+    return out

@@ -1,0 +1,85 @@
+"""A model variant: everything that makes one FE hand-arm model, in one file a user can read, reuse and share.
+
+A variant is the boundary condition, how the handle holds the palm (``grip``, :mod:`handarm.fem.base_excitation`),
+whether the pelvis rests on a compliant support (:mod:`handarm.fem.support`), the material parameter set with its
+per-region overrides (:class:`~handarm.fem.materials.Parameters`), and where it came from (``fitted_to``: what
+was fitted to which data; ``note``). The closed loop on the measured tables writes one per accepted step
+(:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity --variants DIR`` scores every file in a folder.
+
+File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[variant]`` table::
+
+    [variant]
+    condition = "shoulder_motion"
+    grip = "free_y"
+    support = true
+    fitted_to = "table5_measured"
+    note = "support x10"
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from handarm.errors import DataFileError, ParameterError
+from handarm.fem.base_excitation import GRIPS
+from handarm.fem.conditions import check_condition
+from handarm.fem.materials import Parameters, parameters_of
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One model variant (module docstring)."""
+
+    name: str
+    params: Parameters
+    condition: str = "shoulder_motion"
+    grip: str = "held"
+    support: bool = False
+    fitted_to: str = "nothing"
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        check_condition(self.condition)
+        if self.grip not in GRIPS:
+            raise ParameterError("grip", f"unknown grip {self.grip!r}; known: {', '.join(GRIPS)}")
+
+    def to_toml(self) -> str:
+        head = ["[variant]", f'condition = "{self.condition}"', f'grip = "{self.grip}"',
+                f"support = {'true' if self.support else 'false'}", f'fitted_to = "{self.fitted_to}"',
+                f'note = "{self.note}"', ""]
+        return self.params.to_toml().replace(f'name = "{self.params.name}"\n', f'name = "{self.name}"\n\n'
+                                             + "\n".join(head), 1)
+
+
+def load_variant(path: str | Path) -> Variant:
+    """Read a variant file; a bad ``[variant]`` entry names the file and the entry."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(path, "variant file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DataFileError(path, f"not valid TOML ({exc})") from None
+    v = data.get("variant")
+    keys = {"condition", "grip", "support", "fitted_to", "note"}
+    if not isinstance(v, dict) or set(v) - keys:
+        extra = sorted(set(v) - keys) if isinstance(v, dict) else []
+        raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
+                            + f" (entries: {', '.join(sorted(keys))})")
+    if not isinstance(v.get("support", False), bool):
+        raise DataFileError(path, "variant.support must be true or false")
+    params = parameters_of(data, path, extra=("variant",))
+    try:
+        return Variant(name=str(data.get("name", path.stem)), params=params,
+                       condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
+                       support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
+                       note=str(v.get("note", "")))
+    except ParameterError as exc:
+        raise DataFileError(path, str(exc)) from None

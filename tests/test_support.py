@@ -1,0 +1,106 @@
+"""The body's support below the pelvis, model variants in files, and the closed loop on resonance tables: the
+support against a rigid body on springs, variant files read back, and a loop that recovers a known variant."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from handarm.errors import DataFileError
+from handarm.fem.materials import Parameters, default_parameters
+from handarm.fem.modal import modal_analysis
+from handarm.fem.model import ArmModel
+from handarm.geometry.anthropometry import subject
+
+COARSE = 0.03
+
+
+@pytest.fixture(scope="module")
+def supported():
+    return ArmModel.of_subject(subject("mean"), mesh_size=COARSE, support=True)
+
+
+@pytest.mark.parametrize("who", ["low", "mean", "high"])
+@pytest.mark.parametrize("elbow", [90.0, 180.0])
+def test_the_support_holds_a_rigid_translation_with_its_total_stiffness_and_no_mass(who, elbow):
+    m = ArmModel.of_subject(subject(who), mesh_size=COARSE, elbow_angle_deg=elbow, support=True)
+    p = default_parameters()
+    K, M = m.matrices(p)
+    K0, M0 = ArmModel.of_subject(subject(who), mesh_size=COARSE, elbow_angle_deg=elbow).matrices(p)
+    for comp in m.components:
+        e = np.zeros(m.basis.N)
+        e[comp] = 1.0
+        assert e @ (K @ e) == pytest.approx(p.materials["support"].E, rel=1e-6)  # tissue: zero, to rounding
+        assert e @ (M @ e) == pytest.approx(e @ (M0 @ e), rel=1e-12)  # the support adds no mass
+    assert m.clamped_dofs("shoulder_motion").size == 0
+    np.testing.assert_array_equal(m.clamped_dofs("fixed_shoulder"), ArmModel.of_subject(
+        subject(who), mesh_size=COARSE, elbow_angle_deg=elbow).clamped_dofs("fixed_shoulder"))
+
+
+def test_a_stiff_body_on_the_support_is_a_rigid_body_on_springs(supported):
+    """Tissue 100x stiffer (more would drown the support's rocking stiffness in the rounding of ``R^T K R``): the
+    three lowest modes are the planar rigid body (x, y, rotation) on the support,
+    ``R^T K R`` and ``R^T M R`` on the rigid-body modes R (the support's stiffness k, k and k L^2 / 12 about the
+    edge's centre, coupled through the centre of mass)."""
+    p = default_parameters()
+    stiff = Parameters({k: (m if k == "support" else dataclasses.replace(m, E=m.E * 1e2))
+                        for k, m in p.materials.items()}, allow_out_of_range=True)
+    K, M = supported.matrices(stiff)
+    x, y = supported.basis.doflocs
+    R = np.zeros((supported.basis.N, 3))
+    cx, cy = supported.components
+    R[cx, 0] = 1.0
+    R[cy, 1] = 1.0
+    R[cx, 2], R[cy, 2] = -y[cx], x[cy]
+    lam = np.sort(np.linalg.eigvals(np.linalg.solve(R.T @ (M @ R), R.T @ (K @ R))).real)
+    f_rigid = np.sqrt(lam) / (2 * np.pi)
+    f = modal_analysis(supported.system(stiff, "shoulder_motion"), 3, shift_hz=0.05).frequencies_hz
+    np.testing.assert_allclose(f, f_rigid, rtol=2e-3)
+    # and the fixed shoulder does not see the support
+    np.testing.assert_allclose(modal_analysis(supported.system(p, "fixed_shoulder"), 4).frequencies_hz,
+                               modal_analysis(ArmModel.of_subject(subject("mean"), mesh_size=COARSE).system(
+                                   p, "fixed_shoulder"), 4).frequencies_hz, rtol=1e-9)
+
+
+def test_a_variant_file_reads_back_and_names_its_errors(tmp_path):
+    from handarm.fem.variant import Variant, load_variant
+
+    p = default_parameters()
+    p = dataclasses.replace(p, overrides={"elbow_joint": dataclasses.replace(p.materials["joint"], E=9e6)})
+    v = Variant("loop_x", p, "shoulder_motion", "free_y", True, "table5_measured", "joint_band@elbow x2")
+    path = tmp_path / "v.toml"
+    path.write_text(v.to_toml())
+    back = load_variant(path)
+    assert (back.name, back.condition, back.grip, back.support, back.fitted_to, back.note) == \
+        ("loop_x", "shoulder_motion", "free_y", True, "table5_measured", "joint_band@elbow x2")
+    assert back.params.overrides["elbow_joint"].E == pytest.approx(9e6)
+    assert back.params.materials["support"].E == pytest.approx(p.materials["support"].E)
+    path.write_text(v.to_toml().replace('grip = "free_y"', 'grip = "loose"'))
+    with pytest.raises(DataFileError, match="grip"):
+        load_variant(path)
+    path.write_text(v.to_toml().replace("[variant]", "[variant]\ncolour = 1"))
+    with pytest.raises(DataFileError, match="colour"):
+        load_variant(path)
+
+
+def test_the_loop_recovers_a_known_variant_from_its_resonance_table(supported):
+    """The measured table is made by a known variant (support 5x stiffer), as a noise-free lab's peaks would be
+    (resonances within +-3 % per location and axis, the peak rule of the fidelity path); the loop, started from
+    the base model, names the support first, within one grid step of the truth, and stops there."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.harmonic import default_damping
+    from handarm.fem.reduced import BasisData, Modification, ReducedArm
+
+    p = default_parameters()
+    data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
+    probe = ReducedArm(data, default_damping())
+    arm = ReducedArm(data, default_damping(), regions=tuple(c.region for c in fl.candidates(probe, p)))
+    truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support": 5.0}))
+    table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
+    mod, steps = fl.closed_loop(arm, p, table, max_steps=2)
+    assert steps[0].candidate == "support" and steps[0].accepted
+    step = (fl.candidates(arm, p)[0].high / fl.candidates(arm, p)[0].low) ** (1 / (fl.N_GRID - 1))
+    assert 5.0 / step < steps[0].factor < 5.0 * step
+    assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
