@@ -17,18 +17,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from handarm.errors import DataFileError, ParameterError
+from handarm.io import read_toml
 from handarm.reference import table2
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 
 @dataclass(frozen=True)
@@ -201,13 +196,7 @@ def load_parameters(path: str | Path, *, allow_out_of_range: bool = False) -> Pa
     :class:`~handarm.errors.ParameterError` naming the property.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DataFileError(path, "parameter file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DataFileError(path, f"not valid TOML ({exc})") from None
-    return parameters_of(data, path, allow_out_of_range=allow_out_of_range)
+    return parameters_of(read_toml(path, "parameter file"), path, allow_out_of_range=allow_out_of_range)
 
 
 def parameters_of(data: Mapping, path: str | Path, *, allow_out_of_range: bool = False,

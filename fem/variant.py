@@ -18,7 +18,6 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,11 +25,7 @@ from handarm.errors import DataFileError, ParameterError
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import Parameters, parameters_of
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from handarm.io import read_toml
 
 
 @dataclass(frozen=True)
@@ -61,12 +56,7 @@ class Variant:
 def load_variant(path: str | Path) -> Variant:
     """Read a variant file; a bad ``[variant]`` entry names the file and the entry."""
     path = Path(path)
-    if not path.is_file():
-        raise DataFileError(path, "variant file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DataFileError(path, f"not valid TOML ({exc})") from None
+    data = read_toml(path, "variant file")
     v = data.get("variant")
     keys = {"condition", "grip", "support", "fitted_to", "note"}
     if not isinstance(v, dict) or set(v) - keys:

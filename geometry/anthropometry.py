@@ -10,17 +10,12 @@ as a TOML file with the same keys (in centimetres and kilograms, as in Table 1),
 from __future__ import annotations
 
 import dataclasses
-import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 from handarm.errors import DataFileError, ParameterError, require_positive
+from handarm.io import read_toml
 from handarm.reference import table1
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 #: Table 1 keys used by the model, with the unit conversion to SI (cm -> m).
 _TABLE1_KEYS = {
@@ -93,12 +88,7 @@ def load_subject(path: str | Path) -> Subject:
     Missing keys take the Table 1 mean, so a file may give only the measurements that differ.
     """
     path = Path(path)
-    if not path.exists():
-        raise DataFileError(path, "subject file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(path, f"not valid TOML ({exc})") from None
+    data = read_toml(path, "subject file")
     data = data.get("subject", data)
     base = subject("mean")
     changes: dict[str, float] = {}

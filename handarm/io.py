@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -57,6 +58,23 @@ def read_csv(path: str | os.PathLike) -> list[dict[str, str]]:
             return list(csv.DictReader(fh))
     except (UnicodeDecodeError, csv.Error) as exc:
         raise DataFileError(path, f"not a CSV file ({exc})") from None
+
+
+def read_toml(path: str | os.PathLike, what: str = "file") -> dict:
+    """The tables of a TOML file; a missing file or bad TOML raises :class:`DataFileError` naming it (``what``:
+    the kind of file, for the message)."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(path, f"{what} not found")
+    try:
+        return tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DataFileError(path, f"not valid TOML ({exc})") from None
 
 
 def write_csv(path: str | os.PathLike, rows: list[dict], columns: list[str] | None = None) -> Path:

@@ -27,7 +27,6 @@ pair of factors on its Table 3 value).
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,12 +36,8 @@ from handarm.errors import DataFileError, ParameterError
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import MATERIALS, RANGES
 from handarm.geometry.anthropometry import MEASUREMENT_SCALE
+from handarm.io import read_toml
 from handarm.reference import table1
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal")
 DESIGNS = ("saltelli", "sobol", "lhs", "grid", "subjects")
@@ -250,12 +245,7 @@ def load_study(path: str | Path) -> Study:
     from handarm.analysis.study.evaluators import nominal_values
 
     path = Path(path)
-    if not path.is_file():
-        raise DataFileError(path, "study file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DataFileError(path, f"not valid TOML ({exc})") from None
+    data = read_toml(path, "study file")
     data.setdefault("name", path.stem)
     try:
         model = data.get("model")
