@@ -60,7 +60,7 @@ def _convergence(a):
 def _fidelity(a):
     from handarm.steps.fidelity import fidelity_step
 
-    out = fidelity_step(a.mesh, a.out, params=a.params)
+    out = fidelity_step(a.mesh, a.out, params=a.params, variants_dir=a.variants)
     for v, d in out["variants"].items():
         print(_score_line(f"{v}, Table 4", d["table4"]))
 

@@ -104,3 +104,4 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(supported):
     step = (fl.candidates(arm, p)[0].high / fl.candidates(arm, p)[0].low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].factor < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
+

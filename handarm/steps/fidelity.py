@@ -18,6 +18,7 @@ from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
+from handarm.fem.variant import Variant, load_variant
 from handarm.io import write_csv, write_json, write_text
 from handarm.reference import table5_column
 
@@ -25,27 +26,46 @@ TARGETS = (("table4", "Table 4 ranges, per location and axis"),
            ("table5_measured", "Table 5 measured transmissibility"), ("table5_oma", "Table 5 OMA-ARMA"))
 
 
-def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, params=None,
-                  model_dir="results/transmissibility/model") -> dict:
-    """Score every variant on every measured list; write the model resonances, ``score.json`` and ``report.md``."""
-    p = resolve_parameters(params)
-    models = {False: ArmModel.from_file(mesh)}
-    variants: dict[str, dict] = {}
+def builtin_variants(p) -> list[Variant]:
+    """The structural variants every run scores: both conditions x both grips, and the supported shoulder-motion
+    arm with each grip (its support at the prior centre, :mod:`handarm.fem.support`)."""
     fitted = "Table 5 OMA-ARMA (calibration)" if "calibrated" in p.name else "nothing (Table 2 set)"
-    plan = [(c, g, False) for c in CONDITIONS for g in GRIPS] + [("shoulder_motion", g, True) for g in GRIPS]
-    for condition, grip, support in tqdm(plan, desc="model transmissibility", unit="variant"):
-        if support not in models:
-            models[support] = ArmModel.from_file(mesh, support=True)
-        rows = model_resonances(models[support], p, condition, grip=grip)
+    out = []
+    for condition, grip, support in [(c, g, False) for c in CONDITIONS for g in GRIPS] + \
+            [("shoulder_motion", g, True) for g in GRIPS]:
         name = condition + ("" if grip == "held" else f"_palm_{grip}") + ("_supported" if support else "")
-        write_csv(Path(model_dir) / name / "resonances.csv", rows,
+        out.append(Variant(name, p, condition, grip, support, fitted + (
+            "; support k = 1e4 N/m, the prior centre from the paper's 2.2-4.6 Hz, not fitted" if support else "")))
+    return out
+
+
+def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, params=None,
+                  model_dir="results/transmissibility/model", variants_dir: str | Path | None = None) -> dict:
+    """Score every variant on every measured list; write the model resonances, ``score.json`` and ``report.md``.
+
+    ``variants_dir``: a folder of variant files (:mod:`handarm.fem.variant`, e.g. the closed loop's) scored beside
+    the built-in ones; a file whose model equals one already scored reuses its resonances.
+    """
+    p = resolve_parameters(params)
+    todo = builtin_variants(p)
+    if variants_dir is not None:
+        todo += [load_variant(f) for f in sorted(Path(variants_dir).glob("*.toml"))]
+    models: dict[bool, ArmModel] = {}
+    variants: dict[str, dict] = {}
+    done: dict[str, list[dict]] = {}
+    for v in tqdm(todo, desc="model transmissibility", unit="variant"):
+        key = f"{v.condition} {v.grip} {v.support} {v.params.to_toml().split(chr(10), 1)[1]}"
+        if key not in done:
+            if v.support not in models:
+                models[v.support] = ArmModel.from_file(mesh, support=v.support)
+            done[key] = model_resonances(models[v.support], v.params, v.condition, grip=v.grip)
+        rows = done[key]
+        write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
         f = [r["frequency_hz"] for r in rows]
-        variants[f"handarm {name}"] = {
-            "fitted_to": fitted + ("; support k = 1e4 N/m, the prior centre from the paper's 2.2-4.6 Hz, not "
-                                   "fitted" if support else ""),
-            "table4": table4_score(rows), "table5_measured": table5_score(f),
-            "table5_oma": table5_score(f, "oma_arma_hz")}
+        variants[f"handarm {v.name}"] = {"fitted_to": v.fitted_to + (f" ({v.note})" if v.note else ""),
+                                         "table4": table4_score(rows), "table5_measured": table5_score(f),
+                                         "table5_oma": table5_score(f, "oma_arma_hz")}
     for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
                               ("fixed_shoulder", "paper_fe_fixed_shoulder_hz")):
         printed = table5_column(column)
