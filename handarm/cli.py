@@ -303,7 +303,9 @@ COMMANDS = (
         arg("--out", default="results/studies", help="parent folder; the study writes <out>/<name>/"))),
     Command("fidelity", "model resonances as the experiment counts them, scored against Tables 4 and 5 with "
             "precision and chance level", _fidelity,
-            (_mesh_arg, _params_arg, arg("--out", default="results/fidelity"))),
+            (_mesh_arg, _params_arg, arg("--variants", default=None, help="folder of variant files to score too "
+                                         "(e.g. results/fidelity/variants, written by fidelity-loop)"),
+             arg("--out", default="results/fidelity"))),
     Command("diagnose", "model-discrepancy diagnosis of a measurement folder: residual -> effect", _diagnose, (
         arg("data", help="folder of measurement files (repetitions of one subject), or its parent"),
         arg("--model", choices=("fe", "glove"), default="fe"),
