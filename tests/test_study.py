@@ -175,6 +175,7 @@ def test_a_study_killed_midway_resumes_and_has_each_sample_once(tmp_path):
         proc.wait()
     stored = len(SampleStore(out, load_study(study).as_dict()).done())
     assert 0 < stored < 400
+    assert (out / "reference.json").exists()  # written before the first task
     r = run_study(load_study(study), out, workers=2, progress=False)
     assert r.reused == stored and r.computed == 400 - stored
     assert _ids(out) == list(range(400))

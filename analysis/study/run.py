@@ -82,8 +82,12 @@ def run_study(study: Study, out_dir: str | Path, *, scheduler: str | None = None
     todo = [(i, x) for i, x in enumerate(xs) if i not in done]
     ev = evaluator_for(study)
     mid = centre(study, xs)
-    state = ev.prepare(xs, mid) if todo else {}
-    ref = ev.evaluate(state, mid) if todo else None
+    need_ref = bool(todo) or not (store.root / "reference.json").exists()
+    state = ev.prepare(xs, mid) if need_ref else {}
+    ref = ev.evaluate(state, mid) if need_ref else None
+    if need_ref:  # before any task: a run killed after its last row still has its reference
+        write_json(store.root / "reference.json", {"centre": mid, "frequencies_hz": ref.frequencies.tolist(),
+                                                   "check": getattr(ev, "check", {})})
     if todo:
         size = study.chunk or (1 if getattr(ev, "heavy", False) else max(1, min(64, len(todo) // (8 * (workers or 2)))))
         chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
@@ -94,8 +98,6 @@ def run_study(study: Study, out_dir: str | Path, *, scheduler: str | None = None
                                       desc=f"study {study.name}"):
                 store.add(rows)
         store.flush()
-        write_json(store.root / "reference.json", {"centre": mid, "frequencies_hz": ref.frequencies.tolist(),
-                                                   "check": getattr(ev, "check", {})})
     store.consolidate()
     import json
 
