@@ -61,16 +61,18 @@ class Candidate:
         return np.log(self.high / self.low) / 4.0
 
 
-def candidates(arm: ReducedArm, params) -> list[Candidate]:
-    """The library for ``arm`` (module docstring), each range relative to the current value."""
+def candidates(regions, moduli) -> list[Candidate]:
+    """The library for a model of these regions and their current moduli (module docstring; each range relative
+    to the current value): ``arm.regions, arm.E0`` of a reduced arm, or ``model.region_names,
+    model.weights(params)[0]`` before one is built."""
     out = []
-    E = dict(zip(arm.regions, arm.E0))
+    E = dict(zip(regions, moduli))
 
     def add(name, region, material, source):
         r = RANGES[material]["E"]
         out.append(Candidate(name, region, r.low / E[region], r.high / E[region], source))
 
-    if "pelvis_support" in arm.regions:
+    if "pelvis_support" in E:
         add("support", "pelvis_support", "support", "the body's support below the pelvis (handarm.fem.support)")
     for reg in JOINT_REGIONS:
         add(f"joint_band@{reg.removesuffix('_joint')}", reg, "joint", "joint band: cartilage to capsule")
@@ -134,7 +136,7 @@ def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int) -> t
     return best
 
 
-def closed_loop(arm: ReducedArm, params, fit, *, max_steps: int = 4, progress=None) -> tuple[Modification,
+def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None) -> tuple[Modification,
                                                                                                    list[Step]]:
     """Greedy steps while the evidence rule accepts one (module docstring); returns the final modification."""
     mod = Modification()
@@ -143,7 +145,7 @@ def closed_loop(arm: ReducedArm, params, fit, *, max_steps: int = 4, progress=No
     used: set[str] = set()
     for _ in range(max_steps):
         trials = []
-        for c in candidates(arm, params):
+        for c in candidates(arm.regions, arm.E0):
             if c.name in used:
                 continue
             fac, m, gain = fit_candidate(arm, mod, c, fit, current)

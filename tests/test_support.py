@@ -95,13 +95,14 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(supported):
 
     p = default_parameters()
     data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
-    probe = ReducedArm(data, default_damping())
-    arm = ReducedArm(data, default_damping(), regions=tuple(c.region for c in fl.candidates(probe, p)))
+    arm = ReducedArm(data, default_damping(), regions=tuple(
+        c.region for c in fl.candidates(supported.region_names, supported.weights(p)[0])))
     truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support": 5.0}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
-    mod, steps = fl.closed_loop(arm, p, table, max_steps=2)
+    mod, steps = fl.closed_loop(arm, table, max_steps=2)
     assert steps[0].candidate == "support" and steps[0].accepted
-    step = (fl.candidates(arm, p)[0].high / fl.candidates(arm, p)[0].low) ** (1 / (fl.N_GRID - 1))
+    support = fl.candidates(arm.regions, arm.E0)[0]
+    step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].factor < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
 

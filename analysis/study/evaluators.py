@@ -69,16 +69,30 @@ def _region_material(region: str) -> str:
     return regions[region].material
 
 
-class FEMaterials:
-    """An FE condition on a greedily grown Ritz basis (module docstring)."""
+class Evaluator:
+    """What every model of a study shares: its settings, its input names, the check its ``prepare`` reports, and
+    whether one sample takes seconds (``heavy``: one sample per task)."""
+
+    heavy = False
 
     def __init__(self, model: Mapping[str, Any], inputs: Sequence[str]):
         self.settings, self.inputs = dict(model), list(inputs)
-        self.n_modes = int(model.get("n_modes", 20))
-        self.tolerance = float(model.get("tolerance", 1e-3))
         self.check: dict = {}
 
-    def prepare(self, samples: list[dict[str, float]], centre: dict[str, float], progress=None) -> dict:
+    def prepare(self, samples: list[dict[str, float]], centre: dict[str, float]) -> dict:
+        """The state every worker receives once (the default: only the MAC weight, none)."""
+        return {"settings": self.settings, "weight": None}
+
+
+class FEMaterials(Evaluator):
+    """An FE condition on a greedily grown Ritz basis (module docstring)."""
+
+    def __init__(self, model: Mapping[str, Any], inputs: Sequence[str]):
+        super().__init__(model, inputs)
+        self.n_modes = int(model.get("n_modes", 20))
+        self.tolerance = float(model.get("tolerance", 1e-3))
+
+    def prepare(self, samples: list[dict[str, float]], centre: dict[str, float]) -> dict:
         from handarm.fem.modal import modal_analysis
         from handarm.fem.model import ArmModel
         from handarm.fem.reduced_modal import ModalRitz
@@ -159,17 +173,10 @@ def evaluate_materials(state: dict, x: Mapping[str, float]) -> Output:
     return Output(np.sqrt(np.maximum(lam, 0)) / (2 * np.pi), q)
 
 
-class FEGeometry:
+class FEGeometry(Evaluator):
     """An FE condition re-meshed per sample (module docstring)."""
 
-    heavy = True  # seconds per sample: one sample per task
-
-    def __init__(self, model: Mapping[str, Any], inputs: Sequence[str]):
-        self.settings, self.inputs = dict(model), list(inputs)
-        self.check: dict = {}
-
-    def prepare(self, samples, centre, progress=None) -> dict:
-        return {"settings": self.settings, "weight": None}
+    heavy = True
 
     @staticmethod
     def evaluate(state: dict, x: Mapping[str, float]) -> Output:
@@ -198,14 +205,10 @@ class FEGeometry:
         return Output(modes.frequencies_hz, probe_matrix(arm, cond) @ modes.shapes, values)
 
 
-class Glove:
+class Glove(Evaluator):
     """The glove-hand-arm model (second paper): ``params`` inputs are Table 3 names or glove masses ``mg1-5``."""
 
-    def __init__(self, model: Mapping[str, Any], inputs: Sequence[str]):
-        self.settings, self.inputs = dict(model), list(inputs)
-        self.check: dict = {}
-
-    def prepare(self, samples, centre, progress=None) -> dict:
+    def prepare(self, samples, centre) -> dict:
         from handarm.fem.glove_arm import topology, values
 
         M = topology().assemble(values(glove=self.settings.get("glove", "air1")))[0][0]
@@ -227,17 +230,13 @@ class Glove:
         return Output(np.sqrt(np.maximum(lam, 0)) / (2 * np.pi), phi, tr)
 
 
-class Chain:
+class Chain(Evaluator):
     """A fixed-free chain ``ground -k1,c1- m1 -k2,c2- m2 ...`` (inputs ``k1..kn`` N/m, ``m1..mn`` kg, ``c1..cn``
     N s/m; nominal 1e4, 1 and 1). Outputs: undamped frequencies and each mode's damping ratio
     ``phi^T C phi / (2 omega)`` (mass-normalised ``phi``; the modal damping of a lightly damped chain)."""
 
-    def __init__(self, model: Mapping[str, Any], inputs: Sequence[str]):
-        self.n = int(model.get("n_dof", 2))
-        self.check: dict = {}
-
-    def prepare(self, samples, centre, progress=None) -> dict:
-        return {"n": self.n, "weight": None}
+    def prepare(self, samples, centre) -> dict:
+        return {"n": int(self.settings.get("n_dof", 2)), "weight": None}
 
     @staticmethod
     def evaluate(state: dict, x: Mapping[str, float]) -> Output:

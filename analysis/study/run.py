@@ -8,6 +8,7 @@ evaluation raises an input error (e.g. a measurement the layout cannot build) is
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -87,9 +88,9 @@ def run_study(study: Study, out_dir: str | Path, *, scheduler: str | None = None
     ref = ev.evaluate(state, mid) if need_ref else None
     if need_ref:  # before any task: a run killed after its last row still has its reference
         write_json(store.root / "reference.json", {"centre": mid, "frequencies_hz": ref.frequencies.tolist(),
-                                                   "check": getattr(ev, "check", {})})
+                                                   "check": ev.check})
     if todo:
-        size = study.chunk or (1 if getattr(ev, "heavy", False) else max(1, min(64, len(todo) // (8 * (workers or 2)))))
+        size = study.chunk or (1 if ev.heavy else max(1, min(64, len(todo) // (8 * (workers or 2)))))
         chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
         shared = {"evaluate": type(ev).evaluate, "state": state, "ref": ref.shapes,
                   "threshold": study.track_threshold}
@@ -99,8 +100,6 @@ def run_study(study: Study, out_dir: str | Path, *, scheduler: str | None = None
                 store.add(rows)
         store.flush()
     store.consolidate()
-    import json
-
     saved = json.loads((store.root / "reference.json").read_text())
     return StudyRun(store, len(todo), len(xs) - len(todo), np.array(saved["frequencies_hz"]), saved["check"],
                     time.perf_counter() - t0)

@@ -53,13 +53,13 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     p = resolve_parameters(params)
     model = ArmModel.of_subject(resolve_subject(subject), mesh_size=mesh_size, support=True)
     data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip="free_y")
-    regions = tuple(c.region for c in fl.candidates(ReducedArm(data, default_damping()), p))
+    regions = tuple(c.region for c in fl.candidates(model.region_names, model.weights(p)[0]))
     arm = ReducedArm(data, default_damping(), regions=regions)
     base_rows = fl.model_rows(arm, Modification())
     splits = []
     bar = tqdm(fl.SPLITS, desc="closed loop", unit="split", disable=not progress)
     for name, fit, target in bar:
-        mod, steps = fl.closed_loop(arm, p, fit)
+        mod, steps = fl.closed_loop(arm, fit)
         v = _variant(arm, p, mod, f"loop_{name}", fit, "; ".join(f"{s.candidate} x{s.factor:.3g}" for s in steps
                                                                     if s.accepted) or "no step accepted")
         write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from handarm.analysis.study.analyse import columns_of, outputs_of, sobol_table, tracked_modes
 from handarm.analysis.study.run import run_study
 from handarm.analysis.study.spec import Study, load_study
@@ -43,7 +45,7 @@ def study_step(study: str | Path | Study, out_root: str | Path = "results/studie
     failed = [(int(s), e) for s, e in zip(cols["sample"], cols["error"]) if e]
     summary = {"name": st.name, "model": dict(st.model), "design": st.design.kind, "samples": int(cols["sample"].size),
                "computed_now": run.computed, "reused": run.reused, "failed": len(failed), "seconds": run.seconds,
-               "sample_seconds_median": float(_median(cols["seconds"])), "check": run.check,
+               "sample_seconds_median": float(np.median(cols["seconds"])), "check": run.check,
                "sobol_skipped": skipped}
     write_json(out / "summary.json", summary)
     write_text(out / "report.md", _report(st, summary, tracked, sobol, skipped, failed) + _per_sample(cols, inputs))
@@ -66,12 +68,6 @@ def _per_sample(cols: dict, inputs: list[str], most: int = 20) -> str:
                   "Table 4's measured ranges per location and axis (of 54), with the chance level of random lists of "
                   "the same density (`handarm.analysis.scoring`). Nothing was fitted to Table 4."]
     return "\n".join(lines) + "\n"
-
-
-def _median(x):
-    import numpy as np
-
-    return np.median(x) if x.size else float("nan")
 
 
 def _report(st: Study, s: dict, tracked: list[dict], sobol: list[dict], skipped: list[str], failed) -> str:
