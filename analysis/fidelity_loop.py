@@ -4,15 +4,21 @@ on data it was not fitted to -> repeat while the evidence supports a further ste
 The first paper's measurements reach this project only as resonance lists (Table 4's ranges per location and
 axis, Table 5's measured and OMA columns), so the loop works on those:
 
-- **Candidates** (:func:`candidates`): one parameter each, a region's modulus factor on the reduced arm
-  (:class:`~handarm.fem.reduced.Modification`): the body's support below the pelvis (:mod:`handarm.fem.support`,
-  when the model has one), each joint band, each segment's muscle and the trunk block, each within its documented
-  range (:data:`handarm.fem.materials.RANGES`; the muscle within Table 2).
-- **Fit** (:func:`fit_candidate`): a scan of the factor over a log grid spanning the range, scored by a maximum
-  a posteriori rule: ``matched(fit set) + ln prior``. The prior is log-normal about the current value, with a
-  standard deviation of a quarter of the documented log-range (the range is then +-2 sd): a change the range
-  calls large costs ``(ln f)^2 / (2 sd^2)`` matches. Each extra matched resonance counts as a likelihood ratio
-  of e (the score is a count; this is its Poisson-like weight).
+- **Candidates** (:func:`candidates`): one parameter each, on the reduced arm
+  (:class:`~handarm.fem.reduced.Modification`): a region's modulus factor for the body's support below the pelvis
+  (:mod:`handarm.fem.support`, when the model has one), the hand-handle contact springs along z_h and y_h
+  (:mod:`handarm.fem.contact`, when the model has them), each joint band, each segment's muscle and the trunk
+  block, each within its documented range (:data:`handarm.fem.materials.RANGES`; the muscle within Table 2); and
+  the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`).
+- **Fit** (:func:`fit_candidate`): a scan of the parameter over a log grid spanning the range, scored by a maximum
+  a posteriori rule: ``matched(fit set) + ln prior``. The prior is log-normal about the current value (a
+  modulus) or the range's geometric middle (a mass), with a standard deviation of a quarter of the documented
+  log-range (the range is then +-2 sd): a change the range calls large costs ``(ln f)^2 / (2 sd^2)`` matches.
+  Each extra matched resonance counts as a likelihood ratio of e (the score is a count; this is its
+  Poisson-like weight).
+- **Structures**: the loop runs from each starting structure a caller gives (the palm clamped in the handle, or
+  on the compliant contact); the fit set's log posterior (:func:`log_posterior`) picks one, never the held-out
+  score, and an alternative replaces the reference structure only when it is higher by :data:`EVIDENCE`.
 - **Evidence rule** (:data:`EVIDENCE`): a step is accepted only when its log posterior gain is at least 2 (a
   Bayes factor of e^2 = 7.4, "positive" to "strong" on Kass & Raftery's 1995 scale). The rule sees only the fit
   set; the held-out score is reported, never used.
@@ -25,6 +31,7 @@ Each accepted step is a :class:`~handarm.fem.variant.Variant`, a file the fideli
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +40,7 @@ from handarm.analysis.fidelity import BAND_HZ, table4_ranges
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
+from handarm.fem.contact import CONTACT_REGIONS
 from handarm.fem.materials import RANGES
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
@@ -48,17 +56,43 @@ LOCATIONS = ("wrist", "elbow", "shoulder")
 
 @dataclass(frozen=True)
 class Candidate:
-    """One physical effect with one parameter: a factor on ``region``'s modulus within ``[low, high]``."""
+    """One physical effect with one parameter within ``[low, high]``: a factor on ``target``'s modulus
+    (``kind="modulus"``, a region; the current value is 1) or a point mass in kg at a sensor location
+    (``kind="mass"``; the prior centre is the range's geometric middle)."""
 
     name: str
-    region: str
+    target: str
     low: float
     high: float
     source: str
+    kind: str = "modulus"
 
     @property
     def prior_sd(self) -> float:
         return np.log(self.high / self.low) / 4.0
+
+    @property
+    def centre(self) -> float:
+        return 1.0 if self.kind == "modulus" else float(np.sqrt(self.low * self.high))
+
+    def log_prior(self, value: float) -> float:
+        """``-(ln value/centre)^2 / (2 sd^2)``: 0 at the prior centre."""
+        return -np.log(value / self.centre) ** 2 / (2 * self.prior_sd**2)
+
+    def apply(self, mod: Modification, value: float) -> Modification:
+        """``mod`` with this effect at ``value`` on top."""
+        if self.kind == "mass":
+            return dataclasses.replace(mod, masses={**mod.masses, self.target: mod.masses.get(self.target, 0.0)
+                                                    + value})
+        E = dict(mod.E_factor)
+        E[self.target] = E.get(self.target, 1.0) * value
+        return dataclasses.replace(mod, E_factor=E)
+
+
+#: The strapped sensors' mass (kg): the first paper's tri-axial PCB accelerometers on Velcro strips fastened near
+#: each joint (section 2.2). A tri-axial PCB accelerometer weighs about 4-10 g, a strip with its mount some more;
+#: the range 3-30 g holds both, its geometric middle (9.5 g) is the prior centre.
+SENSOR_MASS_KG = (0.003, 0.030)
 
 
 def candidates(regions, moduli) -> list[Candidate]:
@@ -74,11 +108,17 @@ def candidates(regions, moduli) -> list[Candidate]:
 
     if "pelvis_support" in E:
         add("support", "pelvis_support", "support", "the body's support below the pelvis (handarm.fem.support)")
+    for region, (material, axis) in CONTACT_REGIONS.items():
+        if region in E:
+            add(f"contact_{axis}", region, material, f"hand-handle contact along {axis}_h (handarm.fem.contact)")
     for reg in JOINT_REGIONS:
         add(f"joint_band@{reg.removesuffix('_joint')}", reg, "joint", "joint band: cartilage to capsule")
     for reg in MUSCLE_REGIONS:
         add(f"muscle@{reg.removesuffix('_muscle')}", reg, "muscle_tissue", "Table 2 muscle/tissue range")
     add("trunk", "trunk", "trunk", "trunk block: disc modulus to 2x muscle")
+    for loc in LOCATIONS:
+        out.append(Candidate(f"sensor_mass@{loc}", loc, *SENSOR_MASS_KG, "strapped tri-axial accelerometer "
+                             "(first paper, section 2.2)", kind="mass"))
     return out
 
 
@@ -112,56 +152,87 @@ def fit_score(rows: dict[str, list[float]], fit) -> int:
 
 @dataclass
 class Step:
-    """One loop step: the candidate chosen, its factor, the fit-set score and the log posterior gain."""
+    """One loop step: the candidate chosen, its value (a factor, or kg), the fit-set score and the log posterior
+    gain."""
 
     candidate: str
-    region: str
-    factor: float
+    target: str
+    value: float
     fit_matched: int
     gain: float
     accepted: bool
     scans: dict = field(default_factory=dict)
 
 
-def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int) -> tuple[float, int, float]:
-    """The MAP factor of one candidate on top of ``base``: (factor, fit-set matches, log posterior gain)."""
-    best = (1.0, current, 0.0)
-    for fac in np.geomspace(c.low, c.high, N_GRID):
-        E = dict(base.E_factor)
-        E[c.region] = E.get(c.region, 1.0) * fac
-        m = fit_score(model_rows(arm, Modification(E_factor=E, rho_factor=base.rho_factor)), fit)
-        gain = (m - current) - np.log(fac) ** 2 / (2 * c.prior_sd**2)
+def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[str, list[float]]:
+    """:func:`model_rows` through ``cache`` (keyed by the modification's factors and masses): loops on several
+    fit sets from one start evaluate the same modifications."""
+    if cache is None:
+        return model_rows(arm, mod)
+    key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())))
+    if key not in cache:
+        cache[key] = model_rows(arm, mod)
+    return cache[key]
+
+
+def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int,
+                  cache: dict | None = None) -> tuple[float, int, float]:
+    """The MAP value of one candidate on top of ``base``: (value, fit-set matches, log posterior gain)."""
+    best = (c.centre, current, -np.inf if c.kind == "mass" else 0.0)
+    for value in np.geomspace(c.low, c.high, N_GRID):
+        m = fit_score(cached_rows(arm, c.apply(base, value), cache), fit)
+        gain = (m - current) + c.log_prior(value)
         if gain > best[2]:
-            best = (float(fac), m, float(gain))
+            best = (float(value), m, float(gain))
     return best
 
 
-def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None) -> tuple[Modification,
-                                                                                                   list[Step]]:
-    """Greedy steps while the evidence rule accepts one (module docstring); returns the final modification."""
+def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
+                cache: dict | None = None) -> tuple[Modification, list[Step]]:
+    """Greedy steps while the evidence rule accepts one (module docstring); returns the final modification.
+    ``cache``: a dict shared by loops on the same arm (:func:`cached_rows`)."""
     mod = Modification()
-    current = fit_score(model_rows(arm, mod), fit)
+    current = fit_score(cached_rows(arm, mod, cache), fit)
     steps: list[Step] = []
     used: set[str] = set()
+    library = {c.name: c for c in candidates(arm.regions, arm.E0)}
     for _ in range(max_steps):
         trials = []
-        for c in candidates(arm.regions, arm.E0):
+        for c in library.values():
             if c.name in used:
                 continue
-            fac, m, gain = fit_candidate(arm, mod, c, fit, current)
-            trials.append((gain, c, fac, m))
+            value, m, gain = fit_candidate(arm, mod, c, fit, current, cache)
+            trials.append((gain, c, value, m))
             if progress is not None:
                 progress(c.name)
-        gain, c, fac, m = max(trials, key=lambda t: t[0])
+        gain, c, value, m = max(trials, key=lambda t: t[0])
         ok = gain >= EVIDENCE
-        steps.append(Step(c.name, c.region, fac, m, gain, ok, {t[1].name: round(t[0], 2) for t in trials}))
+        steps.append(Step(c.name, c.target, value, m, gain, ok, {t[1].name: round(t[0], 2) for t in trials}))
         if not ok:
             break
         used.add(c.name)
-        E = dict(mod.E_factor)
-        E[c.region] = E.get(c.region, 1.0) * fac
-        mod, current = Modification(E_factor=E), m
+        mod, current = c.apply(mod, value), m
     return mod, steps
+
+
+def log_posterior(steps: list[Step], start: int) -> float:
+    """The fit set's log posterior of a loop's final model relative to a score of ``start`` matches (the
+    accepted steps' gains added to the start's advantage): what compares two starting structures."""
+    return sum(s.gain for s in steps if s.accepted) + start
+
+
+def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> list[dict]:
+    """How far each candidate can move the first ``n_modes`` natural frequencies over its range: the largest
+    relative shift at either end. Below ``slack`` (the 5 % matching slack of :mod:`handarm.analysis.scoring`) no
+    resonance can leave or reach a measured partner, so no resonance table can identify the candidate."""
+    f0 = arm.modes(Modification())[0][:n_modes]
+    out = []
+    for c in candidates(arm.regions, arm.E0):
+        shift = max(float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1)))
+                    for v in (c.low, c.high))
+        out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
+                    "identifiable": shift > slack})
+    return out
 
 
 #: (name, fit set, score set): the out-of-sample protocols of the report.

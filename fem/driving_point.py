@@ -210,6 +210,9 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
     f = np.asarray(f_hz, float).ravel()
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("frequencies", "must be a non-empty array of positive frequencies")
+    if grip == "contact":
+        raise ParameterError("grip", "the driving point is the palm clamped in the handle (held or free_y); with "
+                             "the compliant contact the handle force is the springs' (handarm.fem.contact)")
     for axis in axes:
         if axis not in DRIVE_AXES:
             raise ParameterError("axis", f"unknown drive axis {axis!r}; known: {', '.join(DRIVE_AXES)}")

@@ -72,6 +72,20 @@ EXTRA_RANGES: dict[str, dict[str, Range]] = {
         "rho": Range(1.0, 1.0, "massless: rho unused"),
         "nu": Range(0.3, 0.3, "unused"),
     },
+    # The hand-handle contact (handarm.fem.contact): E is a total stiffness in N/m, one spring along each hand
+    # axis, massless. z_h: the second paper's bare-hand palm skin-palm spring k8 = 5.7e4 N/m (Table 3) and ISO
+    # 10068:2012 Model 2's z_h contact springs 4.4e4-1.7e5 N/m; y_h: that model's 4.9e3-1.8e4 N/m. The ranges
+    # run a decade below the softest and about three times above the stiffest value.
+    "contact_z": {
+        "E": Range(4.4e3, 5.0e5, "palm tissue along z_h: second paper k8, ISO 10068 Model 2 k3-k4"),
+        "rho": Range(1.0, 1.0, "massless: rho unused"),
+        "nu": Range(0.3, 0.3, "unused"),
+    },
+    "contact_y": {
+        "E": Range(4.9e2, 5.0e4, "palm tissue along y_h: ISO 10068 Model 2 k3-k4"),
+        "rho": Range(1.0, 1.0, "massless: rho unused"),
+        "nu": Range(0.3, 0.3, "unused"),
+    },
 }
 
 RANGES: dict[str, dict[str, Range]] = {**_table2(), **EXTRA_RANGES}
@@ -184,6 +198,8 @@ def default_parameters() -> Parameters:
             "trunk": Material(25e6, 1030.0),
             "joint": Material(4.5e6, 1100.0),
             "support": Material(1e4, 1.0),  # (2 pi 3.2 Hz)^2 x 24 kg: the middle of the paper's 2.2-4.6 Hz
+            "contact_z": Material(5.7e4, 1.0),  # the second paper's palm skin-palm k8 (Table 3)
+            "contact_y": Material(1.8e4, 1.0),  # ISO 10068:2012 Model 2, y_h, k4 (the contact-side spring)
         },
     )
 

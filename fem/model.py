@@ -29,8 +29,9 @@ from skfem.models.elasticity import linear_elasticity
 
 from handarm.errors import DataFileError, ParameterError
 from handarm.fem.conditions import check_condition
+from handarm.fem.contact import contact_direction, contact_regions
 from handarm.fem.materials import Material, Parameters, check_range
-from handarm.fem.support import SUPPORT_REGION, support_data, support_region
+from handarm.fem.support import SUPPORT_REGION, support_region, winkler_data
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.geometry.layout import Layout, Region
@@ -135,7 +136,7 @@ class ArmModel:
 
     @classmethod
     def of_layout(cls, layout: Layout, *, mesh_size: float = STUDY_MESH_SIZE, wall_elements: int = 1,
-                  work_dir: str | Path | None = None, support: bool = False) -> ArmModel:
+                  work_dir: str | Path | None = None, support: bool = False, contact: bool = False) -> ArmModel:
         """Mesh a layout (gmsh writes through a temporary folder in ``work_dir``) and build its model."""
         import tempfile
 
@@ -143,20 +144,22 @@ class ArmModel:
 
         with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
             path = build_mesh(layout, Path(tmp) / "arm.msh", mesh_size=mesh_size, wall_elements=wall_elements)
-            return cls(_load_mesh(path), layout, source="<memory>", support=support)
+            return cls(_load_mesh(path), layout, source="<memory>", support=support, contact=contact)
 
     @classmethod
     def of_subject(cls, subject, *, elbow_angle_deg: float = 180.0, mesh_size: float = STUDY_MESH_SIZE,
-                   wall_elements: int = 1, work_dir: str | Path | None = None, support: bool = False) -> ArmModel:
+                   wall_elements: int = 1, work_dir: str | Path | None = None, support: bool = False,
+                   contact: bool = False) -> ArmModel:
         """The model of one subject (a :class:`~handarm.geometry.anthropometry.Subject`): anthropometry ->
         layout -> gmsh mesh -> model, with nothing left on disk."""
         from handarm.geometry.layout import build_layout
 
         return cls.of_layout(build_layout(subject, elbow_angle_deg=elbow_angle_deg), mesh_size=mesh_size,
-                             wall_elements=wall_elements, work_dir=work_dir, support=support)
+                             wall_elements=wall_elements, work_dir=work_dir, support=support,
+                             contact=contact)
 
     @classmethod
-    def from_file(cls, mesh_path: str | Path, *, support: bool = False) -> ArmModel:
+    def from_file(cls, mesh_path: str | Path, *, support: bool = False, contact: bool = False) -> ArmModel:
         """The model of a mesh written by :func:`~handarm.geometry.arm.build_mesh` (``.msh`` + layout ``.json``)."""
         mesh_path = Path(mesh_path)
         meta_path = mesh_path.with_suffix(".json")
@@ -170,16 +173,24 @@ class ArmModel:
         if not isinstance(meta, dict):
             raise DataFileError(meta_path, "must hold a JSON object (the layout)")
         layout = Layout.from_dict(meta, source=str(meta_path))
-        return cls(_load_mesh(mesh_path), layout, source=str(mesh_path), support=support)
+        return cls(_load_mesh(mesh_path), layout, source=str(mesh_path), support=support, contact=contact)
 
-    def __init__(self, mesh: MeshTri, layout: Layout, *, source: str = "<memory>", support: bool = False):
+    def __init__(self, mesh: MeshTri, layout: Layout, *, source: str = "<memory>", support: bool = False,
+                 contact: bool = False):
         """``support``: the pelvis edge rests on a compliant foundation (region ``pelvis_support``,
-        :mod:`handarm.fem.support`) instead of the clamp of the shoulder-motion condition."""
-        self.mesh, self.layout, self.source, self.supported = mesh, layout, source, support
+        :mod:`handarm.fem.support`) instead of the clamp of the shoulder-motion condition; ``contact``: the model
+        has the hand-handle contact springs (:mod:`handarm.fem.contact`, the ``contact`` grip)."""
+        self.mesh, self.layout, self.source, self.supported, self.contact = mesh, layout, source, support, contact
         self.regions: dict[str, Region] = layout.by_name
         self._check_partition()
+        # Winkler regions: region -> (boundary, direction or None); massless, no elements of their own
+        self._springs: dict[str, tuple[str, np.ndarray | None]] = {}
         if support:
             self.regions = {**self.regions, SUPPORT_REGION: support_region(layout)}
+            self._springs[SUPPORT_REGION] = ("pelvis", None)
+        if contact:
+            self.regions = {**self.regions, **contact_regions(layout)}
+            self._springs.update({r: ("palm_contact", contact_direction(layout, r)) for r in contact_regions(layout)})
         self.basis = Basis(self.mesh, ElementVector(ElementTriP2()))
         self.components = self.basis.split_indices()  # [x dofs, y dofs]
         self.sensor_dofs = self._sensor_dofs()
@@ -187,7 +198,7 @@ class ArmModel:
         self.region_materials = tuple(r.material for r in self.regions.values())
         self._assembler = _Assembler(self.basis)
         t = [self.regions[r].thickness for r in self.region_names]
-        self._M = np.array([np.zeros(self._assembler.full.nnz) if r == SUPPORT_REGION else
+        self._M = np.array([np.zeros(self._assembler.full.nnz) if r in self._springs else
                             self._assembler.data(unit_mass, r, ti) for r, ti in zip(self.region_names, t)])
         self._K: dict[tuple[str, float], np.ndarray] = {}
         self._units: dict[tuple[float, ...], UnitMatrices] = {}
@@ -221,7 +232,8 @@ class ArmModel:
         if nus not in self._units:
             for r, nu in zip(self.region_names, nus):
                 if (r, nu) not in self._K:
-                    self._K[(r, nu)] = (support_data(self._assembler, self.mesh, self.basis) if r == SUPPORT_REGION
+                    self._K[(r, nu)] = (winkler_data(self._assembler, self.mesh, self.basis, *self._springs[r])
+                                        if r in self._springs
                                         else self._assembler.stiffness(r, self.regions[r].thickness, nu))
             K = np.array([self._K[(r, nu)] for r, nu in zip(self.region_names, nus)])
             a = self._assembler.full

@@ -14,7 +14,9 @@ model's static constraint mode ``-K_FF^-1 K_Fb r``. The reduced equations at ang
 
     (V^T Z_FF V) q = -V^T (Z_FF psi + Z_Fb r) z_h,    Z = K + i w C - w^2 M,  C = alpha M + beta K,
 
-and a sensor's transmissibility (acceleration ratio = displacement ratio) is ``psi_s + V_s q / z_h``. The reduced
+and a sensor's transmissibility (acceleration ratio = displacement ratio) is ``psi_s + V_s q / z_h``. With the
+compliant contact (grip ``contact``, :mod:`handarm.fem.contact`) nothing is prescribed and the contact springs'
+coupling is ``V^T Z_c (psi - h)``, ``h`` their far ends' motion. The reduced
 pencil is diagonalised once per evaluation; the modal damping is Rayleigh plus an optional constant loss
 ``eta`` (``zeta_k = alpha / 2 w_k + beta w_k / 2 + eta / 2``; the hysteretic tissue model of frequency-
 independent loss, Adams & Askenazi-type structural damping, applied modally).
@@ -44,6 +46,7 @@ import scipy.sparse as sp
 from handarm.errors import ParameterError
 from handarm.fem.base_excitation import enforced_motion, palm_partition
 from handarm.fem.conditions import check_condition
+from handarm.fem.contact import CONTACT_REGIONS, contact_stiffness
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
@@ -109,12 +112,13 @@ class BasisData:
         self.model, self.params, self.condition, self.f_basis = model, params, check_condition(condition), f_basis
         self.K, self.M = model.matrices(params)
         union = palm_partition(model, "shoulder_motion", grip)  # the union space of both conditions
-        self.palm, self.r, self.free = union.palm, union.r, union.free
+        self.palm, self.r, self.free, self.handle = union.palm, union.r, union.free, union.handle
+        Kc = contact_stiffness(model, params) if grip == "contact" else None
         self.index = union.index(model.basis.N)
         conds = [condition] + (["shoulder_motion"] if condition == "fixed_shoulder" else [])
         self.blocks: dict[str, _Block] = {}
         for cond in conds:
-            em = enforced_motion(self.K, self.M, palm_partition(model, cond, grip))
+            em = enforced_motion(self.K, self.M, palm_partition(model, cond, grip), Kc=Kc)
             f = em.part.free
             modes = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), f_basis)
             loc = em.part.index(model.basis.N)
@@ -196,7 +200,10 @@ class ReducedArm:
         # Projected unit matrices and coupling vectors V^T (Z_FF psi + Z_Fb r) per region (unit E / rho).
         self.Kr = np.array([Qfull.T @ (Ki @ Qfull) for Ki in data.region_K])
         self.Mr = np.array([Qfull.T @ (Mi @ Qfull) for Mi in data.region_M])
-        self.kv = np.array([Qfull.T @ (Ki @ psifull) for Ki in data.region_K])
+        # a contact spring strains by u - h (its far ends move with the handle, handarm.fem.contact)
+        hfull = np.zeros(model.basis.N) if data.handle is None else data.handle
+        self.kv = np.array([Qfull.T @ (Ki @ (psifull - hfull if reg in CONTACT_REGIONS else psifull))
+                            for reg, Ki in zip(model.region_names, data.region_K)])
         self.mv = np.array([Qfull.T @ (Mi @ psifull) for Mi in data.region_M])
         index = data.index
         self.loc_rows = {loc: [int(index[d]) for d in model.sensor_dofs[p]] for loc, p in LOCATION_PROBES.items()}

@@ -28,24 +28,30 @@ SUPPORT_REGION = "pelvis_support"
 SUPPORT_MATERIAL = "support"
 
 
-@BilinearForm
-def _edge_mass(u, v, w):
-    return dot(u, v)
-
-
 def support_region(layout: Layout) -> Region:
     """The support as a region (segment ``support``) along the layout's pelvis edge."""
     return Region(SUPPORT_REGION, SUPPORT_MATERIAL, "support", np.asarray(layout.pelvis_edge, float), 1.0)
 
 
-def support_data(assembler, mesh, basis) -> np.ndarray:
-    """The support's unit stiffness on the assembler's common pattern (module docstring)."""
-    fb = FacetBasis(mesh, basis.elem, facets=mesh.boundaries["pelvis"])
-    S = asm(_edge_mass, fb).tocoo()
+def winkler_data(assembler, mesh, basis, boundary: str, direction=None) -> np.ndarray:
+    """Unit stiffness of a Winkler layer on a named boundary, on the assembler's common pattern.
+
+    ``int_edge (u . v) ds / L`` (isotropic, ``direction=None``) or ``int_edge (u . d)(v . d) ds / L`` (a spring
+    along the unit vector ``d`` only), ``L`` the edge's length: a rigid translation of the edge along the spring
+    meets a stiffness of exactly 1 N/m, so the region's "modulus" is its total stiffness. Used by the pelvis
+    support (module docstring) and the hand-handle contact (:mod:`handarm.fem.contact`).
+    """
+    facets = mesh.boundaries[boundary]
+    fb = FacetBasis(mesh, basis.elem, facets=facets)
+    if direction is None:
+        form = BilinearForm(lambda u, v, w: dot(u, v))
+    else:
+        d0, d1 = (float(x) for x in direction)
+        form = BilinearForm(lambda u, v, w: (u[0] * d0 + u[1] * d1) * (v[0] * d0 + v[1] * d1))
+    S = asm(form, fb).tocoo()
+    ends = mesh.p[:, mesh.facets[:, facets]]
+    length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
     pos = np.asarray(assembler.position[S.row, S.col]).ravel().astype(np.int64) - 1
-    e = np.zeros(basis.N)
-    e[basis.split_indices()[0]] = 1.0
-    length = float(e @ (S.tocsr() @ e))
     out = np.zeros(assembler.full.nnz)
     np.add.at(out, pos, S.data / length)
     return out

@@ -1,10 +1,12 @@
 """A model variant: everything that makes one FE hand-arm model, in one file a user can read, reuse and share.
 
-A variant is the boundary condition, how the handle holds the palm (``grip``, :mod:`handarm.fem.base_excitation`),
-whether the pelvis rests on a compliant support (:mod:`handarm.fem.support`), the material parameter set with its
-per-region overrides (:class:`~handarm.fem.materials.Parameters`), and where it came from (``fitted_to``: what
-was fitted to which data; ``note``). The closed loop on the measured tables writes one per accepted step
-(:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity --variants DIR`` scores every file in a folder.
+A variant is the boundary condition, how the handle holds the palm (``grip``, :mod:`handarm.fem.base_excitation`;
+``contact``: through the compliant contact of :mod:`handarm.fem.contact`), whether the pelvis rests on a compliant
+support (:mod:`handarm.fem.support`), the material parameter set with its per-region overrides
+(:class:`~handarm.fem.materials.Parameters`), point masses at the sensors (``sensor_masses``, kg: the strapped
+accelerometers), and where it came from (``fitted_to``: what was fitted to which data; ``note``). The closed loop
+on the measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity
+--variants DIR`` scores every file in a folder.
 
 File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[variant]`` table::
 
@@ -14,17 +16,19 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     support = true
     fitted_to = "table5_measured"
     note = "support x10"
+    sensor_masses = { wrist = 0.012 }
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from handarm.errors import DataFileError, ParameterError
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import Parameters, parameters_of
+from handarm.geometry.sensors import LOCATION_PROBES
 from handarm.io import read_toml
 
 
@@ -39,16 +43,37 @@ class Variant:
     support: bool = False
     fitted_to: str = "nothing"
     note: str = ""
+    sensor_masses: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_condition(self.condition)
         if self.grip not in GRIPS:
             raise ParameterError("grip", f"unknown grip {self.grip!r}; known: {', '.join(GRIPS)}")
+        for loc, m in self.sensor_masses.items():
+            if loc not in LOCATION_PROBES:
+                raise ParameterError("sensor_masses", f"unknown location {loc!r}; known: {', '.join(LOCATION_PROBES)}")
+            if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0 <= m < 1:
+                raise ParameterError(f"sensor_masses.{loc}", f"must be a mass in kg in [0, 1), got {m!r}")
+
+    @property
+    def contact(self) -> bool:
+        """Whether the model needs the hand-handle contact springs (the ``contact`` grip)."""
+        return self.grip == "contact"
+
+    @property
+    def key(self) -> str:
+        """Equal for two variants that build the same model (their names and provenance aside)."""
+        masses = sorted(self.sensor_masses.items())
+        return f"{self.condition} {self.grip} {self.support} {masses} {self.params.to_toml().split(chr(10), 1)[1]}"
 
     def to_toml(self) -> str:
         head = ["[variant]", f'condition = "{self.condition}"', f'grip = "{self.grip}"',
                 f"support = {'true' if self.support else 'false'}", f'fitted_to = "{self.fitted_to}"',
-                f'note = "{self.note}"', ""]
+                f'note = "{self.note}"']
+        if self.sensor_masses:
+            head.append("sensor_masses = { " + ", ".join(f"{k} = {v:.6g}" for k, v in self.sensor_masses.items())
+                        + " }")
+        head.append("")
         return self.params.to_toml().replace(f'name = "{self.params.name}"\n', f'name = "{self.name}"\n\n'
                                              + "\n".join(head), 1)
 
@@ -58,18 +83,21 @@ def load_variant(path: str | Path) -> Variant:
     path = Path(path)
     data = read_toml(path, "variant file")
     v = data.get("variant")
-    keys = {"condition", "grip", "support", "fitted_to", "note"}
+    keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
                             + f" (entries: {', '.join(sorted(keys))})")
     if not isinstance(v.get("support", False), bool):
         raise DataFileError(path, "variant.support must be true or false")
+    masses = v.get("sensor_masses", {})
+    if not isinstance(masses, dict):
+        raise DataFileError(path, "variant.sensor_masses must be a table location = kg")
     params = parameters_of(data, path, extra=("variant",))
     try:
         return Variant(name=str(data.get("name", path.stem)), params=params,
                        condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
-                       note=str(v.get("note", "")))
+                       note=str(v.get("note", "")), sensor_masses=dict(masses))
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None

@@ -96,13 +96,13 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(supported):
     p = default_parameters()
     data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
     arm = ReducedArm(data, default_damping(), regions=tuple(
-        c.region for c in fl.candidates(supported.region_names, supported.weights(p)[0])))
+        c.target for c in fl.candidates(supported.region_names, supported.weights(p)[0]) if c.kind == "modulus"))
     truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support": 5.0}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
     mod, steps = fl.closed_loop(arm, table, max_steps=2)
     assert steps[0].candidate == "support" and steps[0].accepted
     support = fl.candidates(arm.regions, arm.E0)[0]
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
-    assert 5.0 / step < steps[0].factor < 5.0 * step
+    assert 5.0 / step < steps[0].value < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
 

@@ -27,15 +27,19 @@ TARGETS = (("table4", "Table 4 ranges, per location and axis"),
 
 
 def builtin_variants(p) -> list[Variant]:
-    """The structural variants every run scores: both conditions x both grips, and the supported shoulder-motion
-    arm with each grip (its support at the prior centre, :mod:`handarm.fem.support`)."""
+    """The structural variants every run scores: both conditions with the palm clamped in the handle (held, or
+    free along y_h), and the supported shoulder-motion arm with every grip, the compliant contact included (the
+    support and the contact at their prior centres, :mod:`handarm.fem.support`, :mod:`handarm.fem.contact`)."""
     fitted = "Table 5 OMA-ARMA (calibration)" if "calibrated" in p.name else "nothing (Table 2 set)"
     out = []
-    for condition, grip, support in [(c, g, False) for c in CONDITIONS for g in GRIPS] + \
+    clamped = [g for g in GRIPS if g != "contact"]
+    for condition, grip, support in [(c, g, False) for c in CONDITIONS for g in clamped] + \
             [("shoulder_motion", g, True) for g in GRIPS]:
         name = condition + ("" if grip == "held" else f"_palm_{grip}") + ("_supported" if support else "")
         out.append(Variant(name, p, condition, grip, support, fitted + (
-            "; support k = 1e4 N/m, the prior centre from the paper's 2.2-4.6 Hz, not fitted" if support else "")))
+            "; support k = 1e4 N/m, the prior centre from the paper's 2.2-4.6 Hz, not fitted" if support else "") + (
+            "; contact 5.7e4 N/m (z_h) and 1.8e4 N/m (y_h), the second paper's k8 and ISO 10068, not fitted"
+            if grip == "contact" else "")))
     return out
 
 
@@ -50,16 +54,16 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
     todo = builtin_variants(p)
     if variants_dir is not None:
         todo += [load_variant(f) for f in sorted(Path(variants_dir).glob("*.toml"))]
-    models: dict[bool, ArmModel] = {}
+    models: dict[tuple[bool, bool], ArmModel] = {}
     variants: dict[str, dict] = {}
     done: dict[str, list[dict]] = {}
     for v in tqdm(todo, desc="model transmissibility", unit="variant"):
-        key = f"{v.condition} {v.grip} {v.support} {v.params.to_toml().split(chr(10), 1)[1]}"
-        if key not in done:
-            if v.support not in models:
-                models[v.support] = ArmModel.from_file(mesh, support=v.support)
-            done[key] = model_resonances(models[v.support], v.params, v.condition, grip=v.grip)
-        rows = done[key]
+        if v.key not in done:
+            if (v.support, v.contact) not in models:
+                models[v.support, v.contact] = ArmModel.from_file(mesh, support=v.support, contact=v.contact)
+            done[v.key] = model_resonances(models[v.support, v.contact], v.params, v.condition, grip=v.grip,
+                                           masses=v.sensor_masses)
+        rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
         f = [r["frequency_hz"] for r in rows]
@@ -104,7 +108,9 @@ def markdown(out: dict) -> str:
              "`supported` variants the pelvis rests on a compliant support (`handarm.fem.support`: the subjects "
              "stood or sat, nobody clamped their pelvis) of stiffness 1e4 N/m, the centre of the range the paper's "
              "cited 2.2-4.6 Hz lumped-model frequencies give for the model's 24 kg: chosen by that physics, "
-             "not fitted to any table. "
+             "not fitted to any table. In the `palm_contact` variant nothing clamps the palm: the handle moves it "
+             "through the palm's soft tissue, springs of 5.7e4 N/m along z_h (the second paper's k8) and 1.8e4 N/m "
+             "along y_h (ISO 10068:2012 Model 2), `handarm.fem.contact`. "
              "A model resonance matches a measured one when it lies within "
              f"{100 * out['slack']:.0f} % of it (of the subject range, for Table 4), one to one (per location and "
              "axis for Table 4; all channels merged within 1 % for Table 5). *Chance* is the same score for "

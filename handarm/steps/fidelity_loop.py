@@ -1,12 +1,14 @@
 """Step ``handarm fidelity-loop``: the closed loop on the measured resonance tables, scored out of sample.
 
 For each split of :data:`handarm.analysis.fidelity_loop.SPLITS` (fit on Table 5's measured column and score on
-Table 4; leave one sensor location out of Table 4) the loop starts from the supported shoulder-motion model with
-the palm free along y_h (the best structure of ``results/fidelity``) and steps while the evidence rule accepts.
-Every split's final model is written as a variant file (``variants/<split>.toml``, :mod:`handarm.fem.variant`)
-and confirmed by a full FE solve of that variant (its resonances rebuilt from a new basis). Also reported, and
-labelled as what it is: the support stiffness scanned **on Table 4 itself** (an in-sample upper bound, never a
-claim). Writes ``loop.json`` and ``loop.md`` in ``out_dir``.
+Table 4; leave one sensor location out of Table 4) the loop starts from each of :data:`STRUCTURES` (the supported
+shoulder-motion model with the palm clamped in the handle, or on the compliant contact) and steps while the
+evidence rule accepts; the contact replaces the clamped palm only when its fit-set log posterior is higher by
+the evidence rule's margin. Every split's chosen model is written as
+a variant file (``variants/<split>.toml``, :mod:`handarm.fem.variant`) and confirmed by a full FE solve of that
+variant (its resonances rebuilt from a new basis). Also reported, and labelled as what they are: the support
+stiffness and the contact springs scanned **on Table 4 itself** (in-sample upper bounds, never a claim).
+Writes ``loop.json`` and ``loop.md`` in ``out_dir``.
 """
 
 from __future__ import annotations
@@ -36,49 +38,88 @@ def _held_out(rows: dict[str, list[float]], target: str) -> Score:
     return score({g: rows.get(g, []) for g in ranges}, ranges)
 
 
-def _variant(arm: ReducedArm, params, mod: Modification, name: str, fitted_to: str, note: str) -> Variant:
+#: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
+#: ``results/fidelity``), or on the compliant hand-handle contact (:mod:`handarm.fem.contact`). Both rest the
+#: pelvis on the compliant support.
+STRUCTURES = (("clamped_palm", "free_y"), ("contact", "contact"))
+
+
+def _variant(arm: ReducedArm, params, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
     overrides = dict(params.overrides)
     for reg, fac in mod.E_factor.items():
         i = arm.regions.index(reg)
         overrides[reg] = dataclasses.replace(arm.data.model.material(params, reg), E=float(arm.E0[i] * fac))
     p = dataclasses.replace(params, overrides=overrides, name=name)
-    return Variant(name, p, "shoulder_motion", "free_y", True, fitted_to, note)
+    return Variant(name, p, "shoulder_motion", grip, True, fitted_to, note, sensor_masses=dict(mod.masses))
+
+
+def _by_group(rows: list[dict]) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for r in rows:
+        out.setdefault(f"{r['location']}.{r['axis']}", []).append(r["frequency_hz"])
+    return out
+
+
+def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
+    model = ArmModel.of_subject(resolve_subject(subject), mesh_size=mesh_size, support=True,
+                                contact=grip == "contact")
+    data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip=grip)
+    regions = tuple(c.target for c in fl.candidates(model.region_names, model.weights(p)[0]) if c.kind == "modulus")
+    arm = ReducedArm(data, default_damping(), regions=regions)
+    return {"name": name, "grip": grip, "model": model, "arm": arm, "base": fl.model_rows(arm, Modification()),
+            "cache": {}}
+
+
+def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict:
+    """Every structure's loop on one split; the fit set's log posterior chooses (module docstring)."""
+    runs = []
+    for s in st:
+        mod, steps = fl.closed_loop(s["arm"], fit, cache=s["cache"])
+        start = fl.fit_score(s["base"], fit)
+        runs.append({"structure": s, "mod": mod, "steps": steps, "start": start,
+                     "log_posterior": fl.log_posterior(steps, start)})
+    # another structure replaces the first (the reference) only by the evidence rule's margin
+    best = max(runs[1:], key=lambda r: r["log_posterior"], default=runs[0])
+    if best["log_posterior"] < runs[0]["log_posterior"] + fl.EVIDENCE:
+        best = runs[0]
+    s, mod = best["structure"], best["mod"]
+    note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
+    v = _variant(s["arm"], p, mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
+    write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
+    full = model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"], masses=v.sensor_masses)
+    return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
+            "steps": [dataclasses.asdict(x) for x in best["steps"]],
+            "held_out_before": _held_out(s["base"], target).as_dict(),
+            "held_out_after": _held_out(_by_group(full), target).as_dict(),
+            "fit_before": best["start"], "variant": f"variants/{name}.toml",
+            "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
+                            "log_posterior": round(r["log_posterior"], 2),
+                            "accepted": [f"{x.candidate} {x.value:.3g}" for x in r["steps"] if x.accepted],
+                            "held_out_reduced": _held_out(fl.model_rows(r["structure"]["arm"], r["mod"]),
+                                                          target).as_dict()} for r in runs]}
 
 
 def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None, subject: str = "mean",
                        mesh_size: float = STUDY_MESH_SIZE, progress: bool = True) -> dict:
-    """Run every split, write the variants, ``loop.json`` and ``loop.md``; returns the summary."""
+    """Run every split from every structure, write the variants, ``loop.json`` and ``loop.md``."""
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     p = resolve_parameters(params)
-    model = ArmModel.of_subject(resolve_subject(subject), mesh_size=mesh_size, support=True)
-    data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip="free_y")
-    regions = tuple(c.region for c in fl.candidates(model.region_names, model.weights(p)[0]))
-    arm = ReducedArm(data, default_damping(), regions=regions)
-    base_rows = fl.model_rows(arm, Modification())
-    splits = []
+    st = [_structure(n, g, p, subject, mesh_size) for n, g in STRUCTURES]
     bar = tqdm(fl.SPLITS, desc="closed loop", unit="split", disable=not progress)
-    for name, fit, target in bar:
-        mod, steps = fl.closed_loop(arm, fit)
-        v = _variant(arm, p, mod, f"loop_{name}", fit, "; ".join(f"{s.candidate} x{s.factor:.3g}" for s in steps
-                                                                    if s.accepted) or "no step accepted")
-        write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
-        full = model_resonances(model, v.params, "shoulder_motion", grip="free_y")  # the full-FE confirmation
-        by_group: dict[str, list[float]] = {}
-        for r in full:
-            by_group.setdefault(f"{r['location']}.{r['axis']}", []).append(r["frequency_hz"])
-        splits.append({"split": name, "fit": fit, "score_on": target,
-                       "steps": [dataclasses.asdict(s) for s in steps],
-                       "held_out_before": _held_out(base_rows, target).as_dict(),
-                       "held_out_after": _held_out(by_group, target).as_dict(),
-                       "fit_before": fl.fit_score(base_rows, fit), "variant": f"variants/{name}.toml"})
-    scan = []
+    splits = [_split(st, p, name, fit, target, out_dir) for name, fit, target in bar]
+    clamped, contact = st
     k0 = p.materials["support"].E
-    for k in np.geomspace(1e3, 2e5, 9):  # in-sample: on Table 4 itself
-        rows = fl.model_rows(arm, Modification(E_factor={"pelvis_support": k / k0}))
-        scan.append({"support_n_per_m": float(k), **_held_out(rows, "table4").as_dict()})
+    scan = [{"support_n_per_m": float(k), **_held_out(fl.model_rows(clamped["arm"], Modification(
+        E_factor={"pelvis_support": k / k0})), "table4").as_dict()} for k in np.geomspace(1e3, 2e5, 9)]
+    kz0, ky0 = p.materials["contact_z"].E, p.materials["contact_y"].E
+    grid = [{"contact_z_n_per_m": float(kz), "contact_y_n_per_m": float(ky), **_held_out(fl.model_rows(
+        contact["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
+        "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
-               "splits": splits, "in_sample_support_scan": scan, "seconds": time.perf_counter() - t0}
+               "splits": splits, "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
+               "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
+               "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", _markdown(summary))
     return summary
@@ -86,26 +127,52 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
 
 def _markdown(s: dict) -> str:
     lines = ["# The closed loop on the measured tables", "",
-             f"Start: the mean subject's shoulder-motion arm on its compliant support (1e4 N/m), palm free along "
-             f"y_h, parameter set `{s['parameters']}`, {1000 * s['mesh_size']:.0f} mm mesh, reduced arm. Candidates: "
-             "the support, each joint band, each segment's muscle, the trunk, each over its documented range with "
-             "a log-normal prior (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior "
-             f"gain on the fit set is >= {s['evidence']:g}. The held-out score is never used by the loop; it is "
-             "measured on the final variant by a full FE solve.", "",
-             "| split | fit on | scored on | steps (accepted) | held out before | held out after: matched | model "
-             "res. | precision | chance | p |", "|---|---|---|---|---|---:|---:|---:|---:|---:|"]
+             "Start: the mean subject's shoulder-motion arm on its compliant support (1e4 N/m), parameter set "
+             f"`{s['parameters']}`, {1000 * s['mesh_size']:.0f} mm mesh, reduced arm, in two structures: the palm "
+             "clamped in the handle along z_h and free along y_h (`clamped_palm`), or moved by the handle through "
+             "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`). "
+             "Candidates: the support, the contact springs, each joint band, each segment's muscle, the trunk, each "
+             "over its documented range, and a strapped sensor's mass (3-30 g) at each location, with log-normal "
+             "priors (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
+             f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
+             "posterior is higher by that margin too. The held-out score is "
+             "never used by the loop; it is measured on the final variant by a full FE solve.", "",
+             "| split | fit on | scored on | structure | steps (accepted) | held out before | held out after: "
+             "matched | model res. | precision | chance | p |", "|---|---|---|---|---|---|---:|---:|---:|---:|---:|"]
     for x in s["splits"]:
-        acc = "; ".join(f"{st['candidate']} x{st['factor']:.3g} (+{st['gain']:.1f})" for st in x["steps"]
+        acc = "; ".join(f"{st['candidate']} {st['value']:.3g} (+{st['gain']:.1f})" for st in x["steps"]
                         if st["accepted"]) or "none (best: " + ", ".join(
-            f"{st['candidate']} +{st['gain']:.1f}" for st in x["steps"][-1:]) + ")"
+            f"{st['candidate']} {st['gain']:+.1f}" for st in x["steps"][-1:]) + ")"
         b, a = x["held_out_before"], x["held_out_after"]
-        lines.append(f"| {x['split']} | {x['fit']} | {x['score_on']} | {acc} | {b['matched']} of {b['n_measured']} "
-                     f"| {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
-    lines += ["", "## In-sample, for orientation only: the support stiffness scanned on Table 4 itself", "",
+        lines.append(f"| {x['split']} | {x['fit']} | {x['score_on']} | {x['structure']} | {acc} | {b['matched']} of "
+                     f"{b['n_measured']} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
+    lines += ["", "## Both structures per split", "",
+              "The structure not chosen, for comparison (held-out score on the reduced arm).", "",
+              "| split | structure | fit-set matches at start | log posterior | accepted | held out: matched | model "
+              "res. | precision | chance | p |", "|---|---|---:|---:|---|---:|---:|---:|---:|---:|"]
+    for x in s["splits"]:
+        for r in x["structures"]:
+            h = r["held_out_reduced"]
+            lines.append(f"| {x['split']} | {r['structure']} | {r['fit_start']} | {r['log_posterior']:.1f} | "
+                         f"{'; '.join(r['accepted']) or 'none'} | {h['matched']} of {h['n_measured']} | "
+                         f"{h['n_model']} | {chance_cells(h)} |")
+    lines += ["", "## Identifiability", "",
+              "The largest relative shift of the first 20 natural frequencies when a candidate goes to either end of "
+              "its range (values relative to the start: a factor, or kg). Below the 5 % matching slack no "
+              "resonance table can tell its value.", "",
+              "| structure | candidate | range | largest shift | identifiable |", "|---|---|---|---:|---|"]
+    for name, rows in s["identifiability"].items():
+        lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | {100 * r['max_shift']:.1f} % | "
+                  f"{'yes' if r['identifiable'] else 'no'} |" for r in rows]
+    lines += ["", "## In-sample, for orientation only: scanned on Table 4 itself", "",
               "This is what Table 4 would pick if it were fitted; the loop above never sees it.", "",
-              "| support (N/m) | matched of 54 | model res. | precision | chance | p |",
+              "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
               "|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {r['support_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | {chance_cells(r)} |"
               for r in s["in_sample_support_scan"]]
+    lines += ["", "| contact z_h (N/m) | contact y_h (N/m) | matched of 54 | model res. | precision | chance | p |",
+              "|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
+              f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"

@@ -1,0 +1,146 @@
+"""The hand-handle contact (the palm moved through its soft tissue) and the strapped sensors' mass: the contact
+springs against their definition, the reduced contact arm against a direct frequency-domain FE solve, the stiff
+contact against the clamped palm it tends to, variant files with both, and the closed loop recovering each."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from handarm.errors import DataFileError, ParameterError
+from handarm.fem.contact import CONTACT_REGIONS, contact_stiffness, handle_motion
+from handarm.fem.harmonic import default_damping
+from handarm.fem.materials import Parameters, default_parameters
+from handarm.fem.model import ArmModel
+from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.geometry.anthropometry import subject
+from handarm.geometry.sensors import CHANNEL_PROBES
+
+COARSE = 0.03
+
+
+@pytest.fixture(scope="module")
+def contact_model():
+    return ArmModel.of_subject(subject("mean"), mesh_size=COARSE, support=True, contact=True)
+
+
+@pytest.mark.parametrize("who", ["low", "mean", "high"])
+@pytest.mark.parametrize("elbow", [90.0, 180.0])
+def test_the_contact_springs_act_along_the_hand_axes_with_their_total_stiffness_and_no_mass(who, elbow):
+    m = ArmModel.of_subject(subject(who), mesh_size=COARSE, elbow_angle_deg=elbow, contact=True)
+    p = default_parameters()
+    Kc = contact_stiffness(m, p)
+    axes = m.layout.hand_axes()
+    hz, hy = handle_motion(m, axes["z"]), handle_motion(m, axes["y"])
+    assert hz @ (Kc @ hz) == pytest.approx(p.materials["contact_z"].E, rel=1e-9)
+    assert hy @ (Kc @ hy) == pytest.approx(p.materials["contact_y"].E, rel=1e-9)
+    assert abs(hz @ (Kc @ hy)) < 1e-9 * p.materials["contact_z"].E
+    _, M = m.matrices(p)
+    _, M0 = ArmModel.of_subject(subject(who), mesh_size=COARSE, elbow_angle_deg=elbow).matrices(p)
+    assert abs(M - M0).max() < 1e-15  # massless
+
+
+def _direct(model, params, condition, f_hz, damping):
+    """``(K + i w C - w^2 M) u = (1 + i w beta) K_c h`` on the free DOFs, solved per frequency."""
+    K, M = model.matrices(params)
+    Kc = contact_stiffness(model, params)
+    h = handle_motion(model, model.layout.hand_axes()["z"])
+    free = model.free_dofs(condition)
+    rows = [model.sensor_dofs[p][c] for p, c in CHANNEL_PROBES.values()]
+    out = []
+    for f in f_hz:
+        w = 2 * np.pi * f
+        D = (K + 1j * w * (damping.alpha * M + damping.beta * K) - w**2 * M).tocsr()[free][:, free]
+        u = np.zeros(model.basis.N, complex)
+        u[free] = spla.spsolve(D.tocsc(), ((1 + 1j * w * damping.beta) * (Kc @ h))[free])
+        out.append(u[rows])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("condition", ["shoulder_motion", "fixed_shoulder"])
+def test_the_reduced_contact_arm_equals_a_direct_frequency_domain_solve(contact_model, condition):
+    p, d = default_parameters(), default_damping()
+    data = BasisData(contact_model, p, condition, f_basis=1000.0, grip="contact")
+    arm = ReducedArm(data, d, regions=tuple(CONTACT_REGIONS))
+    f = np.array([1.0, 4.0, 12.0, 40.0, 150.0, 400.0])
+    T = arm.transmissibility(Modification(), f)
+    Td = _direct(contact_model, p, condition, f, d)
+    assert np.max(np.abs(T - Td)) < 1e-4 * np.abs(Td).max()  # of the largest response
+    # a softer z_h contact and a stiffer y_h one, on the same basis (its derivative vectors carry the change)
+    mod = Modification(E_factor={"handle_contact_z": 0.3, "handle_contact_y": 2.5})
+    mats = {**p.materials, "contact_z": dataclasses.replace(p.materials["contact_z"], E=0.3 * p.materials[
+        "contact_z"].E), "contact_y": dataclasses.replace(p.materials["contact_y"], E=2.5 * p.materials["contact_y"].E)}
+    Td2 = _direct(contact_model, dataclasses.replace(p, materials=mats), condition, f, d)
+    assert np.max(np.abs(arm.transmissibility(mod, f) - Td2)) < 5e-3 * np.abs(Td2).max()
+
+
+def test_a_stiff_contact_without_lateral_stiffness_is_the_palm_clamped_along_z(contact_model):
+    """The penalty limit: k_z -> infinity and k_y -> 0 is the ``free_y`` grip (the palm moves with the handle
+    along z_h and is free along y_h); at 1e10 N/m and 1e-3 N/m the transmissibilities agree to 1e-3 (the
+    penalty's error)."""
+    p = default_parameters()
+    mats = {**p.materials, "contact_z": dataclasses.replace(p.materials["contact_z"], E=1e10),
+            "contact_y": dataclasses.replace(p.materials["contact_y"], E=1e-3)}
+    stiff = Parameters(mats, allow_out_of_range=True)
+    f = np.array([2.0, 10.0, 35.0, 120.0, 400.0])
+    d = default_damping()
+    clamped = ArmModel.of_subject(subject("mean"), mesh_size=COARSE, support=True)
+    T0 = ReducedArm(BasisData(clamped, stiff, "shoulder_motion", f_basis=1000.0, grip="free_y"),
+                    d).transmissibility(Modification(), f)
+    T1 = ReducedArm(BasisData(contact_model, stiff, "shoulder_motion", f_basis=1000.0, grip="contact"),
+                    d).transmissibility(Modification(), f)
+    assert np.max(np.abs(T1 - T0) / np.abs(T0).max(axis=0)) < 1e-3
+
+
+def test_the_contact_grip_needs_a_contact_model_and_the_driving_point_refuses_it(arm_model, params):
+    from handarm.fem.base_excitation import palm_partition
+    from handarm.fem.driving_point import driving_points
+
+    with pytest.raises(ParameterError, match="contact=True"):
+        palm_partition(arm_model, "shoulder_motion", "contact")
+    with pytest.raises(ParameterError, match="grip"):
+        driving_points(arm_model, params, "shoulder_motion", [10.0], grip="contact")
+
+
+def test_a_variant_with_the_contact_and_sensor_masses_reads_back(tmp_path):
+    from handarm.fem.variant import Variant, load_variant
+
+    v = Variant("c", default_parameters(), "shoulder_motion", "contact", True, "table4:wrist+elbow",
+                sensor_masses={"wrist": 0.012, "shoulder": 0.02})
+    path = tmp_path / "c.toml"
+    path.write_text(v.to_toml())
+    back = load_variant(path)
+    assert back.contact and back.sensor_masses == pytest.approx({"wrist": 0.012, "shoulder": 0.02})
+    assert back.key == v.key
+    path.write_text(v.to_toml().replace("wrist = 0.012", "knee = 0.012"))
+    with pytest.raises(DataFileError, match="knee"):
+        load_variant(path)
+    path.write_text(v.to_toml().replace("wrist = 0.012", "wrist = -1"))
+    with pytest.raises(DataFileError, match="sensor_masses.wrist"):
+        load_variant(path)
+
+
+def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifiable(contact_model):
+    """A table made by a known variant (contact 4x softer along z_h; resonances within +-3 % per location and
+    axis): the loop, started from the base contact model, names the contact first, within one grid step. A
+    strapped sensor (3-30 g on a limb of kilograms) moves no natural frequency by the 5 % slack: unidentifiable
+    from resonance tables, and reported so."""
+    from handarm.analysis import fidelity_loop as fl
+
+    p = default_parameters()
+    lib = fl.candidates(contact_model.region_names, contact_model.weights(p)[0])
+    arm = ReducedArm(BasisData(contact_model, p, "shoulder_motion", f_basis=1000.0, grip="contact"),
+                     default_damping(), regions=tuple(c.target for c in lib if c.kind == "modulus"))
+    rows = fl.model_rows(arm, Modification(E_factor={"handle_contact_z": 0.25}))
+    table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in rows.items()}
+    _, steps = fl.closed_loop(arm, table, max_steps=1)
+    assert steps[0].candidate == "contact_z" and steps[0].accepted
+    c = next(c for c in lib if c.name == "contact_z")
+    step = (c.high / c.low) ** (1 / (fl.N_GRID - 1))
+    assert 0.25 / step < steps[0].value < 0.25 * step
+    ident = {r["candidate"]: r for r in fl.identifiability(arm)}
+    assert ident["contact_z"]["identifiable"]
+    assert not any(ident[f"sensor_mass@{loc}"]["identifiable"] for loc in fl.LOCATIONS)
