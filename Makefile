@@ -76,10 +76,10 @@ results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/defaul
 # Fidelity: every variant and the paper's FE columns scored against Tables 4 and 5, with chance levels.
 fidelity: results/fidelity/score.json results/fidelity/loop.json
 # The built-in variants and the loop's variant files, on the pipeline mesh (~8 min).
-results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/reduced.py fem/support.py fem/variant.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
+results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/*.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --variants results/fidelity/variants --out results/fidelity
 # The closed loop on the measured tables, scored out of sample (~2 min; 12 mm mesh, reduced arm, full-FE check).
-results/fidelity/loop.json: $(P) fem/reduced.py fem/support.py fem/variant.py analysis/fidelity.py analysis/fidelity_loop.py handarm/steps/fidelity_loop.py
+results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py handarm/steps/fidelity_loop.py
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
