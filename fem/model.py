@@ -86,6 +86,22 @@ class UnitMatrices:
     def M_region(self, i: int) -> sp.csr_matrix:
         return self.matrix(self.M_data[i])
 
+    def restricted(self, dofs: np.ndarray | None = None) -> tuple[list[sp.csr_matrix], list[sp.csr_matrix]]:
+        """Every region's K and M on its own non-zero entries, restricted to ``dofs`` (renumbered 0..n-1; all
+        DOFs when None): the cheap form for products with a basis (a region touches a small part of the arm)."""
+        index = np.arange(self.n) if dofs is None else -np.ones(self.n, np.int64)
+        if dofs is not None:
+            index[dofs] = np.arange(len(dofs))
+        n = self.n if dofs is None else len(dofs)
+        rows, cols = index[np.repeat(np.arange(self.n), np.diff(self.indptr))], index[self.indices]
+        inside = (rows >= 0) & (cols >= 0)
+        out: tuple[list, list] = ([], [])
+        for table, dst in ((self.K_data, out[0]), (self.M_data, out[1])):
+            for d in table:
+                k = inside & (d != 0)
+                dst.append(sp.csr_matrix((d[k], (rows[k], cols[k])), shape=(n, n)))
+        return out
+
 
 class _Assembler:
     """Scatters region matrices onto the common pattern of every pair of DOFs sharing an element."""

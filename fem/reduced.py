@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 
 from handarm.errors import ParameterError
 from handarm.fem.base_excitation import enforced_motion, palm_partition
@@ -131,13 +130,7 @@ class BasisData:
                     att.append(em.lu.solve(e))
             self.blocks[cond] = _Block(f, em.lu, modes.shapes, modes.frequencies_hz, em.psi, np.array(att).T)
         # Per-region unit matrices restricted to their non-zero entries (cheap products with the basis).
-        unit = model.unit_matrices(params)
-        rows = np.repeat(np.arange(unit.n), np.diff(unit.indptr))
-        self.region_K, self.region_M = [], []
-        for i in range(len(unit.regions)):
-            for data, out in ((unit.K_data[i], self.region_K), (unit.M_data[i], self.region_M)):
-                nz = data != 0
-                out.append(sp.csr_matrix((data[nz], (rows[nz], unit.indices[nz])), shape=(unit.n, unit.n)))
+        self.region_K, self.region_M = model.unit_matrices(params).restricted()
 
     def embed(self, cond: str, x: np.ndarray) -> np.ndarray:
         out = np.zeros((self.free.size,) + x.shape[1:])

@@ -64,12 +64,12 @@ class ModalRitz:
         free = model.free_dofs(condition)
         unit = model.unit_matrices(params)
         E, rho = model.weights(params)
-        Kf = [unit.K_region(i)[free][:, free].tocsr() for i in range(len(model.region_names))]
-        Mf = [unit.M_region(i)[free][:, free].tocsr() for i in range(len(model.region_names))]
+        Kf, Mf = unit.restricted(free)
         lu = factorise(system.K)
         phi = modes.shapes[:, :n_modes]
         cols = [modes.shapes[:, :need]]
-        for g in groups:
+        # a group varied in both E and rho contributes its two kinds of vectors once
+        for g in dict.fromkeys(tuple(g) for g in groups):
             if not g:
                 raise ParameterError("groups", "a varied group holds no region")
             cols.append(lu.solve(np.asarray(sum(E[i] * Kf[i] for i in g) @ phi)))
