@@ -42,8 +42,20 @@ def _cross(f: np.ndarray, m: np.ndarray, i0: int, i1: int, level: float) -> floa
     return float(np.exp(lf[0] + t * (lf[1] - lf[0])))
 
 
-def find_resonances(f_hz, magnitude, *, min_prominence: float = 0.01) -> list[Resonance]:
-    """Resonant peaks of one response curve with their half-power damping ratios."""
+#: A peak must stand this many standard deviations of the peak-minus-valley difference (sqrt(2) x the curve's
+#: noise sd, for independent samples) above its valley when the curve's noise is given: 7.1 noise sds, above
+#: the largest bump of 3000 independent noisy samples (about 6 sds, tests/test_diagnosis.py).
+NOISE_SIGMAS = 5.0
+
+
+def find_resonances(f_hz, magnitude, *, min_prominence: float = 0.01, noise=None) -> list[Resonance]:
+    """Resonant peaks of one response curve with their half-power damping ratios.
+
+    ``noise``: the curve's relative standard deviation per sample (``sd / |H|``, e.g. of a measured mean); a peak
+    then also needs a prominence of :data:`NOISE_SIGMAS` standard deviations of a peak-minus-valley difference
+    (in decades, ``5 sqrt(2) sd / (|H| ln 10)``), so that the bumps noise makes on a flat curve are not called
+    resonances.
+    """
     f = np.asarray(f_hz, float).ravel()
     m = np.abs(np.asarray(magnitude)).ravel()
     if f.size != m.size or f.size < 3:
@@ -53,7 +65,10 @@ def find_resonances(f_hz, magnitude, *, min_prominence: float = 0.01) -> list[Re
     if np.any(np.diff(f) <= 0):
         raise ParameterError("frequencies", "must be strictly increasing")
     logm = np.log10(np.maximum(m, 1e-300))
-    peaks, _ = ss.find_peaks(logm, prominence=min_prominence)
+    peaks, props = ss.find_peaks(logm, prominence=min_prominence)
+    if noise is not None:
+        rel = np.broadcast_to(np.asarray(noise, float).ravel(), m.shape)
+        peaks = peaks[props["prominences"] >= NOISE_SIGMAS * np.sqrt(2) * rel[peaks] / np.log(10)]
     out = []
     for p in peaks:
         half = m[p] / np.sqrt(2)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from handarm.analysis.scoring import format_p
-from handarm.errors import HandarmError
+from handarm.errors import HandarmError, ParameterError
 from handarm.fem.conditions import CONDITIONS
 from handarm.geometry.arm import CONVERGENCE_SIZES, MESH_SIZE, STUDY_MESH_SIZE
 
@@ -168,13 +168,16 @@ def _oma_check(a):
 
 
 def _diagnose(a):
-    from handarm.fem.materials import resolve_parameters
-    from handarm.steps.diagnose import diagnose_step
+    from handarm.steps.diagnose import diagnose_parameters_arg, diagnose_step
 
+    if a.model == "glove" and a.params:
+        raise ParameterError("params", "the glove-arm model has no material parameter set; --params is for --model fe")
     out = a.out or str(Path("results/diagnosis") / _name(a.data))
     kw = {} if a.model == "glove" else {"mesh_size": a.mesh_size, "condition": a.condition,
-                                         "params": resolve_parameters(a.params)}
+                                         **diagnose_parameters_arg(a.params)}
     js = diagnose_step(a.data, out, model=a.model, **kw)
+    if "parameter_set" in js:
+        print(f"parameter set {js['parameter_set']['name']}: {js['parameter_set']['source']}")
     print(js["verdict"])
     print(f"error before {100 * js['error_before']['all']:.2f} %, after {100 * js['error_after']['all']:.2f} % "
           f"-> {out}/report.md")
@@ -310,7 +313,9 @@ COMMANDS = (
         arg("data", help="folder of measurement files (repetitions of one subject), or its parent"),
         arg("--model", choices=("fe", "glove"), default="fe"),
         arg("--condition", choices=CONDITIONS, default="shoulder_motion", help="FE base model's condition"),
-        _params_arg, arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
+        arg("--params", default=None, help="material parameter TOML, or `default` for the Table 2 set (default: "
+            "results/calibration/parameters.toml when it exists, else the Table 2 set)"),
+        arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
         arg("--out", default=None, help="default results/diagnosis/<data folder name>"))),
     Command("diagnose-table5", "frequency-only diagnosis of Table 5 from the fixed-shoulder model",
             _diagnose_table5, (_mesh_arg, _params_arg, arg("--out", default="results/diagnosis/table5"))),

@@ -88,6 +88,52 @@ def test_cli_diagnose_errors_cleanly_on_an_empty_folder(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+def test_cli_diagnose_refuses_a_parameter_set_for_the_glove_model(tmp_path, capsys):
+    from handarm.cli import main
+
+    assert main(["diagnose", str(tmp_path), "--model", "glove", "--params", "x.toml"]) == 2
+    assert "--params" in capsys.readouterr().err
+
+
+def test_diagnose_uses_the_calibrated_set_when_one_exists_and_says_so(tmp_path, monkeypatch):
+    from handarm.fem.materials import default_parameters
+    from handarm.steps.diagnose import CALIBRATED, diagnosis_parameters
+
+    monkeypatch.chdir(tmp_path)
+    p, source = diagnosis_parameters()
+    assert p.name == default_parameters().name and "does not exist" in source
+    CALIBRATED.parent.mkdir(parents=True)
+    CALIBRATED.write_text(default_parameters().to_toml().replace('name = "paper_bones"', 'name = "calibrated_x"'))
+    p, source = diagnosis_parameters()
+    assert p.name == "calibrated_x" and "calibrated" in source
+    assert diagnosis_parameters("default")[0].name == default_parameters().name
+
+
+def test_base_parameters_at_a_bound_are_flagged():
+    from types import SimpleNamespace
+
+    from handarm.analysis.diagnosis.summary import at_bounds
+
+    fam = SimpleNamespace(base_names=("gain", "alpha"), base_lower=np.log([0.9, 1.0]), base_upper=np.log([1.1, 100]))
+    flagged = at_bounds(fam, np.log([0.9, 10.0]))
+    assert [(b["parameter"], b["bound"]) for b in flagged] == [("gain", "lower")]
+    assert at_bounds(fam, np.log([1.0, 10.0])) == []
+
+
+def test_noise_bumps_are_not_resonances_but_a_real_one_is():
+    """A 1-DOF transmissibility (10 Hz, 5 %) with 2 % relative noise: the plain prominence rule finds bumps all
+    along the curve (the largest near 6 noise sds); with the noise given, only the resonance stands out."""
+    from handarm.analysis.resonances import find_resonances
+
+    f = np.geomspace(2, 500, 3000)
+    r = f / 10.0
+    T = np.abs((1 + 2j * 0.05 * r) / (1 - r**2 + 2j * 0.05 * r))
+    noisy = T * (1 + 0.02 * np.random.default_rng(0).standard_normal(f.size))
+    assert len(find_resonances(f, noisy, min_prominence=0.002)) > 20
+    peaks = find_resonances(f, noisy, min_prominence=0.002, noise=np.full(f.size, 0.02))
+    assert len(peaks) == 1 and abs(peaks[0].frequency_hz / 10.0 - 1) < 0.03
+
+
 def test_diagnosis_code_never_reads_ground_truth(tmp_path, monkeypatch):
     """Runtime: a diagnosis with ``open`` patched to fail on any truth file works (the structure, that the blind
     side never imports the lab, is ``tests/test_architecture.py``)."""
@@ -106,6 +152,8 @@ def test_diagnosis_code_never_reads_ground_truth(tmp_path, monkeypatch):
     monkeypatch.setattr(builtins, "open", guarded)
     d, _ = diagnose_set(data, "glove", progress=False, settings=DiagnosisSettings(nperseg=4096))
     assert [c["effect"] for c in d.claimed] == ["point_mass@wrist"]
+    # every step reports the error its best candidate leaves, claimed or not
+    assert d.steps[0]["error_after"] < d.steps[0]["error_before"]
 
 
 @pytest.fixture(scope="module")

@@ -196,7 +196,9 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         best_bic, best_c, best_fit = joint[0]
         gain = current.bic - best_bic
         steps.append({"candidate": best_c.label, "delta_bic": float(gain), "p_noise_before": current.p_noise,
-                      "p_noise_after": best_fit.p_noise, "accepted": bool(gain > s.delta_bic)})
+                      "p_noise_after": best_fit.p_noise, "accepted": bool(gain > s.delta_bic),
+                      "error_before": error_per_channel(obs, current.predicted)["all"],
+                      "error_after": error_per_channel(obs, best_fit.predicted)["all"]})
         if gain <= s.delta_bic:
             break
         accepted.append(best_c)
@@ -215,25 +217,36 @@ def _rank(obs, family, cands, accepted, current, n_joint, progress):
     """One step's candidates: each alone on the current fit (base fixed), then the best ``n_joint`` refitted
     jointly with the base parameters from two starts; returns the joint fits sorted by BIC and the step's table."""
     prev_x = [x for _, x in current.effects]
-    quick = []
-    for c in tqdm(cands, desc="candidates", disable=not progress, leave=False):
+    quick, seconds = [], {}
+    bar = tqdm(total=len(cands) + 2 * min(n_joint, len(cands)), desc=f"step {len(accepted) + 1}: candidates",
+               disable=not progress, leave=False, unit="fit")
+    for c in cands:
+        t0 = time.perf_counter()
         fit = fit_effects(obs, family, accepted + [c], base_x0=current.base_x, fit_base=False, prior_x=prev_x)
+        seconds[c.label] = time.perf_counter() - t0
         quick.append((fit.bic, c, fit))
+        bar.update()
     quick.sort(key=lambda t: t[0])
     joint = []
     for _, c, fit in quick[:n_joint]:
         # from the current base estimate and from the nominal one (the base fit may have absorbed part of the
         # effect and sit in a poor basin)
-        tries = [fit_effects(obs, family, accepted + [c], base_x0=b, prior_x=[x for _, x in fit.effects],
-                             max_nfev=200) for b in (current.base_x, family.base_x0)]
+        t0 = time.perf_counter()
+        tries = []
+        for b in (current.base_x, family.base_x0):
+            tries.append(fit_effects(obs, family, accepted + [c], base_x0=b, prior_x=[x for _, x in fit.effects],
+                                     max_nfev=200))
+            bar.update()
+        seconds[c.label] += time.perf_counter() - t0
         j = min(tries, key=lambda t: t.chi2)
         joint.append((j.bic, c, j))
+    bar.close()
     joint.sort(key=lambda t: t[0])
 
     def row(c, f, **extra):
         return {"candidate": c.label, "bic": float(f.bic), "delta_bic": float(current.bic - f.bic),
                 "p_noise": f.p_noise, "error_all": error_per_channel(obs, f.predicted)["all"],
-                "parameters": f.physical(family)[-1], **extra}
+                "parameters": f.physical(family)[-1], "seconds": seconds[c.label], **extra}
 
     table = [row(c, f) for _, c, f in joint] + [row(c, f, stage="alone") for _, c, f in quick[n_joint:]]
     return joint, table

@@ -11,34 +11,62 @@ from handarm.analysis.diagnosis.fe_family import FEFamily
 from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_scatter
 from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set
-from handarm.analysis.diagnosis.summary import family_base, summarise, unmatched_resonances
+from handarm.analysis.diagnosis.summary import at_bounds, family_base, summarise, unmatched_resonances
 from handarm.analysis.scoring import chance_cells, score
-from handarm.fem.materials import default_parameters
+from handarm.fem.materials import Parameters, default_parameters, resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import BasisData
 from handarm.io import write_json, write_text
 from handarm.reference import table5, table5_column
 
+#: Where the pipeline writes the calibrated parameter set (``handarm calibrate``).
+CALIBRATED = Path("results/calibration/parameters.toml")
+
+
+def diagnosis_parameters(spec: str | Path | None = None) -> tuple[Parameters, str]:
+    """The FE base model's parameter set and where it came from: ``spec`` (a file, or ``default`` for the Table 2
+    set), else the calibrated set of ``results/calibration`` when one exists, else the Table 2 set."""
+    if spec not in (None, ""):
+        p = resolve_parameters(spec)
+        return p, ("the Table 2 set" if spec == "default" else str(spec))
+    if CALIBRATED.exists():
+        return resolve_parameters(CALIBRATED), f"{CALIBRATED} (the calibrated set)"
+    return default_parameters(), f"the Table 2 set ({CALIBRATED} does not exist)"
+
+
+def diagnose_parameters_arg(spec: str | Path | None) -> dict:
+    """The keyword arguments of :func:`diagnose_step` for a ``--params`` value (:func:`diagnosis_parameters`)."""
+    p, source = diagnosis_parameters(spec)
+    return {"params": p, "params_source": source}
+
 
 def diagnose_step(data: str | Path, out_dir: str | Path, *, model: str = "fe",
-                  settings: DiagnosisSettings | None = None, **family_kw) -> dict:
-    """``handarm diagnose``: ``report.md``, ``report.json`` and ``fit.png`` in ``out_dir``."""
+                  settings: DiagnosisSettings | None = None, params_source: str = "", **family_kw) -> dict:
+    """``handarm diagnose``: ``report.md``, ``report.json`` and ``fit.png`` in ``out_dir``; ``params_source``:
+    where the FE parameter set came from (:func:`diagnosis_parameters`), for the report."""
     from handarm.analysis.plots import diagnosis_figure
 
     d, family = diagnose_set(data, model, settings=settings, **family_kw)
     out_dir = Path(out_dir)
     js = summarise(d, family)
+    if model == "fe":
+        js["parameter_set"] = {"name": family_kw["params"].name if family_kw.get("params") else "paper_bones",
+                               "source": params_source or "given by the caller"}
     diagnosis_figure(d, out_dir / "fit.png")
     write_json(out_dir / "report.json", js)
     name = Path(data).resolve()
     name = name.parent.name if name.name == "measurements" else name.name
-    write_text(out_dir / "report.md", markdown(d, family, f"Diagnosis of {name} ({model} model)"))
+    write_text(out_dir / "report.md", markdown(d, family, f"Diagnosis of {name} ({model} model)",
+                                               js.get("parameter_set")))
     return js
 
 
-def markdown(d: Diagnosis, family, title: str = "Diagnosis") -> str:
+def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict | None = None) -> str:
     o = d.observation
-    lines = [f"# {title}", "", f"**Verdict: {d.verdict}.**", "",
+    lines = [f"# {title}", "", f"**Verdict: {d.verdict}.**", ""]
+    if parameter_set:
+        lines += [f"Material parameter set `{parameter_set['name']}`: {parameter_set['source']}.", ""]
+    lines += [
              f"Model family `{d.family}`; {o.n_reps} repetitions, {len(o.channels)} channels, "
              f"{o.f_hz[0]:.1f}-{o.f_hz[-1]:.0f} Hz at {o.df_hz:.2f} Hz ({o.n_data} real data, bin correlation "
              f"kappa = {o.kappa:.2f}). Noise from the coherence, checked against the repetitions' scatter "
@@ -48,7 +76,12 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis") -> str:
              "## Residual of the fitted base model", "",
              f"chi2 per datum {d.base.chi2 / o.n_data:.3g} (1 = noise), p = {d.base.p_noise:.3g}; base "
              "parameters: " + ", ".join(f"{k} {v:.4g}" for k, v in family_base(family, d.base.base_x).items()),
-             "", "| channel | band (Hz) | mean square / noise | p (noise) | rel. error |", "|---|---|---:|---:|---:|"]
+             ""]
+    for b in at_bounds(family, d.base.base_x):
+        lines += [f"- **{b['parameter']} = {b['value']:.4g} sits at its {b['bound']} bound**: the fit wanted to go "
+                  "further, so the base model uses it to make up for something it lacks (or the bound is too "
+                  "tight); read its value as a symptom, not a measurement.", ""]
+    lines += ["| channel | band (Hz) | mean square / noise | p (noise) | rel. error |", "|---|---|---:|---:|---:|"]
     for r in d.residual_before:
         flag = " **" if r["p_noise"] < 0.01 else ""
         lines.append(f"| {r['channel']} | {r['band_hz']} | {r['mean_square']:.3g}{flag} | {r['p_noise']:.2g} | "
@@ -62,18 +95,26 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis") -> str:
                      f"{', '.join(f'{x:g}' for x in r['model_without_measured_partner_hz']) or '-'} |")
     lines += ["", "## Steps", ""]
     for i, (s, table) in enumerate(zip(d.steps, d.ranking), 1):
-        lines += [f"Step {i}: best candidate `{s['candidate']}`, delta BIC {s['delta_bic']:.1f} "
-                  f"({'accepted' if s['accepted'] else 'not enough evidence'}); residual p before "
-                  f"{s['p_noise_before']:.2g}, after {s['p_noise_after']:.2g}.", "",
-                  "| candidate | delta BIC | p (noise) after | rel. error after | parameters |",
-                  "|---|---:|---:|---:|---|"]
+        status = ("not enough evidence" if not s["accepted"] else "claimed" if d.claimed
+                  else "strongly supported, not claimed: the residual after it is above the noise")
+        lines += [f"Step {i}: best candidate `{s['candidate']}`, delta BIC {s['delta_bic']:.1f} ({status}); "
+                  f"relative error {100 * s['error_before']:.2f} % -> {100 * s['error_after']:.2f} %; residual p "
+                  f"before {s['p_noise_before']:.2g}, after {s['p_noise_after']:.2g}.", "",
+                  "| candidate | delta BIC | p (noise) after | rel. error after | parameters | fit time (s) |",
+                  "|---|---:|---:|---:|---|---:|"]
         for row in table[:8]:
             par = ", ".join(f"{k} {v:.4g}" for k, v in row["parameters"].items()
                             if k != "effect" and isinstance(v, float))
             lines.append(f"| {row['candidate']} | {row['delta_bic']:.1f} | {row['p_noise']:.2g} | "
-                         f"{100 * row['error_all']:.2f} % | {par} |")
+                         f"{100 * row['error_all']:.2f} % | {par} | {row.get('seconds', float('nan')):.1f} |")
+        per = [r["seconds"] for r in table if "seconds" in r]
+        if per:
+            lines.append(f"\n{len(per)} candidates in {sum(per):.0f} s ({sum(per) / len(per):.1f} s each on "
+                         "average; the table lists the best eight).")
         lines.append("")
-    lines += ["## Error before and after", "", "| quantity | before | after |", "|---|---:|---:|"]
+    lines += ["## Error before and after", "",
+              "After: the model with the claimed effects (the base model when nothing is claimed; each step's own "
+              "reduction is in its line above).", "", "| quantity | before | after |", "|---|---:|---:|"]
     for k in d.error_before:
         lines.append(f"| {k} | {100 * d.error_before[k]:.2f} % | {100 * d.error_after[k]:.2f} % |")
     if d.claimed:
