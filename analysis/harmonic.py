@@ -29,10 +29,11 @@ FORCE_N = 50.0
 
 
 def sweep(model: ArmModel, params, condition: str, *, fmin=1.0, fmax=500.0, n=1000, damping=None,
-          cutoff_factor: float = 1.2) -> dict[str, FRF]:
-    """FRFs (m per 50 N) for both force axes, each on its peak-refined grid."""
+          cutoff_factor: float = 1.2, masses: dict[str, float] | None = None) -> dict[str, FRF]:
+    """FRFs (m per 50 N) for both force axes, each on its peak-refined grid; ``masses``: point masses (kg) at
+    sensor locations (:meth:`~handarm.fem.model.ArmModel.system`)."""
     damping = damping or default_damping()
-    system = model.system(params, condition, damping=damping)
+    system = model.system(params, condition, damping=damping, masses=masses)
     modes = modes_up_to(system, cutoff_factor * fmax)
     out = {}
     f0 = frequency_grid(fmin, fmax, n)

@@ -36,7 +36,8 @@ def write_modes_vtu(model, full_shapes: np.ndarray, frequencies: np.ndarray, pat
     pts, cells = p2_grid(model)
     region_id = np.zeros(model.mesh.nelements, int)
     for i, r in enumerate(model.region_names):
-        region_id[model.mesh.subdomains[r]] = i
+        if r in model.mesh.subdomains:  # the Winkler springs (support, contact) have no elements
+            region_id[model.mesh.subdomains[r]] = i
     point_data = {f"mode_{k + 1:02d}_{frequencies[k]:.1f}Hz": displacement(model, full_shapes[:, k])
                   for k in range(full_shapes.shape[1])}
     mesh = meshio.Mesh(pts, [("triangle6", cells)], point_data=point_data, cell_data={"region": [region_id]})

@@ -35,7 +35,7 @@ from handarm.fem.support import SUPPORT_REGION, support_region, winkler_data
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.geometry.layout import Layout, Region
-from handarm.geometry.sensors import AXIS_COMPONENT
+from handarm.geometry.sensors import AXIS_COMPONENT, LOCATION_PROBES
 
 #: Poisson ratio the unit stiffness is first assembled with (Table 2's value for every tissue).
 NU_DEFAULT = 0.3
@@ -315,13 +315,24 @@ class ArmModel:
         """Full (unconstrained) K and M."""
         return self.unit_matrices(params).combine(*self.weights(params))
 
-    def system(self, params: Parameters, condition: str, damping: Rayleigh | None = None) -> LinearSystem:
+    def system(self, params: Parameters, condition: str, damping: Rayleigh | None = None,
+               masses: dict[str, float] | None = None) -> LinearSystem:
         """The condensed linear system for a parameter set and boundary condition.
 
         Inputs ``palm_z`` and ``palm_y`` are 1 N resultants on the palm contact edge; outputs are the sixteen
-        probe displacements ``<Location>_<b|m>.<z|y>`` (``Palm_b.z``, ...).
+        probe displacements ``<Location>_<b|m>.<z|y>`` (``Palm_b.z``, ...). ``masses``: point masses (kg) on both
+        DOFs of a sensor location's node (``wrist``, ``elbow``, ``shoulder``: a strapped accelerometer, as in a
+        :class:`~handarm.fem.variant.Variant`).
         """
         K, M = self.matrices(params)
+        if masses:
+            dofs, vals = [], []
+            for loc, m in masses.items():
+                if loc not in LOCATION_PROBES:
+                    raise ParameterError("masses", f"unknown location {loc!r}; known: {', '.join(LOCATION_PROBES)}")
+                dofs += list(self.sensor_dofs[LOCATION_PROBES[loc]])
+                vals += [float(m)] * 2
+            M = (M + sp.csr_matrix((vals, (dofs, dofs)), shape=M.shape)).tocsr()
         free = self.free_dofs(condition)
         index = -np.ones(self.basis.N, int)
         index[free] = np.arange(free.size)
@@ -345,11 +356,12 @@ class ArmModel:
         return out
 
     def region_areas(self) -> dict[str, float]:
-        """2D area of each region from the mesh (sum of its element areas)."""
+        """2D area of each region with elements from the mesh (sum of its element areas; the Winkler springs of
+        the support and the contact have none)."""
         p, t = self.mesh.p, self.mesh.t
         a = 0.5 * np.abs((p[0, t[1]] - p[0, t[0]]) * (p[1, t[2]] - p[1, t[0]])
                          - (p[0, t[2]] - p[0, t[0]]) * (p[1, t[1]] - p[1, t[0]]))
-        return {r: float(a[self.mesh.subdomains[r]].sum()) for r in self.regions}
+        return {r: float(a[self.mesh.subdomains[r]].sum()) for r in self.regions if r not in self._springs}
 
 
 def _load_mesh(path: Path) -> MeshTri:

@@ -101,3 +101,17 @@ def load_variant(path: str | Path) -> Variant:
                        note=str(v.get("note", "")), sensor_masses=dict(masses))
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None
+
+
+def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
+    """What a step needs of ``--params`` or ``--variant`` (never both): ``(model, parameters, sensor masses,
+    label)``; a variant builds its structure (support, contact) on the mesh and brings its own parameters."""
+    from handarm.fem.materials import resolve_parameters
+    from handarm.fem.model import ArmModel
+
+    if variant is None:
+        return ArmModel.from_file(mesh), resolve_parameters(params), {}, None
+    if params not in (None, ""):
+        raise ParameterError("params", "give --params or --variant, not both (a variant carries its parameters)")
+    v = load_variant(variant)
+    return ArmModel.from_file(mesh, support=v.support, contact=v.contact), v.params, dict(v.sensor_masses), v.name

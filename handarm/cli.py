@@ -92,7 +92,7 @@ def _calibrate(a):
 def _modal(a):
     from handarm.steps.modal import modal_step
 
-    t = modal_step(a.mesh, a.out, params=a.params, n_modes=a.n_modes)
+    t = modal_step(a.mesh, a.out, params=a.params, n_modes=a.n_modes, variant=a.variant)
     print(", ".join(f"{k}={v:.2f}" if isinstance(v, float) else f"{k}={v}" for k, v in t.items()))
 
 
@@ -106,7 +106,7 @@ def _images(a):
 def _harmonic(a):
     from handarm.steps.harmonic import harmonic_step
 
-    r = harmonic_step(a.mesh, a.out, params=a.params, fmin=a.band[0], fmax=a.band[1], n=a.n)
+    r = harmonic_step(a.mesh, a.out, params=a.params, fmin=a.band[0], fmax=a.band[1], n=a.n, variant=a.variant)
     for k, v in r["scores"].items():
         print(_score_line(k, v))
 
@@ -234,6 +234,8 @@ def _report(a):
 
 
 _mesh_arg, _params_arg = arg("--mesh", default=MESH), arg("--params", default=None, help=PARAMS_HELP)
+_variant_arg = arg("--variant", default=None, help="a model variant file (e.g. results/fidelity/variants/*.toml) "
+                   "instead of --params: its support, hand-handle contact, parameters and sensor masses")
 _workers_arg = arg("--workers", type=int, default=None, help="local dask worker processes (default: the CPU count; "
                    "1 runs in this process where the step allows)")
 _scheduler_arg = arg("--scheduler", default=None, help="address of a running dask scheduler, e.g. tcp://host:8786 "
@@ -252,11 +254,13 @@ COMMANDS = (
         _mesh_arg, arg("--targets", default=None, help="CSV with a frequency_hz column (default: Table 5 OMA-ARMA)"),
         arg("--out", default="results/calibration"))),
     Command("modal", "first modes for fixed_shoulder and shoulder_motion, Table 3 comparison", _modal, (
-        _mesh_arg, _params_arg, arg("--n-modes", type=int, default=20), arg("--out", default="results/modal"))),
+        _mesh_arg, _params_arg, _variant_arg, arg("--n-modes", type=int, default=20),
+        arg("--out", default="results/modal"))),
     Command("images", "off-screen PNGs of the first mode shapes of each condition", _images, (
         arg("--modal", default="results/modal"), arg("--n-images", type=int, default=8))),
     Command("harmonic", "50 N harmonic response at X1-X4, resonances, Tables 4/5, Wh weighting", _harmonic, (
-        _mesh_arg, _params_arg, arg("--band", type=float, nargs=2, default=(1.0, 500.0), metavar=("FMIN", "FMAX")),
+        _mesh_arg, _params_arg, _variant_arg,
+        arg("--band", type=float, nargs=2, default=(1.0, 500.0), metavar=("FMIN", "FMAX")),
         arg("--n", type=int, default=1000, help="log-spaced frequencies before peak refinement"),
         arg("--out", default="results/harmonic"))),
     Command("glove", "glove-hand-arm lumped model: topology figure, PSO identification, assessment", _glove, (

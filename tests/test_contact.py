@@ -144,3 +144,44 @@ def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifia
     ident = {r["candidate"]: r for r in fl.identifiability(arm)}
     assert ident["contact_z"]["identifiable"]
     assert not any(ident[f"sensor_mass@{loc}"]["identifiable"] for loc in fl.LOCATIONS)
+
+
+def test_point_masses_at_a_sensor_lower_each_mode_as_first_order_perturbation_says(arm_model, params):
+    """``d lambda = -lambda m |phi_s|^2`` for a mass-normalised mode and a small mass m at the sensor node."""
+    from handarm.fem.modal import modal_analysis
+    from handarm.geometry.sensors import LOCATION_PROBES
+
+    base = modal_analysis(arm_model.system(params, "shoulder_motion"), 8)
+    heavy = modal_analysis(arm_model.system(params, "shoulder_motion", masses={"wrist": 0.002}), 8)
+    free = arm_model.free_dofs("shoulder_motion")
+    index = {int(d): i for i, d in enumerate(free)}
+    rows = [index[d] for d in arm_model.sensor_dofs[LOCATION_PROBES["wrist"]]]
+    predicted = -base.eigenvalues * 0.002 * np.sum(base.shapes[rows] ** 2, axis=0)
+    change = heavy.eigenvalues - base.eigenvalues
+    assert np.all(change <= 1e-9 * base.eigenvalues)
+    np.testing.assert_allclose(change, predicted, rtol=0.05, atol=1e-6 * base.eigenvalues.max())
+    with pytest.raises(ParameterError, match="knee"):
+        arm_model.system(params, "shoulder_motion", masses={"knee": 0.01})
+
+
+def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
+    """``handarm modal --variant``: the variant's structure, parameters and sensor masses, the same modes as the
+    library gives for them; ``--params`` with ``--variant`` is refused."""
+    from handarm.cli import main
+    from handarm.fem.modal import modal_analysis
+    from handarm.fem.variant import Variant
+    from handarm.io import read_csv
+
+    v = Variant("v", default_parameters(), "shoulder_motion", "contact", True, "nothing",
+                sensor_masses={"elbow": 0.02})
+    path = tmp_path / "v.toml"
+    path.write_text(v.to_toml())
+    out = tmp_path / "modal"
+    assert main(["modal", "--mesh", str(arm_mesh), "--variant", str(path), "--n-modes", "6", "--out", str(out)]) == 0
+    got = [float(r["frequency_hz"]) for r in read_csv(out / "shoulder_motion" / "modes.csv")]
+    model = ArmModel.from_file(arm_mesh, support=True, contact=True)
+    want = modal_analysis(model.system(v.params, "shoulder_motion", masses={"elbow": 0.02}), 6).frequencies_hz
+    np.testing.assert_allclose(got, want, rtol=1e-5)  # modes.csv keeps 6 digits
+    assert main(["modal", "--mesh", str(arm_mesh), "--variant", str(path), "--params", "default",
+                 "--out", str(out)]) == 2
+    assert "--params or --variant" in capsys.readouterr().err

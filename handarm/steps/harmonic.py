@@ -15,8 +15,7 @@ from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import chance_cells
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import default_damping
-from handarm.fem.materials import resolve_parameters
-from handarm.fem.model import ArmModel
+from handarm.fem.variant import variant_inputs
 from handarm.geometry.sensors import AXES
 from handarm.io import atomic_path, write_csv, write_json, write_text
 from handarm.reference import table4_measured, table4_paper_fe, table5
@@ -72,17 +71,18 @@ def table5_markdown(res: dict[str, list[dict]]) -> tuple[str, dict]:
 
 
 def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, params=None, fmin=1.0, fmax=500.0,
-                  n=1000) -> dict:
-    """Run the harmonic analysis for both conditions and write every table and figure."""
+                  n=1000, variant=None) -> dict:
+    """Run the harmonic analysis for both conditions and write every table and figure; ``variant``: a model
+    variant file (:mod:`handarm.fem.variant`) instead of ``params`` (with the contact, the handle stands still
+    and the 50 N act on the palm)."""
     from handarm.analysis.plots import response_figures
 
     out_dir = Path(out_dir)
-    p = resolve_parameters(params)
-    model = ArmModel.from_file(mesh)
+    model, p, masses, _ = variant_inputs(mesh, variant, params)
     res, weighted, timing = {}, [], {}
     for condition in tqdm(CONDITIONS, desc="harmonic analysis", unit="condition"):
         t0 = time.perf_counter()
-        frfs = sweep(model, p, condition, fmin=fmin, fmax=fmax, n=n)
+        frfs = sweep(model, p, condition, fmin=fmin, fmax=fmax, n=n, masses=masses)
         timing[f"{condition}_s"] = time.perf_counter() - t0
         cdir = out_dir / condition
         res[condition] = resonance_rows(frfs)

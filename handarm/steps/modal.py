@@ -13,9 +13,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from handarm.fem.conditions import CONDITIONS
-from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
-from handarm.fem.model import ArmModel
+from handarm.fem.variant import variant_inputs
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import MESH_SIZE, build_mesh
 from handarm.geometry.layout import build_layout
@@ -31,22 +30,24 @@ def mesh_step(out: str | Path = "results/mesh/arm.msh", *, subject: str = "mean"
 
 
 def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/modal", *,
-               params: str | Path | None = None, n_modes: int = 20) -> dict:
+               params: str | Path | None = None, n_modes: int = 20, variant: str | Path | None = None) -> dict:
     """Modes of both boundary conditions: ``<condition>/modes.csv`` and ``modes.vtu``, and the Table 3 comparison.
 
+    ``variant``: a model variant file (:mod:`handarm.fem.variant`: its support, contact, parameters and sensor
+    masses) instead of ``params``; with the contact, the modes are those of the hand on a still handle.
     Returns a dict of wall times (s) for assembly and each condition's eigensolution.
     """
     from handarm.analysis.render import write_modes_vtu
 
     out_dir = Path(out_dir)
-    p = resolve_parameters(params)
     t0 = time.perf_counter()
-    model = ArmModel.from_file(mesh)
-    timing = {"assembly_s": time.perf_counter() - t0, "n_dofs": int(model.basis.N)}
+    model, p, masses, name = variant_inputs(mesh, variant, params)
+    timing = {"assembly_s": time.perf_counter() - t0, "n_dofs": int(model.basis.N)} | (
+        {"variant": name} if name else {})
     rows = {}
     for condition in tqdm(CONDITIONS, desc="modal analysis", unit="condition"):
         t0 = time.perf_counter()
-        modes = modal_analysis(model.system(p, condition), n_modes)
+        modes = modal_analysis(model.system(p, condition, masses=masses), n_modes)
         timing[f"{condition}_eigsh_s"] = time.perf_counter() - t0
         rows[condition] = mode_rows(modes.frequencies_hz, describe_modes(model, p, condition, modes), modes.residuals)
         write_modes_csv(out_dir / condition / "modes.csv", rows[condition])
