@@ -89,7 +89,7 @@ results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis/*.py 
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py
-	$(HANDARM) diagnose-study --out results/diagnosis
+	$(HANDARM) diagnose-study --out results/diagnosis --workers 2
 
 # Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~4 min): the FE arm in
 # both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the

@@ -325,7 +325,7 @@ COMMANDS = (
             _diagnose_table5, (_mesh_arg, _params_arg, arg("--out", default="results/diagnosis/table5"))),
     Command("diagnose-study", "blind diagnosis of virtual-lab sets with random undeclared effects",
             _diagnose_study, (arg("--out", default="results/diagnosis"), arg("--fe-cases", type=int, default=16),
-                              arg("--glove-cases", type=int, default=24), arg("--seed", type=int, default=7),
+                              arg("--glove-cases", type=int, default=60), arg("--seed", type=int, default=7),
                               arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
                               _workers_arg, _scheduler_arg)),
     Command("impedance", "driving-point impedance and apparent mass (ISO 10068 quantities) of one model",

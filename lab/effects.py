@@ -15,7 +15,13 @@ Kinds (:class:`Effect`):
   mix);
 - ``absorber`` (lumped models only): a mass ``value`` kg on a spring-dashpot of natural frequency ``f_hz`` and
   damping ``zeta`` attached at a DOF, e.g. a loose tool part or a vibrating strap buckle;
-- ``glove`` (lumped only): the Air1 glove's elements, stiffness and damping times ``value``.
+- ``glove`` (lumped only): the Air1 glove's elements, stiffness and damping times ``value``;
+- ``mount`` (lumped models only): the sensor at ``location`` on a mass ``value`` kg on a spring-dashpot
+  (``f_hz``, ``zeta``) fixed to the sensor point: its reaction acts on the arm, and the channel reads the mass;
+- ``upstream``: a resonance between the recorded handle and the arm (handle, fixture or excitation path): every
+  sensor channel filtered by a base-excited oscillator (``f_hz``, ``zeta``), and by a second one at
+  ``value`` x ``f_hz`` when ``value`` > 0 (a two-resonance path, a form the library's one-oscillator candidate
+  does not have).
 
 The effects applied are written to a separate ground-truth file, never read by analysis code.
 """
@@ -30,9 +36,10 @@ import numpy as np
 from handarm.errors import ParameterError
 from handarm.geometry.sensors import LOCATION_PROBES
 
-EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove")
+EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove",
+                "mount", "upstream")
 #: Effects that act on the sensor signals, not on the structure.
-SIGNAL_EFFECTS = ("strap", "misaligned")
+SIGNAL_EFFECTS = ("strap", "misaligned", "upstream")
 
 
 @dataclass(frozen=True)

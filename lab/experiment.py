@@ -46,17 +46,20 @@ def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db
     for i, name in enumerate(names):
         chans[name] = y[:, i]
     for e in effects:
-        at = [c for c in chans if c.startswith(e.location + ".")]
+        at = [c for c in chans if c.startswith(e.location + ".")] if e.kind != "upstream" else \
+            [c for c in chans if c != HANDLE_CHANNEL]
         if e.kind in ("strap", "misaligned") and not at:
             raise ParameterError("effect.location", f"no channel at {e.location!r}")
-        if e.kind == "strap":
+        if e.kind in ("strap", "upstream"):
+            poles = [e.f_hz] + ([e.f_hz * e.value] if e.kind == "upstream" and e.value > 0 else [])
             for name in at:
-                if method == "recursion":
-                    chans[name] = strap_filter(chans[name], fs, e.f_hz, e.zeta)
-                else:
-                    f = np.fft.rfftfreq(u.size, 1 / fs)
-                    X = np.fft.rfft(chans[name]) * mount_transmissibility(f, e.f_hz, e.zeta)
-                    chans[name] = np.fft.irfft(X, u.size)
+                for f0 in poles:
+                    if method == "recursion":
+                        chans[name] = strap_filter(chans[name], fs, f0, e.zeta)
+                    else:
+                        f = np.fft.rfftfreq(u.size, 1 / fs)
+                        X = np.fft.rfft(chans[name]) * mount_transmissibility(f, f0, e.zeta)
+                        chans[name] = np.fft.irfft(X, u.size)
         elif e.kind == "misaligned":
             zc, yc = channel_name(e.location, "z"), channel_name(e.location, "y")
             if zc not in chans or yc not in chans:

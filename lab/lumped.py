@@ -33,15 +33,18 @@ def lumped_with_effects(top, values: dict, effects=(), dof_of: dict[str, str] | 
 
     ``point_mass``: ``value`` kg rigidly fixed to the DOF at ``location``; ``region``: the connection named
     ``region`` has its ``property`` (``k`` or ``c``) multiplied by ``value``; ``absorber``: a new DOF of mass
-    ``value`` on a spring-dashpot (``f_hz``, ``zeta``) to the DOF at ``location``. ``dof_of`` maps locations to
+    ``value`` on a spring-dashpot (``f_hz``, ``zeta``) to the DOF at ``location``; ``mount``: the same at the
+    sensor point of ``location``, which its output then reads. ``dof_of`` maps locations to
     DOF names (default: the location is a DOF name). Strap, misalignment and spring-free effects act in
     :func:`measure`.
     """
     dof_of = dof_of or {}
     values = dict(values)
-    dofs, cons, attached = list(top.dofs), list(top.connections), dict(top.attached)
+    dofs, cons, attached, outputs = list(top.dofs), list(top.connections), dict(top.attached), dict(top.outputs)
     for n, e in enumerate(effects):
         dof = dof_of.get(e.location, e.location)
+        if e.kind == "mount" and e.location not in outputs:
+            raise ParameterError("effect.location", f"no sensor at {e.location!r}; known: {', '.join(outputs)}")
         if e.kind in ("point_mass", "absorber", "spring", "dashpot") and dof not in top.names:
             raise ParameterError("effect.location", f"unknown location {e.location!r}")
         if e.kind == "point_mass":
@@ -53,12 +56,15 @@ def lumped_with_effects(top, values: dict, effects=(), dof_of: dict[str, str] | 
                 raise ParameterError("effect.region", f"unknown connection {e.region!r} or property {e.property!r}")
             key = getattr(con, e.property)
             values[key] = np.asarray(values[key], float) * e.value
-        elif e.kind == "absorber":
+        elif e.kind in ("absorber", "mount"):
             w = 2 * np.pi * e.f_hz
             dofs.append(Dof(f"z_abs{n}", "translation", f"m_abs{n}"))
-            cons.append(Connection(f"absorber{n}", f"k_abs{n}", f"c_abs{n}", {f"z_abs{n}": 1.0}, {dof: 1.0}))
+            point = dict(outputs[e.location]) if e.kind == "mount" else {dof: 1.0}
+            cons.append(Connection(f"absorber{n}", f"k_abs{n}", f"c_abs{n}", {f"z_abs{n}": 1.0}, point))
             values |= {f"m_abs{n}": np.asarray(e.value, float), f"k_abs{n}": np.asarray(e.value * w**2),
                        f"c_abs{n}": np.asarray(2 * e.zeta * e.value * w)}
+            if e.kind == "mount":  # the sensor rides on the mass
+                outputs[e.location] = {f"z_abs{n}": 1.0}
         elif e.kind in ("spring", "dashpot"):
             other = dof_of.get(e.to, e.to) if e.to else GROUND
             if other != GROUND and other not in top.names:
@@ -74,4 +80,5 @@ def lumped_with_effects(top, values: dict, effects=(), dof_of: dict[str, str] | 
                 values[f"mg{i}"] = air[f"mg{i}"]
         elif e.kind not in SIGNAL_EFFECTS:
             raise ParameterError("effect.kind", f"{e.kind!r} is not available for lumped models")
-    return dataclasses.replace(top, dofs=tuple(dofs), connections=tuple(cons), attached=attached), values
+    return dataclasses.replace(top, dofs=tuple(dofs), connections=tuple(cons), attached=attached,
+                               outputs=outputs), values

@@ -17,7 +17,11 @@ Effects drawn (seeded), per family:
   sensor misaligned by 15-30 degrees.
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
   palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
-  shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm.
+  shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm;
+  a mounted sensor with its mass (0.01-0.04 kg, 60-250 Hz, zeta 0.05-0.12) at palm/wrist/elbow/shoulder (the
+  library's ``strap`` with mass); and a pair: a point mass on a hand segment with a strap elsewhere.
+- both: an excitation-path resonance common to every channel (``upstream``: 150-350 Hz, zeta 0.05-0.12) and
+  its form-mismatched version with two resonances (``upstream2``: 120-250 Hz and 1.4-1.8 times that).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from handarm.analysis.diagnosis.loop import DiagnosisSettings
+from handarm.analysis.diagnosis.loop import GRADES, DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set, fe_family_for, read_set
 from handarm.analysis.diagnosis.summary import summarise
 from handarm.analysis.measurement.format import write
@@ -47,8 +51,15 @@ from handarm.lab.experiment import measure
 from handarm.lab.fe import fe_base_model
 from handarm.lab.lumped import lumped_base_model, lumped_with_effects
 
-FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder")
-GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber")
+FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder", "upstream",
+            "upstream2")
+GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair")
+#: A library effect is visible in a case's data when the base model's error in excess of noise is at least
+#: this many noise sds (below it, "no effect" is what the data allow).
+VISIBLE_EXCESS = 1.0
+#: Kinds whose physics differs from the form of the library candidate a right diagnosis names (the lab's
+#: excitation path has two resonances, the candidate one).
+FORM_MISMATCH = ("upstream2",)
 
 
 def _factor(rng) -> float:
@@ -70,6 +81,15 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
     pick = lambda xs: xs[int(rng.integers(len(xs)))]  # noqa: E731
     strap = lambda locs: Effect("strap", pick(locs), f_hz=float(rng.uniform(40, 300)),  # noqa: E731
                                 zeta=float(rng.uniform(0.05, 0.2)))
+    if kind == "upstream":
+        return [Effect("upstream", value=0.0, f_hz=float(rng.uniform(150, 350)), zeta=float(rng.uniform(0.05, 0.12)))]
+    if kind == "upstream2":
+        return [Effect("upstream", value=float(rng.uniform(1.4, 1.8)), f_hz=float(rng.uniform(120, 250)),
+                       zeta=float(rng.uniform(0.08, 0.15)))]
+    if kind == "pair":  # a mass on a hand segment and a strap at another location
+        # on a finger or the wrist: 20-60 g on the palm is below the noise of this model's channels
+        mass = Effect("point_mass", pick(("index_finger", "middle_finger", "wrist")), float(rng.uniform(0.02, 0.06)))
+        return [mass, strap(("wrist", "elbow", "shoulder"))]
     if family == "fe":
         return [{"point_mass": lambda: Effect("point_mass", pick(LOCATIONS),
                                               float(rng.uniform(0.02, 0.10))),
@@ -87,18 +107,29 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
              "joint": lambda: Effect("region", region=pick(("wrist", "elbow", "shoulder")), property="k",
                                      value=_factor(rng)),
              "absorber": lambda: Effect("absorber", pick(("wrist", "palm")), float(rng.uniform(0.05, 0.15)),
-                                        f_hz=float(rng.uniform(30, 150)), zeta=0.05)}[kind]()]
+                                        f_hz=float(rng.uniform(30, 150)), zeta=0.05),
+             "mount": lambda: Effect("mount", pick(("palm", "wrist", "elbow", "shoulder")),
+                                     float(rng.uniform(0.01, 0.04)), f_hz=float(rng.uniform(60, 250)),
+                                     zeta=float(rng.uniform(0.05, 0.12)))}[kind]()]
 
 
 def expected_label(family: str, effects: list[Effect], analysis_condition: str = "shoulder_motion") -> str:
-    """What a correct diagnosis names: ``none``, a library label, or ``outside`` (not in the library)."""
+    """What a correct diagnosis names: ``none``, a library label (several joined by ``+``), or ``outside`` (not
+    in the library)."""
     if family == "fe" and analysis_condition == "fixed_shoulder":
         return "shoulder_mobility"  # the lab's shoulder moves; the analysis model's does not
     if not effects:
         return "none"
+    if len(effects) > 1:
+        labels = [expected_label(family, [e], analysis_condition) for e in effects]
+        return "outside" if "outside" in labels else "+".join(sorted(labels))
     e = effects[0]
     if e.kind in ("misaligned", "absorber", "spring", "dashpot"):
         return "outside"
+    if e.kind == "upstream":
+        return "upstream"
+    if e.kind == "mount":
+        return f"strap@{e.location}" if family == "glove" else "outside"
     if e.kind == "point_mass":
         return f"point_mass@{e.location}"
     if e.kind == "strap":
@@ -144,7 +175,7 @@ class Lab:
         return pr
 
     def simulate_case(self, case_dir: str | Path, effects: list[Effect], seed: int,
-                      analysis_condition: str = "shoulder_motion") -> Path:
+                      analysis_condition: str = "shoulder_motion", kind: str = "") -> Path:
         """``<case>/measurements/rep<r>.npz`` and the separate ``<case>/truth.json``.
 
         ``analysis_condition``: the boundary condition of the model the analyst will start from (FE); the lab's
@@ -164,7 +195,7 @@ class Lab:
             write(m, case_dir / "measurements" / f"rep{r}.npz")
         write_json(case_dir / "truth.json", {"family": self.family, "seed": seed,
                                              "effects": [dataclasses.asdict(e) for e in effects],
-                                             "lab_condition": "shoulder_motion",
+                                             "lab_condition": "shoulder_motion", "kind": kind,
                                              "analysis_condition": analysis_condition})
         return case_dir / "measurements"
 
@@ -181,13 +212,23 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     elif expected == "outside":
         correct = not claimed
     else:
-        correct = claimed[:1] == [expected]
+        correct = sorted(claimed) == expected.split("+") if "+" in expected else claimed[:1] == [expected]
+    kind = truth.get("kind", "")
     before, after = result["excess_before"], result["excess_after"]
     detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
                                   if condition == "fixed_shoulder" else [])
-    return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected,
-            "truth_detail": detail, "claimed": claimed, "verdict": result["verdict"],
-            "correct": bool(correct), "error_before": before, "error_after": after,
+    # a library effect that leaves the base model's error below the noise (in excess-of-noise units) cannot be
+    # seen in these data: "no effect" is then the right answer, and the case is counted apart
+    visible = expected in ("none", "outside") or before >= VISIBLE_EXCESS
+    truth_kind = expected if expected in ("none", "outside") else expected.split("@")[0].split("+")[0] \
+        if "+" not in expected else "several"
+    return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected, "truth_kind": truth_kind,
+            "form_mismatch": kind in FORM_MISMATCH, "visible": bool(visible), "truth_detail": detail,
+            "claimed": claimed,
+            "verdict": result.get("grade", "explained" if result["explained"] else "unexplained"),
+            "verdict_text": result["verdict"], "right": bool(correct) and expected not in ("none", "outside"),
+            "false_claim": bool(claimed) and expected in ("none", "outside"), "correct": bool(correct),
+            "error_before": before, "error_after": after,
             "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
 
@@ -239,7 +280,8 @@ def run_case(case: Case, settings: dict) -> dict:
     if key not in _CACHE:
         extra = {} if case.family == "glove" else {k: v for k, v in fe_kw.items() if k != "family"}
         _CACHE[key] = Lab(case.family, mesh_size=mesh_size, **(settings["lab_kw"] or {}), **extra)
-    data = _CACHE[key].simulate_case(case_dir, list(case.effects), seed=case.seed, analysis_condition=case.condition)
+    data = _CACHE[key].simulate_case(case_dir, list(case.effects), seed=case.seed, analysis_condition=case.condition,
+                                     kind=case.kind)
     fkey = key + (case.condition,)
     if fkey not in _CACHE:
         _CACHE[fkey] = None if case.family == "glove" else fe_family_for(
@@ -284,7 +326,7 @@ def tally(rows: list[dict]) -> dict:
     out = {}
     for fam in sorted({r["family"] for r in rows}) + ["all"]:
         rs = [r for r in rows if fam in ("all", r["family"])]
-        eff = [r for r in rs if r["truth"] not in ("none", "outside")]
+        eff = [r for r in rs if r["truth"] not in ("none", "outside") and r.get("visible", True)]
         out[fam] = {"cases": len(rs), "with_library_effect": len(eff),
                     "right_effect_and_location": sum(r["correct"] for r in eff),
                     "fraction_right": sum(r["correct"] for r in eff) / max(len(eff), 1),
@@ -293,5 +335,10 @@ def tally(rows: list[dict]) -> dict:
                     "no_effect_false_claims": sum(bool(r["claimed"]) for r in rs if r["truth"] == "none"),
                     "outside_cases": sum(r["truth"] == "outside" for r in rs),
                     "outside_misattributed": sum(bool(r["claimed"]) for r in rs if r["truth"] == "outside"),
+                    "below_noise_cases": sum(not r.get("visible", True) for r in rs),
+                    "below_noise_claims": sum(bool(r["claimed"]) for r in rs if not r.get("visible", True)),
+                    "form_mismatch_cases": sum(r["form_mismatch"] for r in eff),
+                    "form_mismatch_right": sum(r["correct"] for r in eff if r["form_mismatch"]),
+                    "verdicts": {g: sum(r["verdict"] == g for r in rs) for g in GRADES},
                     "median_seconds": float(np.median([r["seconds"] for r in rs])) if rs else 0.0}
     return out

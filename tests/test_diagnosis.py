@@ -7,6 +7,7 @@ diagnosis`` runs the full-size study.
 from __future__ import annotations
 
 import builtins
+import json
 
 import numpy as np
 import pytest
@@ -174,6 +175,12 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
     assert s["no_effect_false_claims"] == 0
     assert s["outside_misattributed"] == 0
     assert (out / "study.md").read_text().startswith("# Diagnosis study")
+    cases = json.loads((out / "study.json").read_text())["cases"]
+    assert {"family", "truth_kind", "form_mismatch", "verdict", "right", "false_claim"} <= set(cases[0])
+    assert {c["verdict"] for c in cases} <= {"explained", "mostly_explained", "unexplained", "no_effect"}
+    assert not any(c["false_claim"] for c in cases)
+    # the mounted sensor with its mass and the one-resonance excitation path are found as themselves
+    assert all(c["right"] for c in cases if c["truth_kind"] in ("strap", "upstream") and not c["form_mismatch"])
 
 
 @pytest.fixture(scope="module")
@@ -247,3 +254,26 @@ def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
     assert first[0]["candidate"] == "shoulder_mobility"
     assert first[0]["delta_bic"] > 10 and first[0]["delta_bic"] > 2 * first[1]["delta_bic"]
     assert d.score_after["matched_5pct"] > d.score_before["matched_5pct"]
+
+
+@pytest.mark.parametrize("effect, grade, label", [
+    (Effect("mount", "wrist", 0.03, f_hz=120.0, zeta=0.08), "explained", "strap@wrist"),
+    (Effect("upstream", value=1.6, f_hz=180.0, zeta=0.1), "mostly_explained", "upstream"),
+    (Effect("absorber", "wrist", 0.1, f_hz=80.0, zeta=0.05), "unexplained", None)])
+def test_graded_verdicts_on_effects_in_and_out_of_the_candidates_form(tmp_path, effect, grade, label):
+    """A mounted sensor whose mass acts back on the arm is the library's strap with mass (the lab and the family
+    implement it independently: a DOF read by the channel, against a DOF in the family's topology); a
+    two-resonance excitation path is mostly explained by the one-oscillator ``upstream`` first (the rest stated); an
+    absorber on the wrist, outside the library, is claimed as nothing."""
+    from handarm.analysis.diagnosis.session import diagnose_set
+    from handarm.lab.study import Lab
+
+    data = Lab("glove", duration_s=15.0).simulate_case(tmp_path / "case", [effect], seed=5)
+    d, _ = diagnose_set(data, "glove", progress=False, settings=DiagnosisSettings(nperseg=4096))
+    assert d.grade == grade, d.verdict
+    claimed = [c["effect"] for c in d.claimed]
+    # mostly explained names the true effect first; a further candidate may absorb part of the mismatch
+    assert (claimed[:1] if grade == "mostly_explained" else claimed) == ([label] if label else [])
+    if effect.kind == "mount":
+        c = d.claimed[0]
+        assert c["mass_kg"] == pytest.approx(0.03, rel=0.2) and c["f_hz"] == pytest.approx(120.0, rel=0.03)

@@ -65,6 +65,24 @@ def strap_candidate(location: str) -> Candidate:
                      STRAP_STARTS, "sensor on a compliant mount (strap/skin resonance)")
 
 
+def upstream_candidate() -> Candidate:
+    """A resonance between the recorded handle and the arm (handle, fixture, excitation path): the same
+    base-excited oscillator on every channel, an effect upstream of the arm."""
+    s = strap_candidate("")
+    return Candidate("upstream", "", s.names, s.x0, s.lower, s.upper, s.starts,
+                     "a resonance between the recorded handle and the arm, common to every channel")
+
+
+def mount_candidate(location: str) -> Candidate:
+    """The sensor on a mount with mass: ``mass_kg`` on a spring-dashpot (frequency, damping ratio) attached to
+    the skin node, its reaction acting on the arm and its motion what the sensor reads; mass 0 is the massless
+    strap of :func:`strap_candidate`."""
+    s = strap_candidate(location)
+    return Candidate("strap", location, ("mass_kg",) + s.names, (0.0,) + s.x0, (0.0,) + s.lower,
+                     (0.1,) + s.upper, tuple((0.0,) + st for st in s.starts) + tuple((0.02,) + st for st in s.starts),
+                     "sensor on a compliant mount with its mass (strap/skin resonance, reaction on the arm)")
+
+
 def physical(c: Candidate, x, sd) -> dict:
     out = {"effect": c.label}
     for name, v, s in zip(c.names, np.asarray(x, float), np.asarray(sd, float)):

@@ -9,6 +9,7 @@ FE family (:class:`FEFamily`; the reduced arm of :mod:`handarm.fem.reduced`)
     - ``point_mass@<palm|wrist|elbow|shoulder>``: mass (kg) at the sensor node (accelerometer + strap);
     - ``strap@<wrist|elbow|shoulder>``: the sensor on a compliant mount, a base-excited oscillator
       (frequency, damping ratio) between skin and accelerometer (ISO 5349-2 warns of strap/skin resonances);
+    - ``upstream``: the same oscillator on every channel, a resonance between the recorded handle and the arm;
     - ``joint_stiffness@<wrist|elbow|shoulder>_joint``: modulus factor of one joint band;
     - ``stiffening@<palm|forearm|upper_arm>_muscle``: modulus factor of one muscle region (grip and push
       force stiffen the contracted muscles; Adewusi et al. 2010, Aldien et al. 2006);
@@ -20,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from handarm.analysis.diagnosis.family import Candidate, compatible, physical, strap_candidate
+from handarm.analysis.diagnosis.family import Candidate, compatible, physical, strap_candidate, upstream_candidate
 from handarm.fem.harmonic import default_damping
 from handarm.fem.lumped import mount_transmissibility
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
@@ -62,7 +63,7 @@ class FEFamily:
                                  (np.log(4.0),), description="the shoulder moves: trunk released"))
         out += [Candidate("point_mass", loc, ("mass_kg",), (0.02,), (0.0,), (0.5,),
                           ((0.01,), (0.05,), (0.15,)), "mass at the sensor node") for loc in LOCATIONS]
-        out += [strap_candidate(loc) for loc in ("wrist", "elbow", "shoulder")]
+        out += [strap_candidate(loc) for loc in ("wrist", "elbow", "shoulder")] + [upstream_candidate()]
         out += [Candidate("joint_stiffness", j, ("log_E_factor",), (0.0,), (-np.log(10.0),), (np.log(10.0),),
                           ((np.log(0.4),), (0.0,), (np.log(2.5),)), "joint band modulus changed")
                 for j in JOINT_REGIONS]
@@ -100,10 +101,10 @@ class FEFamily:
         mod = Modification(**kw, damping=Rayleigh(float(alpha), float(beta)), eta=eta)
         T = gain * self.arm(regions).transmissibility(mod, f_hz)
         for c, x in effects:
-            if c.family == "strap":
+            if c.family in ("strap", "upstream"):
                 tf = mount_transmissibility(f_hz, float(np.exp(x[0])), float(np.exp(x[1])))
                 for i, ch in enumerate(self.channels):
-                    if ch.startswith(c.location + "."):
+                    if c.family == "upstream" or ch.startswith(c.location + "."):
                         T[:, i] *= tf
         return T
 

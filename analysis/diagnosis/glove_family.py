@@ -4,9 +4,11 @@ Glove family (:class:`GloveFamily`; the 9-DOF model of :mod:`handarm.fem.glove_a
     Base: the bare-hand model with the paper's Table 3 values; the fit adjusts one stiffness and one damping
     factor on every arm connection. Library: ``glove_layer`` (the Air1 glove's elements with a stiffness/damping
     factor and a mass factor), ``point_mass@<index_finger|middle_finger|palm|wrist>``,
-    ``strap@<palm|wrist|elbow|shoulder>``, ``joint_stiffness@<wrist|elbow|shoulder>`` (factor on that
-    connection's spring(s)). The frequency-dependent damping candidate is FE-only (the lumped model has one
-    dashpot per connection already).
+    ``strap@<palm|wrist|elbow|shoulder>`` (the sensor on a mount with its mass, its reaction on the arm: a DOF
+    on a spring-dashpot at the sensor point, read by the channel; mass 0 is the massless strap filter),
+    ``upstream`` (one oscillator on every channel: a resonance between the recorded handle and the arm),
+    ``joint_stiffness@<wrist|elbow|shoulder>`` (factor on that connection's spring(s)). The frequency-dependent
+    damping candidate is FE-only (the lumped model has one dashpot per connection already).
 """
 
 from __future__ import annotations
@@ -15,10 +17,25 @@ import dataclasses
 
 import numpy as np
 
-from handarm.analysis.diagnosis.family import LOG3, Candidate, compatible, physical, strap_candidate
+from handarm.analysis.diagnosis.family import LOG3, Candidate, compatible, mount_candidate, physical, upstream_candidate
 from handarm.fem.glove_arm import OUTPUT_LOCATIONS, SEGMENT_DOF, topology, values
-from handarm.fem.lumped import mount_transmissibility, transmissibility_modal
+from handarm.fem.lumped import Connection, Dof, mount_transmissibility, transmissibility_modal
 from handarm.geometry.sensors import channel_name
+
+#: A mount lighter than this is the massless strap filter (its reaction is below 1e-5 of a segment's).
+MIN_MOUNT_KG = 1e-5
+
+
+def _with_mount(top, v: dict, location: str, m: float, f0: float, zeta: float):
+    """The topology with a mount at ``location``: a DOF of mass ``m`` on a spring-dashpot of frequency ``f0``
+    and damping ratio ``zeta`` to the sensor point, which the location's channel now reads."""
+    w = 2 * np.pi * f0
+    name = f"z_mount_{location}"
+    dofs = top.dofs + (Dof(name, "translation", f"m_{name}"),)
+    cons = top.connections + (Connection(f"mount_{location}", f"k_{name}", f"c_{name}", {name: 1.0},
+                                         dict(top.outputs[location])),)
+    v = {**v, f"m_{name}": np.asarray(m), f"k_{name}": np.asarray(m * w**2), f"c_{name}": np.asarray(2 * zeta * m * w)}
+    return dataclasses.replace(top, dofs=dofs, connections=cons, outputs={**top.outputs, location: {name: 1.0}}), v
 
 
 class GloveFamily:
@@ -50,7 +67,7 @@ class GloveFamily:
                          "a glove between hand and handle (Air1 elements, scaled)")]
         out += [Candidate("point_mass", loc, ("mass_kg",), (0.01,), (0.0,), (0.3,), ((0.005,), (0.02,), (0.08,)),
                           "mass on the segment") for loc in self.DOF_OF]
-        out += [strap_candidate(loc) for loc in ("palm", "wrist", "elbow", "shoulder")]
+        out += [mount_candidate(loc) for loc in ("palm", "wrist", "elbow", "shoulder")] + [upstream_candidate()]
         out += [Candidate("joint_stiffness", j, ("log_k_factor",), (0.0,), (-np.log(10.0),), (np.log(10.0),),
                           ((np.log(0.3),), (np.log(3.0),)), "joint spring changed") for j in self.JOINT_SPRINGS]
         return out
@@ -80,9 +97,13 @@ class GloveFamily:
             elif cand.family == "joint_stiffness":
                 for k in self.JOINT_SPRINGS[cand.location]:
                     v[k] = v[k] * np.exp(x[0])
-            elif cand.family == "strap":
-                straps.append((cand.location, float(np.exp(x[0])), float(np.exp(x[1]))))
+            elif cand.family == "strap" and float(x[0]) >= MIN_MOUNT_KG:
+                top, v = _with_mount(top, v, cand.location, float(x[0]), float(np.exp(x[1])), float(np.exp(x[2])))
+            elif cand.family in ("strap", "upstream"):
+                straps.append((cand.location, float(np.exp(x[-2])), float(np.exp(x[-1]))))
         T = gain * transmissibility_modal(top, v, f_hz)[0]
         for loc, f0, z in straps:
-            T[:, self.channels.index(channel_name(loc, "z"))] *= mount_transmissibility(f_hz, f0, z)
+            cols = slice(None) if not loc else self.channels.index(channel_name(loc, "z"))
+            T[:, cols] = T[:, cols] * (mount_transmissibility(f_hz, f0, z)[:, None] if not loc
+                                       else mount_transmissibility(f_hz, f0, z))
         return T

@@ -29,7 +29,17 @@ from handarm.settings import Settings, require_in, require_int
 
 #: An effect is added when it lowers BIC by more than this ("very strong" evidence, Kass & Raftery 1995).
 DELTA_BIC = 10.0
-MAX_EFFECTS = 2
+MAX_EFFECTS = 4
+#: "Mostly explained": the accepted effects remove at least this share of the model error in excess of noise
+#: (``sqrt(max(chi2 / n - 1, 0))``), each with delta BIC above the evidence rule. Set between what a 60-case
+#: blind glove study's out-of-library cases reached (an absorber on the wrist or palm: at most 0.23) and its
+#: form-mismatched two-resonance excitation paths (0.56-0.70); ``results/diagnosis/study.json`` reports every
+#: case's grade.
+MOSTLY = 0.5
+#: An accepted effect is claimed in a "mostly explained" verdict only if its own step removed this share of the
+#: base model's excess error.
+CLAIM_SHARE = 0.1
+GRADES = ("explained", "mostly_explained", "unexplained", "no_effect")
 
 
 @dataclass(frozen=True)
@@ -39,7 +49,8 @@ class DiagnosisSettings(Settings):
     ``fmin``/``fmax``/``nperseg``/``smooth_bins``: the H1 band, Welch segment and the smoothing of the repetition
     scatter (:func:`~handarm.analysis.diagnosis.observation.observe`); ``max_effects``: most effects added;
     ``delta_bic``: evidence needed to add one; ``alpha``: level of the residual test; ``n_joint``: candidates
-    refitted jointly with the base after the one-at-a-time stage.
+    refitted jointly with the base after the one-at-a-time stage; ``mostly``: share of the excess error the
+    accepted effects must remove for a "mostly explained" verdict (:data:`MOSTLY`).
     """
 
     fmin: float = 5.0
@@ -50,6 +61,7 @@ class DiagnosisSettings(Settings):
     delta_bic: float = DELTA_BIC
     alpha: float = ALPHA
     n_joint: int = 3
+    mostly: float = MOSTLY
 
     def validate(self) -> None:
         if not 0 < self.fmin < self.fmax:
@@ -60,6 +72,7 @@ class DiagnosisSettings(Settings):
         require_int("n_joint", self.n_joint, 1)
         require_in("alpha", self.alpha, 0.0, 1.0)
         require_in("delta_bic", self.delta_bic, 0.0, float("inf"))
+        require_in("mostly", self.mostly, 0.0, 1.0)
 
 
 @dataclass
@@ -167,6 +180,7 @@ class Diagnosis:
     residual_after: list[dict]
     seconds: float
     settings: DiagnosisSettings | None = None
+    grade: str = "unexplained"  # one of GRADES
 
 
 def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | None = None, *,
@@ -185,7 +199,7 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         # parameter tweak that absorbs reduced-model error can look like evidence
         obs = dataclasses.replace(obs, var=obs.var + (eps * np.abs(obs.H)) ** 2)
     base = fit_effects(obs, family, [])
-    current, accepted, steps, ranking = base, [], [], []
+    current, accepted, steps, ranking, fits = base, [], [], [], [base]
     for _ in range(s.max_effects):
         cands = [c for c in family.candidates() if c.label not in {a.label for a in accepted}
                  and family.compatible(c, accepted)]
@@ -203,14 +217,16 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
             break
         accepted.append(best_c)
         current = best_fit
+        fits.append(current)
+        steps[-1]["excess_removed"] = 1.0 - excess(current, obs.n_data) / max(excess(base, obs.n_data), 1e-300)
         if current.p_noise >= s.alpha:
             break
-    claimed, verdict, explained = _verdict(family, base, current, accepted, steps, s.alpha)
-    final = current if claimed else base
+    claimed, verdict, explained, grade, final = _verdict(family, fits, accepted, steps, s.alpha, obs.n_data,
+                                                         s.mostly)
     return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
                      residual_map(obs, base.predicted), residual_map(obs, final.predicted),
-                     time.perf_counter() - t0, s)
+                     time.perf_counter() - t0, s, grade)
 
 
 def _rank(obs, family, cands, accepted, current, n_joint, progress):
@@ -252,14 +268,44 @@ def _rank(obs, family, cands, accepted, current, n_joint, progress):
     return joint, table
 
 
-def _verdict(family, base: Fit, current: Fit, accepted, steps, alpha) -> tuple[list[dict], str, bool]:
-    """Claim effects only if the residual after them passes the noise test; else say what is unexplained."""
+def excess(fit: Fit, n_data: int) -> float:
+    """The model error in excess of noise, in units of the noise: ``sqrt(max(chi2 / n - 1, 0))``."""
+    return float(np.sqrt(max(fit.chi2 / n_data - 1.0, 0.0)))
+
+
+def _verdict(family, fits: list[Fit], accepted, steps, alpha, n_data: int,
+             mostly: float = MOSTLY) -> tuple[list[dict], str, bool, str, Fit]:
+    """The graded verdict (``fits``: the base fit, then the fit after each accepted effect).
+
+    ``explained``: the residual after the accepted effects passes the noise test. ``mostly_explained``: the first
+    ``k`` accepted effects, each removing at least :data:`CLAIM_SHARE` of the base model's error in excess of
+    noise, remove at least ``mostly`` of it together; those ``k`` are claimed and what is left is stated (effects
+    after them that remove less are what absorbs a form mismatch, not claimed). Else ``unexplained``, or
+    ``no_effect`` when the base model's residual is noise. Returns the claims, the text, whether the residual is
+    explained, the grade and the fit the claims come from.
+    """
+    base, current = fits[0], fits[-1]
+    names = " + ".join(c.label for c in accepted)
     if accepted and current.p_noise >= alpha:
-        return current.physical(family), ("explained: the residual is traced to "
-                                          + " + ".join(c.label for c in accepted)
-                                          + f"; what is left passes the noise test (p = {current.p_noise:.2f})"), True
+        return current.physical(family), (f"explained: the residual is traced to {names}; what is left passes the "
+                                          f"noise test (p = {current.p_noise:.2f})"), True, "explained", current
     if not accepted and base.p_noise >= alpha:
-        return [], f"no effect: the base model's residual is what noise explains (p = {base.p_noise:.2f})", True
+        return [], f"no effect: the base model's residual is what noise explains (p = {base.p_noise:.2f})", True, \
+            "no_effect", base
+    e0 = excess(base, n_data)
+    k = 0
+    while k < len(accepted) and e0 > 0 and (excess(fits[k], n_data) - excess(fits[k + 1], n_data)) / e0 >= CLAIM_SHARE:
+        k += 1
+    if k and 1.0 - excess(fits[k], n_data) / e0 >= mostly:
+        fit, e1 = fits[k], excess(fits[k], n_data)
+        claimed = " + ".join(c.label for c in accepted[:k])
+        rest = f"; the later steps ({', '.join(c.label for c in accepted[k:])}) remove less and are not claimed" \
+            if k < len(accepted) else ""
+        return fit.physical(family), (
+            f"mostly explained: {claimed} removes {100 * (1 - e1 / e0):.0f} % of the error in excess of noise "
+            f"({e0:.1f} -> {e1:.1f} noise sds); what is left ({e1:.1f} noise sds, residual p = {fit.p_noise:.2g}) "
+            f"is a model-form mismatch or an effect outside the library{rest}"), False, "mostly_explained", fit
     tried = ", ".join(s["candidate"] for s in steps) or "none"
     return [], ("unexplained: no library candidate brings the residual down to the noise level "
-                f"(best tried: {tried}; p = {current.p_noise:.2g} after); no effect is attributed"), False
+                f"(best tried: {tried}; p = {current.p_noise:.2g} after); no effect is attributed"), False, \
+        "unexplained", base

@@ -11,7 +11,8 @@ from handarm.analysis.resonances import find_resonances, match_frequencies
 def summarise(d: Diagnosis, family) -> dict:
     """Everything a report needs of ``d``: verdict, claims, errors before and after, steps, residual maps."""
     n = d.observation.n_data
-    return {"family": d.family, "verdict": d.verdict, "explained": d.explained, "claimed": d.claimed,
+    return {"family": d.family, "verdict": d.verdict, "grade": d.grade, "explained": d.explained,
+            "claimed": d.claimed,
             "error_before": d.error_before, "error_after": d.error_after,
             # the model error in excess of noise, in units of the noise: sqrt(max(chi2 / n - 1, 0))
             "excess_before": float(np.sqrt(max(d.base.chi2 / n - 1, 0.0))),

@@ -86,24 +86,37 @@ def study_markdown(rows: list[dict], summary: dict) -> str:
              "Each case: the virtual laboratory draws an effect (or none) at random, writes three repetitions "
              "(30 s, 30 dB sensor noise) and a separate truth file; the diagnosis sees only the measurement "
              "files; the truth is read afterwards to score it.", "",
-             "| family | cases | library effects right (effect and location) | error halved | no-effect cases "
-             "with a claim | outside-library cases misattributed | median s |", "|---|---:|---:|---:|---:|---:|---:|"]
+             "| family | cases | library effects right (effect and location) | of them form-mismatched | error "
+             "halved | no-effect cases with a claim | outside-library cases misattributed | explained / mostly / "
+             "unexplained / no effect | median s |", "|---|---:|---:|---:|---:|---:|---:|---|---:|"]
     for fam, s in summary.items():
+        g = s["verdicts"]
         lines.append(f"| {fam} | {s['cases']} | {s['right_effect_and_location']}/{s['with_library_effect']} | "
+                     f"{s['form_mismatch_right']}/{s['form_mismatch_cases']} | "
                      f"{s['error_halved']}/{s['right_effect_and_location']} | "
                      f"{s['no_effect_false_claims']}/{s['no_effect_cases']} | "
-                     f"{s['outside_misattributed']}/{s['outside_cases']} | {s['median_seconds']:.0f} |")
+                     f"{s['outside_misattributed']}/{s['outside_cases']} | {g['explained']} / "
+                     f"{g['mostly_explained']} / {g['unexplained']} / {g['no_effect']} | {s['median_seconds']:.0f} |")
+    lines += ["", "Verdicts: *explained* (the residual after the claimed effects is noise), *mostly explained* (the "
+              "claimed effects remove at least half of the error in excess of noise; what is left is stated), "
+              "*unexplained* (nothing claimed), *no effect*. A form-mismatched case's physics differs from the "
+              "form of the candidate a right diagnosis names (a two-resonance excitation path, the candidate one). "
+              "A library effect whose data show less than one noise sd of excess error for the base model is below "
+              "the noise (no diagnosis can see it) and counted apart: "
+              + ", ".join(f"{fam} {s['below_noise_cases']} (claims on them: {s['below_noise_claims']})"
+                          for fam, s in summary.items() if fam != "all") + "."]
     lines += ["", "Errors: the model error in excess of the measurement noise, in units of the noise, "
               "`sqrt(max(chi2/n - 1, 0))` (0 = the model explains the data to the noise); the raw relative "
               "RMS transmissibility errors are the last two columns.", "",
-              "| case | truth | claimed | right | excess error before | after | verdict | raw before | after |",
-              "|---|---|---|---|---:|---:|---|---:|---:|"]
+              "| case | truth | form mismatch | claimed | right | excess error before | after | verdict | raw before | "
+              "after |", "|---|---|---|---|---|---:|---:|---|---:|---:|"]
     for r in rows:
         detail = r["truth_detail"][0] if r["truth_detail"] else {}
         d = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in detail.items()
                       if v not in ("", 0.0) and k not in ("property",))
-        lines.append(f"| {r['case']} | {r['truth']} ({d}) | {', '.join(r['claimed']) or '-'} | "
-                     f"{'yes' if r['correct'] else '**no**'} | {r['error_before']:.3g} | "
-                     f"{r['error_after']:.3g} | {r['verdict'][:90]} | {100 * r['error_before_raw']:.2f} % | "
+        lines.append(f"| {r['case']} | {r['truth']} ({d}) | {'yes' if r['form_mismatch'] else ''} | "
+                     f"{', '.join(r['claimed']) or '-'} | {'yes' if r['correct'] else '**no**'} | "
+                     f"{r['error_before']:.3g} | {r['error_after']:.3g} | {r['verdict_text'][:90]} | "
+                     f"{100 * r['error_before_raw']:.2f} % | "
                      f"{100 * r['error_after_raw']:.2f} % |")
     return "\n".join(lines) + "\n"
