@@ -103,7 +103,6 @@ class GloveFamily:
                 straps.append((cand.location, float(np.exp(x[-2])), float(np.exp(x[-1]))))
         T = gain * transmissibility_modal(top, v, f_hz)[0]
         for loc, f0, z in straps:
-            cols = slice(None) if not loc else self.channels.index(channel_name(loc, "z"))
-            T[:, cols] = T[:, cols] * (mount_transmissibility(f_hz, f0, z)[:, None] if not loc
-                                       else mount_transmissibility(f_hz, f0, z))
+            cols = [self.channels.index(channel_name(loc, "z"))] if loc else list(range(len(self.channels)))
+            T[:, cols] *= mount_transmissibility(f_hz, f0, z)[:, None]  # one channel, or every one (upstream)
         return T
