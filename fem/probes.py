@@ -16,6 +16,7 @@ import scipy.sparse as sp
 
 from handarm.errors import ParameterError
 from handarm.geometry.layout import Layout
+from handarm.geometry.segments import bone_axis
 from handarm.geometry.sensors import LOCATIONS, probe_name
 
 #: Fractions along the bone axis between consecutive landmarks, and down the trunk's height.
@@ -23,23 +24,12 @@ SEGMENT_FRACTIONS = (0.25, 0.5, 0.75)
 TRUNK_FRACTIONS = (0.2, 0.4, 0.6, 0.8)
 
 
-def _bone_axis(layout: Layout, segment: str, towards: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The two ends of a limb segment's bone axis (principal axis of its bone polygons' vertices), ordered so
-    that the second end is the one nearer ``towards``."""
-    v = np.vstack([r.polygon for r in layout.regions if r.segment == segment and r.material.endswith("_bone")])
-    c = v.mean(axis=0)
-    d = np.linalg.svd(v - c, full_matrices=False)[2][0]
-    t = (v - c) @ d
-    a, b = c + t.min() * d, c + t.max() * d
-    return (a, b) if np.linalg.norm(b - towards) < np.linalg.norm(a - towards) else (b, a)
-
-
 def tracking_points(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     """``(n, 2)`` corresponding points of a layout (module docstring) in a fixed order, and the unit vector along
     the bone axis of each point's segment (``(n, 2)``)."""
     palm, wrist = (np.asarray(layout.sensors[probe_name(loc, "b")]) for loc in ("palm", "wrist"))
-    fa = _bone_axis(layout, "forearm", wrist)
-    ua = _bone_axis(layout, "upper_arm", fa[0])
+    fa = bone_axis(layout, "forearm", wrist)
+    ua = bone_axis(layout, "upper_arm", fa[0])
     forearm, upper = ((b - a) / np.linalg.norm(b - a) for a, b in (fa, ua))
     pts = [layout.sensors[probe_name(loc, t)] for loc in LOCATIONS for t in ("b", "m")]
     dirs = [forearm] * 4 + [upper] * 4

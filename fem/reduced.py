@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from handarm.errors import ParameterError
 from handarm.fem.base_excitation import enforced_motion, palm_partition
@@ -49,7 +50,9 @@ from handarm.fem.contact import CONTACT_REGIONS, contact_stiffness
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
+from handarm.fem.mount import Mount, couple
 from handarm.fem.system import LinearSystem, Rayleigh
+from handarm.geometry.segments import segment_points
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
 
 #: Modes kept in a Ritz basis or a pole-residue model (Hz): three times the 500 Hz analysis band, so that the
@@ -57,6 +60,9 @@ from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
 F_BASIS_HZ = 1500.0
 #: Modes whose first-order derivative vectors join the basis for a region a candidate stiffens (Hz).
 F_DERIVATIVE_HZ = 700.0
+#: Points along a segment's axis where a segment mass is read (linear interpolation between them: 41 points put
+#: them 6 mm apart on the forearm), and every how many of them an attachment vector joins the basis.
+N_STATIONS, STATION_STRIDE = 41, 5
 
 
 @dataclass(frozen=True)
@@ -66,7 +72,11 @@ class Modification:
     ``E_factor`` / ``rho_factor``: region name -> factor on its modulus / density; ``masses`` / ``springs``:
     location -> kg / N/m on both in-plane DOFs of the sensor node (a point mass; a spring to ground);
     ``motion``: switch the shoulder-motion vectors on (only for a ``fixed_shoulder`` base); ``damping``:
-    Rayleigh coefficients (``None`` = the model's); ``eta``: added constant loss factor.
+    Rayleigh coefficients (``None`` = the model's); ``eta``: added constant loss factor; ``mounts``: location ->
+    :class:`~handarm.fem.mount.Mount`, the sensor there on a mount with mass (the location's channels read the
+    mount's mass; coupled by receptance, :func:`handarm.fem.mount.couple`); ``segment_masses``: ``(segment,
+    fraction, kg)`` point masses on a segment's bone axis (:mod:`handarm.geometry.segments`; the arm must be built
+    with that segment in ``segments``).
     """
 
     E_factor: dict[str, float] = field(default_factory=dict)
@@ -76,6 +86,8 @@ class Modification:
     motion: bool = False
     damping: Rayleigh | None = None
     eta: float = 0.0
+    mounts: dict[str, Mount] = field(default_factory=dict)
+    segment_masses: tuple[tuple[str, float, float], ...] = ()
 
 
 def _orthonormal(V: np.ndarray, n_first: int | None = None, tol: float = 1e-8) -> tuple[np.ndarray, int]:
@@ -131,11 +143,27 @@ class BasisData:
             self.blocks[cond] = _Block(f, em.lu, modes.shapes, modes.frequencies_hz, em.psi, np.array(att).T)
         # Per-region unit matrices restricted to their non-zero entries (cheap products with the basis).
         self.region_K, self.region_M = model.unit_matrices(params).restricted()
+        self._stations: dict[str, sp.csr_matrix] = {}
 
     def embed(self, cond: str, x: np.ndarray) -> np.ndarray:
         out = np.zeros((self.free.size,) + x.shape[1:])
         out[self.index[self.blocks[cond].free]] = x
         return out
+
+    def stations(self, segment: str) -> sp.csr_matrix:
+        """Rows reading x then y at :data:`N_STATIONS` points along ``segment``'s axis (all DOFs)."""
+        if segment not in self._stations:
+            pts = segment_points(self.model.layout, segment, np.linspace(0.0, 1.0, N_STATIONS))
+            self._stations[segment] = sp.csr_matrix(self.model.basis.probes(pts.T))
+        return self._stations[segment]
+
+    def station_vectors(self, cond: str, segment: str) -> np.ndarray:
+        """Static responses to unit forces at every :data:`STATION_STRIDE`-th station of ``segment``: a mass
+        anywhere between them is then represented (nearly) exactly in the static limit."""
+        b = self.blocks[cond]
+        P = self.stations(segment)
+        rows = [k + N_STATIONS * c for c in (0, 1) for k in range(0, N_STATIONS, STATION_STRIDE)]
+        return self.embed(cond, b.lu.solve(P[rows][:, b.free].T.toarray()))
 
     def derivative_vectors(self, cond: str, region: str, f_max: float) -> np.ndarray:
         """``K_FF^-1 K_r phi_k`` for the modes below ``f_max``: first-order mode changes when region r stiffens."""
@@ -161,7 +189,7 @@ class ReducedArm:
     """
 
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
-                 f_derivative: float = F_DERIVATIVE_HZ):
+                 segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ):
         self.data, self.damping, self.condition = data, damping, data.condition
         model = data.model
         for reg in regions:
@@ -172,11 +200,13 @@ class ReducedArm:
         first = [data.embed(data.condition, np.column_stack([base.shapes, base.attachments]))]
         first += [data.derivative_vectors(data.condition, reg, f_derivative) for reg in regions
                   if reg != "trunk" or data.condition == "shoulder_motion"]
+        first += [data.station_vectors(data.condition, seg) for seg in segments]
         if data.condition == "fixed_shoulder":
             mb = data.blocks["shoulder_motion"]
             second = [data.embed("shoulder_motion", np.column_stack([mb.shapes, mb.attachments, mb.psi]))]
             second[0][:, -1] -= self.psi  # the extra static motion when the shoulder moves
             second += [data.derivative_vectors("shoulder_motion", reg, f_derivative) for reg in regions]
+            second += [data.station_vectors("shoulder_motion", seg) for seg in segments]
             Q, self.n_fixed = _orthonormal(np.column_stack(first + second), n_first=sum(b.shape[1] for b in first))
         else:
             Q, self.n_fixed = _orthonormal(np.column_stack(first))
@@ -203,6 +233,22 @@ class ReducedArm:
         self.outputs = tuple(CHANNEL_PROBES)
         out_rows = [int(index[model.sensor_dofs[p][c]]) for p, c in CHANNEL_PROBES.values()]
         self.Qs, self.psi_s = Q[out_rows], self.psi[out_rows]
+        # each segment's stations read from the basis and from the quasi-static motion: (2, N_STATIONS, nQ), (2, N)
+        self.station_Q = {seg: np.asarray(data.stations(seg) @ Qfull).reshape(2, N_STATIONS, -1) for seg in segments}
+        self.station_psi = {seg: np.asarray(data.stations(seg) @ psifull).reshape(2, N_STATIONS) for seg in segments}
+
+    def _segment_rows(self, segment: str, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at ``fraction`` along ``segment``."""
+        if segment not in self.station_Q:
+            raise ParameterError("segment_masses", f"segment {segment!r} is not in this reduced arm's segments "
+                                 f"{list(self.station_Q)}")
+        if not 0.0 <= fraction <= 1.0:
+            raise ParameterError("segment_masses", f"fraction along {segment} must be in [0, 1], got {fraction}")
+        x = fraction * (N_STATIONS - 1)
+        i = min(int(x), N_STATIONS - 2)
+        t = x - i
+        Q, p = self.station_Q[segment], self.station_psi[segment]
+        return (1 - t) * Q[:, i] + t * Q[:, i + 1], (1 - t) * p[:, i] + t * p[:, i + 1]
     def region_factor_array(self, factors: dict[str, float], name: str) -> np.ndarray:
         out = np.ones(len(self.regions))
         for reg, v in factors.items():
@@ -226,6 +272,10 @@ class ReducedArm:
                     q = self.Q[row]
                     A += v * np.outer(q, q)
                     b += v * q * self.psi[row]
+        for segment, fraction, kg in mod.segment_masses:
+            q, p = self._segment_rows(segment, float(fraction))
+            M += kg * q.T @ q
+            mv += kg * q.T @ p
         if mod.motion and self.condition != "fixed_shoulder":
             raise ParameterError("motion", "shoulder motion is already in a shoulder_motion base model")
         n = self.Q.shape[1] if mod.motion else self.n_fixed
@@ -248,6 +298,29 @@ class ReducedArm:
         # modal forcing per unit handle displacement: -phi^T (kv + i w (alpha mv + beta kv) - w^2 mv)
         gk, gm = phi.T @ kv, phi.T @ mv
         g = -(gk[None] * (1 + 1j * w * d.beta) + gm[None] * (1j * w * d.alpha - w**2))
-        q = g / (lam[None] - w**2 + 2j * zeta[None] * w_k[None] * w)
+        den = lam[None] - w**2 + 2j * zeta[None] * w_k[None] * w
+        q = g / den
         n = K.shape[0]
-        return self.psi_s[None] + q @ (self.Qs[:, :n] @ phi).T
+        phi_o = self.Qs[:, :n] @ phi
+        T = self.psi_s[None] + q @ phi_o.T
+        return self._mounted(T, mod.mounts, phi, q, den, f_hz) if mod.mounts else T
+
+    def _mounted(self, T, mounts, phi, q, den, f_hz) -> np.ndarray:
+        """``T`` with the mounts' dynamic masses coupled at their nodes (modal receptances of the reduced arm;
+        the attachment vectors at every sensor DOF make their static flexibility exact)."""
+        for loc in mounts:
+            if loc not in self.loc_rows:
+                raise ParameterError("mounts", f"unknown location {loc!r}; known: {list(self.loc_rows)}")
+        n = phi.shape[0]
+        rows = [r for loc in mounts for r in self.loc_rows[loc]]
+        P_a, P_o = self.Q[rows, :n] @ phi, self.Qs[:, :n] @ phi
+        inv = 1.0 / den
+        H_aa = np.einsum("ak,fk,bk->fab", P_a, inv, P_a)
+        H_oa = np.einsum("ok,fk,ak->foa", P_o, inv, P_a)
+        T_a = self.psi[rows][None] + q @ P_a.T
+        D = np.column_stack([m.dynamic_mass(f_hz) for loc, m in mounts.items() for _ in self.loc_rows[loc]])
+        T, _ = couple(T, T_a, H_aa, H_oa, f_hz, D)
+        for loc, m in mounts.items():  # the mounted sensor reads its own mass
+            cols = [i for i, ch in enumerate(self.outputs) if ch.startswith(loc + ".")]
+            T[:, cols] *= m.transmissibility(f_hz)[:, None]
+        return T

@@ -16,8 +16,12 @@ Kinds (:class:`Effect`):
 - ``absorber`` (lumped models only): a mass ``value`` kg on a spring-dashpot of natural frequency ``f_hz`` and
   damping ``zeta`` attached at a DOF, e.g. a loose tool part or a vibrating strap buckle;
 - ``glove`` (lumped only): the Air1 glove's elements, stiffness and damping times ``value``;
-- ``mount`` (lumped models only): the sensor at ``location`` on a mass ``value`` kg on a spring-dashpot
-  (``f_hz``, ``zeta``) fixed to the sensor point: its reaction acts on the arm, and the channel reads the mass;
+- ``mount``: the sensor at ``location`` on a mass ``value`` kg on a spring-dashpot (``f_hz``, ``zeta``; on both
+  in-plane axes in the FE arm) fixed to the sensor point: its reaction acts on the arm, the channels read the mass;
+- ``segment_mass``: ``value`` kg on segment ``location`` (``palm``, ``forearm``, ``upper_arm``) at ``position``
+  (fraction along its axis from the distal end, :mod:`handarm.geometry.segments`): a point mass on the axis when
+  ``width`` is 0, else spread evenly over the mesh vertices of the segment's cross-section band ``width`` m wide
+  (a watch or a cuff: a form the library's point candidate does not have);
 - ``upstream``: a resonance between the recorded handle and the arm (handle, fixture or excitation path): every
   sensor channel filtered by a base-excited oscillator (``f_hz``, ``zeta``), and by a second one at
   ``value`` x ``f_hz`` when ``value`` > 0 (a two-resonance path, a form the library's one-oscillator candidate
@@ -37,7 +41,7 @@ from handarm.errors import ParameterError
 from handarm.geometry.sensors import LOCATION_PROBES
 
 EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove",
-                "mount", "upstream")
+                "mount", "upstream", "segment_mass")
 #: Effects that act on the sensor signals, not on the structure.
 SIGNAL_EFFECTS = ("strap", "misaligned", "upstream")
 
@@ -54,6 +58,8 @@ class Effect:
     f_hz: float = 0.0
     zeta: float = 0.0
     to: str = ""  # spring / dashpot: the other end ("" = ground)
+    position: float = 0.0  # segment_mass: fraction along the segment from its distal end
+    width: float = 0.0  # segment_mass: band width (m); 0 = a point on the axis
 
     def __post_init__(self) -> None:
         if self.kind not in EFFECT_KINDS:
@@ -61,6 +67,9 @@ class Effect:
         if self.kind in ("spring", "dashpot") and not (np.isfinite(self.value) and self.value > 0):
             raise ParameterError("effect.value", f"a {self.kind} needs a positive finite coefficient, "
                                  f"got {self.value!r}")
+        if self.kind == "segment_mass" and not (0 <= self.position <= 1 and self.width >= 0 and self.value > 0):
+            raise ParameterError("effect.position", "a segment mass needs value > 0, position in [0, 1] and "
+                                 f"width >= 0, got {self.value!r}, {self.position!r}, {self.width!r}")
         if self.to and self.to == self.location:
             raise ParameterError("effect.to", f"both ends of the {self.kind} are at {self.location!r}")
 

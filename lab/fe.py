@@ -8,7 +8,9 @@ times the handle acceleration, and the sensor reads ``Psi + sum phi_k (...)``. M
 :data:`handarm.fem.reduced.F_BASIS_HZ`, 1500 Hz) are kept; the analysis band is below 600 Hz. Rayleigh damping
 (plus an optional loss factor) keeps the modes uncoupled: closed-form residues per mode. Discrete dashpots make the
 damping non-proportional: the kept modes, augmented with the dashpots' static attachment vectors, are then coupled
-in a first-order state space (:func:`_nonproportional`; within 3e-6 of direct complex solves in the tests).
+in a first-order state space (:func:`_nonproportional`; within 3e-6 of direct complex solves in the tests). A
+mounted sensor (effect ``mount``) adds its mass's two DOFs on a spring and a dashpot (:func:`handarm.fem.mount.augment`)
+and the location's channels read them.
 """
 
 from __future__ import annotations
@@ -22,15 +24,18 @@ from handarm.errors import ParameterError
 from handarm.fem.base_excitation import enforced_motion, palm_partition
 from handarm.fem.harmonic import default_damping
 from handarm.fem.modal import Modes, modes_up_to
+from handarm.fem.mount import Mount, augment
 from handarm.fem.reduced import F_BASIS_HZ
 from handarm.fem.system import LinearSystem
+from handarm.geometry.segments import segment_axis, segment_points
 from handarm.geometry.sensors import CHANNEL_PROBES
 from handarm.lab.effects import probe_of
 from handarm.lab.pole_residue import PoleResidue
 
 
-def _with_effects(model, params, effects) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
-    """``K``, ``M`` and the discrete dashpots' ``C_x`` of the model with the structural effects applied."""
+def _with_effects(model, params, effects, damping) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix, dict]:
+    """``K``, ``M`` and the discrete dashpots' ``C_x`` of the model with the structural effects applied, and the
+    DOFs a mounted sensor reads (location -> its mass's two DOFs, appended to the model's)."""
     for e in effects:
         if e.kind == "region":
             if e.region not in model.regions:
@@ -46,6 +51,8 @@ def _with_effects(model, params, effects) -> tuple[sp.csr_matrix, sp.csr_matrix,
         if e.kind == "point_mass":
             for dof in model.sensor_dofs[probe_of(e.location)]:
                 M[dof, dof] += e.value
+        elif e.kind == "segment_mass":
+            M = _add_segment_mass(model, M, e)
         elif e.kind in ("spring", "dashpot"):
             target = K if e.kind == "spring" else Cx
             a = model.sensor_dofs[probe_of(e.location)]
@@ -56,7 +63,37 @@ def _with_effects(model, params, effects) -> tuple[sp.csr_matrix, sp.csr_matrix,
                     target[db, db] += e.value
                     target[da, db] -= e.value
                     target[db, da] -= e.value
-    return K.tocsr(), M.tocsr(), Cx.tocsr()
+    K, M, Cx, read = K.tocsr(), M.tocsr(), Cx.tocsr(), {}
+    for e in effects:
+        if e.kind == "mount":  # the sensor on a mount with mass: two DOFs more (handarm.fem.mount)
+            mount = Mount(e.value, e.f_hz, e.zeta)
+            K0, M0 = K, M
+            K, M, C_m, read[e.location] = augment(K, M, model.sensor_dofs[probe_of(e.location)], mount)
+            grow = sp.csr_matrix((K.shape[0] - K0.shape[0],) * 2)
+            # the mount's damping is its own dashpot only: take back the Rayleigh share its mass and spring get
+            Cx = sp.block_diag([Cx, grow]) + C_m - damping.alpha * (M - sp.block_diag([M0, grow])) \
+                - damping.beta * (K - sp.block_diag([K0, grow]))
+            Cx = sp.csr_matrix(Cx)
+    return K, M, Cx, read
+
+
+def _add_segment_mass(model, M, e):
+    """A point mass on the segment's axis (consistent: ``m P^T P`` with ``P`` the FE interpolation there), or
+    the mass spread evenly over the vertices of the segment's regions whose axial position is in the band."""
+    a, b = segment_axis(model.layout, e.location)
+    if e.width == 0:
+        P = sp.csr_matrix(model.basis.probes(segment_points(model.layout, e.location, [e.position]).T))
+        return (M.tocsr() + e.value * (P.T @ P)).tolil()
+    regions = [n for n, r in model.regions.items() if r.segment == e.location and n in model.mesh.subdomains]
+    verts = np.unique(model.mesh.t[:, np.concatenate([model.mesh.subdomains[n] for n in regions])])
+    L = np.linalg.norm(b - a)
+    s = (model.mesh.p[:, verts].T - a) @ ((b - a) / L)
+    band = verts[np.abs(s - e.position * L) <= e.width / 2]
+    if band.size == 0:
+        raise ParameterError("effect.width", f"no mesh vertex of the {e.location} within {e.width} m of the position")
+    for d in model.basis.nodal_dofs[:, band].ravel():
+        M[d, d] += e.value / band.size
+    return M
 
 
 def fe_base_model(model, params, condition: str = "shoulder_motion", damping=None, effects=(),
@@ -64,15 +101,19 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations)."""
     damping = damping or default_damping()
     eta = sum(e.value for e in effects if e.kind == "damping")
-    K, M, Cx = _with_effects(model, params, effects)
-    em = enforced_motion(K, M, palm_partition(model, condition))
+    K, M, Cx, read = _with_effects(model, params, effects, damping)
+    part = palm_partition(model, condition)
+    extra = np.concatenate([np.asarray(d) for d in read.values()]) if read else np.zeros(0, int)
+    em = enforced_motion(K, M, dataclasses.replace(part, free=np.concatenate([part.free, extra]).astype(int)))
     free, palm, r, lu = em.part.free, em.part.palm, em.part.r, em.lu
     modes = modes_up_to(LinearSystem(M=em.MFF, K=em.KFF), f_modes)
     CFF = Cx[free][:, free]
     if Cx.nnz:
         modes = _with_attachments(modes, em.KFF, em.MFF, lu, CFF)
-    index = em.part.index(model.basis.N)
-    rows = np.array([index[model.sensor_dofs[probe][comp]] for probe, comp in CHANNEL_PROBES.values()])
+    index = em.part.index(K.shape[0])
+    read_probe = {probe_of(loc): dofs for loc, dofs in read.items()}
+    rows = np.array([index[read_probe.get(probe, model.sensor_dofs[probe])[comp]]
+                     for probe, comp in CHANNEL_PROBES.values()])
     if (rows < 0).any():
         raise ParameterError("condition", "a sensor is clamped")
     w = modes.omega

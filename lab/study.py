@@ -13,13 +13,17 @@ Effects drawn (seeded), per family:
   ``strap`` 40-300 Hz, zeta 0.05-0.2 at wrist/elbow/shoulder; joint band modulus x0.4-0.6 or x1.8-3 (wrist,
   elbow, shoulder joint); muscle region modulus x1.4-2 (palm, forearm, upper arm); constant loss factor
   0.04-0.10; the shoulder's mobility itself (``shoulder``: the lab's arm has the free shoulder, as always, but
-  the analyst starts from the fixed-shoulder model, the first paper's situation); and, outside the library, a
-  sensor misaligned by 15-30 degrees.
+  the analyst starts from the fixed-shoulder model, the first paper's situation); a mounted sensor with its mass
+  (``mount``, below) at wrist/elbow/shoulder; a mass of 0.05-0.15 kg at 25-75 % of the forearm or upper arm, on
+  its axis (``segment_mass``) or, form-mismatched, spread over a 4-6 cm band like a watch or cuff (``watch``);
+  and, outside the library, a sensor misaligned by 15-30 degrees.
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
   palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
   shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm;
   a mounted sensor with its mass (0.01-0.04 kg, 60-250 Hz, zeta 0.05-0.12) at palm/wrist/elbow/shoulder (the
-  library's ``strap`` with mass); and a pair: a point mass on a hand segment with a strap elsewhere.
+  library's ``strap`` with mass); a pair: a point mass on a hand segment with a strap elsewhere; and,
+  form-mismatched, a mass on a finger that wobbles on soft tissue (``wobble``: 0.02-0.06 kg at 250-400 Hz,
+  zeta 0.15; a right diagnosis names the finger's point mass).
 - both: an excitation-path resonance common to every channel (``upstream``: 150-350 Hz, zeta 0.05-0.12) and
   its form-mismatched version with two resonances (``upstream2``: 120-250 Hz and 1.4-1.8 times that).
 """
@@ -52,14 +56,17 @@ from handarm.lab.fe import fe_base_model
 from handarm.lab.lumped import lumped_base_model, lumped_with_effects
 
 FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder", "upstream",
-            "upstream2")
-GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair")
+            "upstream2", "mount", "segment_mass", "watch")
+GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair",
+               "wobble")
 #: A library effect is visible in a case's data when the base model's error in excess of noise is at least
 #: this many noise sds (below it, "no effect" is what the data allow).
 VISIBLE_EXCESS = 1.0
-#: Kinds whose physics differs from the form of the library candidate a right diagnosis names (the lab's
-#: excitation path has two resonances, the candidate one).
-FORM_MISMATCH = ("upstream2",)
+#: Kinds whose physics differs from the form of the library candidate a right diagnosis names: the lab's
+#: excitation path has two resonances (the candidate one); a watch or cuff spreads its mass over a band of the
+#: limb (the candidate is a point on the axis); a mass on a finger wobbles on soft tissue (a 250-400 Hz
+#: mass-spring, the candidate is rigid). After the first case of each kind, a study draws these for half its cases.
+FORM_MISMATCH = ("upstream2", "watch", "wobble")
 
 
 def _factor(rng) -> float:
@@ -90,8 +97,16 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
         # on a finger or the wrist: 20-60 g on the palm is below the noise of this model's channels
         mass = Effect("point_mass", pick(("index_finger", "middle_finger", "wrist")), float(rng.uniform(0.02, 0.06)))
         return [mass, strap(("wrist", "elbow", "shoulder"))]
+    mount = lambda locs: Effect("mount", pick(locs), float(rng.uniform(0.01, 0.04)),  # noqa: E731
+                                f_hz=float(rng.uniform(60, 250)), zeta=float(rng.uniform(0.05, 0.12)))
+    on_segment = lambda width: Effect("segment_mass", pick(("forearm", "upper_arm")),  # noqa: E731
+                                      float(rng.uniform(0.05, 0.15)), position=float(rng.uniform(0.25, 0.75)),
+                                      width=width)
     if family == "fe":
-        return [{"point_mass": lambda: Effect("point_mass", pick(LOCATIONS),
+        return [{"mount": lambda: mount(("wrist", "elbow", "shoulder")),
+                 "segment_mass": lambda: on_segment(0.0),
+                 "watch": lambda: on_segment(float(rng.uniform(0.04, 0.06))),
+                 "point_mass": lambda: Effect("point_mass", pick(LOCATIONS),
                                               float(rng.uniform(0.02, 0.10))),
                  "strap": lambda: strap(("wrist", "elbow", "shoulder")),
                  "joint": lambda: Effect("region", region=pick(JOINT_REGIONS),
@@ -108,14 +123,18 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
                                      value=_factor(rng)),
              "absorber": lambda: Effect("absorber", pick(("wrist", "palm")), float(rng.uniform(0.05, 0.15)),
                                         f_hz=float(rng.uniform(30, 150)), zeta=0.05),
-             "mount": lambda: Effect("mount", pick(("palm", "wrist", "elbow", "shoulder")),
-                                     float(rng.uniform(0.01, 0.04)), f_hz=float(rng.uniform(60, 250)),
-                                     zeta=float(rng.uniform(0.05, 0.12)))}[kind]()]
+             "mount": lambda: mount(("palm", "wrist", "elbow", "shoulder")),
+             "wobble": lambda: Effect("absorber", pick(("index_finger", "middle_finger")),
+                                      float(rng.uniform(0.02, 0.06)), f_hz=float(rng.uniform(250, 400)),
+                                      zeta=0.15)}[kind]()]
 
 
-def expected_label(family: str, effects: list[Effect], analysis_condition: str = "shoulder_motion") -> str:
+def expected_label(family: str, effects: list[Effect], analysis_condition: str = "shoulder_motion",
+                   kind: str = "") -> str:
     """What a correct diagnosis names: ``none``, a library label (several joined by ``+``), or ``outside`` (not
-    in the library)."""
+    in the library). A ``wobble`` case's absorber is a mass on soft tissue: a right diagnosis names the mass."""
+    if kind == "wobble":
+        return f"point_mass@{effects[0].location}"
     if family == "fe" and analysis_condition == "fixed_shoulder":
         return "shoulder_mobility"  # the lab's shoulder moves; the analysis model's does not
     if not effects:
@@ -129,7 +148,9 @@ def expected_label(family: str, effects: list[Effect], analysis_condition: str =
     if e.kind == "upstream":
         return "upstream"
     if e.kind == "mount":
-        return f"strap@{e.location}" if family == "glove" else "outside"
+        return f"strap@{e.location}"
+    if e.kind == "segment_mass":
+        return f"segment_mass@{e.location}"
     if e.kind == "point_mass":
         return f"point_mass@{e.location}"
     if e.kind == "strap":
@@ -205,7 +226,8 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     truth = json.loads((Path(case_dir) / "truth.json").read_text())
     effects = [Effect(**e) for e in truth["effects"]]
     condition = truth.get("analysis_condition", "shoulder_motion")
-    expected = expected_label(truth["family"], effects, condition)
+    kind = truth.get("kind", "")
+    expected = expected_label(truth["family"], effects, condition, kind)
     claimed = [c["effect"] for c in result["claimed"]]
     if expected == "none":
         correct = not claimed and result["explained"]
@@ -213,7 +235,10 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
         correct = not claimed
     else:
         correct = sorted(claimed) == expected.split("+") if "+" in expected else claimed[:1] == [expected]
-    kind = truth.get("kind", "")
+    # where a segment mass was named, how far its fitted position is from the lab's (fraction of the segment)
+    pos = [c.get("position") for c in result["claimed"] if c["effect"] == expected and "position" in c]
+    position_error = abs(pos[0] - effects[0].position) if pos and effects and effects[0].kind == "segment_mass" \
+        else None
     before, after = result["excess_before"], result["excess_after"]
     detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
                                   if condition == "fixed_shoulder" else [])
@@ -222,7 +247,8 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     visible = expected in ("none", "outside") or before >= VISIBLE_EXCESS
     truth_kind = expected if expected in ("none", "outside") else expected.split("@")[0].split("+")[0] \
         if "+" not in expected else "several"
-    return {"case": Path(case_dir).name, "family": truth["family"], "truth": expected, "truth_kind": truth_kind,
+    return {"case": Path(case_dir).name, "family": truth["family"], "kind": kind, "truth": expected,
+            "truth_kind": truth_kind,
             "form_mismatch": kind in FORM_MISMATCH, "visible": bool(visible), "truth_detail": detail,
             "claimed": claimed,
             "verdict": result.get("grade", "explained" if result["explained"] else "unexplained"),
@@ -230,7 +256,8 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
             "false_claim": bool(claimed) and expected in ("none", "outside"), "correct": bool(correct),
             "error_before": before, "error_after": after,
             "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
-            "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"]}
+            "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"],
+            "position_error": position_error}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -252,12 +279,22 @@ class Case:
 
 def plan_cases(*, n_fe: int, n_glove: int, seed: int, fe_kinds: tuple[str, ...] = FE_KINDS) -> list[Case]:
     """The study's cases: the first of each family take every effect kind once, in order (``fe_kinds`` for FE),
-    the rest are drawn at random; a ``shoulder`` case is diagnosed from the fixed-shoulder model."""
+    the rest are drawn at random, form-mismatched kinds (:data:`FORM_MISMATCH`) until they are half the cases;
+    a ``shoulder`` case is diagnosed from the fixed-shoulder model."""
     rng = np.random.default_rng(seed)
     out = []
     for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, fe_kinds)):
+        mismatched = tuple(k for k in kinds if k in FORM_MISMATCH)
+        others = tuple(k for k in kinds if k not in FORM_MISMATCH)
+        n_mm = 0
         for i in range(n):
-            kind, effects = draw_case(rng, fam, kinds[i] if i < len(kinds) else None)
+            if i < len(kinds):
+                kind = kinds[i]
+            else:  # half the cases form-mismatched, the rest drawn from the other kinds
+                pool = mismatched if mismatched and n_mm < (i + 1) / 2 else others
+                kind = pool[int(rng.integers(len(pool)))]
+            n_mm += kind in FORM_MISMATCH
+            kind, effects = draw_case(rng, fam, kind)
             out.append(Case(fam, i, kind, tuple(effects), seed * 1000 + i + (500 if fam == "fe" else 0),
                             "fixed_shoulder" if kind == "shoulder" else "shoulder_motion"))
     return out
@@ -340,5 +377,20 @@ def tally(rows: list[dict]) -> dict:
                     "form_mismatch_cases": sum(r["form_mismatch"] for r in eff),
                     "form_mismatch_right": sum(r["correct"] for r in eff if r["form_mismatch"]),
                     "verdicts": {g: sum(r["verdict"] == g for r in rs) for g in GRADES},
-                    "median_seconds": float(np.median([r["seconds"] for r in rs])) if rs else 0.0}
+                    "median_seconds": float(np.median([r["seconds"] for r in rs])) if rs else 0.0,
+                    "by_kind": by_kind(rs)}
+    return out
+
+
+def by_kind(rows: list[dict]) -> dict:
+    """Per study kind: cases, right (named effect and location true; of them mostly explained), unexplained (nothing
+    claimed where a visible library effect was), wrong (a claim that is not the truth)."""
+    out = {}
+    for kind in dict.fromkeys(r.get("kind", "") for r in rows):
+        rs = [r for r in rows if r.get("kind", "") == kind]
+        out[kind] = {"cases": len(rs), "form_mismatch": any(r["form_mismatch"] for r in rs),
+                     "right": sum(r["correct"] for r in rs),
+                     "mostly_right": sum(r["correct"] and r["verdict"] == "mostly_explained" for r in rs),
+                     "unexplained": sum(not r["claimed"] and not r["correct"] for r in rs),
+                     "wrong": sum(bool(r["claimed"]) and not r["correct"] for r in rs)}
     return out

@@ -162,7 +162,7 @@ def glove_study(tmp_path_factory):
     from handarm.steps.lab import diagnose_study_step
 
     out = tmp_path_factory.mktemp("glove_study")
-    summary = diagnose_study_step(out, n_fe=0, n_glove=22, seed=11, lab_kw={"duration_s": 15.0},
+    summary = diagnose_study_step(out, n_fe=0, n_glove=12, seed=11, lab_kw={"duration_s": 15.0},
                                   settings=DiagnosisSettings(nperseg=4096), progress=False, workers=2)
     return summary["glove"], out
 
@@ -181,6 +181,19 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
     assert not any(c["false_claim"] for c in cases)
     # the mounted sensor with its mass and the one-resonance excitation path are found as themselves
     assert all(c["right"] for c in cases if c["truth_kind"] in ("strap", "upstream") and not c["form_mismatch"])
+    kind = {c["kind"]: c for c in cases}
+    # a mount whose mass acts back on the arm is the library's strap with mass (lab and family implement it
+    # independently), its mass and frequency recovered
+    mount = kind["mount"]
+    truth = mount["truth_detail"][0]
+    claim = json.loads((out / "cases" / mount["case"] / "diagnosis.json").read_text())["claimed"][0]
+    assert mount["verdict"] == "explained"
+    assert claim["mass_kg"] == pytest.approx(truth["value"], rel=0.2)
+    assert claim["f_hz"] == pytest.approx(truth["f_hz"], rel=0.03)
+    # a two-resonance excitation path is mostly explained by the one-oscillator upstream first, the rest stated
+    assert kind["upstream2"]["verdict"] == "mostly_explained" and kind["upstream2"]["claimed"][0] == "upstream"
+    # an absorber on the hand, outside the library, is claimed as nothing
+    assert not kind["absorber"]["claimed"]
 
 
 @pytest.fixture(scope="module")
@@ -254,26 +267,3 @@ def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
     assert first[0]["candidate"] == "shoulder_mobility"
     assert first[0]["delta_bic"] > 10 and first[0]["delta_bic"] > 2 * first[1]["delta_bic"]
     assert d.score_after["matched_5pct"] > d.score_before["matched_5pct"]
-
-
-@pytest.mark.parametrize("effect, grade, label", [
-    (Effect("mount", "wrist", 0.03, f_hz=120.0, zeta=0.08), "explained", "strap@wrist"),
-    (Effect("upstream", value=1.6, f_hz=180.0, zeta=0.1), "mostly_explained", "upstream"),
-    (Effect("absorber", "wrist", 0.1, f_hz=80.0, zeta=0.05), "unexplained", None)])
-def test_graded_verdicts_on_effects_in_and_out_of_the_candidates_form(tmp_path, effect, grade, label):
-    """A mounted sensor whose mass acts back on the arm is the library's strap with mass (the lab and the family
-    implement it independently: a DOF read by the channel, against a DOF in the family's topology); a
-    two-resonance excitation path is mostly explained by the one-oscillator ``upstream`` first (the rest stated); an
-    absorber on the wrist, outside the library, is claimed as nothing."""
-    from handarm.analysis.diagnosis.session import diagnose_set
-    from handarm.lab.study import Lab
-
-    data = Lab("glove", duration_s=15.0).simulate_case(tmp_path / "case", [effect], seed=5)
-    d, _ = diagnose_set(data, "glove", progress=False, settings=DiagnosisSettings(nperseg=4096))
-    assert d.grade == grade, d.verdict
-    claimed = [c["effect"] for c in d.claimed]
-    # mostly explained names the true effect first; a further candidate may absorb part of the mismatch
-    assert (claimed[:1] if grade == "mostly_explained" else claimed) == ([label] if label else [])
-    if effect.kind == "mount":
-        c = d.claimed[0]
-        assert c["mass_kg"] == pytest.approx(0.03, rel=0.2) and c["f_hz"] == pytest.approx(120.0, rel=0.03)

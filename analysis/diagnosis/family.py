@@ -56,6 +56,8 @@ class Family(Protocol):
 
 
 LOG3 = float(np.log(3.0))
+#: A mount lighter than this is the massless strap filter (its reaction is below 1e-5 of a segment's).
+MIN_MOUNT_KG = 1e-5
 STRAP_STARTS = tuple((float(np.log(f)), float(np.log(0.1))) for f in np.geomspace(15.0, 600.0, 14))
 
 

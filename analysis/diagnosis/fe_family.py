@@ -7,8 +7,12 @@ FE family (:class:`FEFamily`; the reduced arm of :mod:`handarm.fem.reduced`)
     - ``shoulder_mobility`` (fixed-shoulder base only): release the clamped trunk, trunk modulus factor free
       (first paper, section 2.1.2: the fixed-shoulder model lacks the ~12 Hz mode);
     - ``point_mass@<palm|wrist|elbow|shoulder>``: mass (kg) at the sensor node (accelerometer + strap);
-    - ``strap@<wrist|elbow|shoulder>``: the sensor on a compliant mount, a base-excited oscillator
-      (frequency, damping ratio) between skin and accelerometer (ISO 5349-2 warns of strap/skin resonances);
+    - ``segment_mass@<palm|forearm|upper_arm>``: mass (kg) anywhere on the segment's axis, its position a fitted
+      fraction (a watch, a cuff, a second sensor between the measured ones; :mod:`handarm.geometry.segments`),
+      reported in cm from the nearest joint;
+    - ``strap@<wrist|elbow|shoulder>``: the sensor on a compliant mount with its mass (kg, frequency, damping
+      ratio; ISO 5349-2 warns of strap/skin resonances): the mass's reaction on the skin node is coupled by
+      receptance (:mod:`handarm.fem.mount`); below :data:`MIN_MOUNT_KG` it is the massless strap filter;
     - ``upstream``: the same oscillator on every channel, a resonance between the recorded handle and the arm;
     - ``joint_stiffness@<wrist|elbow|shoulder>_joint``: modulus factor of one joint band;
     - ``stiffening@<palm|forearm|upper_arm>_muscle``: modulus factor of one muscle region (grip and push
@@ -21,12 +25,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from handarm.analysis.diagnosis.family import Candidate, compatible, physical, strap_candidate, upstream_candidate
+from handarm.analysis.diagnosis.family import (
+    MIN_MOUNT_KG,
+    Candidate,
+    compatible,
+    mount_candidate,
+    physical,
+    upstream_candidate,
+)
 from handarm.fem.harmonic import default_damping
 from handarm.fem.lumped import mount_transmissibility
+from handarm.fem.mount import Mount
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
 from handarm.fem.system import Rayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
+from handarm.geometry.segments import SEGMENT_JOINTS, from_nearest_joint, segment_axis
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATIONS
 
 
@@ -50,10 +63,11 @@ class FEFamily:
         self.base_lower = self.base_x0 - np.array([np.log(10.0), np.log(10.0), 0.1])
         self.base_upper = self.base_x0 + np.array([np.log(10.0), np.log(10.0), 0.1])
 
-    def arm(self, regions=()):
-        key = frozenset(regions)
+    def arm(self, regions=(), segments=()):
+        key = (frozenset(regions), frozenset(segments))
         if key not in self._arms:
-            self._arms[key] = ReducedArm(self.data, self.damping, regions=tuple(sorted(key)))
+            self._arms[key] = ReducedArm(self.data, self.damping, regions=tuple(sorted(key[0])),
+                                         segments=tuple(sorted(key[1])))
         return self._arms[key]
 
     def candidates(self) -> list[Candidate]:
@@ -63,7 +77,10 @@ class FEFamily:
                                  (np.log(4.0),), description="the shoulder moves: trunk released"))
         out += [Candidate("point_mass", loc, ("mass_kg",), (0.02,), (0.0,), (0.5,),
                           ((0.01,), (0.05,), (0.15,)), "mass at the sensor node") for loc in LOCATIONS]
-        out += [strap_candidate(loc) for loc in ("wrist", "elbow", "shoulder")] + [upstream_candidate()]
+        out += [Candidate("segment_mass", seg, ("mass_kg", "position"), (0.03, 0.5), (0.0, 0.0), (0.5, 1.0),
+                          tuple((m, p) for m in (0.03, 0.1) for p in (0.15, 0.5, 0.85)),
+                          "mass on the segment's axis, position fitted") for seg in SEGMENT_JOINTS]
+        out += [mount_candidate(loc) for loc in ("wrist", "elbow", "shoulder")] + [upstream_candidate()]
         out += [Candidate("joint_stiffness", j, ("log_E_factor",), (0.0,), (-np.log(10.0),), (np.log(10.0),),
                           ((np.log(0.4),), (0.0,), (np.log(2.5),)), "joint band modulus changed")
                 for j in JOINT_REGIONS]
@@ -75,12 +92,23 @@ class FEFamily:
         return out
 
     compatible = staticmethod(compatible)
-    physical = staticmethod(physical)
+
+    def physical(self, c: Candidate, x, sd) -> dict:
+        out = physical(c, x, sd)
+        if c.family == "segment_mass":  # where on the limb: cm from the nearest joint, as a user would measure
+            joint, d = from_nearest_joint(self.model.layout, c.location, float(np.clip(x[1], 0.0, 1.0)))
+            a, b = segment_axis(self.model.layout, c.location)
+            length = float(np.linalg.norm(b - a))
+            out.update({"from_joint": joint, "distance_cm": 100 * d,
+                        "distance_sd_cm": None if out["position_sd"] is None else 100 * length * out["position_sd"]})
+        return out
 
     @staticmethod
-    def _structure(effects) -> tuple[list[str], dict]:
-        """Regions needing derivative vectors and the structural part of a :class:`Modification`."""
-        regions, kw = [], {"E_factor": {}, "masses": {}, "motion": False}
+    def _structure(effects) -> tuple[list[str], list[str], dict]:
+        """Regions needing derivative vectors, segments needing station vectors and the structural part of a
+        :class:`Modification`."""
+        regions, segments = [], []
+        kw = {"E_factor": {}, "masses": {}, "motion": False, "mounts": {}, "segment_masses": ()}
         for c, x in effects:
             if c.family == "shoulder_mobility":
                 kw["motion"] = True
@@ -91,25 +119,32 @@ class FEFamily:
             elif c.family in ("joint_stiffness", "stiffening"):
                 regions.append(c.location)
                 kw["E_factor"][c.location] = float(np.exp(x[0]))
-        return regions, kw
+            elif c.family == "strap" and float(x[0]) >= MIN_MOUNT_KG:
+                kw["mounts"][c.location] = Mount(float(x[0]), float(np.exp(x[1])), float(np.exp(x[2])))
+            elif c.family == "segment_mass":
+                segments.append(c.location)
+                kw["segment_masses"] += ((c.location, float(np.clip(x[1], 0.0, 1.0)), float(x[0])),)
+        return regions, segments, kw
 
     def predict(self, base_x, effects, f_hz) -> np.ndarray:
         self.n_predictions += 1
         alpha, beta, gain = np.exp(base_x)
-        regions, kw = self._structure(effects)
+        regions, segments, kw = self._structure(effects)
         eta = sum(float(x[0]) for c, x in effects if c.family == "tissue_damping")
         mod = Modification(**kw, damping=Rayleigh(float(alpha), float(beta)), eta=eta)
-        T = gain * self.arm(regions).transmissibility(mod, f_hz)
+        T = gain * self.arm(regions, segments).transmissibility(mod, f_hz)
         for c, x in effects:
-            if c.family in ("strap", "upstream"):
-                tf = mount_transmissibility(f_hz, float(np.exp(x[0])), float(np.exp(x[1])))
+            if c.family == "upstream" or (c.family == "strap" and c.location not in mod.mounts):
+                tf = mount_transmissibility(f_hz, float(np.exp(x[-2])), float(np.exp(x[-1])))
                 for i, ch in enumerate(self.channels):
                     if c.family == "upstream" or ch.startswith(c.location + "."):
                         T[:, i] *= tf
         return T
 
     def frequencies(self, effects, n_max: int = 60) -> np.ndarray:
-        """Natural frequencies (Hz) of the base model with effects (damping and straps do not change them)."""
-        regions, kw = self._structure(effects)
-        f, _ = self.arm(regions).modes(Modification(**kw))
+        """Natural frequencies (Hz) of the arm with effects (damping, straps and the mounts' own resonances left
+        out: they are sensor effects, not the arm's)."""
+        regions, segments, kw = self._structure(effects)
+        kw["mounts"] = {}
+        f, _ = self.arm(regions, segments).modes(Modification(**kw))
         return f[:n_max]

@@ -17,13 +17,18 @@ import dataclasses
 
 import numpy as np
 
-from handarm.analysis.diagnosis.family import LOG3, Candidate, compatible, mount_candidate, physical, upstream_candidate
+from handarm.analysis.diagnosis.family import (
+    LOG3,
+    MIN_MOUNT_KG,
+    Candidate,
+    compatible,
+    mount_candidate,
+    physical,
+    upstream_candidate,
+)
 from handarm.fem.glove_arm import OUTPUT_LOCATIONS, SEGMENT_DOF, topology, values
 from handarm.fem.lumped import Connection, Dof, mount_transmissibility, transmissibility_modal
 from handarm.geometry.sensors import channel_name
-
-#: A mount lighter than this is the massless strap filter (its reaction is below 1e-5 of a segment's).
-MIN_MOUNT_KG = 1e-5
 
 
 def _with_mount(top, v: dict, location: str, m: float, f0: float, zeta: float):

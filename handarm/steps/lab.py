@@ -100,11 +100,24 @@ def study_markdown(rows: list[dict], summary: dict) -> str:
     lines += ["", "Verdicts: *explained* (the residual after the claimed effects is noise), *mostly explained* (the "
               "claimed effects remove at least half of the error in excess of noise; what is left is stated), "
               "*unexplained* (nothing claimed), *no effect*. A form-mismatched case's physics differs from the "
-              "form of the candidate a right diagnosis names (a two-resonance excitation path, the candidate one). "
+              "form of the candidate a right diagnosis names (a two-resonance excitation path, the candidate one; a "
+              "watch spread over a band of the limb, the candidate a point; a mass wobbling on a finger's soft "
+              "tissue, the candidate rigid). "
               "A library effect whose data show less than one noise sd of excess error for the base model is below "
               "the noise (no diagnosis can see it) and counted apart: "
               + ", ".join(f"{fam} {s['below_noise_cases']} (claims on them: {s['below_noise_claims']})"
                           for fam, s in summary.items() if fam != "all") + "."]
+    lines += ["", "Per kind (right: the named effect and location are the true ones, or nothing claimed where there is "
+              "nothing in the library to claim; of them mostly explained; unexplained: nothing claimed on a "
+              "library effect; wrong: a claim that is not the truth):", "",
+              "| family | kind | form mismatch | cases | right | of them mostly explained | unexplained | wrong |",
+              "|---|---|---|---:|---:|---:|---:|---:|"]
+    for fam, s in summary.items():
+        if fam == "all":
+            continue
+        for kind, k in s["by_kind"].items():
+            lines.append(f"| {fam} | {kind} | {'yes' if k['form_mismatch'] else ''} | {k['cases']} | {k['right']} | "
+                         f"{k['mostly_right']} | {k['unexplained']} | {k['wrong']} |")
     lines += ["", "Errors: the model error in excess of the measurement noise, in units of the noise, "
               "`sqrt(max(chi2/n - 1, 0))` (0 = the model explains the data to the noise); the raw relative "
               "RMS transmissibility errors are the last two columns.", "",

@@ -1,0 +1,91 @@
+"""A sensor on a mount with mass: the accelerometer (mass ``m``) on a spring-dashpot over the skin, its reaction
+acting back on the arm (ISO 5349-2:2001, annex on strap-mounted accelerometers: the mount's resonance must sit
+well above the band, and the mount's mass loads the skin).
+
+Per in-plane axis the mount is a base-excited oscillator of natural frequency ``f0`` and damping ratio ``zeta``:
+``k = m w0^2``, ``c = 2 zeta m w0``. Its mass moves as ``y = T_m u`` with ``T_m`` the base-excited transmissibility
+(:func:`handarm.fem.lumped.mount_transmissibility`, the massless strap filter) and pushes on the skin node with
+``F = -w^2 m T_m u``: a frequency-dependent *dynamic mass* ``m T_m(w)``. Two descriptions are kept here, checked
+against each other in ``tests/test_mount.py``:
+
+- :func:`augment`: the full FE system with two extra DOFs (the mount's mass on both axes), what the virtual
+  laboratory simulates;
+- :func:`couple`: receptance coupling of the dynamic masses to a solved structure (frequency-domain
+  substructuring, Ewins, *Modal Testing*, ch. 5), what the reduced arm evaluates in a fit. A rigid mount
+  (``f0`` -> inf) is a point mass, a massless one the strap filter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from handarm.errors import ParameterError
+from handarm.fem.lumped import mount_transmissibility
+
+
+@dataclass(frozen=True)
+class Mount:
+    """One mounted sensor: mass (kg), natural frequency on the skin (Hz), damping ratio."""
+
+    mass_kg: float
+    f_hz: float
+    zeta: float
+
+    def __post_init__(self) -> None:
+        for name in ("mass_kg", "f_hz", "zeta"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0) or (name == "f_hz" and v <= 0):
+                raise ParameterError(f"mount.{name}", f"must be finite and {'positive' if name == 'f_hz' else '>= 0'}"
+                                     f", got {v!r}")
+
+    @property
+    def stiffness(self) -> float:
+        return self.mass_kg * (2 * np.pi * self.f_hz) ** 2
+
+    @property
+    def dashpot(self) -> float:
+        return 2 * self.zeta * self.mass_kg * 2 * np.pi * self.f_hz
+
+    def transmissibility(self, f_hz) -> np.ndarray:
+        """Motion of the mount's mass per unit skin motion."""
+        return mount_transmissibility(f_hz, self.f_hz, self.zeta)
+
+    def dynamic_mass(self, f_hz) -> np.ndarray:
+        """Force on the skin per unit skin acceleration, ``m T_m`` (kg, complex)."""
+        return self.mass_kg * self.transmissibility(f_hz)
+
+
+def augment(K, M, dofs, mount: Mount):
+    """``K``, ``M`` and the mount's dashpot matrix with two new DOFs (appended) on springs to ``dofs`` (the skin
+    node's two in-plane DOFs); returns them and the new DOFs' indices."""
+    n = K.shape[0]
+    new = np.arange(n, n + len(dofs))
+    grow = lambda A: sp.block_diag([sp.csr_matrix(A), sp.csr_matrix((len(dofs), len(dofs)))]).tolil()  # noqa: E731
+    K, M, C = grow(K), grow(M), sp.lil_matrix((n + len(dofs),) * 2)
+    for d, j in zip(dofs, new):
+        M[j, j] = mount.mass_kg
+        for A, v in ((K, mount.stiffness), (C, mount.dashpot)):
+            A[d, d] += v
+            A[j, j] += v
+            A[d, j] -= v
+            A[j, d] -= v
+    return K.tocsr(), M.tocsr(), C.tocsr(), new
+
+
+def couple(T_out: np.ndarray, T_att: np.ndarray, H_aa: np.ndarray, H_oa: np.ndarray, f_hz,
+           dyn_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Responses of a structure carrying dynamic masses at its attachment DOFs ``a``.
+
+    ``T_out`` (n_f, n_o) and ``T_att`` (n_f, n_a): the structure's responses without the masses;
+    ``H_aa`` (n_f, n_a, n_a) and ``H_oa`` (n_f, n_o, n_a): its receptances (displacement per force);
+    ``dyn_mass`` (n_f, n_a): each attachment DOF's dynamic mass. With ``F_a = w^2 D u_a`` on the structure,
+    ``(I - w^2 H_aa D) u_a = T_att`` and ``u_o = T_out + w^2 H_oa D u_a``. Returns ``(u_o, u_a)``.
+    """
+    w2 = (2 * np.pi * np.asarray(f_hz, float)) ** 2
+    G = w2[:, None] * dyn_mass  # force per unit displacement, with the sign of F = +w^2 m u (inertia opposes a)
+    A = np.eye(T_att.shape[1])[None] - H_aa * G[:, None, :]
+    u_a = np.linalg.solve(A, T_att[..., None])[..., 0]
+    return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a), u_a

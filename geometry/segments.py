@@ -1,0 +1,65 @@
+"""Positions along the limb segments: the bone axis of each segment, a point at a fraction along it, and its
+distance from the nearest joint.
+
+A mass strapped on a limb between two sensors (a wrist watch, a tool-balancer cuff, a second accelerometer) is
+placed on its segment's bone axis: in the plane model a strap moves with the whole cross-section, and the axis is
+where the segment's bone carries it. The axis of a long bone is the principal axis of its bone polygons' vertices
+(radius and ulna together for the forearm); the hand's is the line from the wrist sensor to the palm sensor on
+the third metacarpal (first paper, Fig. 1). Fractions run from the distal end (0) to the proximal end (1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from handarm.errors import ParameterError
+from handarm.geometry.layout import Layout
+from handarm.geometry.sensors import probe_name
+
+#: Segments a mass can sit on, with the joints at their distal and proximal ends (``None``: the hand's distal
+#: end is the palm sensor at the handle, not a joint).
+SEGMENT_JOINTS = {"palm": (None, "wrist"), "forearm": ("wrist", "elbow"), "upper_arm": ("elbow", "shoulder")}
+
+
+def bone_axis(layout: Layout, segment: str, towards: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two ends of a limb segment's bone axis (principal axis of its bone polygons' vertices), ordered so
+    that the second end is the one nearer ``towards``."""
+    v = np.vstack([r.polygon for r in layout.regions if r.segment == segment and r.material.endswith("_bone")])
+    c = v.mean(axis=0)
+    d = np.linalg.svd(v - c, full_matrices=False)[2][0]
+    t = (v - c) @ d
+    a, b = c + t.min() * d, c + t.max() * d
+    return (a, b) if np.linalg.norm(b - towards) < np.linalg.norm(a - towards) else (b, a)
+
+
+def segment_axis(layout: Layout, segment: str) -> tuple[np.ndarray, np.ndarray]:
+    """Distal and proximal ends of ``segment``'s axis (one of :data:`SEGMENT_JOINTS`)."""
+    if segment not in SEGMENT_JOINTS:
+        raise ParameterError("segment", f"unknown segment {segment!r}; known: {', '.join(SEGMENT_JOINTS)}")
+    palm, wrist = (np.asarray(layout.sensors[probe_name(loc, "b")], float) for loc in ("palm", "wrist"))
+    if segment == "palm":
+        return palm, wrist
+    elbow_end, wrist_end = bone_axis(layout, "forearm", wrist)
+    if segment == "forearm":
+        return wrist_end, elbow_end
+    shoulder_end, elbow_side = bone_axis(layout, "upper_arm", elbow_end)
+    return elbow_side, shoulder_end
+
+
+def segment_points(layout: Layout, segment: str, fractions) -> np.ndarray:
+    """``(n, 2)`` points at ``fractions`` (0 distal, 1 proximal) along ``segment``'s axis."""
+    f = np.atleast_1d(np.asarray(fractions, float))
+    if not np.all((f >= 0) & (f <= 1)):
+        raise ParameterError("fraction", f"positions along a segment are fractions in [0, 1], got {f.tolist()}")
+    a, b = segment_axis(layout, segment)
+    return a[None] + f[:, None] * (b - a)[None]
+
+
+def from_nearest_joint(layout: Layout, segment: str, fraction: float) -> tuple[str, float]:
+    """The joint nearest a point at ``fraction`` along ``segment`` and the distance to it along the axis (m)."""
+    a, b = segment_axis(layout, segment)
+    length = float(np.linalg.norm(b - a))
+    distal, proximal = SEGMENT_JOINTS[segment]
+    if distal is None or fraction > 0.5:
+        return proximal, (1.0 - fraction) * length
+    return distal, fraction * length

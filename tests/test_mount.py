@@ -1,0 +1,110 @@
+"""A sensor on a mount with mass (:mod:`handarm.fem.mount`): the reduced arm's receptance coupling against the
+virtual laboratory's augmented FE system, and the two limits of the form (massless = strap filter, rigid = point
+mass)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handarm.fem.mount import Mount
+
+F = np.linspace(20.0, 400.0, 300)
+
+
+@pytest.fixture(scope="module")
+def arm(arm_model, params):
+    from handarm.fem.harmonic import default_damping
+    from handarm.fem.reduced import BasisData, ReducedArm
+
+    return ReducedArm(BasisData(arm_model, params, "shoulder_motion", f_basis=1200.0), default_damping())
+
+
+def _peak_error(a, b) -> float:
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def test_mount_in_the_reduced_arm_is_the_augmented_fe_system(arm, arm_model, params):
+    """25 g on a 150 Hz, 8 % mount at the elbow: the receptance-coupled reduced arm against the lab's FE arm with
+    the mount's two DOFs (an independent route: modes of the augmented system, non-proportional dashpot)."""
+    from handarm.fem.reduced import Modification
+    from handarm.lab.effects import Effect
+    from handarm.lab.fe import fe_base_model
+
+    mount = Mount(0.025, 150.0, 0.08)
+    lab = fe_base_model(arm_model, params, effects=[Effect("mount", "elbow", 0.025, f_hz=150.0, zeta=0.08)],
+                        f_modes=1200.0).frf(F)
+    red = arm.transmissibility(Modification(mounts={"elbow": mount}), F)
+    bare = arm.transmissibility(Modification(), F)
+    assert _peak_error(red, lab) < 1e-3  # 1.1e-4 measured (15 mm mesh)
+    # the mount matters far beyond that tolerance: the elbow channels change by a sizeable share of their peak
+    elbow = [i for i, ch in enumerate(arm.outputs) if ch.startswith("elbow.")]
+    assert _peak_error(bare[:, elbow], lab[:, elbow]) > 0.1
+
+
+def test_a_massless_mount_is_the_strap_filter_and_a_rigid_one_a_point_mass(arm):
+    from handarm.fem.reduced import Modification
+    from handarm.fem.system import Rayleigh
+
+    bare = arm.transmissibility(Modification(), F)
+    light = arm.transmissibility(Modification(mounts={"wrist": Mount(1e-7, 120.0, 0.1)}), F)
+    strap = bare.copy()
+    wrist = [i for i, ch in enumerate(arm.outputs) if ch.startswith("wrist.")]
+    strap[:, wrist] *= Mount(1.0, 120.0, 0.1).transmissibility(F)[:, None]
+    assert _peak_error(light, strap) < 1e-5
+    # a point mass in the pencil takes Rayleigh's mass-proportional damping, the mount's mass only its dashpot:
+    # compare them with stiffness-proportional damping alone
+    d = Rayleigh(0.0, arm.damping.beta)
+    rigid = arm.transmissibility(Modification(mounts={"shoulder": Mount(0.05, 1e5, 0.0)}, damping=d), F)
+    mass = arm.transmissibility(Modification(masses={"shoulder": 0.05}, damping=d), F)
+    assert _peak_error(rigid, mass) < 1e-5
+
+
+def test_mount_rejects_unphysical_values_by_name():
+    from handarm.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="mount.f_hz"):
+        Mount(0.01, 0.0, 0.1)
+    with pytest.raises(ParameterError, match="mount.mass_kg"):
+        Mount(-0.01, 100.0, 0.1)
+
+
+def _clamped_frequencies(model, K, M, n: int) -> np.ndarray:
+    from handarm.fem.modal import modal_analysis
+    from handarm.fem.system import LinearSystem
+
+    free = np.setdiff1d(model.free_dofs("shoulder_motion"), model.basis.get_dofs("palm_contact").flatten())
+    return modal_analysis(LinearSystem(M=M[free][:, free].tocsc(), K=K[free][:, free].tocsc()), n).frequencies_hz
+
+
+def test_a_mass_anywhere_on_the_forearm_matches_the_full_fe_model(arm, arm_model, params):
+    """80 g at 37 % of the forearm (between two stations of the basis): the reduced arm's natural frequencies
+    against a full FE eigensolution with the consistent point mass ``m P^T P`` there."""
+    import scipy.sparse as sp
+
+    from handarm.fem.reduced import Modification, ReducedArm
+    from handarm.geometry.segments import segment_points
+
+    arm = ReducedArm(arm.data, arm.damping, segments=("forearm",))
+    K, M = arm_model.matrices(params)
+    P = sp.csr_matrix(arm_model.basis.probes(segment_points(arm_model.layout, "forearm", [0.37]).T))
+    n = 12
+    full = _clamped_frequencies(arm_model, K, M + 0.08 * (P.T @ P), n)
+    red = arm.modes(Modification(segment_masses=(("forearm", 0.37, 0.08),)))[0][:n]
+    bare = _clamped_frequencies(arm_model, K, M, n)
+    np.testing.assert_allclose(red, full, rtol=3e-4)  # 2.5e-5 measured
+    assert np.max(np.abs(full / bare - 1)) > 0.01  # the mass moves some mode by far more than that tolerance
+
+
+def test_segment_positions_run_from_the_distal_joint():
+    from handarm.geometry.anthropometry import subject
+    from handarm.geometry.layout import build_layout
+    from handarm.geometry.segments import from_nearest_joint, segment_axis
+
+    lay = build_layout(subject("mean"))
+    a, b = segment_axis(lay, "forearm")
+    assert a[0] > b[0]  # distal end (wrist) towards the hand, +x in the extended arm
+    assert abs(np.linalg.norm(b - a) - subject("mean").forearm_length) < 0.08
+    assert from_nearest_joint(lay, "forearm", 0.2)[0] == "wrist"
+    joint, d = from_nearest_joint(lay, "upper_arm", 0.9)
+    assert joint == "shoulder" and abs(d - 0.1 * np.linalg.norm(np.subtract(*segment_axis(lay, "upper_arm")))) < 1e-12
