@@ -141,16 +141,26 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     return Modes(eigenvalues=lam, shapes=phi, residuals=res)
 
 
+#: Growth of the mode count with frequency assumed when extrapolating how many modes lie below a cut-off:
+#: ``N ~ f^1.6``, between a beam's ``f^0.5`` and a plane continuum's ``f^2`` (Weyl); the arm's measured count
+#: grows as ``f^1.57`` between 350 and 1500 Hz. A 15 % margin makes one more solve usually enough.
+DENSITY_EXPONENT, DENSITY_MARGIN = 1.6, 1.15
+
+
 def modes_up_to(system: LinearSystem, f_cut_hz: float, *, start: int = 20) -> Modes:
-    """All modes below ``f_cut_hz`` (and one above it), growing the requested count by 1.6x until reached."""
+    """All modes below ``f_cut_hz`` (and one above it): solve for ``start`` modes, then for the count the modal
+    density extrapolates to the cut-off (:data:`DENSITY_EXPONENT`), at least 1.6x more each time, until reached
+    (one ARPACK solve per round: fewer rounds halve the time of a cut-off far above the first modes)."""
     top = system.n if system.n <= 200 else system.n - 2
     k = min(start, top)
     while True:
         modes = modal_analysis(system, k)
-        if modes.frequencies_hz[-1] >= f_cut_hz or k >= top:
+        f_last = modes.frequencies_hz[-1]
+        if f_last >= f_cut_hz or k >= top:
             keep = min(len(modes), int(np.searchsorted(modes.frequencies_hz, f_cut_hz)) + 1)
             return Modes(modes.eigenvalues[:keep], modes.shapes[:, :keep], modes.residuals[:keep])
-        k = min(int(k * 1.6), top)
+        estimate = k * DENSITY_MARGIN * (f_cut_hz / max(f_last, 1e-9)) ** DENSITY_EXPONENT
+        k = min(max(int(k * 1.6), int(np.ceil(estimate))), top)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ Effects drawn (seeded), per family:
   shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm;
   a mounted sensor with its mass (0.01-0.04 kg, 60-250 Hz, zeta 0.05-0.12) at palm/wrist/elbow/shoulder (the
   library's ``strap`` with mass); a pair: a point mass on a hand segment with a strap elsewhere; and,
-  form-mismatched, a mass on a finger that wobbles on soft tissue (``wobble``: 0.02-0.06 kg at 250-400 Hz,
+  form-mismatched, a mass on a finger that wobbles on soft tissue (``wobble``: 0.02-0.06 kg at 550-800 Hz,
   zeta 0.15; a right diagnosis names the finger's point mass).
 - both: an excitation-path resonance common to every channel (``upstream``: 150-350 Hz, zeta 0.05-0.12) and
   its form-mismatched version with two resonances (``upstream2``: 120-250 Hz and 1.4-1.8 times that).
@@ -64,8 +64,10 @@ GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mou
 VISIBLE_EXCESS = 1.0
 #: Kinds whose physics differs from the form of the library candidate a right diagnosis names: the lab's
 #: excitation path has two resonances (the candidate one); a watch or cuff spreads its mass over a band of the
-#: limb (the candidate is a point on the axis); a mass on a finger wobbles on soft tissue (a 250-400 Hz
-#: mass-spring, the candidate is rigid). After the first case of each kind, a study draws these for half its cases.
+#: limb (the candidate is a point on the axis); a mass on a finger wobbles on soft tissue (a mass-spring
+#: resonating at 550-800 Hz, just above the 500 Hz band, so it acts in band as a frequency-dependent mass; the
+#: candidate is rigid; in-band tissue resonances are the outside-library ``absorber``). After the first case of
+#: each kind, a study draws these for half its cases.
 FORM_MISMATCH = ("upstream2", "watch", "wobble")
 
 
@@ -125,7 +127,7 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
                                         f_hz=float(rng.uniform(30, 150)), zeta=0.05),
              "mount": lambda: mount(("palm", "wrist", "elbow", "shoulder")),
              "wobble": lambda: Effect("absorber", pick(("index_finger", "middle_finger")),
-                                      float(rng.uniform(0.02, 0.06)), f_hz=float(rng.uniform(250, 400)),
+                                      float(rng.uniform(0.02, 0.06)), f_hz=float(rng.uniform(550, 800)),
                                       zeta=0.15)}[kind]()]
 
 
@@ -277,13 +279,15 @@ class Case:
         return f"{self.family}_{self.index:02d}"
 
 
-def plan_cases(*, n_fe: int, n_glove: int, seed: int, fe_kinds: tuple[str, ...] = FE_KINDS) -> list[Case]:
-    """The study's cases: the first of each family take every effect kind once, in order (``fe_kinds`` for FE),
+def plan_cases(*, n_fe: int, n_glove: int, seed: int, fe_kinds: tuple[str, ...] = FE_KINDS,
+               glove_kinds: tuple[str, ...] = GLOVE_KINDS) -> list[Case]:
+    """The study's cases: the first of each family take every effect kind once, in order (``fe_kinds``,
+    ``glove_kinds``),
     the rest are drawn at random, form-mismatched kinds (:data:`FORM_MISMATCH`) until they are half the cases;
     a ``shoulder`` case is diagnosed from the fixed-shoulder model."""
     rng = np.random.default_rng(seed)
     out = []
-    for fam, n, kinds in (("glove", n_glove, GLOVE_KINDS), ("fe", n_fe, fe_kinds)):
+    for fam, n, kinds in (("glove", n_glove, glove_kinds), ("fe", n_fe, fe_kinds)):
         mismatched = tuple(k for k in kinds if k in FORM_MISMATCH)
         others = tuple(k for k in kinds if k not in FORM_MISMATCH)
         n_mm = 0
@@ -333,6 +337,7 @@ def run_case(case: Case, settings: dict) -> dict:
 def run_study(out_dir: str | Path, *, n_fe: int = 16, n_glove: int = 24, seed: int = 7,
               mesh_size: float = STUDY_MESH_SIZE, fe_kw: dict | None = None, lab_kw: dict | None = None,
               settings: DiagnosisSettings | None = None, fe_kinds: tuple[str, ...] = FE_KINDS,
+              glove_kinds: tuple[str, ...] = GLOVE_KINDS,
               progress: bool = True, workers: int | None = 1, scheduler: str | None = None) -> tuple[dict, list[dict]]:
     """Draw, simulate, diagnose blind, score: the study's summary and one scored row per case.
 
@@ -344,7 +349,7 @@ def run_study(out_dir: str | Path, *, n_fe: int = 16, n_glove: int = 24, seed: i
     a lab and a model family once and reuses them for its cases. An interrupted study resumes: finished cases are
     scored again from their files, not recomputed.
     """
-    cases = plan_cases(n_fe=n_fe, n_glove=n_glove, seed=seed, fe_kinds=fe_kinds)
+    cases = plan_cases(n_fe=n_fe, n_glove=n_glove, seed=seed, fe_kinds=fe_kinds, glove_kinds=glove_kinds)
     conf = {"out_dir": str(out_dir), "mesh_size": mesh_size, "fe_kw": fe_kw, "lab_kw": lab_kw, "settings": settings}
     if scheduler is None and workers == 1:
         rows = [run_case(c, conf) for c in tqdm(cases, desc="diagnosis study", unit="case", disable=not progress)]
