@@ -3,9 +3,9 @@ blind, then scored against the ground truth.
 
 Structure that keeps the diagnosis blind: :meth:`Lab.simulate_case` writes ``<case>/measurements/*.npz`` and
 ``<case>/truth.json``; :func:`handarm.analysis.diagnosis.session.diagnose_set` is given the ``measurements``
-folder only and returns its verdict; only then :func:`handarm.lab.scoring.score_case` opens ``truth.json``. No module of the blind
-side imports this package (``tests/test_architecture.py``), and a diagnosis run with ``open`` patched to fail on
-a truth file works (``tests/test_diagnosis.py``).
+folder only and returns its verdict; only then :func:`handarm.lab.scoring.score_case` opens ``truth.json``. No
+module of the blind side imports this package (``tests/test_architecture.py``), and a diagnosis run with ``open``
+patched to fail on a truth file works (``tests/test_diagnosis.py``).
 
 Effects drawn (seeded), per family:
 
@@ -31,6 +31,9 @@ Effects drawn (seeded), per family:
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
+import importlib
 import json
 from pathlib import Path
 
@@ -173,7 +176,8 @@ class Lab:
         write_json(case_dir / "truth.json", {"family": self.family, "seed": seed,
                                              "effects": [dataclasses.asdict(e) for e in effects],
                                              "lab_condition": "shoulder_motion", "kind": kind,
-                                             "analysis_condition": analysis_condition})
+                                             "analysis_condition": analysis_condition,
+                                             "code": code_fingerprint()})
         return case_dir / "measurements"
 
 
@@ -223,14 +227,27 @@ def plan_cases(*, n_fe: int, n_glove: int, seed: int, fe_kinds: tuple[str, ...] 
 _CACHE: dict = {}
 
 
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A hash of this package's source: a case finished by other code is not reused when a study resumes."""
+    h = hashlib.sha256()
+    for name in ("handarm", "handarm.geometry", "handarm.fem", "handarm.analysis", "handarm.lab"):
+        root = Path(importlib.import_module(name).__file__).parent
+        for f in sorted(root.rglob("*.py")):
+            h.update(f"{name}/{f.relative_to(root).as_posix()}".encode() + f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_case(case: Case, settings: dict) -> dict:
     """Simulate one case, diagnose it blind, score it (a task of :func:`run_study`; a case whose
-    ``diagnosis.json`` is already there, from an interrupted run, is only scored again)."""
+    ``diagnosis.json`` is already there from an interrupted run of the same plan and code is only scored again)."""
     case_dir = Path(settings["out_dir"]) / "cases" / case.name
     done = case_dir / "diagnosis.json"
-    if done.exists() and (case_dir / "truth.json").exists() \
-            and json.loads((case_dir / "truth.json").read_text()).get("seed") == case.seed:
-        return score_case(case_dir, json.loads(done.read_text()))
+    if done.exists() and (case_dir / "truth.json").exists():
+        truth = json.loads((case_dir / "truth.json").read_text())
+        if (truth.get("seed"), truth.get("kind"), truth.get("effects"), truth.get("code")) == \
+                (case.seed, case.kind, [dataclasses.asdict(e) for e in case.effects], code_fingerprint()):
+            return score_case(case_dir, json.loads(done.read_text()))
     fe_kw, mesh_size = settings["fe_kw"] or {}, settings["mesh_size"]
     key = (case.family, repr(sorted(settings.items())))
     if key not in _CACHE:

@@ -278,3 +278,21 @@ def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
     assert first[0]["candidate"] == "shoulder_mobility"
     assert first[0]["delta_bic"] > 10 and first[0]["delta_bic"] > 2 * first[1]["delta_bic"]
     assert d.score_after["matched_5pct"] > d.score_before["matched_5pct"]
+
+
+def test_a_resumed_study_reuses_a_case_only_from_the_same_plan_and_code(tmp_path):
+    """An interrupted study scores its finished cases again without recomputing them; a case finished by other
+    code (or for another plan) is recomputed, never silently reused."""
+    from handarm.lab.study import plan_cases, run_case
+
+    case = plan_cases(n_fe=0, n_glove=1, seed=3, glove_kinds=("none",))[0]
+    conf = {"out_dir": str(tmp_path), "mesh_size": 0.02, "fe_kw": None, "lab_kw": {"duration_s": 15.0},
+            "settings": DiagnosisSettings(nperseg=4096)}
+    first = run_case(case, conf)
+    done = tmp_path / "cases" / case.name / "diagnosis.json"
+    stamp = done.stat().st_mtime_ns
+    assert run_case(case, conf) == first and done.stat().st_mtime_ns == stamp  # scored again, not recomputed
+    truth_file = tmp_path / "cases" / case.name / "truth.json"
+    truth = json.loads(truth_file.read_text())
+    truth_file.write_text(json.dumps({**truth, "code": "other"}))
+    assert run_case(case, conf)["truth"] == "none" and done.stat().st_mtime_ns != stamp
