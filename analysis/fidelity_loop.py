@@ -8,8 +8,11 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
   (:class:`~handarm.fem.reduced.Modification`): a region's modulus factor for the body's support below the pelvis
   (:mod:`handarm.fem.support`, when the model has one), the hand-handle contact springs along z_h and y_h
   (:mod:`handarm.fem.contact`, when the model has them), each joint band, each segment's muscle and the trunk
-  block, each within its documented range (:data:`handarm.fem.materials.RANGES`; the muscle within Table 2); and
-  the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`).
+  block, each within its documented range (:data:`handarm.fem.materials.RANGES`; the muscle within Table 2);
+  the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`); and the sensor on the soft tissue
+  over the bone at each location (``sensor_mount@<loc>``: the sensor's mass on a compliant layer, its natural
+  frequency in :data:`SENSOR_MOUNT_HZ`, :mod:`handarm.fem.mount`): a resonance of the measuring chain, not of
+  the arm, that a strapped accelerometer's transmissibility shows all the same.
 - **Fit** (:func:`fit_candidate`): a scan of the parameter over a log grid spanning the range, scored by a maximum
   a posteriori rule: ``matched(fit set) + ln prior``. The prior is log-normal about the current value (a
   modulus) or the range's geometric middle (a mass), with a standard deviation of a quarter of the documented
@@ -42,6 +45,7 @@ from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
 from handarm.fem.contact import CONTACT_REGIONS
 from handarm.fem.materials import RANGES
+from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
@@ -58,7 +62,8 @@ LOCATIONS = ("wrist", "elbow", "shoulder")
 class Candidate:
     """One physical effect with one parameter within ``[low, high]``: a factor on ``target``'s modulus
     (``kind="modulus"``, a region; the current value is 1) or a point mass in kg at a sensor location
-    (``kind="mass"``; the prior centre is the range's geometric middle)."""
+    (``kind="mass"``) or the natural frequency in Hz of the sensor on the tissue at a location (``kind="mount"``);
+    for a mass or a mount the prior centre is the range's geometric middle."""
 
     name: str
     target: str
@@ -84,6 +89,9 @@ class Candidate:
         if self.kind == "mass":
             return dataclasses.replace(mod, masses={**mod.masses, self.target: mod.masses.get(self.target, 0.0)
                                                     + value})
+        if self.kind == "mount":
+            mount = Mount(float(np.sqrt(np.prod(SENSOR_MASS_KG))), float(value), SENSOR_MOUNT_ZETA)
+            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
         E = dict(mod.E_factor)
         E[self.target] = E.get(self.target, 1.0) * value
         return dataclasses.replace(mod, E_factor=E)
@@ -93,6 +101,13 @@ class Candidate:
 #: each joint (section 2.2). A tri-axial PCB accelerometer weighs about 4-10 g, a strip with its mount some more;
 #: the range 3-30 g holds both, its geometric middle (9.5 g) is the prior centre.
 SENSOR_MASS_KG = (0.003, 0.030)
+#: The sensor on the soft tissue over the bone: the accelerometer (the geometric middle of
+#: :data:`SENSOR_MASS_KG`) on the skin and muscle between strap and bone, a mount whose natural frequency is
+#: scanned over 20-600 Hz (ISO 5349-2:2001 asks for a mounting resonance well above the band of interest,
+#: which a Velcro strip over muscle need not meet; the range spans the band of the measurements) with an
+#: assumed damping ratio of 0.2 (soft tissue is lossy; no source in this project measures it).
+SENSOR_MOUNT_HZ = (20.0, 600.0)
+SENSOR_MOUNT_ZETA = 0.2
 
 
 def candidates(regions, moduli) -> list[Candidate]:
@@ -119,6 +134,8 @@ def candidates(regions, moduli) -> list[Candidate]:
     for loc in LOCATIONS:
         out.append(Candidate(f"sensor_mass@{loc}", loc, *SENSOR_MASS_KG, "strapped tri-axial accelerometer "
                              "(first paper, section 2.2)", kind="mass"))
+        out.append(Candidate(f"sensor_mount@{loc}", loc, *SENSOR_MOUNT_HZ, "the sensor on the soft tissue over "
+                             "the bone (handarm.fem.mount)", kind="mount"))
     return out
 
 
@@ -169,7 +186,8 @@ def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[
     fit sets from one start evaluate the same modifications."""
     if cache is None:
         return model_rows(arm, mod)
-    key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())))
+    key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())),
+           tuple(sorted((loc, m.f_hz) for loc, m in mod.mounts.items())))
     if key not in cache:
         cache[key] = model_rows(arm, mod)
     return cache[key]
@@ -178,7 +196,7 @@ def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[
 def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int,
                   cache: dict | None = None) -> tuple[float, int, float]:
     """The MAP value of one candidate on top of ``base``: (value, fit-set matches, log posterior gain)."""
-    best = (c.centre, current, -np.inf if c.kind == "mass" else 0.0)
+    best = (c.centre, current, 0.0 if c.kind == "modulus" else -np.inf)
     for value in np.geomspace(c.low, c.high, N_GRID):
         m = fit_score(cached_rows(arm, c.apply(base, value), cache), fit)
         gain = (m - current) + c.log_prior(value)
@@ -224,12 +242,13 @@ def log_posterior(steps: list[Step], start: int) -> float:
 def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> list[dict]:
     """How far each candidate can move the first ``n_modes`` natural frequencies over its range: the largest
     relative shift at either end. Below ``slack`` (the 5 % matching slack of :mod:`handarm.analysis.scoring`) no
-    resonance can leave or reach a measured partner, so no resonance table can identify the candidate."""
+    resonance can leave or reach a measured partner, so no resonance table can identify the candidate. A sensor
+    mount adds a resonance of its own that moves over its whole range (``high / low - 1``)."""
     f0 = arm.modes(Modification())[0][:n_modes]
     out = []
     for c in candidates(arm.regions, arm.E0):
-        shift = max(float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1)))
-                    for v in (c.low, c.high))
+        shift = c.high / c.low - 1 if c.kind == "mount" else max(
+            float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
                     "identifiable": shift > slack})
     return out

@@ -4,8 +4,10 @@ A variant is the boundary condition, how the handle holds the palm (``grip``, :m
 ``contact``: through the compliant contact of :mod:`handarm.fem.contact`), whether the pelvis rests on a compliant
 support (:mod:`handarm.fem.support`), the material parameter set with its per-region overrides
 (:class:`~handarm.fem.materials.Parameters`), point masses at the sensors (``sensor_masses``, kg: the strapped
-accelerometers), and where it came from (``fitted_to``: what was fitted to which data; ``note``). The closed loop
-on the measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity
+accelerometers), sensors on a compliant mount (``sensor_mounts``: location -> mass, natural frequency and damping
+ratio, :mod:`handarm.fem.mount`; a resonance of the measuring chain, seen in the transmissibility, not a mode of
+the arm), and where it came from (``fitted_to``: what was fitted to which data; ``note``). The closed loop on the
+measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity
 --variants DIR`` scores every file in a folder.
 
 File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[variant]`` table::
@@ -17,6 +19,7 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     fitted_to = "table5_measured"
     note = "support x10"
     sensor_masses = { wrist = 0.012 }
+    sensor_mounts = { elbow = { mass_kg = 0.0095, f_hz = 340.0, zeta = 0.2 } }
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from handarm.errors import DataFileError, ParameterError
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import Parameters, parameters_of
+from handarm.fem.mount import Mount
 from handarm.geometry.sensors import LOCATION_PROBES
 from handarm.io import read_toml
 
@@ -44,6 +48,7 @@ class Variant:
     fitted_to: str = "nothing"
     note: str = ""
     sensor_masses: dict[str, float] = field(default_factory=dict)
+    sensor_mounts: dict[str, Mount] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_condition(self.condition)
@@ -54,6 +59,10 @@ class Variant:
                 raise ParameterError("sensor_masses", f"unknown location {loc!r}; known: {', '.join(LOCATION_PROBES)}")
             if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0 <= m < 1:
                 raise ParameterError(f"sensor_masses.{loc}", f"must be a mass in kg in [0, 1), got {m!r}")
+        for loc, m in self.sensor_mounts.items():
+            if loc not in LOCATION_PROBES or not isinstance(m, Mount):
+                raise ParameterError("sensor_mounts", "need location -> Mount (locations: "
+                                     f"{', '.join(LOCATION_PROBES)}), got {loc!r}: {m!r}")
 
     @property
     def contact(self) -> bool:
@@ -63,8 +72,9 @@ class Variant:
     @property
     def key(self) -> str:
         """Equal for two variants that build the same model (their names and provenance aside)."""
-        masses = sorted(self.sensor_masses.items())
-        return f"{self.condition} {self.grip} {self.support} {masses} {self.params.to_toml().split(chr(10), 1)[1]}"
+        masses, mounts = sorted(self.sensor_masses.items()), sorted(self.sensor_mounts.items())
+        return (f"{self.condition} {self.grip} {self.support} {masses} {mounts} "
+                f"{self.params.to_toml().split(chr(10), 1)[1]}")
 
     def to_toml(self) -> str:
         head = ["[variant]", f'condition = "{self.condition}"', f'grip = "{self.grip}"',
@@ -73,6 +83,10 @@ class Variant:
         if self.sensor_masses:
             head.append("sensor_masses = { " + ", ".join(f"{k} = {v:.6g}" for k, v in self.sensor_masses.items())
                         + " }")
+        if self.sensor_mounts:
+            head.append("sensor_mounts = { " + ", ".join(
+                f"{k} = {{ mass_kg = {m.mass_kg:.6g}, f_hz = {m.f_hz:.6g}, zeta = {m.zeta:.6g} }}"
+                for k, m in self.sensor_mounts.items()) + " }")
         head.append("")
         return self.params.to_toml().replace(f'name = "{self.params.name}"\n', f'name = "{self.name}"\n\n'
                                              + "\n".join(head), 1)
@@ -83,7 +97,7 @@ def load_variant(path: str | Path) -> Variant:
     path = Path(path)
     data = read_toml(path, "variant file")
     v = data.get("variant")
-    keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses"}
+    keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
@@ -93,14 +107,30 @@ def load_variant(path: str | Path) -> Variant:
     masses = v.get("sensor_masses", {})
     if not isinstance(masses, dict):
         raise DataFileError(path, "variant.sensor_masses must be a table location = kg")
+    mounts = _mounts_of(v.get("sensor_mounts", {}), path)
     params = parameters_of(data, path, extra=("variant",))
     try:
         return Variant(name=str(data.get("name", path.stem)), params=params,
                        condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
-                       note=str(v.get("note", "")), sensor_masses=dict(masses))
+                       note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts)
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None
+
+
+def _mounts_of(table, path: Path) -> dict[str, Mount]:
+    if not isinstance(table, dict) or not all(isinstance(m, dict) for m in table.values()):
+        raise DataFileError(path, "variant.sensor_mounts must be a table location = { mass_kg, f_hz, zeta }")
+    out = {}
+    for loc, m in table.items():
+        if set(m) != {"mass_kg", "f_hz", "zeta"}:
+            raise DataFileError(path, f"variant.sensor_mounts.{loc} needs exactly mass_kg, f_hz and zeta, got "
+                                f"{sorted(m)}")
+        try:
+            out[loc] = Mount(float(m["mass_kg"]), float(m["f_hz"]), float(m["zeta"]))
+        except (TypeError, ValueError, ParameterError) as exc:
+            raise DataFileError(path, f"variant.sensor_mounts.{loc}: {exc}") from None
+    return out
 
 
 def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
@@ -114,4 +144,7 @@ def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
     if params not in (None, ""):
         raise ParameterError("params", "give --params or --variant, not both (a variant carries its parameters)")
     v = load_variant(variant)
+    if v.sensor_mounts:
+        raise ParameterError("variant", f"{variant}: sensor mounts are a resonance of the measuring chain, not of the "
+                             "arm; the fidelity step scores them (handarm fidelity --variants), this step does not")
     return ArmModel.from_file(mesh, support=v.support, contact=v.contact), v.params, dict(v.sensor_masses), v.name

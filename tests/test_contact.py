@@ -123,6 +123,29 @@ def test_a_variant_with_the_contact_and_sensor_masses_reads_back(tmp_path):
         load_variant(path)
 
 
+def test_a_variant_with_a_sensor_mount_reads_back_and_the_modal_step_refuses_it(tmp_path, arm_mesh, capsys):
+    """A mount is a resonance of the measuring chain: the variant keeps it, the fidelity step scores it, the modal
+    step says why it will not use it (never ignores it silently)."""
+    from handarm.cli import main
+    from handarm.fem.mount import Mount
+    from handarm.fem.variant import Variant, load_variant
+
+    v = Variant("m", default_parameters(), sensor_mounts={"elbow": Mount(0.0095, 340.0, 0.2)})
+    path = tmp_path / "m.toml"
+    path.write_text(v.to_toml())
+    back = load_variant(path)
+    assert back.sensor_mounts == {"elbow": Mount(0.0095, 340.0, 0.2)} and back.key == v.key
+    path.write_text(v.to_toml().replace("zeta = 0.2", "damping = 0.2"))
+    with pytest.raises(DataFileError, match="sensor_mounts.elbow"):
+        load_variant(path)
+    path.write_text(v.to_toml().replace("f_hz = 340", "f_hz = -340"))
+    with pytest.raises(DataFileError, match="mount.f_hz"):
+        load_variant(path)
+    path.write_text(v.to_toml())
+    assert main(["modal", "--mesh", str(arm_mesh), "--variant", str(path), "--out", str(tmp_path / "o")]) == 2
+    assert "measuring chain" in capsys.readouterr().err
+
+
 def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifiable(contact_model):
     """A table made by a known variant (contact 4x softer along z_h; resonances within +-3 % per location and
     axis): the loop, started from the base contact model, names the contact first, within one grid step. A

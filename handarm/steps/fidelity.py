@@ -62,7 +62,7 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
             if (v.support, v.contact) not in models:
                 models[v.support, v.contact] = ArmModel.from_file(mesh, support=v.support, contact=v.contact)
             done[v.key] = model_resonances(models[v.support, v.contact], v.params, v.condition, grip=v.grip,
-                                           masses=v.sensor_masses)
+                                           masses=v.sensor_masses, mounts=v.sensor_mounts)
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])

@@ -50,7 +50,8 @@ def _variant(arm: ReducedArm, params, mod: Modification, name: str, grip: str, f
         i = arm.regions.index(reg)
         overrides[reg] = dataclasses.replace(arm.data.model.material(params, reg), E=float(arm.E0[i] * fac))
     p = dataclasses.replace(params, overrides=overrides, name=name)
-    return Variant(name, p, "shoulder_motion", grip, True, fitted_to, note, sensor_masses=dict(mod.masses))
+    return Variant(name, p, "shoulder_motion", grip, True, fitted_to, note, sensor_masses=dict(mod.masses),
+                   sensor_mounts=dict(mod.mounts))
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -86,7 +87,8 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
     v = _variant(s["arm"], p, mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
-    full = model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"], masses=v.sensor_masses)
+    full = model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"], masses=v.sensor_masses,
+                            mounts=v.sensor_mounts)
     return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
