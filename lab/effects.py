@@ -22,6 +22,8 @@ Kinds (:class:`Effect`):
   (fraction along its axis from the distal end, :mod:`handarm.geometry.segments`): a point mass on the axis when
   ``width`` is 0, else spread evenly over the mesh vertices of the segment's cross-section band ``width`` m wide
   (a watch or a cuff: a form the library's point candidate does not have);
+- ``geometry`` (FE, in the study's lab): one Table 1 dimension ``region`` (e.g. ``forearm_length``) times
+  ``value``; the lab meshes that arm while the files record the subject's own dimensions;
 - ``upstream``: a resonance between the recorded handle and the arm (handle, fixture or excitation path): every
   sensor channel filtered by a base-excited oscillator (``f_hz``, ``zeta``), and by a second one at
   ``value`` x ``f_hz`` when ``value`` > 0 (a two-resonance path, a form the library's one-oscillator candidate
@@ -41,7 +43,7 @@ from handarm.errors import ParameterError
 from handarm.geometry.sensors import LOCATION_PROBES
 
 EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove",
-                "mount", "upstream", "segment_mass")
+                "mount", "upstream", "segment_mass", "geometry")
 #: Effects that act on the sensor signals, not on the structure.
 SIGNAL_EFFECTS = ("strap", "misaligned", "upstream")
 

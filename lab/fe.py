@@ -37,6 +37,9 @@ def _with_effects(model, params, effects, damping) -> tuple[sp.csr_matrix, sp.cs
     """``K``, ``M`` and the discrete dashpots' ``C_x`` of the model with the structural effects applied, and the
     DOFs a mounted sensor reads (location -> its mass's two DOFs, appended to the model's)."""
     for e in effects:
+        if e.kind == "geometry":
+            raise ParameterError("effect.kind", "a geometry effect changes the mesh: build the changed subject's "
+                                 "model (the study's Lab does)")
         if e.kind == "region":
             if e.region not in model.regions:
                 raise ParameterError("effect.region", f"unknown region {e.region!r}")

@@ -39,7 +39,7 @@ def expected_label(family: str, effects: list[Effect], analysis_condition: str =
         labels = [expected_label(family, [e], analysis_condition) for e in effects]
         return "outside" if "outside" in labels else "+".join(sorted(labels))
     e = effects[0]
-    if e.kind in ("misaligned", "absorber", "spring", "dashpot"):
+    if e.kind in ("misaligned", "absorber", "spring", "dashpot", "geometry"):
         return "outside"
     if e.kind == "upstream":
         return "upstream"

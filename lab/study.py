@@ -16,7 +16,8 @@ Effects drawn (seeded), per family:
   the analyst starts from the fixed-shoulder model, the first paper's situation); a mounted sensor with its mass
   (``mount``, below) at wrist/elbow/shoulder; a mass of 0.05-0.15 kg at 25-75 % of the forearm or upper arm, on
   its axis (``segment_mass``) or, form-mismatched, spread over a 4-6 cm band like a watch or cuff (``watch``);
-  and, outside the library, a sensor misaligned by 15-30 degrees.
+  and, outside the library, a sensor misaligned by 15-30 degrees and a geometry change (``geometry``: the
+  forearm or upper arm 8-12 % shorter or longer than the subject's recorded length, the lab meshing its own arm).
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
   palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
   shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm;
@@ -44,6 +45,7 @@ from handarm.analysis.diagnosis.loop import DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set, fe_family_for, read_set
 from handarm.analysis.diagnosis.summary import summarise
 from handarm.analysis.measurement.format import write
+from handarm.errors import ParameterError
 from handarm.fem.glove_arm import SEGMENT_DOF, topology, values
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
@@ -60,7 +62,7 @@ from handarm.lab.lumped import lumped_base_model, lumped_with_effects
 from handarm.lab.scoring import FORM_MISMATCH, score_case, tally
 
 FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder", "upstream",
-            "upstream2", "mount", "segment_mass", "watch")
+            "upstream2", "mount", "segment_mass", "watch", "geometry")
 GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair",
                "wobble")
 
@@ -110,6 +112,9 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
                  "stiffening": lambda: Effect("region", region=pick(MUSCLE_REGIONS),
                                               property="E", value=float(rng.uniform(1.4, 2.0))),
                  "damping": lambda: Effect("damping", value=float(rng.uniform(0.04, 0.10))),
+                 "geometry": lambda: Effect("geometry", region=pick(("forearm_length", "upper_arm_length")),
+                                            value=float(rng.uniform(0.88, 0.92) if rng.random() < 0.5
+                                                        else rng.uniform(1.08, 1.12))),
                  "misaligned": lambda: Effect("misaligned", pick(("wrist", "elbow", "shoulder")),
                                               float(rng.uniform(15, 30)))}[kind]()]
     return [{"glove": lambda: Effect("glove", value=float(rng.uniform(0.7, 1.4))),
@@ -136,6 +141,7 @@ class Lab:
         if family == "fe":
             self.subject = subject("mean")
             self.model = ArmModel.of_subject(self.subject, mesh_size=mesh_size, work_dir=work_dir)
+            self.mesh_size, self.work_dir = mesh_size, work_dir
             self.params = default_parameters()
             self.anthropometry = {f.name: getattr(self.subject, f.name) for f in dataclasses.fields(self.subject)
                                   if f.name != "name"}
@@ -145,14 +151,29 @@ class Lab:
         if not structural and self._base is not None:
             return self._base
         if self.family == "fe":
-            pr = fe_base_model(self.model, self.params, "shoulder_motion", effects=structural,
-                               f_modes=self.f_modes)
+            pr = fe_base_model(self._model_for(structural), self.params, "shoulder_motion",
+                               effects=[e for e in structural if e.kind != "geometry"], f_modes=self.f_modes)
         else:
             top, v = lumped_with_effects(topology(), values(glove="bare"), structural, SEGMENT_DOF)
             pr = lumped_base_model(top, v, outputs=list(topology().outputs))
         if not structural:
             self._base = pr
         return pr
+
+    def _model_for(self, effects):
+        """The lab's arm: the subject's, or, for a ``geometry`` effect, that of the subject with one Table 1
+        dimension scaled (meshed anew; the files still record the subject's own dimensions: undeclared)."""
+        geometry = [e for e in effects if e.kind == "geometry"]
+        if not geometry:
+            return self.model
+        fields = {f.name for f in dataclasses.fields(self.subject)} - {"name"}
+        changes = {}
+        for e in geometry:
+            if e.region not in fields:
+                raise ParameterError("effect.region", f"a geometry effect scales a Table 1 dimension; got "
+                                     f"{e.region!r}, known: {', '.join(sorted(fields))}")
+            changes[e.region] = getattr(self.subject, e.region) * e.value
+        return ArmModel.of_subject(self.subject.replace(**changes), mesh_size=self.mesh_size, work_dir=self.work_dir)
 
     def simulate_case(self, case_dir: str | Path, effects: list[Effect], seed: int,
                       analysis_condition: str = "shoulder_motion", kind: str = "") -> Path:
