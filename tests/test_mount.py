@@ -108,3 +108,22 @@ def test_segment_positions_run_from_the_distal_joint():
     assert from_nearest_joint(lay, "forearm", 0.2)[0] == "wrist"
     joint, d = from_nearest_joint(lay, "upper_arm", 0.9)
     assert joint == "shoulder" and abs(d - 0.1 * np.linalg.norm(np.subtract(*segment_axis(lay, "upper_arm")))) < 1e-12
+
+
+def test_the_loops_sensor_mount_adds_the_measuring_chains_resonance_at_its_location(arm):
+    """``sensor_mount@wrist`` at 180 Hz: the sensor's mass (the prior centre of the strapped-sensor range) on the
+    tissue; the wrist channels gain a resonance near 180 Hz that the bare arm does not have; elsewhere the
+    curves barely move."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.reduced import Modification
+
+    c = next(c for c in fl.candidates(arm.regions, arm.E0) if c.name == "sensor_mount@wrist")
+    mod = c.apply(Modification(), 180.0)
+    assert mod.mounts["wrist"].mass_kg == pytest.approx(np.sqrt(np.prod(fl.SENSOR_MASS_KG)))
+    bare, mounted = fl.model_rows(arm, Modification()), fl.model_rows(arm, mod)
+    new = [f for ch in ("wrist.z", "wrist.y") for f in mounted[ch] if min(abs(np.subtract(bare[ch], f))) > 5]
+    assert any(abs(f / 180.0 - 1) < 0.15 for f in new), (bare, mounted)
+    # elsewhere only the 9.5 g reaction on the wrist acts: the curves move by a few % of their peak at most
+    others = [i for i, ch in enumerate(arm.outputs) if not ch.startswith("wrist.")]
+    T0, T1 = (arm.transmissibility(m, F)[:, others] for m in (Modification(), mod))
+    assert _peak_error(T1, T0) < 0.05
