@@ -303,9 +303,9 @@ class ReducedArm:
         n = K.shape[0]
         phi_o = self.Qs[:, :n] @ phi
         T = self.psi_s[None] + q @ phi_o.T
-        return self._mounted(T, mod.mounts, phi, q, den, f_hz) if mod.mounts else T
+        return self._mounted(T, mod.mounts, phi, phi_o, q, den, f_hz) if mod.mounts else T
 
-    def _mounted(self, T, mounts, phi, q, den, f_hz) -> np.ndarray:
+    def _mounted(self, T, mounts, phi, phi_o, q, den, f_hz) -> np.ndarray:
         """``T`` with the mounts' dynamic masses coupled at their nodes (modal receptances of the reduced arm;
         the attachment vectors at every sensor DOF make their static flexibility exact)."""
         for loc in mounts:
@@ -313,10 +313,10 @@ class ReducedArm:
                 raise ParameterError("mounts", f"unknown location {loc!r}; known: {list(self.loc_rows)}")
         n = phi.shape[0]
         rows = [r for loc in mounts for r in self.loc_rows[loc]]
-        P_a, P_o = self.Q[rows, :n] @ phi, self.Qs[:, :n] @ phi
+        P_a = self.Q[rows, :n] @ phi
         inv = 1.0 / den
         H_aa = np.einsum("ak,fk,bk->fab", P_a, inv, P_a)
-        H_oa = np.einsum("ok,fk,ak->foa", P_o, inv, P_a)
+        H_oa = np.einsum("ok,fk,ak->foa", phi_o, inv, P_a)
         T_a = self.psi[rows][None] + q @ P_a.T
         D = np.column_stack([m.dynamic_mass(f_hz) for loc, m in mounts.items() for _ in self.loc_rows[loc]])
         T, _ = couple(T, T_a, H_aa, H_oa, f_hz, D)
