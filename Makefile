@@ -83,7 +83,8 @@ results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
-# study on virtual-lab sets with random undeclared effects (`make diagnosis`, ~25 min on 2 cores: not in results).
+# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: well over an hour on
+# 2 cores for 30 FE + 30 glove cases, a two-resonance FE case alone taking 10-25 min; an interrupted run resumes).
 diagnosis-table5: results/diagnosis/table5/report.md
 results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis/*.py handarm/steps/diagnose.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
