@@ -69,14 +69,12 @@ def _with_effects(model, params, effects, damping) -> tuple[sp.csr_matrix, sp.cs
     K, M, Cx, read = K.tocsr(), M.tocsr(), Cx.tocsr(), {}
     for e in effects:
         if e.kind == "mount":  # the sensor on a mount with mass: two DOFs more (handarm.fem.mount)
-            mount = Mount(e.value, e.f_hz, e.zeta)
-            K0, M0 = K, M
-            K, M, C_m, read[e.location] = augment(K, M, model.sensor_dofs[probe_of(e.location)], mount)
-            grow = sp.csr_matrix((K.shape[0] - K0.shape[0],) * 2)
+            K0, M0, n0 = K, M, K.shape[0]
+            K, M, C_m, read[e.location] = augment(K, M, model.sensor_dofs[probe_of(e.location)],
+                                                  Mount(e.value, e.f_hz, e.zeta))
+            Cx, M0, K0 = (sp.block_diag([A, sp.csr_matrix((K.shape[0] - n0,) * 2)]) for A in (Cx, M0, K0))
             # the mount's damping is its own dashpot only: take back the Rayleigh share its mass and spring get
-            Cx = sp.block_diag([Cx, grow]) + C_m - damping.alpha * (M - sp.block_diag([M0, grow])) \
-                - damping.beta * (K - sp.block_diag([K0, grow]))
-            Cx = sp.csr_matrix(Cx)
+            Cx = sp.csr_matrix(Cx + C_m - damping.alpha * (M - M0) - damping.beta * (K - K0))
     return K, M, Cx, read
 
 
