@@ -63,6 +63,8 @@ F_DERIVATIVE_HZ = 700.0
 #: Points along a segment's axis where a segment mass is read (linear interpolation between them: 41 points put
 #: them 6 mm apart on the forearm), and every how many of them an attachment vector joins the basis.
 N_STATIONS, STATION_STRIDE = 41, 5
+#: Eigensolutions a reduced arm keeps (the structural modifications evaluated last).
+EIG_CACHE = 8
 
 
 @dataclass(frozen=True)
@@ -236,6 +238,7 @@ class ReducedArm:
         # each segment's stations read from the basis and from the quasi-static motion: (2, N_STATIONS, nQ), (2, N)
         self.station_Q = {seg: np.asarray(data.stations(seg) @ Qfull).reshape(2, N_STATIONS, -1) for seg in segments}
         self.station_psi = {seg: np.asarray(data.stations(seg) @ psifull).reshape(2, N_STATIONS) for seg in segments}
+        self._eig_cache: dict = {}
 
     def _segment_rows(self, segment: str, fraction: float) -> tuple[np.ndarray, np.ndarray]:
         """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at ``fraction`` along ``segment``."""
@@ -281,16 +284,31 @@ class ReducedArm:
         n = self.Q.shape[1] if mod.motion else self.n_fixed
         return K[:n, :n], M[:n, :n], kv[:n], mv[:n]
 
+    def _eig(self, mod: Modification) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Eigenvalues, mass-normalised shapes and coupling vectors of a modification's pencil. Damping, loss
+        factor and mounts do not enter the pencil, so a fit that varies only those (a strap's or the base's
+        Rayleigh parameters, a finite-difference Jacobian column of one) reuses the last few solutions."""
+        key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.rho_factor.items())),
+               tuple(sorted(mod.masses.items())), tuple(sorted(mod.springs.items())), mod.motion,
+               tuple(mod.segment_masses))
+        hit = self._eig_cache.pop(key, None)
+        if hit is None:
+            K, M, kv, mv = self.pencil(mod)
+            lam, phi = sla.eigh(K, M, check_finite=False)
+            hit = (lam, phi, kv, mv)
+        self._eig_cache[key] = hit  # most recent last
+        while len(self._eig_cache) > EIG_CACHE:
+            self._eig_cache.pop(next(iter(self._eig_cache)))
+        return hit
+
     def modes(self, mod: Modification) -> tuple[np.ndarray, np.ndarray]:
         """Natural frequencies (Hz) and mass-normalised reduced shapes of a modification."""
-        K, M, _, _ = self.pencil(mod)
-        lam, phi = sla.eigh(K, M, check_finite=False)
+        lam, phi, _, _ = self._eig(mod)
         return np.sqrt(np.maximum(lam, 0)) / (2 * np.pi), phi
 
     def transmissibility(self, mod: Modification, f_hz: np.ndarray, f_max: float | None = None) -> np.ndarray:
         """(n_f, 6) complex transmissibility at the sensor channels :data:`CHANNEL_PROBES`."""
-        K, M, kv, mv = self.pencil(mod)
-        lam, phi = sla.eigh(K, M, check_finite=False)
+        lam, phi, kv, mv = self._eig(mod)
         w_k = np.sqrt(np.maximum(lam, 1e-12))
         d = mod.damping or self.damping
         zeta = d.zeta_omega(w_k) + mod.eta / 2
@@ -300,7 +318,7 @@ class ReducedArm:
         g = -(gk[None] * (1 + 1j * w * d.beta) + gm[None] * (1j * w * d.alpha - w**2))
         den = lam[None] - w**2 + 2j * zeta[None] * w_k[None] * w
         q = g / den
-        n = K.shape[0]
+        n = phi.shape[0]
         phi_o = self.Qs[:, :n] @ phi
         T = self.psi_s[None] + q @ phi_o.T
         return self._mounted(T, mod.mounts, phi, phi_o, q, den, f_hz) if mod.mounts else T
@@ -315,8 +333,12 @@ class ReducedArm:
         rows = [r for loc in mounts for r in self.loc_rows[loc]]
         P_a = self.Q[rows, :n] @ phi
         inv = 1.0 / den
-        H_aa = np.einsum("ak,fk,bk->fab", P_a, inv, P_a)
-        H_oa = np.einsum("ok,fk,ak->foa", phi_o, inv, P_a)
+        # H_aa[f, a, b] = sum_k P_a[a, k] P_a[b, k] / den[f, k], H_oa[f, o, a] the same with phi_o: one product
+        # per attachment DOF (matrix products, not an einsum over every frequency)
+        B = np.vstack([P_a, phi_o]).T
+        cols = [(inv * P_a[a]) @ B for a in range(P_a.shape[0])]
+        H_aa = np.stack([c[:, :len(rows)] for c in cols], axis=2)
+        H_oa = np.stack([c[:, len(rows):] for c in cols], axis=2)
         T_a = self.psi[rows][None] + q @ P_a.T
         D = np.column_stack([m.dynamic_mass(f_hz) for loc, m in mounts.items() for _ in self.loc_rows[loc]])
         T, _ = couple(T, T_a, H_aa, H_oa, f_hz, D)
