@@ -25,9 +25,10 @@ Kinds (:class:`Effect`):
 - ``geometry`` (FE, in the study's lab): one Table 1 dimension ``region`` (e.g. ``forearm_length``) times
   ``value``; the lab meshes that arm while the files record the subject's own dimensions;
 - ``upstream``: a resonance between the recorded handle and the arm (handle, fixture or excitation path): every
-  sensor channel filtered by a base-excited oscillator (``f_hz``, ``zeta``), and by a second one at
-  ``value`` x ``f_hz`` when ``value`` > 0 (a two-resonance path, a form the library's one-oscillator candidate
-  does not have).
+  sensor channel filtered by a base-excited oscillator (``f_hz``, ``zeta``); when ``value`` > 0 a two-mass path
+  on rubber instead (:func:`handarm.lab.pole_residue.chain`: an adaptor tuned to ``f_hz`` and a grip sleeve of
+  ``mass_ratio`` times its mass tuned to ``value`` x ``f_hz``, loss factor ``2 zeta``): a form that viscous
+  oscillators in series, the library's candidates, do not have.
 
 The effects applied are written to a separate ground-truth file, never read by analysis code.
 """
@@ -62,6 +63,7 @@ class Effect:
     to: str = ""  # spring / dashpot: the other end ("" = ground)
     position: float = 0.0  # segment_mass: fraction along the segment from its distal end
     width: float = 0.0  # segment_mass: band width (m); 0 = a point on the axis
+    mass_ratio: float = 0.0  # two-mass upstream path: the sleeve's mass over the adaptor's (0 = two oscillators)
 
     def __post_init__(self) -> None:
         if self.kind not in EFFECT_KINDS:

@@ -12,9 +12,8 @@ import numpy as np
 
 from handarm.analysis.measurement.format import Measurement
 from handarm.errors import ParameterError
-from handarm.fem.lumped import mount_transmissibility
 from handarm.geometry.sensors import HANDLE_CHANNEL, channel_name
-from handarm.lab.pole_residue import PoleResidue, simulate, simulate_periodic, strap_filter
+from handarm.lab.pole_residue import PoleResidue, chain, oscillator, simulate, simulate_periodic
 
 FS = 6400.0
 BAND = (2.5, 2500.0)
@@ -51,15 +50,17 @@ def measure(pr: PoleResidue, *, duration_s: float = 30.0, fs: float = FS, snr_db
         if e.kind in ("strap", "misaligned") and not at:
             raise ParameterError("effect.location", f"no channel at {e.location!r}")
         if e.kind in ("strap", "upstream"):
-            poles = [e.f_hz] + ([e.f_hz * e.value] if e.kind == "upstream" and e.value > 0 else [])
+            # a two-mass path is hysteretic, with no time-domain recursion: it filters in the frequency domain,
+            # exact for the periodic handle signal's steady state, whichever method simulated the arm
+            two_mass = e.kind == "upstream" and e.value > 0
+            f = np.fft.rfftfreq(u.size, 1 / fs)
             for name in at:
-                for f0 in poles:
-                    if method == "recursion":
-                        chans[name] = strap_filter(chans[name], fs, f0, e.zeta)
-                    else:
-                        f = np.fft.rfftfreq(u.size, 1 / fs)
-                        X = np.fft.rfft(chans[name]) * mount_transmissibility(f, f0, e.zeta)
-                        chans[name] = np.fft.irfft(X, u.size)
+                if method == "recursion" and not two_mass:
+                    chans[name] = simulate(oscillator(e.f_hz, e.zeta), chans[name], fs)[:, 0]
+                else:
+                    H = chain(f, e.f_hz, e.value, e.zeta, e.mass_ratio) if two_mass else \
+                        oscillator(e.f_hz, e.zeta).frf(f)[:, 0]
+                    chans[name] = np.fft.irfft(np.fft.rfft(chans[name]) * H, u.size)
         elif e.kind == "misaligned":
             zc, yc = channel_name(e.location, "z"), channel_name(e.location, "y")
             if zc not in chans or yc not in chans:

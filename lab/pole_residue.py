@@ -73,11 +73,37 @@ def simulate_periodic(pr: PoleResidue, u: np.ndarray, fs: float) -> np.ndarray:
     return np.fft.irfft(U[:, None] * H, u.size, axis=0)
 
 
-def strap_filter(y: np.ndarray, fs: float, f_hz: float, zeta: float) -> np.ndarray:
-    """Accelerometer on a compliant strap: base-excited oscillator ``(2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)``."""
+def rational(num, den) -> PoleResidue:
+    """A strictly proper rational transfer function ``num(s) / den(s)`` (coefficients, highest power first; simple
+    poles) in pole-residue form, one output."""
+    mu = np.roots(den)
+    R = np.polyval(num, mu) / np.polyval(np.polyder(den), mu)
+    return PoleResidue(mu, R[:, None], np.zeros(1), ("x",))
+
+
+def oscillator(f_hz: float, zeta: float) -> PoleResidue:
+    """A base-excited oscillator, ``(2 zeta w s + w^2) / (s^2 + 2 zeta w s + w^2)``: an accelerometer on a compliant
+    strap, or one resonance of an excitation path."""
     w = 2 * np.pi * f_hz
-    mu = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
-    num = lambda m: 2 * zeta * w * m + w**2  # noqa: E731
-    res = num(mu) / (mu - mu.conj())
-    pr = PoleResidue(np.array([mu, mu.conj()]), np.array([[res], [res.conj()]]), np.zeros(1), ("x",))
-    return simulate(pr, y, fs)[:, 0]
+    return rational([2 * zeta * w, w**2], [1.0, 2 * zeta * w, w**2])
+
+
+def chain(f_hz, f0: float, ratio: float, zeta: float, mass_ratio: float) -> np.ndarray:
+    """A two-mass excitation path on rubber, driven at its base and read at its second mass (``f_hz`` the
+    frequencies): an adaptor ``m1`` on an isolator over the recorded plate and a grip sleeve
+    ``m2 = mass_ratio m1`` on another over the adaptor, both elastomer elements with a constant loss factor
+    ``eta = 2 zeta`` (rubber's hysteretic damping, nearly frequency-independent over decades: Nashif, Jones &
+    Henderson, *Vibration Damping*, 1985, ch. 3).
+
+    With ``a1 = w1^2 (1 + i eta)`` (``w1 = 2 pi f0``, ``k1 / m1``) and ``a2`` the same at ``w2 = ratio w1``
+    (``k2 / m2``), Newton's law for both masses gives
+    ``X2 / X0 = a1 a2 / ((a1 + mass_ratio a2 - w^2)(a2 - w^2) - mass_ratio a2^2)``. Not a rational function of
+    ``s`` (no time-domain recursion: :func:`handarm.lab.experiment.measure` filters with it in the frequency
+    domain), and not the library's form:
+    a viscous oscillator's transmissibility falls as ``1/f`` above resonance, a hysteretic one's as ``1/f^2``,
+    and the sleeve's mass moves the resonances apart.
+    """
+    w = 2 * np.pi * np.asarray(f_hz, float)
+    w1, w2 = 2 * np.pi * f0, 2 * np.pi * f0 * ratio
+    a1, a2 = w1**2 * (1 + 2j * zeta), w2**2 * (1 + 2j * zeta)
+    return a1 * a2 / ((a1 + mass_ratio * a2 - w**2) * (a2 - w**2) - mass_ratio * a2**2)

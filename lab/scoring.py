@@ -17,7 +17,8 @@ from handarm.lab.effects import Effect
 #: this many noise sds (below it, "no effect" is what the data allow).
 VISIBLE_EXCESS = 1.0
 #: Kinds whose physics differs from the form of the library candidate a right diagnosis names: the lab's
-#: excitation path has two resonances (the candidate one); a watch or cuff spreads its mass over a band of the
+#: excitation path is two masses in a chain on rubber, the sleeve loading the adaptor (the candidates: viscous
+#: oscillators in series); a watch or cuff spreads its mass over a band of the
 #: limb (the candidate is a point on the axis); a mass on a finger wobbles on soft tissue (a mass-spring
 #: resonating at 550-800 Hz, just above the 500 Hz band, so it acts in band as a frequency-dependent mass; the
 #: candidate is rigid; in-band tissue resonances are the outside-library ``absorber``). After the first case of

@@ -26,7 +26,9 @@ Effects drawn (seeded), per family:
   form-mismatched, a mass on a finger that wobbles on soft tissue (``wobble``: 0.02-0.06 kg at 550-800 Hz,
   zeta 0.15; a right diagnosis names the finger's point mass).
 - both: an excitation-path resonance common to every channel (``upstream``: 150-350 Hz, zeta 0.05-0.12) and
-  its form-mismatched version with two resonances (``upstream2``: 120-250 Hz and 1.4-1.8 times that).
+  its form-mismatched version, a two-mass path on rubber (``upstream2``: an adaptor tuned to 120-250 Hz, a grip
+  sleeve of 0.3-0.7 times its mass tuned to 1.4-1.8 times that, hysteretic loss factor 0.16-0.3; the library
+  has viscous path resonances in series).
 """
 
 from __future__ import annotations
@@ -90,7 +92,7 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
         return [Effect("upstream", value=0.0, f_hz=float(rng.uniform(150, 350)), zeta=float(rng.uniform(0.05, 0.12)))]
     if kind == "upstream2":
         return [Effect("upstream", value=float(rng.uniform(1.4, 1.8)), f_hz=float(rng.uniform(120, 250)),
-                       zeta=float(rng.uniform(0.08, 0.15)))]
+                       zeta=float(rng.uniform(0.08, 0.15)), mass_ratio=float(rng.uniform(0.3, 0.7)))]
     if kind == "pair":  # a mass on a hand segment and a strap at another location
         # on a finger or the wrist: 20-60 g on the palm is below the noise of this model's channels
         mass = Effect("point_mass", pick(("index_finger", "middle_finger", "wrist")), float(rng.uniform(0.02, 0.06)))

@@ -127,3 +127,29 @@ def test_the_loops_sensor_mount_adds_the_measuring_chains_resonance_at_its_locat
     others = [i for i, ch in enumerate(arm.outputs) if not ch.startswith("wrist.")]
     T0, T1 = (arm.transmissibility(m, F)[:, others] for m in (Modification(), mod))
     assert _peak_error(T1, T0) < 0.05
+
+
+def test_the_labs_two_mass_path_is_newtons_law_with_rubber_springs():
+    """The lab's form-mismatched excitation path (:func:`handarm.lab.pole_residue.chain`) against the two-mass
+    equations with complex (hysteretic) stiffness solved directly at each frequency; its massless-sleeve limit is
+    two hysteretic oscillators, which differ from the library's viscous ones above resonance (1/f^2 against 1/f)."""
+    from handarm.fem.lumped import mount_transmissibility
+    from handarm.lab.pole_residue import chain, oscillator
+
+    f = np.linspace(2.0, 600.0, 400)
+    f0, ratio, zeta, mu = 150.0, 1.6, 0.1, 0.5
+    m1, m2 = 1.0, mu
+    k1, k2 = m1 * (2 * np.pi * f0) ** 2 * (1 + 2j * zeta), m2 * (2 * np.pi * f0 * ratio) ** 2 * (1 + 2j * zeta)
+    direct = []
+    for w in 2 * np.pi * f:
+        A = np.array([[k1 + k2 - m1 * w**2, -k2], [-k2, k2 - m2 * w**2]])
+        direct.append(np.linalg.solve(A, [k1, 0.0])[1])
+    np.testing.assert_allclose(chain(f, f0, ratio, zeta, mu), direct, rtol=1e-9)
+    one = lambda f0_: (2 * np.pi * f0_) ** 2 * (1 + 2j * zeta) / (  # noqa: E731
+        (2 * np.pi * f0_) ** 2 * (1 + 2j * zeta) - (2 * np.pi * f) ** 2)
+    np.testing.assert_allclose(chain(f, f0, ratio, zeta, 0.0), one(f0) * one(f0 * ratio), rtol=1e-9)
+    np.testing.assert_allclose(oscillator(f0, zeta).frf(f)[:, 0], mount_transmissibility(f, f0, zeta), rtol=1e-12)
+    # above resonance the rubber path falls faster than the viscous oscillator of the same loss
+    hi = f > 3 * f0 * ratio
+    assert np.all(np.abs(chain(f, f0, ratio, zeta, 0.0))[hi] <
+                  np.abs(mount_transmissibility(f, f0, zeta) * mount_transmissibility(f, f0 * ratio, zeta))[hi])

@@ -41,6 +41,9 @@ class Family(Protocol):
     #: relative accuracy of the family's predictions (added to the noise variance; 0 = exact)
     model_accuracy: float
     base_names: tuple[str, ...]  # physical names of the base parameters (``exp`` of the fit values)
+    #: share of the error in excess of noise the claimed effects must remove for "mostly explained",
+    #: calibrated on the family's blind studies (:data:`~handarm.analysis.diagnosis.loop.MOSTLY`)
+    mostly: float
     base_x0: np.ndarray
     base_lower: np.ndarray
     base_upper: np.ndarray
@@ -67,12 +70,19 @@ def strap_candidate(location: str) -> Candidate:
                      STRAP_STARTS, "sensor on a compliant mount (strap/skin resonance)")
 
 
-def upstream_candidate() -> Candidate:
+#: The location of an excitation path's second resonance (``upstream@2nd``), offered once ``upstream`` is in.
+SECOND = "2nd"
+
+
+def upstream_candidate(second: bool = False) -> Candidate:
     """A resonance between the recorded handle and the arm (handle, fixture, excitation path): the same
-    base-excited oscillator on every channel, an effect upstream of the arm."""
+    base-excited oscillator on every channel, an effect upstream of the arm. A path (shaker, fixture, handle)
+    has several resonances: ``second`` is its next one (label ``upstream@2nd``), the same form on every channel
+    again, so a second path resonance is not mistaken for a strap at each sensor in turn."""
     s = strap_candidate("")
-    return Candidate("upstream", "", s.names, s.x0, s.lower, s.upper, s.starts,
-                     "a resonance between the recorded handle and the arm, common to every channel")
+    return Candidate("upstream", SECOND if second else "", s.names, s.x0, s.lower, s.upper, s.starts,
+                     "a resonance between the recorded handle and the arm, common to every channel"
+                     + ("; the path's next one" if second else ""))
 
 
 def mount_candidate(location: str) -> Candidate:
@@ -99,5 +109,8 @@ def physical(c: Candidate, x, sd) -> dict:
 
 
 def compatible(c: Candidate, accepted: list[Candidate]) -> bool:
-    # one effect per family and location; one strap per location; one glove layer, one damping model
+    # one effect per family and location; one strap per location; one glove layer, one damping model; a path's
+    # second resonance after its first
+    if c.family == "upstream" and c.location == SECOND and "upstream" not in {a.label for a in accepted}:
+        return False
     return all(a.label != c.label for a in accepted)

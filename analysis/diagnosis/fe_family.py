@@ -14,6 +14,7 @@ FE family (:class:`FEFamily`; the reduced arm of :mod:`handarm.fem.reduced`)
       ratio; ISO 5349-2 warns of strap/skin resonances): the mass's reaction on the skin node is coupled by
       receptance (:mod:`handarm.fem.mount`); below :data:`MIN_MOUNT_KG` it is the massless strap filter;
     - ``upstream``: the same oscillator on every channel, a resonance between the recorded handle and the arm;
+      ``upstream@2nd`` the path's next resonance, once ``upstream`` is in;
     - ``joint_stiffness@<wrist|elbow|shoulder>_joint``: modulus factor of one joint band;
     - ``stiffening@<palm|forearm|upper_arm>_muscle``: modulus factor of one muscle region (grip and push
       force stiffen the contracted muscles; Adewusi et al. 2010, Aldien et al. 2006);
@@ -50,6 +51,12 @@ class FEFamily:
     #: relative accuracy of the reduced arm against full FE solutions (95th percentile 1-2e-3 over modifications)
     model_accuracy = 2e-3
     base_names = ("rayleigh_alpha", "rayleigh_beta", "gain")
+    #: share of the excess error for "mostly explained" (:data:`~handarm.analysis.diagnosis.loop.MOSTLY`): the FE
+    #: library's segment masses and region factors are flexible enough that an out-of-library change reaches
+    #: far with them (upper arm 11 % longer than recorded: a mass near the shoulder and a softer upper arm
+    #: removed 0.73 of it in the seed-7 blind study), while its form-mismatched cases reached 0.91-0.99
+    #: (a two-mass rubber excitation path, a two-resonance path by four effects); set between them.
+    mostly = 0.8
 
     def __init__(self, model, params, condition: str = "shoulder_motion", damping=None, *, data=None):
         self.model, self.params, self.condition = model, params, condition
@@ -80,7 +87,8 @@ class FEFamily:
         out += [Candidate("segment_mass", seg, ("mass_kg", "position"), (0.03, 0.5), (0.0, 0.0), (0.5, 1.0),
                           tuple((m, p) for m in (0.03, 0.1) for p in (0.15, 0.5, 0.85)),
                           "mass on the segment's axis, position fitted") for seg in SEGMENT_JOINTS]
-        out += [mount_candidate(loc) for loc in ("wrist", "elbow", "shoulder")] + [upstream_candidate()]
+        out += [mount_candidate(loc) for loc in ("wrist", "elbow", "shoulder")]
+        out += [upstream_candidate(), upstream_candidate(second=True)]
         out += [Candidate("joint_stiffness", j, ("log_E_factor",), (0.0,), (-np.log(10.0),), (np.log(10.0),),
                           ((np.log(0.4),), (0.0,), (np.log(2.5),)), "joint band modulus changed")
                 for j in JOINT_REGIONS]

@@ -6,7 +6,8 @@ Glove family (:class:`GloveFamily`; the 9-DOF model of :mod:`handarm.fem.glove_a
     factor and a mass factor), ``point_mass@<index_finger|middle_finger|palm|wrist>``,
     ``strap@<palm|wrist|elbow|shoulder>`` (the sensor on a mount with its mass, its reaction on the arm: a DOF
     on a spring-dashpot at the sensor point, read by the channel; mass 0 is the massless strap filter),
-    ``upstream`` (one oscillator on every channel: a resonance between the recorded handle and the arm),
+    ``upstream`` (one oscillator on every channel: a resonance between the recorded handle and the arm;
+    ``upstream@2nd`` the path's next one),
     ``joint_stiffness@<wrist|elbow|shoulder>`` (factor on that connection's spring(s)). The frequency-dependent
     damping candidate is FE-only (the lumped model has one dashpot per connection already).
 """
@@ -49,6 +50,10 @@ class GloveFamily:
     name = "glove"
     model_accuracy = 0.0
     base_names = ("arm_stiffness_factor", "arm_damping_factor", "gain")
+    #: share of the excess error for "mostly explained": set between what a 60-case blind glove study's
+    #: out-of-library cases reached (an absorber on the wrist or palm: at most 0.23) and its form-mismatched
+    #: cases (two-resonance excitation paths 0.56-0.70, a mass wobbling on a finger 0.69-0.89)
+    mostly = 0.5
     DOF_OF = SEGMENT_DOF
     JOINT_SPRINGS = {"wrist": ("k10",), "elbow": ("k11",), "shoulder": ("k12",)}
     GLOVE_KC = ("k5", "k6", "k7", "k9", "c5", "c6", "c7", "c9")
@@ -72,7 +77,8 @@ class GloveFamily:
                          "a glove between hand and handle (Air1 elements, scaled)")]
         out += [Candidate("point_mass", loc, ("mass_kg",), (0.01,), (0.0,), (0.3,), ((0.005,), (0.02,), (0.08,)),
                           "mass on the segment") for loc in self.DOF_OF]
-        out += [mount_candidate(loc) for loc in ("palm", "wrist", "elbow", "shoulder")] + [upstream_candidate()]
+        out += [mount_candidate(loc) for loc in ("palm", "wrist", "elbow", "shoulder")]
+        out += [upstream_candidate(), upstream_candidate(second=True)]
         out += [Candidate("joint_stiffness", j, ("log_k_factor",), (0.0,), (-np.log(10.0),), (np.log(10.0),),
                           ((np.log(0.3),), (np.log(3.0),)), "joint spring changed") for j in self.JOINT_SPRINGS]
         return out
@@ -105,7 +111,8 @@ class GloveFamily:
             elif cand.family == "strap" and float(x[0]) >= MIN_MOUNT_KG:
                 top, v = _with_mount(top, v, cand.location, float(x[0]), float(np.exp(x[1])), float(np.exp(x[2])))
             elif cand.family in ("strap", "upstream"):
-                straps.append((cand.location, float(np.exp(x[-2])), float(np.exp(x[-1]))))
+                straps.append((cand.location if cand.family == "strap" else "", float(np.exp(x[-2])),
+                               float(np.exp(x[-1]))))
         T = gain * transmissibility_modal(top, v, f_hz)[0]
         for loc, f0, z in straps:
             cols = [self.channels.index(channel_name(loc, "z"))] if loc else list(range(len(self.channels)))

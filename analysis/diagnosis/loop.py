@@ -31,10 +31,9 @@ from handarm.settings import Settings, require_in, require_int
 DELTA_BIC = 10.0
 MAX_EFFECTS = 4
 #: "Mostly explained": the accepted effects remove at least this share of the model error in excess of noise
-#: (``sqrt(max(chi2 / n - 1, 0))``), each with delta BIC above the evidence rule. Set between what a 60-case
-#: blind glove study's out-of-library cases reached (an absorber on the wrist or palm: at most 0.23) and its
-#: form-mismatched two-resonance excitation paths (0.56-0.70); ``results/diagnosis/study.json`` reports every
-#: case's grade.
+#: (``sqrt(max(chi2 / n - 1, 0))``), each with delta BIC above the evidence rule. The default of a family
+#: without its own (``Family.mostly``, calibrated on blind studies: the glove family's 0.5 and the FE family's
+#: 0.8, see their modules); ``results/diagnosis/study.json`` reports every case's grade.
 MOSTLY = 0.5
 #: An accepted effect is claimed in a "mostly explained" verdict only if its own step removed this share of the
 #: base model's excess error.
@@ -50,7 +49,8 @@ class DiagnosisSettings(Settings):
     scatter (:func:`~handarm.analysis.diagnosis.observation.observe`); ``max_effects``: most effects added;
     ``delta_bic``: evidence needed to add one; ``alpha``: level of the residual test; ``n_joint``: candidates
     refitted jointly with the base after the one-at-a-time stage; ``mostly``: share of the excess error the
-    accepted effects must remove for a "mostly explained" verdict (:data:`MOSTLY`).
+    accepted effects must remove for a "mostly explained" verdict (``None``: the family's calibrated share,
+    else :data:`MOSTLY`).
     """
 
     fmin: float = 5.0
@@ -61,7 +61,7 @@ class DiagnosisSettings(Settings):
     delta_bic: float = DELTA_BIC
     alpha: float = ALPHA
     n_joint: int = 3
-    mostly: float = MOSTLY
+    mostly: float | None = None
 
     def validate(self) -> None:
         if not 0 < self.fmin < self.fmax:
@@ -72,7 +72,8 @@ class DiagnosisSettings(Settings):
         require_int("n_joint", self.n_joint, 1)
         require_in("alpha", self.alpha, 0.0, 1.0)
         require_in("delta_bic", self.delta_bic, 0.0, float("inf"))
-        require_in("mostly", self.mostly, 0.0, 1.0)
+        if self.mostly is not None:
+            require_in("mostly", self.mostly, 0.0, 1.0)
 
 
 @dataclass
@@ -92,24 +93,28 @@ class Fit:
 
 
 def fit_effects(obs: Observation, family: Family, effects: list[Candidate], *, base_x0=None, prior_x=(),
-                fit_base: bool = True, max_nfev: int = 60) -> Fit:
+                fit_base: bool = True, max_nfev: int = 60, fixed_x=()) -> Fit:
     """Least-squares fit of the base parameters (optionally) and the given effects' parameters jointly.
 
-    ``prior_x`` are starting values for the first effects (earlier fits); the others start from their ``x0``,
-    the last one from the best of its ``starts`` when it lists some.
+    ``fixed_x`` are the values of the first effects, held fixed (a screening fit of one more effect on an
+    earlier fit: the cost of a step's screening stays that of a 1-3 parameter fit however many effects are in);
+    ``prior_x`` are starting values for the next ones (earlier fits); the others start from their ``x0``, the
+    last one from the best of its ``starts`` when it lists some.
     """
     f_fine = fine_grid(obs)
     b0 = np.asarray(family.base_x0 if base_x0 is None else base_x0, float)
     nb = b0.size if fit_base else 0
-    x0s = [np.asarray(x, float) for x in prior_x] + [np.asarray(c.x0, float) for c in effects[len(prior_x):]]
-    sizes = [len(c.names) for c in effects]
-    lo = np.concatenate([family.base_lower[:nb]] + [np.asarray(c.lower, float) for c in effects])
-    hi = np.concatenate([family.base_upper[:nb]] + [np.asarray(c.upper, float) for c in effects])
+    fixed = [np.asarray(x, float) for x in fixed_x]
+    free = effects[len(fixed):]
+    x0s = [np.asarray(x, float) for x in prior_x] + [np.asarray(c.x0, float) for c in free[len(prior_x):]]
+    sizes = [len(c.names) for c in free]
+    lo = np.concatenate([family.base_lower[:nb]] + [np.asarray(c.lower, float) for c in free])
+    hi = np.concatenate([family.base_upper[:nb]] + [np.asarray(c.upper, float) for c in free])
     calls = [0]
 
-    def split(x):
+    def split(x, held=fixed):
         base = x[:nb] if fit_base else b0
-        xs, i = [], nb
+        xs, i = list(held), nb
         for s in sizes:
             xs.append(x[i:i + s])
             i += s
@@ -132,12 +137,13 @@ def fit_effects(obs: Observation, family: Family, effects: list[Candidate], *, b
     if x_start.size == 0:
         P = predict(x_start)
         chi2 = float(np.sum(residual(obs, P) ** 2))
-        k = 0 if fit_base else b0.size
+        k = (0 if fit_base else b0.size) + sum(x.size for x in fixed)
         bic, p = chi2_stats(obs, chi2, k)
-        return Fit([], b0, chi2, k, bic, p, [], P, calls[0])
+        return Fit(list(zip(effects, fixed)), b0, chi2, k, bic, p, [np.full(x.size, np.nan) for x in fixed], P,
+                   calls[0])
     # Multi-start over the candidates' listed starting points (e.g. a strap frequency grid): the cheap
     # effect-only cost picks the start, then the joint fit polishes.
-    if len(effects) > len(prior_x) and effects[-1].starts:
+    if len(free) > len(prior_x) and effects[-1].starts:
         best = None
         for st in effects[-1].starts:
             x = x_start.copy()
@@ -149,7 +155,8 @@ def fit_effects(obs: Observation, family: Family, effects: list[Candidate], *, b
     sol = solve(x_start)
     x = sol.x
     chi2 = float(2 * sol.cost)
-    k = x.size + (0 if fit_base else b0.size)  # the base parameters were fitted too, earlier
+    # the base parameters and the fixed effects' were fitted too, earlier
+    k = x.size + (0 if fit_base else b0.size) + sum(v.size for v in fixed)
     # Parameter uncertainty from the Gauss-Newton covariance, inflated by kappa and the residual level.
     J = sol.jac
     try:
@@ -158,7 +165,7 @@ def fit_effects(obs: Observation, family: Family, effects: list[Candidate], *, b
     except np.linalg.LinAlgError:
         sd = np.full(k, np.nan)
     base, xs = split(x)
-    _, sds = split(sd)
+    _, sds = split(sd, [np.full(v.size, np.nan) for v in fixed])
     bic, p = chi2_stats(obs, chi2, k)
     return Fit(list(zip(effects, xs)), np.asarray(base), chi2, k, bic, p, sds, predict(x), calls[0])
 
@@ -222,7 +229,8 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         if current.p_noise >= s.alpha:
             break
     claimed, verdict, explained, grade, final = _verdict(family, fits, accepted, steps, s.alpha, obs.n_data,
-                                                         s.mostly)
+                                                         getattr(family, "mostly", MOSTLY)
+                                                         if s.mostly is None else s.mostly)
     return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
                      residual_map(obs, base.predicted), residual_map(obs, final.predicted),
@@ -230,15 +238,16 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
 
 
 def _rank(obs, family, cands, accepted, current, n_joint, progress):
-    """One step's candidates: each alone on the current fit (base fixed), then the best ``n_joint`` refitted
-    jointly with the base parameters from two starts; returns the joint fits sorted by BIC and the step's table."""
+    """One step's candidates: each alone on the current fit (base and accepted effects fixed), then the best
+    ``n_joint`` refitted jointly with the base parameters and every accepted effect from two starts; returns the
+    joint fits sorted by BIC and the step's table."""
     prev_x = [x for _, x in current.effects]
     quick, seconds = [], {}
     bar = tqdm(total=len(cands) + 2 * min(n_joint, len(cands)), desc=f"step {len(accepted) + 1}: candidates",
                disable=not progress, leave=False, unit="fit")
     for c in cands:
         t0 = time.perf_counter()
-        fit = fit_effects(obs, family, accepted + [c], base_x0=current.base_x, fit_base=False, prior_x=prev_x)
+        fit = fit_effects(obs, family, accepted + [c], base_x0=current.base_x, fit_base=False, fixed_x=prev_x)
         seconds[c.label] = time.perf_counter() - t0
         quick.append((fit.bic, c, fit))
         bar.update()
