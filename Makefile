@@ -83,14 +83,15 @@ results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
-# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: well over an hour on
-# 2 cores for 30 FE + 30 glove cases, a two-resonance FE case alone taking 10-25 min; an interrupted run resumes).
+# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about an hour on
+# 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
+# seed 7's cases, so the study scores them on draws they were not set on.
 diagnosis-table5: results/diagnosis/table5/report.md
 results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis/*.py handarm/steps/diagnose.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py
-	$(HANDARM) diagnose-study --out results/diagnosis --workers 2
+	$(HANDARM) diagnose-study --out results/diagnosis --workers 2 --seed 8
 
 # Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~4 min): the FE arm in
 # both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the
