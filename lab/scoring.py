@@ -122,6 +122,7 @@ def tally(rows: list[dict]) -> dict:
                     "form_mismatch_right": sum(r["correct"] for r in eff if r["form_mismatch"]),
                     "verdicts": {g: sum(r["verdict"] == g for r in rs) for g in GRADES},
                     "median_seconds": float(np.median([r["seconds"] for r in rs])) if rs else 0.0,
+                    "max_seconds": float(max(r["seconds"] for r in rs)) if rs else 0.0,
                     "by_kind": by_kind(rs)}
     return out
 

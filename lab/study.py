@@ -252,12 +252,16 @@ _CACHE: dict = {}
 
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
-    """A hash of this package's source: a case finished by other code is not reused when a study resumes."""
+    """A hash of the source a case's result depends on (the package, less the pipeline steps and the CLI that
+    only word and write the reports): a case finished by other code is not reused when a study resumes."""
     h = hashlib.sha256()
     for name in ("handarm", "handarm.geometry", "handarm.fem", "handarm.analysis", "handarm.lab"):
         root = Path(importlib.import_module(name).__file__).parent
         for f in sorted(root.rglob("*.py")):
-            h.update(f"{name}/{f.relative_to(root).as_posix()}".encode() + f.read_bytes())
+            rel = f.relative_to(root).as_posix()
+            if name == "handarm" and (rel.startswith("steps/") or rel == "cli.py"):
+                continue
+            h.update(f"{name}/{rel}".encode() + f.read_bytes())
     return h.hexdigest()[:16]
 
 

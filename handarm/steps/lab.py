@@ -41,8 +41,8 @@ def diagnose_study_step(out_dir: str | Path, **kw) -> dict:
     from handarm.lab.study import run_study
 
     summary, rows = run_study(out_dir, **kw)
-    write_json(Path(out_dir) / "study.json", {"summary": summary, "cases": rows})
-    write_text(Path(out_dir) / "study.md", study_markdown(rows, summary))
+    write_json(Path(out_dir) / "study.json", {"seed": kw.get("seed"), "summary": summary, "cases": rows})
+    write_text(Path(out_dir) / "study.md", study_markdown(rows, summary, kw.get("seed")))
     return summary
 
 
@@ -81,14 +81,19 @@ def _num(v: float, digits: int) -> str:
     return "—" if not np.isfinite(v) else f"{v:.{digits}f}"
 
 
-def study_markdown(rows: list[dict], summary: dict) -> str:
+def study_markdown(rows: list[dict], summary: dict, seed: int | None = None) -> str:
+    from handarm.analysis.diagnosis.fe_family import FEFamily
+    from handarm.analysis.diagnosis.glove_family import GloveFamily
+
+    drawn = f" (draws of seed {seed})" if seed is not None else ""
     lines = ["# Diagnosis study: measurements with an undeclared effect", "",
-             "Each case: the virtual laboratory draws an effect (or none) at random, writes three repetitions "
-             "(30 s, 30 dB sensor noise) and a separate truth file; the diagnosis sees only the measurement "
-             "files; the truth is read afterwards to score it.", "",
+             f"Each case{drawn}: the virtual laboratory draws an effect (or none) at random, writes three "
+             "repetitions (30 s, 30 dB sensor noise) and a separate truth file; the diagnosis sees only the "
+             "measurement files; the truth is read afterwards to score it. Seconds: one diagnosis, two running "
+             "at a time on the 2-core machine (one worker process each).", "",
              "| family | cases | library effects right (effect and location) | of them form-mismatched | error "
              "halved | no-effect cases with a claim | outside-library cases misattributed | explained / mostly / "
-             "unexplained / no effect | median s |", "|---|---:|---:|---:|---:|---:|---:|---|---:|"]
+             "unexplained / no effect | median s | max s |", "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
     for fam, s in summary.items():
         g = s["verdicts"]
         lines.append(f"| {fam} | {s['cases']} | {s['right_effect_and_location']}/{s['with_library_effect']} | "
@@ -96,13 +101,15 @@ def study_markdown(rows: list[dict], summary: dict) -> str:
                      f"{s['error_halved']}/{s['right_effect_and_location']} | "
                      f"{s['no_effect_false_claims']}/{s['no_effect_cases']} | "
                      f"{s['outside_misattributed']}/{s['outside_cases']} | {g['explained']} / "
-                     f"{g['mostly_explained']} / {g['unexplained']} / {g['no_effect']} | {s['median_seconds']:.0f} |")
+                     f"{g['mostly_explained']} / {g['unexplained']} / {g['no_effect']} | {s['median_seconds']:.0f} | "
+                     f"{s.get('max_seconds', float('nan')):.0f} |")
     lines += ["", "Verdicts: *explained* (the residual after the claimed effects is noise), *mostly explained* (the "
-              "claimed effects remove at least half of the error in excess of noise; what is left is stated), "
-              "*unexplained* (nothing claimed), *no effect*. A form-mismatched case's physics differs from the "
-              "form of the candidate a right diagnosis names (a two-resonance excitation path, the candidate one; a "
-              "watch spread over a band of the limb, the candidate a point; a mass wobbling on a finger's soft "
-              "tissue, the candidate rigid). "
+              f"claimed effects remove at least the family's share of the error in excess of noise, FE "
+              f"{FEFamily.mostly:g}, glove {GloveFamily.mostly:g}, set on the cases of seed 7; what is left is "
+              "stated), *unexplained* (nothing claimed), *no effect*. A form-mismatched case's physics differs from "
+              "the form of the candidate a right diagnosis names (a two-mass excitation path on rubber, the "
+              "candidates viscous resonances in series; a watch spread over a band of the limb, the candidate a "
+              "point; a mass wobbling on a finger's soft tissue, the candidate rigid). "
               "A library effect whose data show less than one noise sd of excess error for the base model is below "
               "the noise (no diagnosis can see it) and counted apart: "
               + ", ".join(f"{fam} {s['below_noise_cases']} (claims on them: {s['below_noise_claims']})"
