@@ -83,7 +83,7 @@ results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
-# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about an hour on
+# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about 35 min on
 # 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
 # seed 7's cases, so the study scores them on draws they were not set on.
 diagnosis-table5: results/diagnosis/table5/report.md

@@ -195,8 +195,9 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
     assert mount["verdict"] == "explained"
     assert abs(claim["mass_kg"] - truth["value"]) < 2 * claim["mass_kg_sd"]
     assert claim["f_hz"] == pytest.approx(truth["f_hz"], rel=0.03)
-    # a two-resonance excitation path, when mostly explained, is so by the one-oscillator upstream first
-    assert kind["upstream2"]["claimed"][:1] in ([], ["upstream"])
+    # a two-mass excitation path on rubber, when claimed, is claimed as the path's resonances (never as a strap
+    # at each sensor in turn)
+    assert kind["upstream2"]["claimed"] in ([], ["upstream"], ["upstream", "upstream@2nd"])
     # an absorber on the hand, outside the library, is claimed as nothing
     assert not kind["absorber"]["claimed"]
     # a mass wobbling on a finger's soft tissue (above the band) is mostly the finger's point mass
