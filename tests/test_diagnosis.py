@@ -297,3 +297,29 @@ def test_a_resumed_study_reuses_a_case_only_from_the_same_plan_and_code(tmp_path
     truth = json.loads(truth_file.read_text())
     truth_file.write_text(json.dumps({**truth, "code": "other"}))
     assert run_case(case, conf)["truth"] == "none" and done.stat().st_mtime_ns != stamp
+
+
+def test_a_screening_fit_holds_the_accepted_effects_and_counts_their_parameters():
+    """The step's screening (:func:`handarm.analysis.diagnosis.loop.fit_effects` with ``fixed_x``): the
+    accepted effect keeps its values exactly, its parameters still count in BIC, and a candidate that can
+    vanish (a mass of 0 kg) cannot make the fit worse than the one it starts from."""
+    from handarm.analysis.diagnosis.loop import fit_effects
+    from handarm.lab.lumped import lumped_base_model
+
+    fam = GloveFamily()
+    pr = lumped_base_model(fam.top, fam.bare)
+    strap = Effect("strap", "elbow", f_hz=120.0, zeta=0.1)
+    ms = [measure(pr, duration_s=15.0, snr_db=30, seed=s, channel_map={o: f"{o}.z" for o in pr.outputs},
+                  effects=[strap], method="periodic") for s in (1, 2, 3)]
+    obs = observe(ms, channels=fam.channels, nperseg=4096)
+    cands = {c.label: c for c in fam.candidates()}
+    current = fit_effects(obs, fam, [cands["strap@elbow"]])
+    held = current.effects[0][1]
+    screen = fit_effects(obs, fam, [cands["strap@elbow"], cands["point_mass@wrist"]], base_x0=current.base_x,
+                         fit_base=False, fixed_x=[held])
+    np.testing.assert_array_equal(screen.effects[0][1], held)
+    np.testing.assert_array_equal(screen.base_x, current.base_x)
+    assert screen.k == current.k + 1  # base and strap fitted earlier, plus the new mass
+    assert np.all(np.isnan(screen.uncertainty[0]))
+    assert screen.chi2 <= current.chi2 * (1 + 1e-3)
+    assert np.exp(held[1]) == pytest.approx(120.0, rel=0.02)
