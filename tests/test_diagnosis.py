@@ -323,3 +323,19 @@ def test_a_screening_fit_holds_the_accepted_effects_and_counts_their_parameters(
     assert np.all(np.isnan(screen.uncertainty[0]))
     assert screen.chi2 <= current.chi2 * (1 + 1e-3)
     assert np.exp(held[1]) == pytest.approx(120.0, rel=0.02)
+
+
+def test_a_paths_second_resonance_comes_after_its_first_and_acts_on_every_channel():
+    from handarm.analysis.diagnosis.family import upstream_candidate
+
+    fam = GloveFamily()
+    first, second = upstream_candidate(), upstream_candidate(second=True)
+    assert second.label == "upstream@2nd"
+    assert not fam.compatible(second, []) and fam.compatible(second, [first])
+    assert not fam.compatible(first, [first])
+    f = np.linspace(5.0, 500.0, 200)
+    x = np.array([np.log(200.0), np.log(0.1)])
+    np.testing.assert_allclose(fam.predict(fam.base_x0, [(second, x)], f), fam.predict(fam.base_x0, [(first, x)], f))
+    bare = fam.predict(fam.base_x0, [], f)
+    both = fam.predict(fam.base_x0, [(first, x), (second, x + [np.log(1.6), 0.0])], f)
+    assert np.all(np.abs(both / bare - 1).max(axis=0) > 0.5)  # every channel filtered
