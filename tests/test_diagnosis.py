@@ -18,15 +18,7 @@ from handarm.analysis.diagnosis.observation import as_estimated, fine_grid, resi
 from handarm.errors import DataFileError, ParameterError
 from handarm.lab.effects import Effect
 from handarm.lab.experiment import measure
-from handarm.lab.pole_residue import PoleResidue
-
-
-def oscillator(f0: float = 40.0, zeta: float = 0.02) -> PoleResidue:
-    """Base-excited 1-DOF: absolute acceleration transmissibility (2 z w s + w^2) / (s^2 + 2 z w s + w^2)."""
-    w = 2 * np.pi * f0
-    mu = complex(-zeta * w, w * np.sqrt(1 - zeta**2))
-    res = (2 * zeta * w * mu + w**2) / (mu - mu.conjugate())
-    return PoleResidue(np.array([mu, mu.conjugate()]), np.array([[res], [res.conjugate()]]), np.zeros(1), ("x",))
+from handarm.lab.pole_residue import oscillator
 
 
 def test_window_kernel_is_a_normalised_symmetric_lobe():
@@ -66,7 +58,7 @@ def test_noise_estimate_agrees_with_repetition_scatter_and_true_model_is_noise()
 
 
 def test_diagnosis_refuses_channels_the_model_does_not_have():
-    m = measure(oscillator(), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
+    m = measure(oscillator(40.0, 0.02), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
     obs = observe([m], channels=["wrist.z"], nperseg=2048)
     with pytest.raises(ParameterError, match="index_finger"):
         diagnose(obs, GloveFamily())
@@ -75,7 +67,7 @@ def test_diagnosis_refuses_channels_the_model_does_not_have():
 
 
 def test_observe_names_the_missing_channel_and_the_file(tmp_path):
-    m = measure(oscillator(), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
+    m = measure(oscillator(40.0, 0.02), duration_s=4.0, seed=1, channel_map={"x": "wrist.z"}, method="periodic")
     with pytest.raises(DataFileError, match="elbow.z"):
         observe([m], channels=["wrist.z", "elbow.z"], nperseg=2048)
 
