@@ -331,3 +331,18 @@ def test_a_paths_second_resonance_comes_after_its_first_and_acts_on_every_channe
     bare = fam.predict(fam.base_x0, [], f)
     both = fam.predict(fam.base_x0, [(first, x), (second, x + [np.log(1.6), 0.0])], f)
     assert np.all(np.abs(both / bare - 1).max(axis=0) > 0.5)  # every channel filtered
+
+
+@pytest.mark.parametrize("excesses, expected", [
+    ([100.0, 35.0], False),             # a large step, much left: the next step may be claimed
+    ([100.0, 30.0, 7.0], False),        # nothing more can be claimed, but one step of the last size reaches noise
+    ([100.0, 30.0, 7.0, 5.5], True),    # a small step after the claims: what is left exceeds it
+    ([100.0, 99.6], True),              # a first step that cannot be claimed: nothing ever will be
+    ([100.0, 61.0, 36.0], False),       # steps still large
+    ([100.0, 61.0, 36.0, 26.4], True),  # the run of claimable steps broke at 9.6 %
+    ([0.0, 0.0], False),                # no excess error: the noise test ends the loop, not this rule
+])
+def test_the_loop_settles_only_when_later_steps_cannot_change_the_claims(excesses, expected):
+    from handarm.analysis.diagnosis.loop import settled
+
+    assert settled(excesses) is expected

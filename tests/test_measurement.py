@@ -176,15 +176,16 @@ def test_fe_lab_dashpot_and_spring_between_points_match_direct_solution(arm_mode
     modal state-space path agree with direct complex solves with C = alpha M + beta K + C_x; a vanishing dashpot
     gives the proportional-damping result (the two code paths are one formula)."""
     f = np.array([8.0, 30.0, 90.0, 200.0])
-    both = fe_base_model(arm_model, params, effects=[Effect("dashpot", "wrist", 300.0, to="elbow"),
-                                                     Effect("spring", "elbow", 2e4, to="shoulder")])
+    fm = 700.0  # modes to 700 Hz (3.5x the top frequency; the residual term carries the rest)
+    both = fe_base_model(arm_model, params, f_modes=fm, effects=[Effect("dashpot", "wrist", 300.0, to="elbow"),
+                                                                 Effect("spring", "elbow", 2e4, to="shoulder")])
     direct = _direct_transmissibility(arm_model, params, f,
                                       C_extra=_two_point_matrix(arm_model, "wrist", "elbow", 300.0),
                                       K_extra=_two_point_matrix(arm_model, "elbow", "shoulder", 2e4))
     scale = np.abs(direct).max(axis=0)
     assert np.max(np.abs(both.frf(f) - direct) / scale) < 1e-4  # with the attachment vectors (3e-6 measured)
-    tiny = fe_base_model(arm_model, params, effects=[Effect("dashpot", "wrist", 1e-9)])
-    base = fe_base_model(arm_model, params)
+    tiny = fe_base_model(arm_model, params, f_modes=fm, effects=[Effect("dashpot", "wrist", 1e-9)])
+    base = fe_base_model(arm_model, params, f_modes=fm)
     assert np.max(np.abs(base.frf(f) - direct) / scale) > 3e-2  # the effects matter at this size
     # the same formula; the bases differ by the wrist's attachment vectors (which only improve convergence)
     np.testing.assert_allclose(tiny.frf(f), base.frf(f), rtol=0, atol=1e-5 * np.abs(base.frf(f)).max())
@@ -228,7 +229,7 @@ def test_oma_on_fe_virtual_lab_finds_the_separated_modes(arm_model, params):
     """
     from handarm.lab.experiment import mode_visibility
 
-    pr = fe_base_model(arm_model, params)
+    pr = fe_base_model(arm_model, params, f_modes=1000.0)  # modes to 1.7x the band (the residual term the rest)
     snr_db = 20 * np.log10(1 / 0.05)
     m = measure(pr, duration_s=60.0, snr_db=snr_db, seed=1, method="periodic")
     y = np.column_stack([m.channels[c] for c in pr.outputs])

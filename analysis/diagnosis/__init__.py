@@ -31,10 +31,15 @@ Statistics
   full FE solutions to about 1-2e-3 of the curve (``tests/test_diagnosis.py``, ``results/bench/diagnosis.json``),
   and ``(model_accuracy |T|)^2`` is added to the noise variance, so model-numerics error is not mistaken for a
   physical effect. The glove model is evaluated exactly (0).
-- **Verdict.** Effects are *claimed* only if, after adding them, the residual passes the noise test. If the
-  best candidates leave a residual that noise does not explain, the verdict is "unexplained": the candidates and
-  what they would have reduced are shown, but nothing is attributed (the model library lacks the effect, or the
-  effect is not one effect).
+- **Verdict.** Graded (:func:`~handarm.analysis.diagnosis.loop._verdict`): "explained" when the residual after
+  the accepted effects passes the noise test; "mostly explained" when the first accepted effects, each removing
+  at least 10 % of the base model's error in excess of noise, remove the family's share of it together (the
+  FE family's 0.8, the glove family's 0.5, set on blind studies): those are claimed and what is left is stated;
+  else "unexplained" (the candidates and what they would have reduced are shown, nothing is attributed) or "no
+  effect" when the base model's residual is noise.
+- **Stopping.** The stepping ends when the residual passes the noise test, when no candidate has the evidence,
+  or once later steps can no longer change the claims (:func:`~handarm.analysis.diagnosis.loop.settled`); the
+  report says which.
 
 Where each part lives
 ---------------------

@@ -62,6 +62,7 @@ class DiagnosisSettings(Settings):
     alpha: float = ALPHA
     n_joint: int = 3
     mostly: float | None = None
+    settle: bool = True
 
     def validate(self) -> None:
         if not 0 < self.fmin < self.fmax:
@@ -188,6 +189,7 @@ class Diagnosis:
     seconds: float
     settings: DiagnosisSettings | None = None
     grade: str = "unexplained"  # one of GRADES
+    stop: str = "max_effects"  # why the stepping ended: noise, evidence, candidates, settled or max_effects
 
 
 def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | None = None, *,
@@ -207,12 +209,14 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         obs = dataclasses.replace(obs, var=obs.var + (eps * np.abs(obs.H)) ** 2)
     base = fit_effects(obs, family, [])
     current, accepted, steps, ranking, fits = base, [], [], [], [base]
+    stop = "max_effects"
     for _ in range(s.max_effects):
         cands = [c for c in family.candidates() if c.label not in {a.label for a in accepted}
                  and family.compatible(c, accepted)]
         joint, table = _rank(obs, family, cands, accepted, current, s.n_joint, progress)
         ranking.append(table)
         if not joint:
+            stop = "candidates"
             break
         best_bic, best_c, best_fit = joint[0]
         gain = current.bic - best_bic
@@ -221,12 +225,17 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
                       "error_before": error_per_channel(obs, current.predicted)["all"],
                       "error_after": error_per_channel(obs, best_fit.predicted)["all"]})
         if gain <= s.delta_bic:
+            stop = "evidence"
             break
         accepted.append(best_c)
         current = best_fit
         fits.append(current)
         steps[-1]["excess_removed"] = 1.0 - excess(current, obs.n_data) / max(excess(base, obs.n_data), 1e-300)
         if current.p_noise >= s.alpha:
+            stop = "noise"
+            break
+        if s.settle and settled([excess(f, obs.n_data) for f in fits]):
+            stop = "settled"
             break
     claimed, verdict, explained, grade, final = _verdict(family, fits, accepted, steps, s.alpha, obs.n_data,
                                                          getattr(family, "mostly", MOSTLY)
@@ -234,7 +243,7 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
     return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
                      residual_map(obs, base.predicted), residual_map(obs, final.predicted),
-                     time.perf_counter() - t0, s, grade)
+                     time.perf_counter() - t0, s, grade, stop)
 
 
 def _rank(obs, family, cands, accepted, current, n_joint, progress):
@@ -280,6 +289,24 @@ def _rank(obs, family, cands, accepted, current, n_joint, progress):
 def excess(fit: Fit, n_data: int) -> float:
     """The model error in excess of noise, in units of the noise: ``sqrt(max(chi2 / n - 1, 0))``."""
     return float(np.sqrt(max(fit.chi2 / n_data - 1.0, 0.0)))
+
+
+def settled(excesses: list[float]) -> bool:
+    """Whether further steps can no longer change the verdict's claims.
+
+    ``excesses``: the error in excess of noise (:func:`excess`) of the base fit and after each accepted effect.
+    The claimed set is frozen when the last step removed less than :data:`CLAIM_SHARE` of the base excess (claims
+    are a run of such steps from the first, :func:`_verdict`) or what is left is less than that share (no later
+    step can remove it). A frozen verdict changes only if later steps take the residual all the way to noise; the
+    loop gives that up when what is left is more than the last step removed (steps shrink: in the blind studies
+    the steps after a frozen claim removed 1-3 % each). Saves the costliest steps, those that only absorb a
+    model-form mismatch.
+    """
+    if len(excesses) < 2 or excesses[0] <= 0:
+        return False
+    e0, left, last = excesses[0], excesses[-1], excesses[-2] - excesses[-1]
+    frozen = last < CLAIM_SHARE * e0 or left < CLAIM_SHARE * e0
+    return bool(frozen and left > last)
 
 
 def _verdict(family, fits: list[Fit], accepted, steps, alpha, n_data: int,

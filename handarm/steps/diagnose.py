@@ -61,6 +61,15 @@ def diagnose_step(data: str | Path, out_dir: str | Path, *, model: str = "fe",
     return js
 
 
+#: Why the stepping ended, as the report says it.
+STOPS = {"noise": "The stepping ended because the residual passed the noise test.",
+         "evidence": "The stepping ended because no further candidate had enough evidence.",
+         "candidates": "The stepping ended because no candidate was left to try.",
+         "settled": "The stepping ended because further steps could no longer change the claims: the claimed set "
+                    "was frozen and what was left exceeded what the last step removed.",
+         "max_effects": "The stepping ended at the most effects allowed (`max_effects`)."}
+
+
 def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict | None = None) -> str:
     o = d.observation
     lines = [f"# {title}", "", f"**Verdict: {d.verdict}.**", ""]
@@ -95,7 +104,9 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict
                      f"{', '.join(f'{x:g}' for x in r['model_without_measured_partner_hz']) or '-'} |")
     lines += ["", "## Steps", ""]
     for i, (s, table) in enumerate(zip(d.steps, d.ranking), 1):
-        status = ("not enough evidence" if not s["accepted"] else "claimed" if d.claimed
+        status = ("not enough evidence" if not s["accepted"] else "claimed" if i <= len(d.claimed)
+                  else "strongly supported, not claimed: it removes less than 10 % of the base model's excess "
+                  "error" if d.claimed
                   else "strongly supported, not claimed: the residual after it is above the noise")
         lines += [f"Step {i}: best candidate `{s['candidate']}`, delta BIC {s['delta_bic']:.1f} ({status}); "
                   f"relative error {100 * s['error_before']:.2f} % -> {100 * s['error_after']:.2f} %; residual p "
@@ -112,6 +123,7 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict
             lines.append(f"\n{len(per)} candidates in {sum(per):.0f} s ({sum(per) / len(per):.1f} s each on "
                          "average; the table lists the best eight).")
         lines.append("")
+    lines += [STOPS.get(d.stop, d.stop), ""]
     lines += ["## Error before and after", "",
               "After: the model with the claimed effects (the base model when nothing is claimed; each step's own "
               "reduction is in its line above).", "", "| quantity | before | after |", "|---|---:|---:|"]
