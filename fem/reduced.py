@@ -312,18 +312,29 @@ class ReducedArm:
         w_k = np.sqrt(np.maximum(lam, 1e-12))
         d = mod.damping or self.damping
         zeta = d.zeta_omega(w_k) + mod.eta / 2
-        w = 2 * np.pi * np.asarray(f_hz, float)[:, None]
+        w = 2 * np.pi * np.asarray(f_hz, float)
+        # 1 / (lam - w^2 + 2 i zeta w_k w), built in place: this and one matrix product are the whole cost
+        inv = np.empty((w.size, lam.size), complex)
+        inv.real = lam[None] - (w**2)[:, None]
+        inv.imag = np.outer(w, 2 * zeta * w_k)
+        np.reciprocal(inv, out=inv)
         # modal forcing per unit handle displacement: -phi^T (kv + i w (alpha mv + beta kv) - w^2 mv)
         gk, gm = phi.T @ kv, phi.T @ mv
-        g = -(gk[None] * (1 + 1j * w * d.beta) + gm[None] * (1j * w * d.alpha - w**2))
-        den = lam[None] - w**2 + 2j * zeta[None] * w_k[None] * w
-        q = g / den
+        g = (gk, d.beta * gk + d.alpha * gm, gm)
+
+        def modal(P):
+            """``sum_k g_k(w) / den_k(w) P[:, k]`` per frequency, for output rows ``P`` (n_out, n_modes):
+            the three parts of ``g`` (1, i w, -w^2) as one product with ``inv``."""
+            R = inv @ np.vstack([c * P for c in g]).T
+            m = P.shape[0]
+            return -(R[:, :m] + 1j * w[:, None] * R[:, m:2 * m] - (w**2)[:, None] * R[:, 2 * m:])
+
         n = phi.shape[0]
         phi_o = self.Qs[:, :n] @ phi
-        T = self.psi_s[None] + q @ phi_o.T
-        return self._mounted(T, mod.mounts, phi, phi_o, q, den, f_hz) if mod.mounts else T
+        T = self.psi_s[None] + modal(phi_o)
+        return self._mounted(T, mod.mounts, phi, phi_o, inv, modal, f_hz) if mod.mounts else T
 
-    def _mounted(self, T, mounts, phi, phi_o, q, den, f_hz) -> np.ndarray:
+    def _mounted(self, T, mounts, phi, phi_o, inv, modal, f_hz) -> np.ndarray:
         """``T`` with the mounts' dynamic masses coupled at their nodes (modal receptances of the reduced arm;
         the attachment vectors at every sensor DOF make their static flexibility exact)."""
         for loc in mounts:
@@ -332,14 +343,13 @@ class ReducedArm:
         n = phi.shape[0]
         rows = [r for loc in mounts for r in self.loc_rows[loc]]
         P_a = self.Q[rows, :n] @ phi
-        inv = 1.0 / den
-        # H_aa[f, a, b] = sum_k P_a[a, k] P_a[b, k] / den[f, k], H_oa[f, o, a] the same with phi_o: one product
-        # per attachment DOF (matrix products, not an einsum over every frequency)
-        B = np.vstack([P_a, phi_o]).T
-        cols = [(inv * P_a[a]) @ B for a in range(P_a.shape[0])]
-        H_aa = np.stack([c[:, :len(rows)] for c in cols], axis=2)
-        H_oa = np.stack([c[:, len(rows):] for c in cols], axis=2)
-        T_a = self.psi[rows][None] + q @ P_a.T
+        # H_aa[f, a, b] = sum_k P_a[a, k] P_a[b, k] / den[f, k], H_oa[f, o, a] the same with phi_o: one matrix
+        # product for every attachment DOF at once (not an einsum over every frequency)
+        B = np.vstack([P_a, phi_o]).T  # (n_modes, n_a + n_out)
+        H = (inv @ np.hstack([P_a[a][:, None] * B for a in range(len(rows))])).reshape(len(inv), len(rows), -1)
+        H_aa = H[:, :, :len(rows)].transpose(0, 2, 1)
+        H_oa = H[:, :, len(rows):].transpose(0, 2, 1)
+        T_a = self.psi[rows][None] + modal(P_a)
         D = np.column_stack([m.dynamic_mass(f_hz) for loc, m in mounts.items() for _ in self.loc_rows[loc]])
         T, _ = couple(T, T_a, H_aa, H_oa, f_hz, D)
         for loc, m in mounts.items():  # the mounted sensor reads its own mass

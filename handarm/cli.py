@@ -7,6 +7,7 @@ The subcommands are a table (:data:`COMMANDS`): each names its arguments and one
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -175,7 +176,10 @@ def _diagnose(a):
     out = a.out or str(Path("results/diagnosis") / _name(a.data))
     kw = {} if a.model == "glove" else {"mesh_size": a.mesh_size, "condition": a.condition,
                                          **diagnose_parameters_arg(a.params)}
-    js = diagnose_step(a.data, out, model=a.model, **kw)
+    from handarm.analysis.diagnosis import DiagnosisSettings
+
+    workers = a.workers if a.workers is not None else min(2, os.cpu_count() or 1)
+    js = diagnose_step(a.data, out, model=a.model, settings=DiagnosisSettings(workers=workers), **kw)
     if "parameter_set" in js:
         print(f"parameter set {js['parameter_set']['name']}: {js['parameter_set']['source']}")
     print(js["verdict"])
@@ -320,6 +324,8 @@ COMMANDS = (
         arg("--params", default=None, help="material parameter TOML, or `default` for the Table 2 set (default: "
             "results/calibration/parameters.toml when it exists, else the Table 2 set)"),
         arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
+        arg("--workers", type=int, default=None, help="processes fitting a step's candidates (default: 2, or 1 "
+            "on a one-core machine)"),
         arg("--out", default=None, help="default results/diagnosis/<data folder name>"))),
     Command("diagnose-table5", "frequency-only diagnosis of Table 5 from the fixed-shoulder model",
             _diagnose_table5, (_mesh_arg, _params_arg, arg("--out", default="results/diagnosis/table5"))),

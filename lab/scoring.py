@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.analysis.diagnosis.loop import GRADES
+from handarm.analysis.diagnosis.verdict import GRADES
 from handarm.lab.effects import Effect
 
 #: A library effect is visible in a case's data when the base model's error in excess of noise is at least

@@ -343,6 +343,24 @@ def test_a_paths_second_resonance_comes_after_its_first_and_acts_on_every_channe
     ([0.0, 0.0], False),                # no excess error: the noise test ends the loop, not this rule
 ])
 def test_the_loop_settles_only_when_later_steps_cannot_change_the_claims(excesses, expected):
-    from handarm.analysis.diagnosis.loop import settled
+    from handarm.analysis.diagnosis.verdict import settled
 
     assert settled(excesses) is expected
+
+
+def test_candidate_fits_in_two_processes_give_the_serial_diagnosis(tmp_path):
+    """``DiagnosisSettings(workers=2)`` fits each step's candidates in forked processes: the same steps, the same
+    numbers, the same verdict as in this process (a glove set with two effects, so that the stepping goes on)."""
+    from handarm.analysis.diagnosis.session import diagnose_set
+    from handarm.lab.study import Lab
+
+    effects = [Effect("point_mass", "wrist", 0.04), Effect("strap", "elbow", f_hz=140.0, zeta=0.06)]
+    data = Lab("glove", duration_s=8.0).simulate_case(tmp_path / "case", effects, seed=5)
+    runs = [diagnose_set(data, "glove", progress=False, settings=DiagnosisSettings(nperseg=4096, workers=w))[0]
+            for w in (1, 2)]
+    serial, parallel = ([(s["candidate"], s["delta_bic"]) for s in d.steps] for d in runs)
+    assert len(serial) >= 2 and [c for c, _ in serial] == [c for c, _ in parallel]
+    np.testing.assert_allclose([b for _, b in serial], [b for _, b in parallel], rtol=1e-9)
+    assert runs[0].verdict == runs[1].verdict and runs[0].stop == runs[1].stop
+    with pytest.raises(ParameterError, match="workers"):
+        DiagnosisSettings(workers=0)

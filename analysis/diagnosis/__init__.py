@@ -31,14 +31,14 @@ Statistics
   full FE solutions to about 1-2e-3 of the curve (``tests/test_diagnosis.py``, ``results/bench/diagnosis.json``),
   and ``(model_accuracy |T|)^2`` is added to the noise variance, so model-numerics error is not mistaken for a
   physical effect. The glove model is evaluated exactly (0).
-- **Verdict.** Graded (:func:`~handarm.analysis.diagnosis.loop._verdict`): "explained" when the residual after
+- **Verdict.** Graded (:func:`~handarm.analysis.diagnosis.verdict.verdict`): "explained" when the residual after
   the accepted effects passes the noise test; "mostly explained" when the first accepted effects, each removing
   at least 10 % of the base model's error in excess of noise, remove the family's share of it together (the
   FE family's 0.8, the glove family's 0.5, set on blind studies): those are claimed and what is left is stated;
   else "unexplained" (the candidates and what they would have reduced are shown, nothing is attributed) or "no
   effect" when the base model's residual is noise.
 - **Stopping.** The stepping ends when the residual passes the noise test, when no candidate has the evidence,
-  or once later steps can no longer change the claims (:func:`~handarm.analysis.diagnosis.loop.settled`); the
+  or once later steps can no longer change the claims (:func:`~handarm.analysis.diagnosis.verdict.settled`); the
   report says which.
 
 Where each part lives
@@ -47,7 +47,9 @@ Where each part lives
 - :mod:`~handarm.analysis.diagnosis.family`: what a diagnosis fits (:class:`Family`, :class:`Candidate`);
   the FE family in :mod:`~handarm.analysis.diagnosis.fe_family`, the glove-hand-arm family in
   :mod:`~handarm.analysis.diagnosis.glove_family`;
-- :mod:`~handarm.analysis.diagnosis.loop`: the fits, the evidence and the verdict (:func:`diagnose`);
+- :mod:`~handarm.analysis.diagnosis.loop`: the fits and the evidence, step by step (:func:`diagnose`), in this
+  process or in forked workers;
+- :mod:`~handarm.analysis.diagnosis.verdict`: the graded verdict and the rule that ends the stepping;
 - :mod:`~handarm.analysis.diagnosis.frequencies`: the same loop on published frequency lists;
 - :mod:`~handarm.analysis.diagnosis.summary`: the result as a JSON-ready summary.
 """

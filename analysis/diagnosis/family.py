@@ -42,7 +42,7 @@ class Family(Protocol):
     model_accuracy: float
     base_names: tuple[str, ...]  # physical names of the base parameters (``exp`` of the fit values)
     #: share of the error in excess of noise the claimed effects must remove for "mostly explained",
-    #: calibrated on the family's blind studies (:data:`~handarm.analysis.diagnosis.loop.MOSTLY`)
+    #: calibrated on the family's blind studies (:data:`~handarm.analysis.diagnosis.verdict.MOSTLY`)
     mostly: float
     base_x0: np.ndarray
     base_lower: np.ndarray

@@ -51,7 +51,7 @@ class FEFamily:
     #: relative accuracy of the reduced arm against full FE solutions (95th percentile 1-2e-3 over modifications)
     model_accuracy = 2e-3
     base_names = ("rayleigh_alpha", "rayleigh_beta", "gain")
-    #: share of the excess error for "mostly explained" (:data:`~handarm.analysis.diagnosis.loop.MOSTLY`): the FE
+    #: share of the excess error for "mostly explained" (:data:`~handarm.analysis.diagnosis.verdict.MOSTLY`): the FE
     #: library's segment masses and region factors are flexible enough that an out-of-library change reaches
     #: far with them (upper arm 11 % longer than recorded: a mass near the shoulder and a softer upper arm
     #: removed 0.73 of it in the seed-7 blind study), while its form-mismatched cases reached 0.91-0.99

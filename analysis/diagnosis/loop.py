@@ -24,21 +24,13 @@ from handarm.analysis.diagnosis.observation import (
     residual,
     residual_map,
 )
+from handarm.analysis.diagnosis.verdict import MOSTLY, excess, settled, verdict
 from handarm.errors import ParameterError
 from handarm.settings import Settings, require_in, require_int
 
 #: An effect is added when it lowers BIC by more than this ("very strong" evidence, Kass & Raftery 1995).
 DELTA_BIC = 10.0
 MAX_EFFECTS = 4
-#: "Mostly explained": the accepted effects remove at least this share of the model error in excess of noise
-#: (``sqrt(max(chi2 / n - 1, 0))``), each with delta BIC above the evidence rule. The default of a family
-#: without its own (``Family.mostly``, calibrated on blind studies: the glove family's 0.5 and the FE family's
-#: 0.8, see their modules); ``results/diagnosis/study.json`` reports every case's grade.
-MOSTLY = 0.5
-#: An accepted effect is claimed in a "mostly explained" verdict only if its own step removed this share of the
-#: base model's excess error.
-CLAIM_SHARE = 0.1
-GRADES = ("explained", "mostly_explained", "unexplained", "no_effect")
 
 
 @dataclass(frozen=True)
@@ -50,7 +42,10 @@ class DiagnosisSettings(Settings):
     ``delta_bic``: evidence needed to add one; ``alpha``: level of the residual test; ``n_joint``: candidates
     refitted jointly with the base after the one-at-a-time stage; ``mostly``: share of the excess error the
     accepted effects must remove for a "mostly explained" verdict (``None``: the family's calibrated share,
-    else :data:`MOSTLY`).
+    else :data:`MOSTLY`); ``settle``: stop stepping once further steps cannot change the claims
+    (:func:`settled`) instead of stepping on until the evidence or ``max_effects`` stops it; ``workers``:
+    processes that fit a step's candidates (1: this process; more need the ``fork`` start method, and a
+    diagnosis inside a worker of a parallel study keeps 1).
     """
 
     fmin: float = 5.0
@@ -63,6 +58,7 @@ class DiagnosisSettings(Settings):
     n_joint: int = 3
     mostly: float | None = None
     settle: bool = True
+    workers: int = 1
 
     def validate(self) -> None:
         if not 0 < self.fmin < self.fmax:
@@ -71,6 +67,7 @@ class DiagnosisSettings(Settings):
         require_int("smooth_bins", self.smooth_bins, 0)
         require_int("max_effects", self.max_effects, 0)
         require_int("n_joint", self.n_joint, 1)
+        require_int("workers", self.workers, 1)
         require_in("alpha", self.alpha, 0.0, 1.0)
         require_in("delta_bic", self.delta_bic, 0.0, float("inf"))
         if self.mostly is not None:
@@ -207,13 +204,27 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         # the model's own numerical accuracy is an error term too (relative, per bin): without it a tiny
         # parameter tweak that absorbs reduced-model error can look like evidence
         obs = dataclasses.replace(obs, var=obs.var + (eps * np.abs(obs.H)) ** 2)
-    base = fit_effects(obs, family, [])
+    with _Fitter(obs, family, s.workers) as fitter:
+        base, steps, fits, accepted, ranking, stop = _step(fitter, obs, family, s, progress)
+    claimed, text, explained, grade, final = verdict(family, fits, accepted, steps, s.alpha, obs.n_data,
+                                                         getattr(family, "mostly", MOSTLY)
+                                                         if s.mostly is None else s.mostly)
+    return Diagnosis(obs, family.name, base, steps, final, claimed, text, explained, ranking,
+                     error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
+                     residual_map(obs, base.predicted), residual_map(obs, final.predicted),
+                     time.perf_counter() - t0, s, grade, stop)
+
+
+def _step(fitter, obs, family, s, progress):
+    """The base fit, then one accepted effect per step while the evidence asks for them; returns the base fit,
+    the steps, the fit after each accepted effect, the accepted candidates, the rankings and why it stopped."""
+    (base, _), = fitter.map([([], {})])
     current, accepted, steps, ranking, fits = base, [], [], [], [base]
     stop = "max_effects"
     for _ in range(s.max_effects):
         cands = [c for c in family.candidates() if c.label not in {a.label for a in accepted}
                  and family.compatible(c, accepted)]
-        joint, table = _rank(obs, family, cands, accepted, current, s.n_joint, progress)
+        joint, table = _rank(fitter, obs, family, cands, accepted, current, s.n_joint, progress)
         ranking.append(table)
         if not joint:
             stop = "candidates"
@@ -237,42 +248,30 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         if s.settle and settled([excess(f, obs.n_data) for f in fits]):
             stop = "settled"
             break
-    claimed, verdict, explained, grade, final = _verdict(family, fits, accepted, steps, s.alpha, obs.n_data,
-                                                         getattr(family, "mostly", MOSTLY)
-                                                         if s.mostly is None else s.mostly)
-    return Diagnosis(obs, family.name, base, steps, final, claimed, verdict, explained, ranking,
-                     error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
-                     residual_map(obs, base.predicted), residual_map(obs, final.predicted),
-                     time.perf_counter() - t0, s, grade, stop)
+    return base, steps, fits, accepted, ranking, stop
 
 
-def _rank(obs, family, cands, accepted, current, n_joint, progress):
+def _rank(fitter, obs, family, cands, accepted, current, n_joint, progress):
     """One step's candidates: each alone on the current fit (base and accepted effects fixed), then the best
     ``n_joint`` refitted jointly with the base parameters and every accepted effect from two starts; returns the
     joint fits sorted by BIC and the step's table."""
     prev_x = [x for _, x in current.effects]
-    quick, seconds = [], {}
     bar = tqdm(total=len(cands) + 2 * min(n_joint, len(cands)), desc=f"step {len(accepted) + 1}: candidates",
                disable=not progress, leave=False, unit="fit")
-    for c in cands:
-        t0 = time.perf_counter()
-        fit = fit_effects(obs, family, accepted + [c], base_x0=current.base_x, fit_base=False, fixed_x=prev_x)
-        seconds[c.label] = time.perf_counter() - t0
-        quick.append((fit.bic, c, fit))
-        bar.update()
-    quick.sort(key=lambda t: t[0])
+    done = fitter.map([(accepted + [c], {"base_x0": current.base_x, "fit_base": False, "fixed_x": prev_x})
+                       for c in cands], bar)
+    seconds = {c.label: sec for c, (_, sec) in zip(cands, done)}
+    quick = sorted(((fit.bic, c, fit) for c, (fit, _) in zip(cands, done)), key=lambda t: t[0])
+    # the best refitted from the current base estimate and from the nominal one (the base fit may have absorbed
+    # part of the effect and sit in a poor basin)
+    top = quick[:n_joint]
+    tries = fitter.map([(accepted + [c], {"base_x0": b, "prior_x": [x for _, x in fit.effects], "max_nfev": 200})
+                        for _, c, fit in top for b in (current.base_x, family.base_x0)], bar)
     joint = []
-    for _, c, fit in quick[:n_joint]:
-        # from the current base estimate and from the nominal one (the base fit may have absorbed part of the
-        # effect and sit in a poor basin)
-        t0 = time.perf_counter()
-        tries = []
-        for b in (current.base_x, family.base_x0):
-            tries.append(fit_effects(obs, family, accepted + [c], base_x0=b, prior_x=[x for _, x in fit.effects],
-                                     max_nfev=200))
-            bar.update()
-        seconds[c.label] += time.perf_counter() - t0
-        j = min(tries, key=lambda t: t.chi2)
+    for i, (_, c, _) in enumerate(top):
+        pair = tries[2 * i:2 * i + 2]
+        seconds[c.label] += sum(sec for _, sec in pair)
+        j = min((f for f, _ in pair), key=lambda t: t.chi2)
         joint.append((j.bic, c, j))
     bar.close()
     joint.sort(key=lambda t: t[0])
@@ -286,62 +285,56 @@ def _rank(obs, family, cands, accepted, current, n_joint, progress):
     return joint, table
 
 
-def excess(fit: Fit, n_data: int) -> float:
-    """The model error in excess of noise, in units of the noise: ``sqrt(max(chi2 / n - 1, 0))``."""
-    return float(np.sqrt(max(fit.chi2 / n_data - 1.0, 0.0)))
+#: The observation and family of a worker process of :class:`_Fitter` (inherited by ``fork``).
+_WORKER: dict = {}
 
 
-def settled(excesses: list[float]) -> bool:
-    """Whether further steps can no longer change the verdict's claims.
+def _init_worker(obs, family) -> None:
+    from threadpoolctl import threadpool_limits
 
-    ``excesses``: the error in excess of noise (:func:`excess`) of the base fit and after each accepted effect.
-    The claimed set is frozen when the last step removed less than :data:`CLAIM_SHARE` of the base excess (claims
-    are a run of such steps from the first, :func:`_verdict`) or what is left is less than that share (no later
-    step can remove it). A frozen verdict changes only if later steps take the residual all the way to noise; the
-    loop gives that up when what is left is more than the last step removed (steps shrink: in the blind studies
-    the steps after a frozen claim removed 1-3 % each). Saves the costliest steps, those that only absorb a
-    model-form mismatch.
-    """
-    if len(excesses) < 2 or excesses[0] <= 0:
-        return False
-    e0, left, last = excesses[0], excesses[-1], excesses[-2] - excesses[-1]
-    frozen = last < CLAIM_SHARE * e0 or left < CLAIM_SHARE * e0
-    return bool(frozen and left > last)
+    threadpool_limits(1)  # one BLAS thread per process: the processes are the parallelism
+    _WORKER.update(obs=obs, family=family)
 
 
-def _verdict(family, fits: list[Fit], accepted, steps, alpha, n_data: int,
-             mostly: float = MOSTLY) -> tuple[list[dict], str, bool, str, Fit]:
-    """The graded verdict (``fits``: the base fit, then the fit after each accepted effect).
+def _timed_fit(effects, kw, obs=None, family=None):
+    t0 = time.perf_counter()
+    fit = fit_effects(obs or _WORKER["obs"], family or _WORKER["family"], effects, **kw)
+    return fit, time.perf_counter() - t0
 
-    ``explained``: the residual after the accepted effects passes the noise test. ``mostly_explained``: the first
-    ``k`` accepted effects, each removing at least :data:`CLAIM_SHARE` of the base model's error in excess of
-    noise, remove at least ``mostly`` of it together; those ``k`` are claimed and what is left is stated (effects
-    after them that remove less are what absorbs a form mismatch, not claimed). Else ``unexplained``, or
-    ``no_effect`` when the base model's residual is noise. Returns the claims, the text, whether the residual is
-    explained, the grade and the fit the claims come from.
-    """
-    base, current = fits[0], fits[-1]
-    names = " + ".join(c.label for c in accepted)
-    if accepted and current.p_noise >= alpha:
-        return current.physical(family), (f"explained: the residual is traced to {names}; what is left passes the "
-                                          f"noise test (p = {current.p_noise:.2f})"), True, "explained", current
-    if not accepted and base.p_noise >= alpha:
-        return [], f"no effect: the base model's residual is what noise explains (p = {base.p_noise:.2f})", True, \
-            "no_effect", base
-    e0 = excess(base, n_data)
-    k = 0
-    while k < len(accepted) and e0 > 0 and (excess(fits[k], n_data) - excess(fits[k + 1], n_data)) / e0 >= CLAIM_SHARE:
-        k += 1
-    if k and 1.0 - excess(fits[k], n_data) / e0 >= mostly:
-        fit, e1 = fits[k], excess(fits[k], n_data)
-        claimed = " + ".join(c.label for c in accepted[:k])
-        rest = f"; the later steps ({', '.join(c.label for c in accepted[k:])}) remove less and are not claimed" \
-            if k < len(accepted) else ""
-        return fit.physical(family), (
-            f"mostly explained: {claimed} removes {100 * (1 - e1 / e0):.0f} % of the error in excess of noise "
-            f"({e0:.1f} -> {e1:.1f} noise sds); what is left ({e1:.1f} noise sds, residual p = {fit.p_noise:.2g}) "
-            f"is a model-form mismatch or an effect outside the library{rest}"), False, "mostly_explained", fit
-    tried = ", ".join(s["candidate"] for s in steps) or "none"
-    return [], ("unexplained: no library candidate brings the residual down to the noise level "
-                f"(best tried: {tried}; p = {current.p_noise:.2g} after); no effect is attributed"), False, \
-        "unexplained", base
+
+class _Fitter:
+    """Runs :func:`fit_effects` jobs in this process or, with ``workers`` > 1, in forked worker processes that
+    keep the family's caches (reduced arms, eigensolutions) from one step to the next."""
+
+    def __init__(self, obs, family, workers: int = 1):
+        self.obs, self.family, self.pool = obs, family, None
+        if workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            if "fork" not in multiprocessing.get_all_start_methods():
+                raise ParameterError("workers", "parallel candidate fits need the fork start method; use workers=1")
+            self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                                            initializer=_init_worker, initargs=(obs, family))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+
+    def map(self, jobs, bar=None) -> list[tuple[Fit, float]]:
+        """``(fit, seconds)`` of each ``(effects, fit_effects keywords)`` job, in order."""
+        if self.pool is None:
+            out = []
+            for effects, kw in jobs:
+                out.append(_timed_fit(effects, kw, self.obs, self.family))
+                if bar is not None:
+                    bar.update()
+            return out
+        futures = [self.pool.submit(_timed_fit, effects, kw) for effects, kw in jobs]
+        if bar is not None:
+            for f in futures:
+                f.add_done_callback(lambda _: bar.update())
+        return [f.result() for f in futures]
