@@ -12,7 +12,9 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
   the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`); and the sensor on the soft tissue
   over the bone at each location (``sensor_mount@<loc>``: the sensor's mass on a compliant layer, its natural
   frequency in :data:`SENSOR_MOUNT_HZ`, :mod:`handarm.fem.mount`): a resonance of the measuring chain, not of
-  the arm, that a strapped accelerometer's transmissibility shows all the same.
+  the arm, that a strapped accelerometer's transmissibility shows all the same; and the damping of the slow
+  modes (``low_frequency_damping``: the modal damping ratio held constant below Rayleigh's lower pair instead of
+  Rayleigh's ``alpha / (2 w)``, :class:`~handarm.fem.system.FlooredRayleigh`, over :data:`DAMPING_FLOOR`).
 - **Fit** (:func:`fit_candidate`): a scan of the parameter over a log grid spanning the range, scored by a maximum
   a posteriori rule: ``matched(fit set) + ln prior``. The prior is log-normal about the current value (a
   modulus) or the range's geometric middle (a mass), with a standard deviation of a quarter of the documented
@@ -26,8 +28,9 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
   Bayes factor of e^2 = 7.4, "positive" to "strong" on Kass & Raftery's 1995 scale). The rule sees only the fit
   set; the held-out score is reported, never used.
 - **Fit and score sets** (:data:`SPLITS`): fit on Table 5's measured column and score on Table 4 (their
-  resonances come from the same experiment, but Table 4 is per location and axis and was never fitted), and
-  leave one location out: fit on two sensor locations' Table 4 ranges, score on the third's.
+  resonances come from the same experiment, but Table 4 is per location and axis and was never fitted), the
+  other way round, and leave one location out: fit on two sensor locations' Table 4 ranges, score on the
+  third's (the three held-out scores pooled are a cross-validated score of the loop on all of Table 4).
 
 Each accepted step is a :class:`~handarm.fem.variant.Variant`, a file the fidelity step reads back.
 """
@@ -44,9 +47,11 @@ from handarm.analysis.measurement.transmissibility import TransmissibilityCurve,
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
 from handarm.fem.contact import CONTACT_REGIONS
+from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS, default_damping
 from handarm.fem.materials import RANGES
 from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
+from handarm.fem.system import FlooredRayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table5_column
@@ -62,8 +67,9 @@ LOCATIONS = ("wrist", "elbow", "shoulder")
 class Candidate:
     """One physical effect with one parameter within ``[low, high]``: a factor on ``target``'s modulus
     (``kind="modulus"``, a region; the current value is 1) or a point mass in kg at a sensor location
-    (``kind="mass"``) or the natural frequency in Hz of the sensor on the tissue at a location (``kind="mount"``);
-    for a mass or a mount the prior centre is the range's geometric middle."""
+    (``kind="mass"``) or the natural frequency in Hz of the sensor on the tissue at a location (``kind="mount"``)
+    or the damping ratio of the modes below Rayleigh's lower pair (``kind="damping"``); for a mass, a mount or a
+    damping ratio the prior centre is the range's geometric middle."""
 
     name: str
     target: str
@@ -92,6 +98,8 @@ class Candidate:
         if self.kind == "mount":
             mount = Mount(float(np.sqrt(np.prod(SENSOR_MASS_KG))), float(value), SENSOR_MOUNT_ZETA)
             return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
+        if self.kind == "damping":
+            return dataclasses.replace(mod, damping=floored_damping(float(value)))
         E = dict(mod.E_factor)
         E[self.target] = E.get(self.target, 1.0) * value
         return dataclasses.replace(mod, E_factor=E)
@@ -108,6 +116,17 @@ SENSOR_MASS_KG = (0.003, 0.030)
 #: assumed damping ratio of 0.2 (soft tissue is lossy; no source in this project measures it).
 SENSOR_MOUNT_HZ = (20.0, 600.0)
 SENSOR_MOUNT_ZETA = 0.2
+#: The damping ratio of the modes below Rayleigh's lower pair (12 Hz): from lightly damped (0.05) to the 0.43 that
+#: Rayleigh's mass term gives the supported body's 3.2 Hz sway mode (the model as it starts); the geometric
+#: middle, 0.15, is the prior centre. No source in this project measures the hand-arm's damping below 10 Hz.
+DAMPING_FLOOR = (0.05, 0.43)
+
+
+def floored_damping(zeta: float) -> FlooredRayleigh:
+    """The project's Rayleigh damping (:func:`~handarm.fem.harmonic.default_damping`) with the modes below its
+    lower pair frequency at damping ratio ``zeta``."""
+    d = default_damping()
+    return FlooredRayleigh(d.alpha, d.beta, floor_hz=DEFAULT_DAMPING_PAIRS[0][0], floor_zeta=zeta)
 
 
 def candidates(regions, moduli) -> list[Candidate]:
@@ -136,6 +155,8 @@ def candidates(regions, moduli) -> list[Candidate]:
                              "(first paper, section 2.2)", kind="mass"))
         out.append(Candidate(f"sensor_mount@{loc}", loc, *SENSOR_MOUNT_HZ, "the sensor on the soft tissue over "
                              "the bone (handarm.fem.mount)", kind="mount"))
+    out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
+                         "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
     return out
 
 
@@ -187,7 +208,7 @@ def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[
     if cache is None:
         return model_rows(arm, mod)
     key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())),
-           tuple(sorted((loc, m.f_hz) for loc, m in mod.mounts.items())))
+           tuple(sorted((loc, m.f_hz) for loc, m in mod.mounts.items())), mod.damping)
     if key not in cache:
         cache[key] = model_rows(arm, mod)
     return cache[key]
@@ -243,10 +264,17 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
     """How far each candidate can move the first ``n_modes`` natural frequencies over its range: the largest
     relative shift at either end. Below ``slack`` (the 5 % matching slack of :mod:`handarm.analysis.scoring`) no
     resonance can leave or reach a measured partner, so no resonance table can identify the candidate. A sensor
-    mount adds a resonance of its own that moves over its whole range (``high / low - 1``)."""
+    mount adds a resonance of its own that moves over its whole range (``high / low - 1``); a damping ratio moves no
+    natural frequency but decides which slow modes show a peak (``max_shift`` None; identifiable when the resonance
+    lists at the two ends differ)."""
     f0 = arm.modes(Modification())[0][:n_modes]
     out = []
     for c in candidates(arm.regions, arm.E0):
+        if c.kind == "damping":
+            lo, hi = (model_rows(arm, c.apply(Modification(), v)) for v in (c.low, c.high))
+            out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
+                        "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
+            continue
         shift = c.high / c.low - 1 if c.kind == "mount" else max(
             float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
@@ -256,5 +284,6 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
 
 #: (name, fit set, score set): the out-of-sample protocols of the report.
 SPLITS = (("table5_to_table4", "table5_measured", "table4"),
+          ("table4_to_table5", "table4:" + "+".join(LOCATIONS), "table5_measured"),
           *((f"loo_{loc}", "table4:" + "+".join(x for x in LOCATIONS if x != loc), f"table4:{loc}")
             for loc in LOCATIONS))

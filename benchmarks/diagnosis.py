@@ -8,9 +8,11 @@ modifications (point masses, joint and muscle stiffness factors, both conditions
 max_rel_error: largest |T_reduced - T_full| / max |T_full| per channel over the band.
 
 ``speedup`` is for these six evaluations with the basis build counted; ``speedup_per_evaluation`` is the
-marginal ratio a fit sees. Also recorded: the seconds of one complete FE diagnosis (all 15 candidates, family
-build included) of a simulated three-repetition set with a point mass at the wrist, and its verdict (the closed
-loop is asked to take under 5 minutes).
+marginal ratio a fit sees. Also recorded: the seconds of one complete FE diagnosis (every candidate, family
+build included) of a simulated three-repetition set with a point mass at the wrist, and its verdict; and of the
+slowest kind of the blind study, a two-mass excitation path on rubber (the seed-8 study's case ``fe_09``, four
+candidate steps before the stopping rule), run alone as ``handarm diagnose`` runs it (candidates fitted in two
+processes) and in one process, with both verdicts (a diagnosis is asked to take under 2 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from handarm.analysis.diagnosis import DiagnosisSettings
 from handarm.analysis.diagnosis.fe_family import FEFamily
 from handarm.analysis.diagnosis.session import diagnose_set
 from handarm.fem.materials import default_parameters
@@ -31,7 +34,7 @@ from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.io import write_json
 from handarm.lab.effects import Effect
 from handarm.lab.fe import fe_base_model
-from handarm.lab.study import Lab
+from handarm.lab.study import Lab, plan_cases
 
 CASES = [([Effect("point_mass", "wrist", 0.05)], {"masses": {"wrist": 0.05}}, ()),
          ([Effect("point_mass", "elbow", 0.08)], {"masses": {"elbow": 0.08}}, ()),
@@ -67,6 +70,7 @@ def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = STU
         t0 = time.perf_counter()
         d, fam = diagnose_set(data, "fe", progress=False, mesh_size=mesh_size)
         diagnosis_s = time.perf_counter() - t0
+    rubber = _slowest_kind(mesh_size)
     result = {"name": "diagnosis", "baseline_s": baseline_s, "handarm_s": handarm_s,
               "speedup": baseline_s / handarm_s, "max_rel_error": err, "n_evaluations": len(CASES),
               "seconds_per_reduced_evaluation": per_eval,
@@ -75,6 +79,25 @@ def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = STU
               "seconds_one_fe_diagnosis": diagnosis_s, "one_fe_diagnosis_verdict": d.verdict,
               "one_fe_diagnosis_model_evaluations": fam.n_predictions,
               "one_fe_diagnosis_evaluations_as_full_fe_s": fam.n_predictions * baseline_s / len(CASES),
+              **rubber,
               "baseline": "full FE solution per modified model (eigensolution to 1500 Hz + modal synthesis)"}
     write_json(out, result)
     return result
+
+
+def _slowest_kind(mesh_size: float, case_name: str = "fe_09") -> dict:
+    """Seconds (family build included) and verdict of the seed-8 study's rubber-path case, diagnosed with the
+    candidates fitted in 2 processes and in 1."""
+    case = next(c for c in plan_cases(n_fe=30, n_glove=30, seed=8) if c.name == case_name)
+    out = {"rubber_path_case": f"{case.name} ({case.kind}, seed 8 study)"}
+    with tempfile.TemporaryDirectory() as tmp:
+        data = Lab("fe", mesh_size=mesh_size).simulate_case(Path(tmp) / "case", list(case.effects), seed=case.seed,
+                                                            analysis_condition=case.condition, kind=case.kind)
+        for workers in (2, 1):
+            t0 = time.perf_counter()
+            d, _ = diagnose_set(data, "fe", progress=False, mesh_size=mesh_size,
+                                settings=DiagnosisSettings(workers=workers))
+            out[f"seconds_rubber_path_diagnosis_{workers}_processes"] = time.perf_counter() - t0
+            out[f"rubber_path_verdict_{workers}_processes"] = d.verdict
+            out[f"rubber_path_steps_{workers}_processes"] = [s["candidate"] for s in d.steps]
+    return out

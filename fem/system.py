@@ -43,6 +43,38 @@ class Rayleigh:
 
 
 @dataclass(frozen=True)
+class FlooredRayleigh(Rayleigh):
+    """Rayleigh damping whose modal damping ratio is held at ``floor_zeta`` below ``floor_hz``.
+
+    Why: Rayleigh's mass term ``alpha / (2 w)`` grows without bound below the lower frequency its coefficients were
+    set at, so it overdamps every slower mode (Hall 2006, "Problems encountered from the use (or misuse) of
+    Rayleigh damping", Earthquake Engng Struct. Dyn. 35, 525-545). With the project's pairs (12 Hz, 0.12) and
+    (250 Hz, 0.08) the supported body's sway modes at 3.2 and 5.7 Hz get 0.43 and 0.25 and vanish from every
+    transmissibility, while the first paper's Table 4 lists resonances at 2.3-3.9 Hz and 5-9 Hz on its channels.
+    Below ``floor_hz`` the ratio is constant instead (a frequency-independent tissue loss); above it this is
+    Rayleigh. Modal solvers read it through :meth:`zeta_omega`; the damping forces of an enforced base motion keep
+    Rayleigh's ``alpha M + beta K`` (the reduced arm's forcing terms), and there is no damping matrix, so a direct
+    solve refuses it (:meth:`LinearSystem.damping_matrix`).
+    """
+
+    floor_hz: float = 0.0
+    floor_zeta: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("floor_hz", "floor_zeta"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise ParameterError(name, f"must be finite and >= 0, got {v!r}")
+        if self.floor_zeta >= 1:
+            raise ParameterError("floor_zeta", f"a damping ratio below 1, got {self.floor_zeta!r}")
+
+    def zeta_omega(self, w: np.ndarray | float) -> np.ndarray:
+        w = np.asarray(w, float)
+        return np.where(w < 2 * np.pi * self.floor_hz, self.floor_zeta, super().zeta_omega(w))
+
+
+@dataclass(frozen=True)
 class LinearSystem:
     """``M x'' + C x' + K x = B u``, ``y = S x`` with named inputs (columns of B) and outputs (rows of S).
 
@@ -79,6 +111,9 @@ class LinearSystem:
         if self.C is not None:
             return self.C
         r = self.damping or Rayleigh()
+        if isinstance(r, FlooredRayleigh) and r.floor_hz > 0:
+            raise ParameterError("damping", "a Rayleigh damping with a low-frequency floor has no damping matrix; "
+                                            "use a modal solver")
         return r.alpha * self.M + r.beta * self.K
 
     def with_damping(self, damping: Rayleigh | None = None, C=None) -> LinearSystem:

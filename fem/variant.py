@@ -6,7 +6,9 @@ support (:mod:`handarm.fem.support`), the material parameter set with its per-re
 (:class:`~handarm.fem.materials.Parameters`), point masses at the sensors (``sensor_masses``, kg: the strapped
 accelerometers), sensors on a compliant mount (``sensor_mounts``: location -> mass, natural frequency and damping
 ratio, :mod:`handarm.fem.mount`; a resonance of the measuring chain, seen in the transmissibility, not a mode of
-the arm), and where it came from (``fitted_to``: what was fitted to which data; ``note``). The closed loop on the
+the arm), the damping ratio of the modes below Rayleigh's lower pair (``damping_floor_zeta``,
+:class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down), and where it came from
+(``fitted_to``: what was fitted to which data; ``note``). The closed loop on the
 measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity
 --variants DIR`` scores every file in a folder.
 
@@ -20,6 +22,7 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     note = "support x10"
     sensor_masses = { wrist = 0.012 }
     sensor_mounts = { elbow = { mass_kg = 0.0095, f_hz = 340.0, zeta = 0.2 } }
+    damping_floor_zeta = 0.12
 """
 
 from __future__ import annotations
@@ -49,9 +52,11 @@ class Variant:
     note: str = ""
     sensor_masses: dict[str, float] = field(default_factory=dict)
     sensor_mounts: dict[str, Mount] = field(default_factory=dict)
+    damping_floor_zeta: float | None = None
 
     def __post_init__(self) -> None:
         check_condition(self.condition)
+        self.damping()  # checks the floor
         if self.grip not in GRIPS:
             raise ParameterError("grip", f"unknown grip {self.grip!r}; known: {', '.join(GRIPS)}")
         for loc, m in self.sensor_masses.items():
@@ -64,6 +69,19 @@ class Variant:
                 raise ParameterError("sensor_mounts", "need location -> Mount (locations: "
                                      f"{', '.join(LOCATION_PROBES)}), got {loc!r}: {m!r}")
 
+    def damping(self):
+        """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair if set."""
+        from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS, default_damping
+        from handarm.fem.system import FlooredRayleigh
+
+        d = default_damping()
+        if self.damping_floor_zeta is None:
+            return d
+        if isinstance(self.damping_floor_zeta, bool) or not isinstance(self.damping_floor_zeta, (int, float)):
+            raise ParameterError("damping_floor_zeta", f"must be a damping ratio, got {self.damping_floor_zeta!r}")
+        return FlooredRayleigh(d.alpha, d.beta, floor_hz=DEFAULT_DAMPING_PAIRS[0][0],
+                               floor_zeta=float(self.damping_floor_zeta))
+
     @property
     def contact(self) -> bool:
         """Whether the model needs the hand-handle contact springs (the ``contact`` grip)."""
@@ -73,7 +91,7 @@ class Variant:
     def key(self) -> str:
         """Equal for two variants that build the same model (their names and provenance aside)."""
         masses, mounts = sorted(self.sensor_masses.items()), sorted(self.sensor_mounts.items())
-        return (f"{self.condition} {self.grip} {self.support} {masses} {mounts} "
+        return (f"{self.condition} {self.grip} {self.support} {masses} {mounts} {self.damping_floor_zeta} "
                 f"{self.params.to_toml().split(chr(10), 1)[1]}")
 
     def to_toml(self) -> str:
@@ -87,6 +105,8 @@ class Variant:
             head.append("sensor_mounts = { " + ", ".join(
                 f"{k} = {{ mass_kg = {m.mass_kg:.6g}, f_hz = {m.f_hz:.6g}, zeta = {m.zeta:.6g} }}"
                 for k, m in self.sensor_mounts.items()) + " }")
+        if self.damping_floor_zeta is not None:
+            head.append(f"damping_floor_zeta = {self.damping_floor_zeta:.6g}")
         head.append("")
         return self.params.to_toml().replace(f'name = "{self.params.name}"\n', f'name = "{self.name}"\n\n'
                                              + "\n".join(head), 1)
@@ -97,7 +117,8 @@ def load_variant(path: str | Path) -> Variant:
     path = Path(path)
     data = read_toml(path, "variant file")
     v = data.get("variant")
-    keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts"}
+    keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts",
+            "damping_floor_zeta"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
@@ -113,7 +134,8 @@ def load_variant(path: str | Path) -> Variant:
         return Variant(name=str(data.get("name", path.stem)), params=params,
                        condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
-                       note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts)
+                       note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts,
+                       damping_floor_zeta=v.get("damping_floor_zeta"))
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None
 

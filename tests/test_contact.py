@@ -123,6 +123,43 @@ def test_a_variant_with_the_contact_and_sensor_masses_reads_back(tmp_path):
         load_variant(path)
 
 
+def test_a_variant_keeps_its_damping_floor_and_the_loop_tells_dampings_apart(tmp_path):
+    """The slow modes' damping ratio goes to the file and back into the model's damping; a bad one names the entry;
+    the loop's cache of resonance lists keys on the damping (two modifications that differ only there are two
+    evaluations)."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.reduced import Modification
+    from handarm.fem.system import FlooredRayleigh
+    from handarm.fem.variant import Variant, load_variant
+
+    v = Variant("d", default_parameters(), "shoulder_motion", "free_y", True, damping_floor_zeta=0.12)
+    path = tmp_path / "d.toml"
+    path.write_text(v.to_toml())
+    back = load_variant(path)
+    d = back.damping()
+    assert isinstance(d, FlooredRayleigh) and d.floor_zeta == 0.12 and d.floor_hz == 12.0 and back.key == v.key
+    assert d.zeta(3.0) == 0.12 and d.zeta(100.0) == pytest.approx(default_damping().zeta(100.0))
+    path.write_text(v.to_toml().replace("damping_floor_zeta = 0.12", "damping_floor_zeta = 1.5"))
+    with pytest.raises(DataFileError, match="floor_zeta"):
+        load_variant(path)
+
+    class Counting:
+        calls = 0
+
+        def transmissibility(self, mod, f):
+            Counting.calls += 1
+            return np.ones((f.size, 6), complex)
+
+    from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
+
+    regions = [*JOINT_REGIONS, *MUSCLE_REGIONS, "trunk"]
+    (c,) = [c for c in fl.candidates(regions, np.ones(len(regions))) if c.kind == "damping"]
+    cache: dict = {}
+    for mod in (Modification(), c.apply(Modification(), 0.12), c.apply(Modification(), 0.12)):
+        fl.cached_rows(Counting(), mod, cache)
+    assert Counting.calls == 2
+
+
 def test_a_variant_with_a_sensor_mount_reads_back_and_the_modal_step_refuses_it(tmp_path, arm_mesh, capsys):
     """A mount is a resonance of the measuring chain: the variant keeps it, the fidelity step scores it, the modal
     step says why it will not use it (never ignores it silently)."""

@@ -129,3 +129,30 @@ def test_arm_modal_within_half_percent_of_direct(arm_model, params, condition):
         mod = harmonic_response(system, f, f"palm_{axis}", solver="modal", cutoff_factor=1.2)
         assert len(ref.outputs) == 16
         assert np.max(np.abs(np.abs(mod.H) / np.abs(ref.H) - 1)) < 0.005
+
+
+def test_a_damping_floor_holds_the_slow_modes_ratio_and_refuses_a_matrix():
+    """Below its floor frequency the modal damping ratio is constant instead of Rayleigh's growing alpha / (2 w)
+    (Hall 2006): the 2-DOF chain's first mode, below the floor, shows the floor's half-power damping, the second
+    keeps Rayleigh's; a direct solve, which needs a damping matrix, refuses it by name."""
+    from handarm.fem.system import FlooredRayleigh
+
+    system, f_n = two_dof()
+    r = Rayleigh(alpha=8.0)  # mass-proportional only: zeta 0.10 and 0.039 at the two modes
+    system = system.with_damping(r)
+    floored = FlooredRayleigh(r.alpha, r.beta, floor_hz=float(np.mean(f_n)), floor_zeta=0.02)
+    np.testing.assert_allclose(floored.zeta(f_n), [0.02, r.zeta(f_n[1])], rtol=1e-12)
+    f = frequency_grid(1.0, 40.0, 4000)
+    zetas = []
+    for d in (r, floored):
+        frf = harmonic_response(system.with_damping(d), f, "f", ["x1"], solver="modal", n_modes=2, n_krylov=1)
+        res = find_resonances(f, frf.column("x1"))
+        assert len(res) == 2
+        zetas.append([x.damping_ratio for x in res])
+    # half-power estimates: the first mode has the floor's ratio, the second the same as without the floor
+    assert zetas[1][0] == pytest.approx(0.02, rel=0.03) and zetas[0][0] > 4 * zetas[1][0]
+    assert zetas[1][1] == pytest.approx(zetas[0][1], rel=0.02)
+    with pytest.raises(ParameterError, match="damping"):
+        direct_frf(system.with_damping(floored), f[:3], "f")
+    with pytest.raises(ParameterError, match="floor_zeta"):
+        FlooredRayleigh(1.0, 1e-4, floor_hz=10.0, floor_zeta=1.5)

@@ -22,6 +22,19 @@ def supported():
     return ArmModel.of_subject(subject("mean"), mesh_size=COARSE, support=True)
 
 
+@pytest.fixture(scope="module")
+def loop_arm(supported):
+    """The loop's reduced arm of the supported model (palm free along y_h, Table 2 set, every modulus candidate)."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.harmonic import default_damping
+    from handarm.fem.reduced import BasisData, ReducedArm
+
+    p = default_parameters()
+    data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
+    return ReducedArm(data, default_damping(), regions=tuple(
+        c.target for c in fl.candidates(supported.region_names, supported.weights(p)[0]) if c.kind == "modulus"))
+
+
 @pytest.mark.parametrize("who", ["low", "mean", "high"])
 @pytest.mark.parametrize("elbow", [90.0, 180.0])
 def test_the_support_holds_a_rigid_translation_with_its_total_stiffness_and_no_mass(who, elbow):
@@ -85,24 +98,38 @@ def test_a_variant_file_reads_back_and_names_its_errors(tmp_path):
         load_variant(path)
 
 
-def test_the_loop_recovers_a_known_variant_from_its_resonance_table(supported):
+def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     """The measured table is made by a known variant (support 5x stiffer), as a noise-free lab's peaks would be
     (resonances within +-3 % per location and axis, the peak rule of the fidelity path); the loop, started from
     the base model, names the support first, within one grid step of the truth, and stops there."""
     from handarm.analysis import fidelity_loop as fl
-    from handarm.fem.harmonic import default_damping
-    from handarm.fem.reduced import BasisData, Modification, ReducedArm
+    from handarm.fem.reduced import Modification
 
-    p = default_parameters()
-    data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
-    arm = ReducedArm(data, default_damping(), regions=tuple(
-        c.target for c in fl.candidates(supported.region_names, supported.weights(p)[0]) if c.kind == "modulus"))
+    arm = loop_arm
     truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support": 5.0}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
     mod, steps = fl.closed_loop(arm, table, max_steps=2)
-    assert steps[0].candidate == "support" and steps[0].accepted
+    assert steps[0].candidate == "support" and steps[0].accepted and not steps[1].accepted
     support = fl.candidates(arm.regions, arm.E0)[0]
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].value < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
 
+
+
+def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
+    """A table made by the model whose modes below 12 Hz keep a damping ratio of 0.12 (peaks at 3 and 5.5 Hz on the
+    y_h channels, which Rayleigh's alpha / (2 w) damps away): the loop, started from Rayleigh, names the damping
+    floor first, at a value that shows those peaks (a resonance table tells a lightly from a heavily damped slow
+    mode, not 0.10 from 0.14)."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.reduced import Modification
+
+    arm = loop_arm
+    truth = fl.model_rows(arm, Modification(damping=fl.floored_damping(0.12)))
+    base = fl.model_rows(arm, Modification())
+    assert sum(map(len, truth.values())) > sum(map(len, base.values()))  # the floor shows more peaks
+    table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
+    _, steps = fl.closed_loop(arm, table, max_steps=1)
+    assert steps[0].candidate == "low_frequency_damping" and steps[0].accepted
+    assert steps[0].value < 0.2

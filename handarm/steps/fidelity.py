@@ -8,6 +8,7 @@ first). Library: :mod:`handarm.analysis.fidelity`, :mod:`handarm.analysis.scorin
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from tqdm import tqdm
@@ -16,6 +17,7 @@ from handarm.analysis.fidelity import BAND_HZ, model_resonances, paper_table4, t
 from handarm.analysis.scoring import N_RANDOM, SLACK, Score, chance_cells
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
+from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.variant import Variant, load_variant
@@ -40,6 +42,15 @@ def builtin_variants(p) -> list[Variant]:
             "; support k = 1e4 N/m, the prior centre from the paper's 2.2-4.6 Hz, not fitted" if support else "") + (
             "; contact 5.7e4 N/m (z_h) and 1.8e4 N/m (y_h), the second paper's k8 and ISO 10068, not fitted"
             if grip == "contact" else "")))
+    # the slow modes' damping held at Rayleigh's own ratio at its lower pair instead of alpha / (2 w) (Hall 2006):
+    # a structural choice made after Table 4's residual (resonances below 10 Hz on every channel, the model's
+    # modes at 3.2 and 5.7 Hz damped 0.43 and 0.25); its value is not fitted
+    zeta = DEFAULT_DAMPING_PAIRS[0][1]
+    base = next(v for v in out if v.name == "shoulder_motion_palm_free_y_supported")
+    out.append(dataclasses.replace(base, name=base.name + "_damping_floor", damping_floor_zeta=zeta,
+                                   fitted_to=base.fitted_to + f"; damping ratio {zeta:g} below "
+                                   f"{DEFAULT_DAMPING_PAIRS[0][0]:g} Hz (Rayleigh's lower pair), not fitted, the "
+                                   "structure chosen after Table 4's residual"))
     return out
 
 
@@ -62,7 +73,7 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
             if (v.support, v.contact) not in models:
                 models[v.support, v.contact] = ArmModel.from_file(mesh, support=v.support, contact=v.contact)
             done[v.key] = model_resonances(models[v.support, v.contact], v.params, v.condition, grip=v.grip,
-                                           masses=v.sensor_masses, mounts=v.sensor_mounts)
+                                           masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping())
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])

@@ -1,11 +1,11 @@
 """Step ``handarm fidelity-loop``: the closed loop on the measured resonance tables, scored out of sample.
 
 For each split of :data:`handarm.analysis.fidelity_loop.SPLITS` (fit on Table 5's measured column and score on
-Table 4; leave one sensor location out of Table 4) the loop starts from each of :data:`STRUCTURES` (the supported
-shoulder-motion model with the palm clamped in the handle, or on the compliant contact) and steps while the
-evidence rule accepts; the contact replaces the clamped palm only when its fit-set log posterior is higher by
-the evidence rule's margin. Every split's chosen model is written as
-a variant file (``variants/<split>.toml``, :mod:`handarm.fem.variant`) and confirmed by a full FE solve of that
+Table 4, and the other way round; leave one sensor location out of Table 4, also pooled) the loop starts from
+each of :data:`STRUCTURES` (the supported shoulder-motion model with the palm clamped in the handle, or on the
+compliant contact) and steps while the evidence rule accepts; the contact replaces the clamped palm only when
+its fit-set log posterior is higher by the evidence rule's margin. Every split's chosen model is written as a
+variant file (``variants/<split>.toml``, :mod:`handarm.fem.variant`) and confirmed by a full FE solve of that
 variant (its resonances rebuilt from a new basis). Also reported, and labelled as what they are: the support
 stiffness and the contact springs scanned **on Table 4 itself** (in-sample upper bounds, never a claim).
 Writes ``loop.json`` and ``loop.md`` in ``out_dir``.
@@ -21,12 +21,13 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
-from handarm.analysis.fidelity import F_BASIS_HZ, model_resonances, table4_ranges
-from handarm.analysis.scoring import Score, chance_cells, score
+from handarm.analysis.fidelity import F_BASIS_HZ, model_resonances, table4_ranges, table5_score
+from handarm.analysis.scoring import Score, chance_cells, format_p, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.system import FlooredRayleigh
 from handarm.fem.variant import Variant
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
@@ -34,8 +35,23 @@ from handarm.io import write_json, write_text
 
 
 def _held_out(rows: dict[str, list[float]], target: str) -> Score:
+    if target.startswith("table5"):
+        column = "measured_transmissibility_hz" if target == "table5_measured" else "oma_arma_hz"
+        return table5_score([f for v in rows.values() for f in v], column)
     ranges = table4_ranges() if target == "table4" else fl.table4_subset([target.split(":")[1]])
     return score({g: rows.get(g, []) for g in ranges}, ranges)
+
+
+def pooled_leave_one_out(splits: list[dict]) -> dict:
+    """The leave-one-location-out splits' held-out model resonances together, scored on all of Table 4: each
+    location's resonances come from the variant fitted to the other two (a cross-validated score of the loop, with
+    its chance level on the pooled lists)."""
+    rows: dict[str, list[float]] = {}
+    for x in splits:
+        if x["split"].startswith("loo_"):
+            loc = x["score_on"].split(":")[1]
+            rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
+    return _held_out(rows, "table4").as_dict()
 
 
 #: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
@@ -50,8 +66,9 @@ def _variant(arm: ReducedArm, params, mod: Modification, name: str, grip: str, f
         i = arm.regions.index(reg)
         overrides[reg] = dataclasses.replace(arm.data.model.material(params, reg), E=float(arm.E0[i] * fac))
     p = dataclasses.replace(params, overrides=overrides, name=name)
+    floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
     return Variant(name, p, "shoulder_motion", grip, True, fitted_to, note, sensor_masses=dict(mod.masses),
-                   sensor_mounts=dict(mod.mounts))
+                   sensor_mounts=dict(mod.mounts), damping_floor_zeta=floor)
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -88,11 +105,11 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     v = _variant(s["arm"], p, mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
     full = model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"], masses=v.sensor_masses,
-                            mounts=v.sensor_mounts)
+                            mounts=v.sensor_mounts, damping=v.damping())
     return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
-            "held_out_after": _held_out(_by_group(full), target).as_dict(),
+            "held_out_after": _held_out(_by_group(full), target).as_dict(), "held_out_rows": _by_group(full),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
@@ -119,7 +136,8 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
         contact["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
         "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
-               "splits": splits, "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
+               "splits": splits, "pooled_leave_one_out": pooled_leave_one_out(splits),
+               "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
@@ -135,7 +153,8 @@ def _markdown(s: dict) -> str:
              "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`). "
              "Candidates: the support, the contact springs, each joint band, each segment's muscle, the trunk, each "
              "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
-             "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, with log-normal "
+             "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, and the damping "
+             "ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's alpha / (2 w), with log-normal "
              "priors (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
              f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
              "posterior is higher by that margin too. The held-out score is "
@@ -149,6 +168,11 @@ def _markdown(s: dict) -> str:
         b, a = x["held_out_before"], x["held_out_after"]
         lines.append(f"| {x['split']} | {x['fit']} | {x['score_on']} | {x['structure']} | {acc} | {b['matched']} of "
                      f"{b['n_measured']} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
+    pool = s["pooled_leave_one_out"]
+    lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
+              f"two, scored on all of Table 4): **{pool['matched']} of {pool['n_measured']}**, {pool['n_model']} model "
+              f"resonances, precision {pool['precision']:.2f}, chance {pool['chance_mean']:.1f} +- "
+              f"{pool['chance_std']:.1f}, p {format_p(pool['p_chance'])}."]
     lines += ["", "## Both structures per split", "",
               "The structure not chosen, for comparison (held-out score on the reduced arm).", "",
               "| split | structure | fit-set matches at start | log posterior | accepted | held out: matched | model "
@@ -165,8 +189,9 @@ def _markdown(s: dict) -> str:
               "resonance table can tell its value.", "",
               "| structure | candidate | range | largest shift | identifiable |", "|---|---|---|---:|---|"]
     for name, rows in s["identifiability"].items():
-        lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | {100 * r['max_shift']:.1f} % | "
-                  f"{'yes' if r['identifiable'] else 'no'} |" for r in rows]
+        lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | "
+                  + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
+                  + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += ["", "## In-sample, for orientation only: scanned on Table 4 itself", "",
               "This is what Table 4 would pick if it were fitted; the loop above never sees it.", "",
               "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",

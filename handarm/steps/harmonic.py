@@ -15,7 +15,7 @@ from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import chance_cells
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import default_damping
-from handarm.fem.variant import variant_inputs
+from handarm.fem.variant import load_variant, variant_inputs
 from handarm.geometry.sensors import AXES
 from handarm.io import atomic_path, write_csv, write_json, write_text
 from handarm.reference import table4_measured, table4_paper_fe, table5
@@ -79,10 +79,11 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
 
     out_dir = Path(out_dir)
     model, p, masses, _ = variant_inputs(mesh, variant, params)
+    d = load_variant(variant).damping() if variant is not None else default_damping()
     res, weighted, timing = {}, [], {}
     for condition in tqdm(CONDITIONS, desc="harmonic analysis", unit="condition"):
         t0 = time.perf_counter()
-        frfs = sweep(model, p, condition, fmin=fmin, fmax=fmax, n=n, masses=masses)
+        frfs = sweep(model, p, condition, fmin=fmin, fmax=fmax, n=n, masses=masses, damping=d)
         timing[f"{condition}_s"] = time.perf_counter() - t0
         cdir = out_dir / condition
         res[condition] = resonance_rows(frfs)
@@ -98,7 +99,8 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
     write_text(out_dir / "table5_comparison.md", text)
     write_csv(out_dir / "weighted_peaks.csv", weighted,
               ["condition", "location", "axis", "frequency_hz", "weighted_acceleration_ms2"])
-    d = default_damping()
     write_json(out_dir / "summary.json", {"scores": scores, "timing": timing, "parameters": p.name,
-                                          "rayleigh": {"alpha": d.alpha, "beta": d.beta}})
+                                          "rayleigh": {"alpha": d.alpha, "beta": d.beta,
+                                                       "floor_hz": getattr(d, "floor_hz", None),
+                                                       "floor_zeta": getattr(d, "floor_zeta", None)}})
     return {"scores": scores, "timing": timing}
