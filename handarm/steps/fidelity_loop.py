@@ -22,7 +22,8 @@ from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
 from handarm.analysis.fidelity import F_BASIS_HZ, model_resonances, table4_ranges, table5_score
-from handarm.analysis.scoring import Score, chance_cells, format_p, score
+from handarm.analysis.resonances import merge_close
+from handarm.analysis.scoring import Score, assign, chance_cells, format_p, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
@@ -32,6 +33,7 @@ from handarm.fem.variant import Variant
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.io import write_json, write_text
+from handarm.reference import table5_column
 
 
 def _held_out(rows: dict[str, list[float]], target: str) -> Score:
@@ -40,6 +42,21 @@ def _held_out(rows: dict[str, list[float]], target: str) -> Score:
         return table5_score([f for v in rows.values() for f in v], column)
     ranges = table4_ranges() if target == "table4" else fl.table4_subset([target.split(":")[1]])
     return score({g: rows.get(g, []) for g in ranges}, ranges)
+
+
+def unexplained(rows: dict[str, list[float]], target: str) -> dict[str, list]:
+    """The measured resonances of ``target`` that no model resonance partners (the one-to-one assignment of the
+    score): Table 5 values, or Table 4 ranges per location and axis."""
+    if target.startswith("table5"):
+        meas = table5_column("measured_transmissibility_hz" if target == "table5_measured" else "oma_arma_hz")
+        got = {i for i, _, _ in assign(merge_close([f for v in rows.values() for f in v]), meas)}
+        return {"all channels": [round(float(m), 1) for i, m in enumerate(meas) if i not in got]}
+    ranges = table4_ranges() if target == "table4" else fl.table4_subset([target.split(":")[1]])
+    out = {}
+    for g, r in ranges.items():
+        got = {i for i, _, _ in assign(rows.get(g, []), r)}
+        out[g] = [f"{lo:g}-{hi:g}" for i, (lo, hi) in enumerate(r) if i not in got]
+    return out
 
 
 def pooled_leave_one_out(splits: list[dict]) -> dict:
@@ -51,7 +68,7 @@ def pooled_leave_one_out(splits: list[dict]) -> dict:
         if x["split"].startswith("loo_"):
             loc = x["score_on"].split(":")[1]
             rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
-    return _held_out(rows, "table4").as_dict()
+    return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4")}
 
 
 #: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
@@ -110,6 +127,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
             "held_out_after": _held_out(_by_group(full), target).as_dict(), "held_out_rows": _by_group(full),
+            "unexplained": unexplained(_by_group(full), target),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
@@ -173,6 +191,11 @@ def _markdown(s: dict) -> str:
               f"two, scored on all of Table 4): **{pool['matched']} of {pool['n_measured']}**, {pool['n_model']} model "
               f"resonances, precision {pool['precision']:.2f}, chance {pool['chance_mean']:.1f} +- "
               f"{pool['chance_std']:.1f}, p {format_p(pool['p_chance'])}."]
+    lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
+              "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
+    for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
+            [("loo pooled", pool["unexplained"])]:
+        lines += [f"| {name} | {g} | {', '.join(str(v) for v in vals)} |" for g, vals in un.items() if vals]
     lines += ["", "## Both structures per split", "",
               "The structure not chosen, for comparison (held-out score on the reduced arm).", "",
               "| split | structure | fit-set matches at start | log posterior | accepted | held out: matched | model "
