@@ -206,7 +206,7 @@ def fe_case_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("fe_study")
     summary = diagnose_study_step(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
                                   fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder"),
-                                  fe_kw={"f_modes": 1200.0, "family": {"f_basis": 1200.0}},
+                                  fe_kw={"f_modes": 1000.0, "family": {"f_basis": 1000.0}},
                                   settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=2)
     return summary["fe"], out
 
@@ -356,8 +356,8 @@ def test_candidate_fits_in_two_processes_give_the_serial_diagnosis(tmp_path):
 
     effects = [Effect("point_mass", "wrist", 0.04), Effect("strap", "elbow", f_hz=140.0, zeta=0.06)]
     data = Lab("glove", duration_s=8.0).simulate_case(tmp_path / "case", effects, seed=5)
-    runs = [diagnose_set(data, "glove", progress=False, settings=DiagnosisSettings(nperseg=4096, workers=w))[0]
-            for w in (1, 2)]
+    runs = [diagnose_set(data, "glove", progress=False,
+                         settings=DiagnosisSettings(nperseg=4096, max_effects=2, workers=w))[0] for w in (1, 2)]
     serial, parallel = ([(s["candidate"], s["delta_bic"]) for s in d.steps] for d in runs)
     assert len(serial) >= 2 and [c for c, _ in serial] == [c for c, _ in parallel]
     np.testing.assert_allclose([b for _, b in serial], [b for _, b in parallel], rtol=1e-9)

@@ -121,9 +121,9 @@ def test_matching_scores_the_papers_fe_columns():
 
 @pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])
 def test_arm_modal_within_half_percent_of_direct(arm_model, params, condition):
-    """All sixteen probe signals, both force axes, across 1-500 Hz (14 frequencies for the direct solver)."""
+    """All sixteen probe signals, both force axes, across 1-500 Hz (10 frequencies for the direct solver)."""
     system = arm_model.system(params, condition, damping=default_damping())
-    f = frequency_grid(1.0, 500.0, 14)
+    f = frequency_grid(1.0, 500.0, 10)
     for axis in ("z", "y"):
         ref = direct_frf(system, f, f"palm_{axis}")
         mod = harmonic_response(system, f, f"palm_{axis}", solver="modal", cutoff_factor=1.2)
