@@ -47,11 +47,10 @@ from handarm.analysis.measurement.transmissibility import TransmissibilityCurve,
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
 from handarm.fem.contact import CONTACT_REGIONS
-from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS, default_damping
+from handarm.fem.harmonic import floored_damping
 from handarm.fem.materials import RANGES
 from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
-from handarm.fem.system import FlooredRayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table5_column
@@ -120,13 +119,6 @@ SENSOR_MOUNT_ZETA = 0.2
 #: Rayleigh's mass term gives the supported body's 3.2 Hz sway mode (the model as it starts); the geometric
 #: middle, 0.15, is the prior centre. No source in this project measures the hand-arm's damping below 10 Hz.
 DAMPING_FLOOR = (0.05, 0.43)
-
-
-def floored_damping(zeta: float) -> FlooredRayleigh:
-    """The project's Rayleigh damping (:func:`~handarm.fem.harmonic.default_damping`) with the modes below its
-    lower pair frequency at damping ratio ``zeta``."""
-    d = default_damping()
-    return FlooredRayleigh(d.alpha, d.beta, floor_hz=DEFAULT_DAMPING_PAIRS[0][0], floor_zeta=zeta)
 
 
 def candidates(regions, moduli) -> list[Candidate]:

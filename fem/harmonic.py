@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from handarm.errors import ParameterError
 from handarm.fem.modal import Modes, modal_analysis, modes_up_to
-from handarm.fem.system import LinearSystem, Rayleigh
+from handarm.fem.system import FlooredRayleigh, LinearSystem, Rayleigh
 
 #: Default damping: zeta = 0.12 at 12 Hz and 0.08 at 250 Hz. Hand-arm resonances measured by transmissibility
 #: are heavily damped (half-power ratios of ~0.1-0.3 at the low-frequency arm modes and lower at the hand modes,
@@ -84,6 +84,13 @@ def rayleigh_fit(f_hz, zeta) -> Rayleigh:
 def default_damping() -> Rayleigh:
     (f1, z1), (f2, z2) = DEFAULT_DAMPING_PAIRS
     return rayleigh_from_pairs(f1, z1, f2, z2)
+
+
+def floored_damping(zeta: float) -> FlooredRayleigh:
+    """:func:`default_damping` with the modes below its lower pair frequency at damping ratio ``zeta``
+    (:class:`~handarm.fem.system.FlooredRayleigh`)."""
+    d = default_damping()
+    return FlooredRayleigh(d.alpha, d.beta, floor_hz=DEFAULT_DAMPING_PAIRS[0][0], floor_zeta=float(zeta))
 
 
 def frequency_grid(fmin: float = 1.0, fmax: float = 500.0, n: int = 1000) -> np.ndarray:

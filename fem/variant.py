@@ -71,16 +71,13 @@ class Variant:
 
     def damping(self):
         """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair if set."""
-        from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS, default_damping
-        from handarm.fem.system import FlooredRayleigh
+        from handarm.fem.harmonic import default_damping, floored_damping
 
-        d = default_damping()
         if self.damping_floor_zeta is None:
-            return d
+            return default_damping()
         if isinstance(self.damping_floor_zeta, bool) or not isinstance(self.damping_floor_zeta, (int, float)):
             raise ParameterError("damping_floor_zeta", f"must be a damping ratio, got {self.damping_floor_zeta!r}")
-        return FlooredRayleigh(d.alpha, d.beta, floor_hz=DEFAULT_DAMPING_PAIRS[0][0],
-                               floor_zeta=float(self.damping_floor_zeta))
+        return floored_damping(self.damping_floor_zeta)
 
     @property
     def contact(self) -> bool:

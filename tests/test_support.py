@@ -123,10 +123,11 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
     floor first, at a value that shows those peaks (a resonance table tells a lightly from a heavily damped slow
     mode, not 0.10 from 0.14)."""
     from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.harmonic import floored_damping
     from handarm.fem.reduced import Modification
 
     arm = loop_arm
-    truth = fl.model_rows(arm, Modification(damping=fl.floored_damping(0.12)))
+    truth = fl.model_rows(arm, Modification(damping=floored_damping(0.12)))
     base = fl.model_rows(arm, Modification())
     assert sum(map(len, truth.values())) > sum(map(len, base.values()))  # the floor shows more peaks
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
