@@ -168,15 +168,24 @@ def table4_subset(locations) -> dict[str, list[tuple[float, float]]]:
     return {g: v for g, v in table4_ranges().items() if channel_parts(g)[0] in locations}
 
 
+def table5_of(name: str) -> str:
+    """The Table 5 column a list name (``table5_measured``, ``table5_oma``) stands for."""
+    return "measured_transmissibility_hz" if name == "table5_measured" else "oma_arma_hz"
+
+
+def table4_of(name: str) -> dict[str, list[tuple[float, float]]]:
+    """The Table 4 ranges a list name (``table4``, ``table4:<loc>+<loc>``) stands for, per location and axis."""
+    return table4_ranges() if name == "table4" else table4_subset(name.split(":")[1].split("+"))
+
+
 def fit_score(rows: dict[str, list[float]], fit) -> int:
     """Matched count on a fit set: ``table5_measured``, ``table5_oma``, ``table4:<loc>+<loc>``, or a mapping
     ``location.axis -> measured ranges`` of the caller's own."""
     if not isinstance(fit, str):
         return sum(match_count(rows.get(g, []), r) for g, r in fit.items())
     if fit.startswith("table5"):
-        column = "measured_transmissibility_hz" if fit == "table5_measured" else "oma_arma_hz"
-        return match_count(merge_close([f for v in rows.values() for f in v]), table5_column(column))
-    ranges = table4_subset(fit.split(":")[1].split("+"))
+        return match_count(merge_close([f for v in rows.values() for f in v]), table5_column(table5_of(fit)))
+    ranges = table4_of(fit)
     return sum(match_count(rows.get(g, []), r) for g, r in ranges.items())
 
 

@@ -12,6 +12,7 @@ from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_
 from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set
 from handarm.analysis.diagnosis.summary import at_bounds, family_base, summarise, unmatched_resonances
+from handarm.analysis.diagnosis.verdict import CLAIM_SHARE
 from handarm.analysis.scoring import chance_cells, score
 from handarm.fem.materials import Parameters, default_parameters, resolve_parameters
 from handarm.fem.model import ArmModel
@@ -105,8 +106,8 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict
     lines += ["", "## Steps", ""]
     for i, (s, table) in enumerate(zip(d.steps, d.ranking), 1):
         status = ("not enough evidence" if not s["accepted"] else "claimed" if i <= len(d.claimed)
-                  else "strongly supported, not claimed: it removes less than 10 % of the base model's excess "
-                  "error" if d.claimed
+                  else "strongly supported, not claimed: it removes less than "
+                  f"{100 * CLAIM_SHARE:.0f} % of the base model's excess error" if d.claimed
                   else "strongly supported, not claimed: the residual after it is above the noise")
         lines += [f"Step {i}: best candidate `{s['candidate']}`, delta BIC {s['delta_bic']:.1f} ({status}); "
                   f"relative error {100 * s['error_before']:.2f} % -> {100 * s['error_after']:.2f} %; residual p "

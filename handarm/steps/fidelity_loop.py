@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
-from handarm.analysis.fidelity import F_BASIS_HZ, model_resonances, table4_ranges, table5_score
+from handarm.analysis.fidelity import F_BASIS_HZ, model_resonances, table5_score
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import Score, assign, chance_cells, format_p, score
 from handarm.fem.harmonic import default_damping
@@ -38,9 +38,8 @@ from handarm.reference import table5_column
 
 def _held_out(rows: dict[str, list[float]], target: str) -> Score:
     if target.startswith("table5"):
-        column = "measured_transmissibility_hz" if target == "table5_measured" else "oma_arma_hz"
-        return table5_score([f for v in rows.values() for f in v], column)
-    ranges = table4_ranges() if target == "table4" else fl.table4_subset([target.split(":")[1]])
+        return table5_score([f for v in rows.values() for f in v], fl.table5_of(target))
+    ranges = fl.table4_of(target)
     return score({g: rows.get(g, []) for g in ranges}, ranges)
 
 
@@ -48,10 +47,10 @@ def unexplained(rows: dict[str, list[float]], target: str) -> dict[str, list]:
     """The measured resonances of ``target`` that no model resonance partners (the one-to-one assignment of the
     score): Table 5 values, or Table 4 ranges per location and axis."""
     if target.startswith("table5"):
-        meas = table5_column("measured_transmissibility_hz" if target == "table5_measured" else "oma_arma_hz")
+        meas = table5_column(fl.table5_of(target))
         got = {i for i, _, _ in assign(merge_close([f for v in rows.values() for f in v]), meas)}
         return {"all channels": [round(float(m), 1) for i, m in enumerate(meas) if i not in got]}
-    ranges = table4_ranges() if target == "table4" else fl.table4_subset([target.split(":")[1]])
+    ranges = fl.table4_of(target)
     out = {}
     for g, r in ranges.items():
         got = {i for i, _, _ in assign(rows.get(g, []), r)}
@@ -121,13 +120,13 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
     v = _variant(s["arm"], p, mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
-    full = model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"], masses=v.sensor_masses,
-                            mounts=v.sensor_mounts, damping=v.damping())
+    full = _by_group(model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"],
+                                      masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping()))
     return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
-            "held_out_after": _held_out(_by_group(full), target).as_dict(), "held_out_rows": _by_group(full),
-            "unexplained": unexplained(_by_group(full), target),
+            "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
+            "unexplained": unexplained(full, target),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
