@@ -3,7 +3,8 @@ eigensolution per evaluation, same problem and analytic sensitivities in both.
 
 Both calibrate the shoulder_motion model to the OMA-ARMA column of Table 5 from the Table 2 parameters, on the
 pipeline's mesh (``results/mesh/arm.msh``, 6 mm) when it exists, otherwise on a 15 mm mesh of the mean subject.
-max_rel_error: largest relative difference between the two calibrations' optimum frequencies.
+max_rel_error: largest relative difference between the two calibrations' optimum frequencies. The region
+matrices are assembled before either is timed (the model caches them, so whichever ran first would pay for both).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ def run(out: str | Path = "results/bench/calibration.json", mesh: str | Path = "
     model = (ArmModel.from_file(mesh) if Path(mesh).exists()
              else ArmModel.of_subject(subject("mean"), mesh_size=0.015))
     base, targets = default_parameters(), table5_column("oma_arma_hz")
+    model.system(base, "shoulder_motion")  # assemble the region matrices once, outside both timings
     t0 = time.perf_counter()
     fast = calibrate(model, base, targets, CalibrationSettings(solver="reduced"))
     handarm_s = time.perf_counter() - t0

@@ -6,7 +6,8 @@ leaves a rigid-body mode, and the modes nearest zero come out first. One factori
 all iterations: a sparse Cholesky (CHOLMOD with a METIS ordering, through the ``cholespy`` wheel) since the
 matrix is symmetric positive definite, with SuperLU as the fallback (:func:`factorise`; on the pipeline's mesh
 the Cholesky solves are about 3x faster and the eigensolution about 1.6x, ``results/bench/modal.json``). The
-start vector is fixed, so runs are deterministic.
+start vector is fixed, so runs are deterministic. Where good approximations of the modes exist (a Ritz basis's
+solution near the parameters), :func:`refine_modes` finishes them by subspace iteration on the same factor.
 
 The "Remarks" column of the paper's Table 3 came from watching animations; here it is computed from each mode
 (:func:`describe_modes`): the substructure with the largest share of kinetic energy, the dominant axis, and whether
@@ -18,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -86,14 +88,18 @@ def factorise(A, method: str | None = None):
     return spla.splu(sp.csc_matrix(A))
 
 
-def shift_invert_operator(K, M, sigma: float, method: str | None = None) -> spla.LinearOperator:
-    """``(K - sigma M)^-1`` as a LinearOperator from one factorisation (:func:`factorise`)."""
-    factor = factorise(K - sigma * M, method)
-    return spla.LinearOperator(K.shape, matvec=factor.solve, dtype=float)
+#: The shift of every eigensolution: ``sigma = -(2 pi SHIFT_HZ)^2`` (module docstring).
+SHIFT_HZ = 0.5
 
 
-def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float = 0.5,
-                   tol: float = 1e-10) -> Modes:
+def shifted_factor(system: LinearSystem, shift_hz: float = SHIFT_HZ):
+    """The factor of ``K - sigma M`` that :func:`modal_analysis` and :func:`refine_modes` iterate with; made once,
+    it serves a modal analysis, a refinement and the static responses of a Ritz basis on the same system."""
+    return factorise(system.K + (2 * np.pi * shift_hz) ** 2 * system.M)
+
+
+def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float = SHIFT_HZ,
+                   tol: float = 1e-10, factor=None) -> Modes:
     """First ``n_modes`` modes of ``system``.
 
     Parameters
@@ -106,6 +112,8 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
         The shift is ``-(2 pi shift_hz)^2``.
     tol
         ARPACK relative tolerance.
+    factor
+        :func:`shifted_factor` of ``system`` at ``shift_hz`` if already made (sparse systems).
 
     Returns
     -------
@@ -123,13 +131,17 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     sigma = -((2 * np.pi * shift_hz) ** 2)
     if sp.issparse(K):
         v0 = np.ones(system.n) / np.sqrt(system.n)
+        factor = shifted_factor(system, shift_hz) if factor is None else factor
         lam, phi = spla.eigsh(K, k=int(n_modes), M=M, sigma=sigma, which="LM", v0=v0, tol=tol,
-                              OPinv=shift_invert_operator(K, M, sigma))
+                              OPinv=spla.LinearOperator(K.shape, matvec=factor.solve, dtype=float))
     else:
-        import scipy.linalg as sla
-
         lam, phi = sla.eigh(K, M)
         lam, phi = lam[:n_modes], phi[:, :n_modes]
+    return _normalised(K, M, lam, phi)
+
+
+def _normalised(K, M, lam: np.ndarray, phi: np.ndarray) -> Modes:
+    """Ascending, mass-normalised modes with a deterministic sign and their relative residuals."""
     order = np.argsort(lam)
     lam, phi = lam[order], phi[:, order]
     phi = phi / np.sqrt(np.einsum("ik,ik->k", phi, M @ phi))
@@ -139,6 +151,35 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     Kphi = K @ phi
     res = np.linalg.norm(Kphi - (M @ phi) * lam, axis=0) / np.linalg.norm(Kphi, axis=0)
     return Modes(eigenvalues=lam, shapes=phi, residuals=res)
+
+
+def refine_modes(system: LinearSystem, start: np.ndarray, n_modes: int, *, factor=None, tol: float = 1e-7,
+                 max_iter: int = 30, n_random: int = 10, seed: int = 0) -> Modes:
+    """The first ``n_modes`` modes of a sparse ``system`` by subspace iteration from ``start`` (columns near the
+    modes, e.g. a Ritz basis's solution at these parameters): a full FE eigensolution that costs one factorisation
+    and a few block solves when the start is good, where ARPACK starts afresh.
+
+    Subspace iteration (Bathe & Wilson, Int. J. Numer. Meth. Eng. 6, 1973; Bathe, *Finite Element Procedures*,
+    2014, section 11.6): ``Y = (K - sigma M)^-1 M X``, then Rayleigh-Ritz on ``Y``, until the first ``n_modes``
+    eigenvalues change by less than ``tol`` (relative) in one iteration. ``n_random`` seeded random columns join
+    the start: a mode the start misses (one that came down from above its span) gains a large component from them
+    in the first iteration, since inverse iteration amplifies the lowest modes most, and shows as a change.
+    """
+    start = np.asarray(start, float)
+    if start.ndim != 2 or start.shape[0] != system.n or start.shape[1] < n_modes:
+        raise ParameterError("start", f"needs shape ({system.n}, >= {n_modes}), got {start.shape}")
+    K, M = system.K, system.M
+    factor = shifted_factor(system) if factor is None else factor
+    X = np.hstack([start, np.random.default_rng(seed).standard_normal((system.n, n_random))])
+    previous = None
+    for _ in range(max_iter):
+        Y = factor.solve(M @ X)
+        lam, Q = sla.eigh(Y.T @ (K @ Y), Y.T @ (M @ Y), check_finite=False)
+        X = Y @ Q
+        if previous is not None and np.max(np.abs(lam[:n_modes] / previous - 1)) < tol:
+            break
+        previous = lam[:n_modes]
+    return _normalised(K, M, lam[:n_modes], X[:, :n_modes])
 
 
 #: Growth of the mode count with frequency assumed when extrapolating how many modes lie below a cut-off:

@@ -7,7 +7,8 @@ pencil ``(sum E_r V^T K_r V, sum rho_r V^T M_r V)``. The basis holds
 
 1. the base set's first ``n_modes + n_extra`` modes of the condition (the free palm of the modal analysis);
 2. for each group of regions whose properties vary, the static responses ``K^-1 K_g phi_k`` and ``K^-1 M_g phi_k``
-   of the first ``n_modes`` modes: the first-order change of a mode when the group's modulus or density moves
+   of the first ``n_modes`` modes (``K`` shifted by the modal analysis's small negative shift, whose factor they
+   share): the first-order change of a mode when the group's modulus or density moves
    (Fox & Kapoor's mode derivative lies in their span plus the modes'; the same device as the derivative vectors of
    :mod:`handarm.fem.reduced`).
 
@@ -26,7 +27,7 @@ import scipy.sparse as sp
 
 from handarm.errors import ParameterError
 from handarm.fem.materials import Parameters
-from handarm.fem.modal import Modes, factorise, modal_analysis
+from handarm.fem.modal import Modes, modal_analysis, shifted_factor
 from handarm.fem.model import ArmModel
 
 
@@ -52,20 +53,22 @@ class ModalRitz:
         ``n_modes``).
     modes
         The base set's modes if already solved (at least ``n_modes + n_extra`` of them).
+    factor
+        :func:`~handarm.fem.modal.shifted_factor` of the base set's system if already made.
     """
 
     def __init__(self, model: ArmModel, params: Parameters, condition: str, groups: Sequence[Sequence[int]], *,
-                 n_modes: int = 40, n_extra: int = 20, modes: Modes | None = None):
+                 n_modes: int = 40, n_extra: int = 20, modes: Modes | None = None, factor=None):
         system = model.system(params, condition)
         need = n_modes + n_extra
+        lu = shifted_factor(system) if factor is None else factor
         if modes is None or len(modes) < need:
-            modes = modal_analysis(system, need)
+            modes = modal_analysis(system, need, factor=lu)
         self.base_modes, self.n_modes = modes, n_modes
         free = model.free_dofs(condition)
         unit = model.unit_matrices(params)
         E, rho = model.weights(params)
         Kf, Mf = unit.restricted(free)
-        lu = factorise(system.K)
         phi = modes.shapes[:, :n_modes]
         cols = [modes.shapes[:, :need]]
         # a group varied in both E and rho contributes its two kinds of vectors once
@@ -109,12 +112,18 @@ class ModalRitz:
     def size(self) -> int:
         return self.T.shape[1]
 
-    def solve(self, E: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Eigenvalues (rad^2/s^2) and mass-normalised reduced shapes of the first ``n_modes`` modes."""
+    def solve(self, E: np.ndarray, rho: np.ndarray, n_modes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Eigenvalues (rad^2/s^2) and mass-normalised reduced shapes of the first ``n_modes`` modes (default the
+        basis's ``n_modes``)."""
         K = np.tensordot(E, self.Kr, 1)
         M = np.tensordot(rho, self.Mr, 1)
-        lam, phi = sla.eigh(K, M, subset_by_index=(0, self.n_modes - 1), check_finite=False)
+        n = self.n_modes if n_modes is None else min(int(n_modes), self.size)
+        lam, phi = sla.eigh(K, M, subset_by_index=(0, n - 1), check_finite=False)
         return lam, phi
+
+    def expand(self, phi: np.ndarray) -> np.ndarray:
+        """Reduced shapes back on the condensed system's DOFs."""
+        return self.V @ (self.T @ phi)
 
     def sensitivities(self, phi: np.ndarray, lam: np.ndarray, E: np.ndarray, rho: np.ndarray,
                       groups: Sequence[Sequence[int]], props: Sequence[str]) -> np.ndarray:

@@ -103,3 +103,21 @@ def test_cholesky_and_superlu_give_the_same_modes(arm_model, params):
     assert type(factorise(sp.diags([1.0, -1.0, 2.0]))).__name__ == "SuperLU"
     with pytest.raises(ParameterError, match="factorisation"):
         factorise(system.K, "qr")
+
+
+def test_subspace_refinement_is_a_full_eigensolution(arm_model, params):
+    """:func:`refine_modes` from modes of another parameter set reproduces ARPACK's modes, finds a mode its start
+    lacks entirely (the start M-orthogonal to it), and names a start of the wrong shape."""
+    from handarm.fem.modal import refine_modes
+
+    system = arm_model.system(params, "shoulder_motion")
+    ref = modal_analysis(system, 16)
+    other = modal_analysis(arm_model.system(params.with_material("muscle_tissue", E=1.4 * params.materials[
+        "muscle_tissue"].E), "shoulder_motion"), 16)
+    near = refine_modes(system, other.shapes, 12)
+    np.testing.assert_allclose(near.frequencies_hz, ref.frequencies_hz[:12], rtol=1e-6)
+    assert near.residuals.max() < 1e-4
+    lacking = refine_modes(system, np.delete(ref.shapes, 3, axis=1), 12)
+    np.testing.assert_allclose(lacking.frequencies_hz, ref.frequencies_hz[:12], rtol=1e-6)
+    with pytest.raises(ParameterError, match="start"):
+        refine_modes(system, ref.shapes[:, :4], 12)

@@ -36,7 +36,7 @@ from scipy.optimize import least_squares, linear_sum_assignment
 from handarm.errors import DataFileError, ParameterError
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import RANGES, Parameters
-from handarm.fem.modal import Modes, modal_analysis
+from handarm.fem.modal import Modes, modal_analysis, refine_modes, shifted_factor
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced_modal import ModalRitz
 from handarm.io import read_csv
@@ -200,9 +200,16 @@ class ReducedFrequencyModel(FrequencyModel):
     """:class:`FrequencyModel` on a Ritz basis built at ``at`` (:class:`~handarm.fem.reduced_modal.ModalRitz`)."""
 
     def __init__(self, model: ArmModel, base: Parameters, condition: str, free=FREE, n_modes: int = 40, *,
-                 at: Parameters, modes: Modes | None = None):
+                 at: Parameters, modes: Modes | None = None, factor=None):
         super().__init__(model, base, condition, free, n_modes)
-        self.ritz = ModalRitz(model, at, condition, self.index, n_modes=n_modes, n_extra=N_EXTRA, modes=modes)
+        self.ritz = ModalRitz(model, at, condition, self.index, n_modes=n_modes, n_extra=N_EXTRA, modes=modes,
+                              factor=factor)
+
+    def start(self, x: np.ndarray) -> np.ndarray:
+        """The basis's first ``n_modes + N_EXTRA`` modes at ``x`` on the condensed DOFs: where the confirming
+        subspace iteration starts."""
+        return self.ritz.expand(self.ritz.solve(*self.model.weights(_set(self.base, self.free, x)),
+                                                self.n_modes + N_EXTRA)[1])
 
     def solve(self, x: np.ndarray) -> tuple[Modes, Parameters]:
         p = _set(self.base, self.free, x)
@@ -266,29 +273,34 @@ N_EXTRA = 10
 
 
 def _fit_reduced(model, base, targets, x0, lo, hi, s: CalibrationSettings):
-    """The reduced calibration: fit on the basis, confirm by a full solve, rebuild the basis there if needed."""
+    """The reduced calibration: fit on the basis, confirm by a full solve, rebuild the basis there if needed.
+
+    The confirmation is a full FE eigensolution by subspace iteration from the basis's modes at the optimum
+    (:func:`~handarm.fem.modal.refine_modes`), on a factor that the next basis reuses if one is needed.
+    """
     need = s.n_modes + N_EXTRA
-    full = modal_analysis(model.system(base, s.condition), need)
+    system = model.system(base, s.condition)
+    factor = shifted_factor(system)
+    full = modal_analysis(system, need, factor=factor)
     f_before = full.frequencies_hz[: s.n_modes]
     pairs = _pair(f_before, targets, s.pair_tolerance)
     x, at, history, n_full, n_red = x0, base, [], 1, 0
     for _ in range(MAX_REBUILDS):
-        fm = ReducedFrequencyModel(model, base, s.condition, s.free, s.n_modes, at=at, modes=full)
+        fm = ReducedFrequencyModel(model, base, s.condition, s.free, s.n_modes, at=at, modes=full, factor=factor)
         x, pairs, h, (reduced, _) = _fit(fm, x, targets, pairs, lo, hi, s)
         history += h
         at = _set(base, s.free, x)
-        full = modal_analysis(model.system(at, s.condition), s.n_modes)  # the confirmation
+        system = model.system(at, s.condition)
+        factor = shifted_factor(system)
+        full = refine_modes(system, fm.start(x), s.n_modes, factor=factor)  # the confirmation
         n_full, n_red = n_full + 1, n_red + fm.calls
         red = reduced.frequencies_hz
-        err = float(np.max(np.abs(red - full.frequencies_hz[: s.n_modes]) / full.frequencies_hz[: s.n_modes]))
+        err = float(np.max(np.abs(red - full.frequencies_hz) / full.frequencies_hz))
         if err <= s.tolerance:
             break
-        full = modal_analysis(model.system(at, s.condition), need)  # the next basis
+        full = modal_analysis(system, need, factor=factor)  # the next basis
         n_full += 1
-    n = s.n_modes
-    modes = Modes(full.eigenvalues[:n], full.shapes[:, :n], full.residuals[:n])
-    return f_before, x, _pair(modes.frequencies_hz, targets, s.pair_tolerance), history, modes, \
-        (n_full, n_red, err)
+    return f_before, x, _pair(full.frequencies_hz, targets, s.pair_tolerance), history, full, (n_full, n_red, err)
 
 
 def calibrate(model: ArmModel, base: Parameters, targets,
