@@ -6,7 +6,10 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
 
 - **Candidates** (:func:`candidates`): one parameter each, on the reduced arm
   (:class:`~handarm.fem.reduced.Modification`): a region's modulus factor for the body's support below the pelvis
-  (:mod:`handarm.fem.support`, when the model has one), the hand-handle contact springs along z_h and y_h
+  (:mod:`handarm.fem.support`, when the model has one: its fore-aft and vertical springs together, and each
+  alone), the compliant bands of a banded trunk (``trunk_band@lumbar_band``, ``trunk_band@shoulder_girdle``,
+  :class:`~handarm.geometry.anatomy.Anatomy`, when the model has them), the hand-handle contact springs along z_h
+  and y_h
   (:mod:`handarm.fem.contact`, when the model has them), each joint band, each segment's muscle and the trunk
   block, each within its documented range (:data:`handarm.fem.materials.RANGES`; the muscle within Table 2);
   the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`); and the sensor on the soft tissue
@@ -27,10 +30,13 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
 - **Evidence rule** (:data:`EVIDENCE`): a step is accepted only when its log posterior gain is at least 2 (a
   Bayes factor of e^2 = 7.4, "positive" to "strong" on Kass & Raftery's 1995 scale). The rule sees only the fit
   set; the held-out score is reported, never used.
-- **Fit and score sets** (:data:`SPLITS`): fit on Table 5's measured column and score on Table 4 (their
-  resonances come from the same experiment, but Table 4 is per location and axis and was never fitted), the
-  other way round, and leave one location out: fit on two sensor locations' Table 4 ranges, score on the
-  third's (the three held-out scores pooled are a cross-validated score of the loop on all of Table 4).
+- **Fit and score sets** (:data:`SPLITS`): fit on Table 5's OMA-ARMA column (natural frequencies identified
+  from the measured responses by another method) and score on Table 4's transmissibility resonances; and leave
+  one location out: fit on two sensor locations' Table 4 ranges, score on the third's (the three held-out scores
+  pooled are a cross-validated score of the loop on all of Table 4). Table 5's measured column is no fit or score
+  set of its own against Table 4: each of its values is one Table 4 row's mean
+  (:func:`handarm.reference.table5_sources`), so it is scored out of sample by the same two protocols: the OMA
+  fit, and each value against the leave-one-out variant that did not see its location.
 
 Each accepted step is a :class:`~handarm.fem.variant.Variant`, a file the fidelity step reads back.
 """
@@ -51,7 +57,8 @@ from handarm.fem.harmonic import floored_damping
 from handarm.fem.materials import RANGES
 from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
-from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
+from handarm.fem.support import SUPPORT_REGIONS
+from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS, TRUNK_BAND_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table5_column
 
@@ -71,7 +78,7 @@ class Candidate:
     damping ratio the prior centre is the range's geometric middle."""
 
     name: str
-    target: str
+    target: str  # a region (several joined by "+": one factor on each), a location, or "" for the damping
     low: float
     high: float
     source: str
@@ -100,8 +107,14 @@ class Candidate:
         if self.kind == "damping":
             return dataclasses.replace(mod, damping=floored_damping(float(value)))
         E = dict(mod.E_factor)
-        E[self.target] = E.get(self.target, 1.0) * value
+        for region in self.regions:
+            E[region] = E.get(region, 1.0) * value
         return dataclasses.replace(mod, E_factor=E)
+
+    @property
+    def regions(self) -> tuple[str, ...]:
+        """The regions whose modulus a ``modulus`` candidate scales (none for the other kinds)."""
+        return tuple(self.target.split("+")) if self.kind == "modulus" else ()
 
 
 #: The strapped sensors' mass (kg): the first paper's tri-axial PCB accelerometers on Velcro strips fastened near
@@ -129,11 +142,14 @@ def candidates(regions, moduli) -> list[Candidate]:
     E = dict(zip(regions, moduli))
 
     def add(name, region, material, source):
-        r = RANGES[material]["E"]
-        out.append(Candidate(name, region, r.low / E[region], r.high / E[region], source))
+        r, e = RANGES[material]["E"], max(E[x] for x in region.split("+"))
+        out.append(Candidate(name, region, r.low / e, r.high / e, source))
 
-    if "pelvis_support" in E:
-        add("support", "pelvis_support", "support", "the body's support below the pelvis (handarm.fem.support)")
+    if all(r in E for r in SUPPORT_REGIONS):
+        add("support", "+".join(SUPPORT_REGIONS), "support", "the body's support below the pelvis, both directions "
+            "(handarm.fem.support)")
+        add("support_fore_aft", "pelvis_support_h", "support", "the support's fore-aft (shear) spring")
+        add("support_vertical", "pelvis_support_v", "support", "the support's vertical (compression) spring")
     for region, (material, axis) in CONTACT_REGIONS.items():
         if region in E:
             add(f"contact_{axis}", region, material, f"hand-handle contact along {axis}_h (handarm.fem.contact)")
@@ -141,7 +157,10 @@ def candidates(regions, moduli) -> list[Candidate]:
         add(f"joint_band@{reg.removesuffix('_joint')}", reg, "joint", "joint band: cartilage to capsule")
     for reg in MUSCLE_REGIONS:
         add(f"muscle@{reg.removesuffix('_muscle')}", reg, "muscle_tissue", "Table 2 muscle/tissue range")
-    add("trunk", "trunk", "trunk", "trunk block: disc modulus to 2x muscle")
+    add("trunk", "trunk", "trunk", "trunk block (a banded trunk's core): disc modulus to 2x muscle")
+    for reg in TRUNK_BAND_REGIONS:
+        if reg in E:
+            add(f"trunk_band@{reg}", reg, "trunk", "a banded trunk's compliant band (handarm.geometry.anatomy)")
     for loc in LOCATIONS:
         out.append(Candidate(f"sensor_mass@{loc}", loc, *SENSOR_MASS_KG, "strapped tri-axial accelerometer "
                              "(first paper, section 2.2)", kind="mass"))
@@ -150,6 +169,11 @@ def candidates(regions, moduli) -> list[Candidate]:
     out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
                          "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
     return out
+
+
+def varied_regions(regions, moduli) -> tuple[str, ...]:
+    """Every region a :func:`candidates` library scales: the ``regions`` a reduced arm for the loop needs."""
+    return tuple(dict.fromkeys(r for c in candidates(regions, moduli) for r in c.regions))
 
 
 def model_rows(arm: ReducedArm, mod: Modification, n: int = 2000) -> dict[str, list[float]]:
@@ -284,7 +308,6 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
 
 
 #: (name, fit set, score set): the out-of-sample protocols of the report.
-SPLITS = (("table5_to_table4", "table5_measured", "table4"),
-          ("table4_to_table5", "table4:" + "+".join(LOCATIONS), "table5_measured"),
+SPLITS = (("oma_to_table4", "table5_oma", "table4"),
           *((f"loo_{loc}", "table4:" + "+".join(x for x in LOCATIONS if x != loc), f"table4:{loc}")
             for loc in LOCATIONS))

@@ -31,7 +31,7 @@ from handarm.errors import DataFileError, ParameterError
 from handarm.fem.conditions import check_condition
 from handarm.fem.contact import contact_direction, contact_regions
 from handarm.fem.materials import Material, Parameters, check_range
-from handarm.fem.support import SUPPORT_REGION, support_region, winkler_data
+from handarm.fem.support import SUPPORT_REGIONS, support_regions, winkler_data
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.geometry.layout import Layout, Region
@@ -193,17 +193,17 @@ class ArmModel:
 
     def __init__(self, mesh: MeshTri, layout: Layout, *, source: str = "<memory>", support: bool = False,
                  contact: bool = False):
-        """``support``: the pelvis edge rests on a compliant foundation (region ``pelvis_support``,
+        """``support``: the pelvis edge rests on a compliant foundation (regions ``pelvis_support_h`` and ``_v``,
         :mod:`handarm.fem.support`) instead of the clamp of the shoulder-motion condition; ``contact``: the model
         has the hand-handle contact springs (:mod:`handarm.fem.contact`, the ``contact`` grip)."""
         self.mesh, self.layout, self.source, self.supported, self.contact = mesh, layout, source, support, contact
         self.regions: dict[str, Region] = layout.by_name
         self._check_partition()
-        # Winkler regions: region -> (boundary, direction or None); massless, no elements of their own
-        self._springs: dict[str, tuple[str, np.ndarray | None]] = {}
+        # Winkler regions: region -> (boundary, direction); massless, no elements of their own
+        self._springs: dict[str, tuple[str, np.ndarray]] = {}
         if support:
-            self.regions = {**self.regions, SUPPORT_REGION: support_region(layout)}
-            self._springs[SUPPORT_REGION] = ("pelvis", None)
+            self.regions = {**self.regions, **support_regions(layout)}
+            self._springs.update({r: ("pelvis", np.array(d)) for r, d in SUPPORT_REGIONS.items()})
         if contact:
             self.regions = {**self.regions, **contact_regions(layout)}
             self._springs.update({r: ("palm_contact", contact_direction(layout, r)) for r in contact_regions(layout)})

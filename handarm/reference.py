@@ -132,6 +132,25 @@ def table5_column(column: str = "oma_arma_hz") -> np.ndarray:
     return np.array([r[column] for r in table5() if r[column] is not None])
 
 
+@cache
+def table5_sources() -> tuple[MeasuredRange, ...]:
+    """The Table 4 row each of Table 5's measured values is, in Table 5's order.
+
+    Table 5's measured column is not a second measurement: each of its 21 values is the six-subject mean of one
+    Table 4 row (2.6 Hz is the wrist's z_h mean, 23.5 Hz the elbow's, ...; found by equality to 0.05 Hz, the
+    tables' rounding). A fit on one and a score on the other is therefore in sample; the values' locations let a
+    leave-one-location-out protocol score Table 5 out of sample.
+    """
+    out = []
+    for f in table5_column("measured_transmissibility_hz"):
+        rows = [r for r in table4_measured() if abs(r.mean_hz - f) <= 0.05]
+        if len(rows) != 1:
+            raise DataFileError(DATA / "table5_resonance_comparison.csv", f"measured value {f:g} Hz is the mean of "
+                                f"{len(rows)} Table 4 rows, not of exactly one")
+        out.append(rows[0])
+    return tuple(out)
+
+
 # --- second paper and ISO 8041 -------------------------------------------------------------------------------
 @cache
 def glove_table2() -> dict[str, float]:

@@ -193,7 +193,8 @@ def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifia
     p = default_parameters()
     lib = fl.candidates(contact_model.region_names, contact_model.weights(p)[0])
     arm = ReducedArm(BasisData(contact_model, p, "shoulder_motion", f_basis=1000.0, grip="contact"),
-                     default_damping(), regions=tuple(c.target for c in lib if c.kind == "modulus"))
+                     default_damping(), regions=fl.varied_regions(contact_model.region_names,
+                                                                  contact_model.weights(p)[0]))
     rows = fl.model_rows(arm, Modification(E_factor={"handle_contact_z": 0.25}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in rows.items()}
     _, steps = fl.closed_loop(arm, table, max_steps=1)

@@ -70,3 +70,23 @@ def test_the_papers_columns_by_the_same_function():
     assert (motion.n_measured, motion.n_model, fixed.n_model) == (54, 15, 11)
     assert (motion.matched, fixed.matched) == (8, 4)
     assert motion.p_chance > 0.2  # not better than a random list of the same density
+
+
+def test_table5_measured_values_are_table4_means_and_score_by_their_location():
+    """Each of Table 5's 21 measured values is the mean of exactly one Table 4 row (11 wrist, 4 elbow, 6 shoulder),
+    so Table 5 is scored out of sample per location: a value at the wrist counts only against wrist resonances,
+    both axes merged within 1 %, and a list at the wrong location matches nothing."""
+    from handarm.reference import table4_measured, table5_column, table5_sources
+    from handarm.steps.fidelity_loop import table5_by_location
+
+    src = table5_sources()
+    assert len(src) == 21 and all(r in table4_measured() for r in src)
+    np.testing.assert_allclose([r.mean_hz for r in src], table5_column("measured_transmissibility_hz"))
+    assert [sum(r.location == loc for r in src) for loc in ("wrist", "elbow", "shoulder")] == [11, 4, 6]
+    wrist = [r.mean_hz for r in src if r.location == "wrist"]
+    rows = {"wrist.z": wrist[:5], "wrist.y": [f * 1.005 for f in wrist[:5]] + wrist[5:]}  # 1 % apart: one each
+    s = table5_by_location(rows, ("wrist", "elbow", "shoulder"))
+    assert (s.matched, s.n_measured, s.n_model) == (11, 21, 11)
+    moved = table5_by_location({"elbow.z": wrist}, ("wrist", "elbow", "shoulder"))
+    assert moved.n_measured == 21 and moved.matched <= 1  # the elbow's own four values, by chance at most one
+    assert table5_by_location(rows, ("wrist",)).n_measured == 11

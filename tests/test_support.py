@@ -31,8 +31,8 @@ def loop_arm(supported):
 
     p = default_parameters()
     data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
-    return ReducedArm(data, default_damping(), regions=tuple(
-        c.target for c in fl.candidates(supported.region_names, supported.weights(p)[0]) if c.kind == "modulus"))
+    return ReducedArm(data, default_damping(), regions=fl.varied_regions(supported.region_names,
+                                                                         supported.weights(p)[0]))
 
 
 @pytest.mark.parametrize("who", ["low", "mean", "high"])
@@ -99,22 +99,22 @@ def test_a_variant_file_reads_back_and_names_its_errors(tmp_path):
 
 
 def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
-    """The measured table is made by a known variant (support 5x stiffer), as a noise-free lab's peaks would be
-    (resonances within +-3 % per location and axis, the peak rule of the fidelity path); the loop, started from
-    the base model, names the support first, within one grid step of the truth, and stops there."""
+    """The measured table is made by a known variant (the support's fore-aft spring 5x stiffer than its vertical
+    one), as a noise-free lab's peaks would be (resonances within +-3 % per location and axis, the peak rule of the
+    fidelity path); the loop, started from the base model, names the fore-aft spring first, within one grid step
+    of the truth, and stops there."""
     from handarm.analysis import fidelity_loop as fl
     from handarm.fem.reduced import Modification
 
     arm = loop_arm
-    truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support": 5.0}))
+    truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support_h": 5.0}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
     mod, steps = fl.closed_loop(arm, table, max_steps=2)
-    assert steps[0].candidate == "support" and steps[0].accepted and not steps[1].accepted
-    support = fl.candidates(arm.regions, arm.E0)[0]
+    assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
+    support = next(c for c in fl.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].value < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
-
 
 
 def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
@@ -134,3 +134,25 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
     _, steps = fl.closed_loop(arm, table, max_steps=1)
     assert steps[0].candidate == "low_frequency_damping" and steps[0].accepted
     assert steps[0].value < 0.2
+
+
+def test_the_library_offers_the_supports_springs_and_a_banded_trunks_bands():
+    """The support's two springs together and apart, each over the support's range relative to its value; a
+    banded trunk's bands when the model has them (none for the block); a candidate on two regions scales both."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.materials import RANGES
+    from handarm.fem.reduced import Modification
+
+    names = ("trunk", "shoulder_joint", "elbow_joint", "wrist_joint", "palm_muscle", "forearm_muscle",
+             "upper_arm_muscle")
+    block = {c.name: c for c in fl.candidates(names + ("pelvis_support_h", "pelvis_support_v"),
+                                              [2e7, 4.5e6, 4.5e6, 4.5e6, 3e6, 3e6, 3e6, 1e4, 2e4])}
+    assert {"support", "support_fore_aft", "support_vertical"} <= set(block)
+    assert not any(n.startswith("trunk_band@") for n in block)
+    assert block["support_vertical"].low == pytest.approx(RANGES["support"]["E"].low / 2e4)
+    both = block["support"].apply(Modification(), 3.0)
+    assert both.E_factor == {"pelvis_support_h": 3.0, "pelvis_support_v": 3.0}
+    banded = {c.name: c for c in fl.candidates(names + ("lumbar_band", "shoulder_girdle"), [2e7] + [4.5e6] * 3
+                                               + [3e6] * 3 + [1e7, 1e7])}
+    assert banded["trunk_band@shoulder_girdle"].high == pytest.approx(RANGES["trunk"]["E"].high / 1e7)
+    assert "support" not in banded

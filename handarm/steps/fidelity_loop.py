@@ -1,7 +1,8 @@
 """Step ``handarm fidelity-loop``: the closed loop on the measured resonance tables, scored out of sample.
 
-For each split of :data:`handarm.analysis.fidelity_loop.SPLITS` (fit on Table 5's measured column and score on
-Table 4, and the other way round; leave one sensor location out of Table 4, also pooled) the loop starts from
+For each split of :data:`handarm.analysis.fidelity_loop.SPLITS` (fit on Table 5's OMA column and score on Table 4
+and on Table 5's measured column; leave one sensor location out of Table 4, pooled on Table 4 and on the Table 5
+values of each held-out location) the loop starts from
 each of :data:`STRUCTURES` (the supported shoulder-motion model with the palm clamped in the handle, or on the
 compliant contact) and steps while the evidence rule accepts; the contact replaces the clamped palm only when
 its fit-set log posterior is higher by the evidence rule's margin. Every split's chosen model is written as a
@@ -28,12 +29,14 @@ from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.support import SUPPORT_REGIONS
 from handarm.fem.system import FlooredRayleigh
 from handarm.fem.variant import Variant
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
+from handarm.geometry.sensors import channel_parts
 from handarm.io import write_json, write_text
-from handarm.reference import table5_column
+from handarm.reference import table5_column, table5_sources
 
 
 def _held_out(rows: dict[str, list[float]], target: str) -> Score:
@@ -58,16 +61,29 @@ def unexplained(rows: dict[str, list[float]], target: str) -> dict[str, list]:
     return out
 
 
+def table5_by_location(rows: dict[str, list[float]], locations) -> Score:
+    """Table 5's measured values that are the means of ``locations``' Table 4 rows
+    (:func:`handarm.reference.table5_sources`), each location's scored against the model resonances at that
+    location (both axes merged within 1 %, as Table 5 merges channels): the Table 5 score of a variant that saw
+    no data of those locations."""
+    src = table5_sources()
+    meas = {loc: [r.mean_hz for r in src if r.location == loc] for loc in locations}
+    meas = {loc: v for loc, v in meas.items() if v}
+    model = {loc: merge_close([f for g, v in rows.items() if channel_parts(g)[0] == loc for f in v]) for loc in meas}
+    return score(model, meas)
+
+
 def pooled_leave_one_out(splits: list[dict]) -> dict:
-    """The leave-one-location-out splits' held-out model resonances together, scored on all of Table 4: each
-    location's resonances come from the variant fitted to the other two (a cross-validated score of the loop, with
-    its chance level on the pooled lists)."""
+    """The leave-one-location-out splits' held-out model resonances together: scored on all of Table 4 (each
+    location's resonances come from the variant fitted to the other two; a cross-validated score of the loop, with
+    its chance level on the pooled lists), and on Table 5's measured column (:func:`table5_by_location`)."""
     rows: dict[str, list[float]] = {}
     for x in splits:
         if x["split"].startswith("loo_"):
             loc = x["score_on"].split(":")[1]
             rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
-    return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4")}
+    return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"),
+                                                  "table5_measured": table5_by_location(rows, fl.LOCATIONS).as_dict()}
 
 
 #: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
@@ -98,7 +114,7 @@ def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
     model = ArmModel.of_subject(resolve_subject(subject), mesh_size=mesh_size, support=True,
                                 contact=grip == "contact")
     data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip=grip)
-    regions = tuple(c.target for c in fl.candidates(model.region_names, model.weights(p)[0]) if c.kind == "modulus")
+    regions = fl.varied_regions(model.region_names, model.weights(p)[0])
     arm = ReducedArm(data, default_damping(), regions=regions)
     return {"name": name, "grip": grip, "model": model, "arm": arm, "base": fl.model_rows(arm, Modification()),
             "cache": {}}
@@ -126,6 +142,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
             "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
+            "table5_measured": (_held_out(full, "table5_measured").as_dict() if fit.startswith("table5") else None),
             "unexplained": unexplained(full, target),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
@@ -147,7 +164,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     clamped, contact = st
     k0 = p.materials["support"].E
     scan = [{"support_n_per_m": float(k), **_held_out(fl.model_rows(clamped["arm"], Modification(
-        E_factor={"pelvis_support": k / k0})), "table4").as_dict()} for k in np.geomspace(1e3, 2e5, 9)]
+        E_factor={r: k / k0 for r in SUPPORT_REGIONS})), "table4").as_dict()} for k in np.geomspace(1e3, 2e5, 9)]
     kz0, ky0 = p.materials["contact_z"].E, p.materials["contact_y"].E
     grid = [{"contact_z_n_per_m": float(kz), "contact_y_n_per_m": float(ky), **_held_out(fl.model_rows(
         contact["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
@@ -168,7 +185,8 @@ def _markdown(s: dict) -> str:
              f"`{s['parameters']}`, {1000 * s['mesh_size']:.0f} mm mesh, reduced arm, in two structures: the palm "
              "clamped in the handle along z_h and free along y_h (`clamped_palm`), or moved by the handle through "
              "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`). "
-             "Candidates: the support, the contact springs, each joint band, each segment's muscle, the trunk, each "
+             "Candidates: the support (its fore-aft and vertical springs together and apart), the contact "
+             "springs, each joint band, each segment's muscle, the trunk, each "
              "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
              "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, and the damping "
              "ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's alpha / (2 w), with log-normal "
@@ -190,6 +208,21 @@ def _markdown(s: dict) -> str:
               f"two, scored on all of Table 4): **{pool['matched']} of {pool['n_measured']}**, {pool['n_model']} model "
               f"resonances, precision {pool['precision']:.2f}, chance {pool['chance_mean']:.1f} +- "
               f"{pool['chance_std']:.1f}, p {format_p(pool['p_chance'])}."]
+    t5 = [x for x in s["splits"] if x.get("table5_measured")]
+    lines += ["", "Table 5's measured column, out of sample. Its 21 values are Table 4 rows' means (one row each, "
+              "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
+              "Scored instead:"]
+    lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
+              f"them: **{x['table5_measured']['matched']} of {x['table5_measured']['n_measured']}**, "
+              f"{x['table5_measured']['n_model']} model resonances, precision "
+              f"{x['table5_measured']['precision']:.2f}, chance {x['table5_measured']['chance_mean']:.1f} +- "
+              f"{x['table5_measured']['chance_std']:.1f}, p {format_p(x['table5_measured']['p_chance'])};"
+              for x in t5]
+    t = pool["table5_measured"]
+    lines += [f"- each value against the leave-one-out variant that did not see its location (that location's "
+              f"resonances, both axes merged within 1 %): **{t['matched']} of {t['n_measured']}**, {t['n_model']} "
+              f"model resonances, precision {t['precision']:.2f}, chance {t['chance_mean']:.1f} +- "
+              f"{t['chance_std']:.1f}, p {format_p(t['p_chance'])}."]
     lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
               "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
     for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
