@@ -104,3 +104,20 @@ def save_figure(fig, path: str | os.PathLike, *, dpi: int = 110) -> Path:
         fig.savefig(tmp, format="png", dpi=dpi)
     pyplot().close(fig)
     return Path(path)
+
+
+def prune(folder: str | os.PathLike, keep, pattern: str) -> list[Path]:
+    """Remove what a step wrote in an earlier run and not in this one: the entries of ``folder`` matching
+    ``pattern`` whose names are not in ``keep`` (files, or folders with their files). Returns what was removed."""
+    folder, keep, gone = Path(folder), set(keep), []
+    for p in sorted(folder.glob(pattern)) if folder.is_dir() else []:
+        if p.name not in keep:
+            if p.is_dir():
+                for f in sorted(p.rglob("*"), reverse=True):
+                    f.rmdir() if f.is_dir() else f.unlink()
+                p.rmdir()
+            else:
+                p.unlink()
+            gone.append(p)
+    return gone
+

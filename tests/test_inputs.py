@@ -179,3 +179,19 @@ def test_corrupt_npz_metadata_names_the_file(tmp_path):
 
 def test_errors_are_the_projects_own():
     assert issubclass(DataFileError, HandarmError) and issubclass(ParameterError, HandarmError)
+
+
+def test_prune_removes_only_an_earlier_runs_leftovers(tmp_path):
+    """A step's folder keeps what this run wrote and loses the entries of an earlier run (files or folders), and
+    nothing outside the pattern."""
+    from handarm.io import prune, write_text
+
+    for name in ("a.toml", "old.toml", "notes.txt"):
+        write_text(tmp_path / "v" / name, "x")
+    for name in ("keep", "stale"):
+        write_text(tmp_path / "m" / name / "resonances.csv", "x")
+    assert [p.name for p in prune(tmp_path / "v", {"a.toml"}, "*.toml")] == ["old.toml"]
+    assert sorted(p.name for p in (tmp_path / "v").iterdir()) == ["a.toml", "notes.txt"]
+    prune(tmp_path / "m", {"keep"}, "*/")
+    assert [p.name for p in (tmp_path / "m").iterdir()] == ["keep"]
+    assert prune(tmp_path / "absent", set(), "*") == []

@@ -21,7 +21,7 @@ from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.variant import Variant, load_variant
-from handarm.io import write_csv, write_json, write_text
+from handarm.io import prune, write_csv, write_json, write_text
 from handarm.reference import table5_column
 
 TARGETS = (("table4", "Table 4 ranges, per location and axis"),
@@ -81,6 +81,7 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
         variants[f"handarm {v.name}"] = {"fitted_to": v.fitted_to + (f" ({v.note})" if v.note else ""),
                                          "table4": table4_score(rows), "table5_measured": table5_score(f),
                                          "table5_oma": table5_score(f, "oma_arma_hz")}
+    prune(model_dir, {v.name for v in todo}, "*/")  # an earlier run's variants, no longer scored
     for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
                               ("fixed_shoulder", "paper_fe_fixed_shoulder_hz")):
         printed = table5_column(column)

@@ -35,7 +35,7 @@ from handarm.fem.variant import Variant
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.geometry.sensors import channel_parts
-from handarm.io import write_json, write_text
+from handarm.io import prune, write_json, write_text
 from handarm.reference import table5_column, table5_sources
 
 
@@ -161,6 +161,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     st = [_structure(n, g, p, subject, mesh_size) for n, g in STRUCTURES]
     bar = tqdm(fl.SPLITS, desc="closed loop", unit="split", disable=not progress)
     splits = [_split(st, p, name, fit, target, out_dir) for name, fit, target in bar]
+    prune(out_dir / "variants", {f"{name}.toml" for name, _, _ in fl.SPLITS}, "*.toml")  # an earlier run's splits
     clamped, contact = st
     k0 = p.materials["support"].E
     scan = [{"support_n_per_m": float(k), **_held_out(fl.model_rows(clamped["arm"], Modification(
