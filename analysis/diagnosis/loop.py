@@ -290,15 +290,18 @@ _WORKER: dict = {}
 
 
 def _init_worker(obs, family) -> None:
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)  # one BLAS thread per process: the processes are the parallelism
     _WORKER.update(obs=obs, family=family)
 
 
 def _timed_fit(effects, kw, obs=None, family=None):
+    """One fit with one BLAS thread, in this process or a worker: the processes are the parallelism, and the
+    result must not depend on how many there are. The fits' optimisers follow the last bits of a BLAS sum, whose
+    order changes with the thread count (a glove fit's delta BIC moved by 4 % between one and two threads)."""
+    from threadpoolctl import threadpool_limits
+
     t0 = time.perf_counter()
-    fit = fit_effects(obs or _WORKER["obs"], family or _WORKER["family"], effects, **kw)
+    with threadpool_limits(1):
+        fit = fit_effects(obs or _WORKER["obs"], family or _WORKER["family"], effects, **kw)
     return fit, time.perf_counter() - t0
 
 
