@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -112,12 +113,7 @@ def prune(folder: str | os.PathLike, keep, pattern: str) -> list[Path]:
     folder, keep, gone = Path(folder), set(keep), []
     for p in sorted(folder.glob(pattern)) if folder.is_dir() else []:
         if p.name not in keep:
-            if p.is_dir():
-                for f in sorted(p.rglob("*"), reverse=True):
-                    f.rmdir() if f.is_dir() else f.unlink()
-                p.rmdir()
-            else:
-                p.unlink()
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
             gone.append(p)
     return gone
 

@@ -142,7 +142,8 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
             "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
-            "table5_measured": (_held_out(full, "table5_measured").as_dict() if fit.startswith("table5") else None),
+            # Table 5's measured values are Table 4 means: out of sample only for a fit on neither (the OMA column)
+            "table5_measured": _held_out(full, "table5_measured").as_dict() if fit == "table5_oma" else None,
             "unexplained": unexplained(full, target),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
@@ -180,6 +181,13 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     return summary
 
 
+def _score_text(d: dict) -> str:
+    """A score in a sentence: matched of measured, model resonances, precision and the chance level."""
+    return (f"**{d['matched']} of {d['n_measured']}**, {d['n_model']} model resonances, precision "
+            f"{d['precision']:.2f}, chance {d['chance_mean']:.1f} +- {d['chance_std']:.1f}, "
+            f"p {format_p(d['p_chance'])}")
+
+
 def _markdown(s: dict) -> str:
     lines = ["# The closed loop on the measured tables", "",
              "Start: the mean subject's shoulder-motion arm on its compliant support (1e4 N/m), parameter set "
@@ -206,24 +214,16 @@ def _markdown(s: dict) -> str:
                      f"{b['n_measured']} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
-              f"two, scored on all of Table 4): **{pool['matched']} of {pool['n_measured']}**, {pool['n_model']} model "
-              f"resonances, precision {pool['precision']:.2f}, chance {pool['chance_mean']:.1f} +- "
-              f"{pool['chance_std']:.1f}, p {format_p(pool['p_chance'])}."]
+              f"two, scored on all of Table 4): {_score_text(pool)}."]
     t5 = [x for x in s["splits"] if x.get("table5_measured")]
     lines += ["", "Table 5's measured column, out of sample. Its 21 values are Table 4 rows' means (one row each, "
               "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
               "Scored instead:"]
     lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
-              f"them: **{x['table5_measured']['matched']} of {x['table5_measured']['n_measured']}**, "
-              f"{x['table5_measured']['n_model']} model resonances, precision "
-              f"{x['table5_measured']['precision']:.2f}, chance {x['table5_measured']['chance_mean']:.1f} +- "
-              f"{x['table5_measured']['chance_std']:.1f}, p {format_p(x['table5_measured']['p_chance'])};"
+              f"them: {_score_text(x['table5_measured'])};"
               for x in t5]
-    t = pool["table5_measured"]
-    lines += [f"- each value against the leave-one-out variant that did not see its location (that location's "
-              f"resonances, both axes merged within 1 %): **{t['matched']} of {t['n_measured']}**, {t['n_model']} "
-              f"model resonances, precision {t['precision']:.2f}, chance {t['chance_mean']:.1f} +- "
-              f"{t['chance_std']:.1f}, p {format_p(t['p_chance'])}."]
+    lines += ["- each value against the leave-one-out variant that did not see its location (that location's "
+              f"resonances, both axes merged within 1 %): {_score_text(pool['table5_measured'])}."]
     lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
               "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
     for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
