@@ -154,3 +154,18 @@ def test_parameter_file_refuses_unknown_entries(tmp_path):
     path.write_text("materials = 3\n")
     with pytest.raises(DataFileError, match="materials"):
         load_parameters(path)
+
+
+def test_a_region_projected_on_its_own_rows_is_the_full_product(arm_model, params):
+    """``Q^T K_r Q`` from the rows region r touches equals the dense product over every DOF (the reduced arm's
+    projection, :func:`handarm.fem.reduced.project_region`), for each region's K and M."""
+    from handarm.fem.reduced import project_region
+
+    Ks, Ms = arm_model.unit_matrices(params).restricted()
+    Q = np.random.default_rng(0).standard_normal((arm_model.basis.N, 7))
+    for A in Ks + Ms:
+        assert np.diff(A.indptr).astype(bool).sum() < A.shape[0]  # a region touches part of the arm
+        np.testing.assert_allclose(project_region(A, Q, Q), Q.T @ (A @ Q), rtol=1e-12,
+                                   atol=1e-10 * abs(A).max() * np.abs(Q).max() ** 2)
+        np.testing.assert_allclose(project_region(A, Q, Q[:, 0]), Q.T @ (A @ Q[:, 0]), rtol=1e-12,
+                                   atol=1e-10 * abs(A).max() * np.abs(Q).max() ** 2)
