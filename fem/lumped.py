@@ -14,6 +14,7 @@ identification evaluates per generation.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -69,39 +70,48 @@ class Topology:
                 v[self.names.index(key)] += coef
         return v, h
 
+    @cached_property
+    def _pattern(self) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]]]:
+        """The parameter-free part of :meth:`assemble`, built once: each connection's elongation coefficients
+        ``d`` (connection, n) and handle coefficient ``dh`` (elongation ``= d . x + dh z_h``), and the
+        ``(diagonal index, mass parameter)`` pairs of the mass matrix. (The particle swarm and the diagnosis
+        assemble the same topology tens of thousands of times.)"""
+        d = np.zeros((len(self.connections), len(self.dofs)))
+        dh = np.zeros(len(self.connections))
+        for j, con in enumerate(self.connections):
+            (va, ha), (vb, hb) = self._vec(con.a), self._vec(con.b)
+            d[j], dh[j] = va - vb, ha - hb
+        masses = [(i, dof.inertia) for i, dof in enumerate(self.dofs)]
+        masses += [(self.names.index(dof), extra) for extra, dof in self.attached.items()]
+        return d, dh, masses
+
     def assemble(self, values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                                 np.ndarray]:
         """``M, K, C`` (P, n, n) and excitation ``fk, fc`` (P, n) for parameter arrays of shape (P,).
 
         The equations are ``M x'' + C x' + K x = fk z_h + fc z_h'`` for handle displacement ``z_h``.
         """
-        P = np.broadcast(*[np.atleast_1d(v) for v in values.values()]).shape[0]
+        P = max(np.shape(v)[0] if np.ndim(v) else 1 for v in values.values())  # broadcast_to checks the rest
         n = len(self.dofs)
-        get = lambda name: np.broadcast_to(np.asarray(values[name], float), (P,))  # noqa: E731
+        d, dh, masses = self._pattern
         M = np.zeros((P, n, n))
-        K = np.zeros((P, n, n))
-        C = np.zeros((P, n, n))
-        fk = np.zeros((P, n))
-        fc = np.zeros((P, n))
-        for i, d in enumerate(self.dofs):
-            M[:, i, i] += get(d.inertia)
-        for extra, dof in self.attached.items():
-            i = self.names.index(dof)
-            M[:, i, i] += get(extra)
-        for con in self.connections:
-            va, ha = self._vec(con.a)
-            vb, hb = self._vec(con.b)
-            dv, dh = va - vb, ha - hb  # elongation = dv . x + dh z_h
-            outer = np.outer(dv, dv)
-            k, c = get(con.k), get(con.c)
-            K += k[:, None, None] * outer
-            C += c[:, None, None] * outer
-            fk -= k[:, None] * (dh * dv)[None, :]
-            fc -= c[:, None] * (dh * dv)[None, :]
+        for i, name in masses:
+            M[:, i, i] += np.asarray(values[name], float)
+        k = np.column_stack([np.broadcast_to(np.asarray(values[con.k], float), (P,)) for con in self.connections])
+        c = np.column_stack([np.broadcast_to(np.asarray(values[con.c], float), (P,)) for con in self.connections])
+        outer = d[:, :, None] * d[:, None, :]  # (connection, n, n)
+        K = np.einsum("pj,jab->pab", k, outer)
+        C = np.einsum("pj,jab->pab", c, outer)
+        fk = -k @ (dh[:, None] * d)
+        fc = -c @ (dh[:, None] * d)
         return M, K, C, fk, fc
 
     def output_matrix(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         """Rows reading each output (n_out, n) and their handle coefficient (n_out,)."""
+        return self._outputs
+
+    @cached_property
+    def _outputs(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         rows, offs = [], []
         for point in self.outputs.values():
             v, h = self._vec(point)

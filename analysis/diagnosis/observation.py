@@ -4,6 +4,7 @@ bias, the residual test (see :mod:`handarm.analysis.diagnosis` for the method an
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import scipy.signal as ss
@@ -86,13 +87,16 @@ def observe(measurements: list[Measurement], *, channels=None, fmin: float = 5.0
                        scatter_ratio)
 
 
+@lru_cache(maxsize=16)
 def window_kernel(nperseg: int, oversample: int = 4, half_width: int = 3) -> np.ndarray:
-    """Spectral power of the periodic Hann window at offsets ``k df / oversample``, ``|k| <= half_width oversample``."""
+    """Spectral power of the periodic Hann window at offsets ``k df / oversample``, ``|k| <= half_width oversample``
+    (read-only and kept: every model prediction of a fit convolves with it)."""
     w = ss.get_window("hann", nperseg)
     W = np.abs(np.fft.fft(w, nperseg * oversample)) ** 2
     k = np.arange(-half_width * oversample, half_width * oversample + 1)
-    kern = W[k % W.size]
-    return kern / kern.sum()
+    kern = W[k % W.size] / W[k % W.size].sum()
+    kern.flags.writeable = False
+    return kern
 
 
 def fine_grid(obs: Observation, oversample: int = 4, half_width: int = 3) -> np.ndarray:
