@@ -135,17 +135,23 @@ def _checked(system: LinearSystem, f: np.ndarray, input_name: str, outputs) -> t
 
 def direct_frf(system: LinearSystem, f_hz, input_name: str, outputs=None, *, progress: bool = False) -> FRF:
     """Exact FRF: a sparse complex solve of ``(K - w^2 M + i w C) X = F`` per frequency."""
-    f, names, S = _checked(system, f_hz, input_name, outputs)
-    F = system.input_vector(input_name)
+    return direct_frfs(system, f_hz, (input_name,), outputs, progress=progress)[input_name]
+
+
+def direct_frfs(system: LinearSystem, f_hz, inputs, outputs=None, *, progress: bool = False) -> dict[str, FRF]:
+    """:func:`direct_frf` for several inputs (``name -> FRF``): one factorisation per frequency serves them all
+    (each costs a second or more on the pipeline's mesh; the solves are cheap)."""
+    f, names, S = _checked(system, f_hz, inputs[0], outputs)
+    F = np.column_stack([system.input_vector(name) for name in inputs]).astype(complex)
     K = sp.csc_matrix(system.K)
     M = sp.csc_matrix(system.M)
     C = sp.csc_matrix(system.damping_matrix())
-    H = np.empty((f.size, len(names)), complex)
+    H = np.empty((len(inputs), f.size, len(names)), complex)
     for i, fi in enumerate(tqdm(f, desc="direct FRF", unit="freq", disable=not progress)):
         w = 2 * np.pi * fi
         lu = spla.splu((K - w**2 * M + 1j * w * C).tocsc())
-        H[i] = S @ lu.solve(F.astype(complex))
-    return FRF(f, tuple(names), H)
+        H[:, i] = (S @ lu.solve(F)).T
+    return {name: FRF(f, tuple(names), H[k]) for k, name in enumerate(inputs)}
 
 
 @dataclass(frozen=True)

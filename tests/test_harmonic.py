@@ -12,6 +12,7 @@ from handarm.errors import ParameterError
 from handarm.fem.harmonic import (
     default_damping,
     direct_frf,
+    direct_frfs,
     frequency_grid,
     harmonic_response,
     modal_basis,
@@ -124,9 +125,13 @@ def test_arm_modal_within_half_percent_of_direct(arm_model, params, condition):
     """All sixteen probe signals, both force axes, across 1-500 Hz (10 frequencies for the direct solver)."""
     system = arm_model.system(params, condition, damping=default_damping())
     f = frequency_grid(1.0, 500.0, 10)
-    for axis in ("z", "y"):
-        ref = direct_frf(system, f, f"palm_{axis}")
-        mod = harmonic_response(system, f, f"palm_{axis}", solver="modal", cutoff_factor=1.2)
+    refs = direct_frfs(system, f, ("palm_z", "palm_y"))  # one factorisation per frequency for both forces
+    np.testing.assert_allclose(refs["palm_y"].H[-1:], direct_frf(system, f[-1:], "palm_y").H, rtol=1e-10)
+    modes = None
+    for axis in ("z", "y"):  # harmonic_response's modal solver, its modes computed once for both forces
+        ref = refs[f"palm_{axis}"]
+        basis = modal_basis(system, f"palm_{axis}", fmax=float(f.max()), cutoff_factor=1.2, modes=modes)
+        modes, mod = basis.modes, modal_frf(basis, f)
         assert len(ref.outputs) == 16
         assert np.max(np.abs(np.abs(mod.H) / np.abs(ref.H) - 1)) < 0.005
 
