@@ -165,6 +165,12 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     prune(out_dir / "variants", {f"{name}.toml" for name, _, _ in fl.SPLITS}, "*.toml")  # an earlier run's splits
     clamped, contact = st
     k0 = p.materials["support"].E
+    mod, steps = fl.closed_loop(clamped["arm"], "table5_measured", cache=clamped["cache"])  # in sample
+    rows = fl.model_rows(clamped["arm"], mod)
+    table5_in_sample = {"accepted": [f"{x.candidate} {x.value:.3g}" for x in steps if x.accepted],
+                        "table5_measured": _held_out(rows, "table5_measured").as_dict(),
+                        "table4": _held_out(rows, "table4").as_dict(),
+                        "unexplained": unexplained(rows, "table5_measured")["all channels"]}
     scan = [{"support_n_per_m": float(k), **_held_out(fl.model_rows(clamped["arm"], Modification(
         E_factor={r: k / k0 for r in SUPPORT_REGIONS})), "table4").as_dict()} for k in np.geomspace(1e3, 2e5, 9)]
     kz0, ky0 = p.materials["contact_z"].E, p.materials["contact_y"].E
@@ -175,6 +181,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "splits": splits, "pooled_leave_one_out": pooled_leave_one_out(splits),
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
+               "in_sample_table5": table5_in_sample,
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", _markdown(summary))
@@ -249,7 +256,13 @@ def _markdown(s: dict) -> str:
                   + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += ["", "## In-sample, for orientation only: scanned on Table 4 itself", "",
-              "This is what Table 4 would pick if it were fitted; the loop above never sees it.", "",
+              "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
+    t5 = s["in_sample_table5"]
+    lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
+              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
+              f"Table 4 {_score_text(t5['table4'])}. What the library can reach on Table 5 when Table 5 chooses "
+              "(the out-of-sample rows above are what the other lists choose); Table 5's values it leaves without "
+              f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
               "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
               "|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {r['support_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | {chance_cells(r)} |"
