@@ -141,6 +141,9 @@ def direct_frf(system: LinearSystem, f_hz, input_name: str, outputs=None, *, pro
 def direct_frfs(system: LinearSystem, f_hz, inputs, outputs=None, *, progress: bool = False) -> dict[str, FRF]:
     """:func:`direct_frf` for several inputs (``name -> FRF``): one factorisation per frequency serves them all
     (each costs a second or more on the pipeline's mesh; the solves are cheap)."""
+    inputs = (inputs,) if isinstance(inputs, str) else tuple(inputs)
+    if not inputs:
+        raise ParameterError("inputs", "need at least one input name")
     f, names, S = _checked(system, f_hz, inputs[0], outputs)
     F = np.column_stack([system.input_vector(name) for name in inputs]).astype(complex)
     K = sp.csc_matrix(system.K)

@@ -49,6 +49,9 @@ class Connection:
 
 @dataclass(frozen=True)
 class Topology:
+    """Degrees of freedom, connections, outputs and attached masses of a lumped model. Immutable, dicts included
+    (its parameter-free assembly is kept): change one with :func:`dataclasses.replace`."""
+
     dofs: tuple[Dof, ...]
     connections: tuple[Connection, ...]
     outputs: dict[str, dict[str, float]] = field(default_factory=dict)

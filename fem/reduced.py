@@ -106,8 +106,8 @@ def _orthonormal(V: np.ndarray, n_first: int | None = None, tol: float = 1e-8) -
 
 def project_region(A: sp.csr_matrix, Q: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``Q^T A x`` on the rows ``A`` touches: a region's matrix is non-zero on a small part of the arm, so the dense
-    product costs that part's share of ``N nQ^2`` instead of all of it (the region matrices of a 20-region arm
-    projected 20 times faster, measured)."""
+    product costs that part's share of ``N nQ^2`` instead of all of it (7x for the loop's 32 region matrices,
+    ``results/bench/reduced_arm.json``)."""
     rows = np.flatnonzero(np.diff(A.indptr))
     return Q[rows].T @ (A[rows] @ x)
 

@@ -86,6 +86,8 @@ def test_unknown_probe(arm_model, params):
     system = arm_model.system(params, "fixed_shoulder", damping=default_damping())
     with pytest.raises(ParameterError, match="Knee_b"):
         direct_frf(system, [10.0], "palm_z", ["Knee_b.z"])
+    with pytest.raises(ParameterError, match="inputs"):
+        direct_frfs(system, [10.0], ())
 
 
 def test_peaks_in_synthetic_frf_and_none_in_flat():
