@@ -9,7 +9,9 @@ terms here:
   within 2e-4 of full FE solutions), its transmissibility at the six measured channels, and the peaks picked by the
   rule that picks measured peaks (:func:`handarm.analysis.measurement.transmissibility.resonances`);
 - :func:`table4_score` and :func:`table5_score`: the one honest score (:mod:`handarm.analysis.scoring`) against
-  Table 4's ranges per location and axis, and against Table 5's measured and OMA columns.
+  Table 4's ranges per location and axis, and against Table 5's measured and OMA columns;
+- :func:`mode_character`: whether a model keeps the paper's three characteristic modes (a fit that matches more
+  resonances by turning the arm into another structure is no better model).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import Score, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.support import SUPPORT_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table4_measured, table4_paper_fe, table5_column
 
@@ -85,3 +88,30 @@ def table4_score(resonance_rows: list[dict] | dict[str, list[float]], **kw) -> S
 def table5_score(frequencies, column: str = "measured_transmissibility_hz", **kw) -> Score:
     """Score a list of model resonances (all channels merged within 1 %) against a Table 5 column."""
     return score(merge_close(frequencies), table5_column(column), **kw)
+
+
+#: The band of the z_h mode that only shoulder motion gives: the first paper's 13.4 Hz (Table 3, "all parts along
+#: z_h"; section 3.1: absent with the shoulder fixed) and its measured 10-15 Hz z_h resonances (Table 4), widened.
+SWAY_BAND_HZ = (8.0, 18.0)
+
+
+def mode_character(frequencies_hz, descriptions, condition: str) -> dict:
+    """The first paper's three characteristic modes (Table 3 and section 3.1) in a model's modes, in order:
+    the rigid rotation about the shoulder along y_h first; with shoulder motion a z_h mode in
+    :data:`SWAY_BAND_HZ` second, with the shoulder fixed no z_h mode below 20 Hz; and a mode deforming most in
+    the elbow joint among the first three. ``descriptions``: :func:`handarm.fem.modal.describe_modes`. A mode that
+    deforms most in the body's support (:mod:`handarm.fem.support`) and is no rotation about the shoulder is the
+    body rocking on the support, not one of the arm's modes, and is skipped (the rigid rotation itself may strain
+    the soft support most: the support is then its spring)."""
+    arm = [(float(f), d) for f, d in zip(frequencies_hz, descriptions)
+           if d.strain_region not in SUPPORT_REGIONS or d.rigid_rotation]
+    first = arm[:3]
+    rigid = bool(first) and first[0][1].rigid_rotation and first[0][1].axis == "y_h"
+    if condition == "shoulder_motion":
+        sway = len(first) > 1 and first[1][1].axis == "z_h" and SWAY_BAND_HZ[0] <= first[1][0] <= SWAY_BAND_HZ[1]
+    else:
+        sway = not any(d.axis == "z_h" and f < 20.0 for f, d in arm)
+    elbow = any(d.strain_region == "elbow_joint" for _, d in first)
+    return {"condition": condition, "modes": [{"frequency_hz": f, "remark": d.remark} for f, d in first],
+            "rigid_rotation": bool(rigid), "sway": bool(sway), "elbow": bool(elbow),
+            "kept": bool(rigid and sway and elbow)}

@@ -121,3 +121,27 @@ def test_subspace_refinement_is_a_full_eigensolution(arm_model, params):
     np.testing.assert_allclose(lacking.frequencies_hz, ref.frequencies_hz[:12], rtol=1e-6)
     with pytest.raises(ParameterError, match="start"):
         refine_modes(system, ref.shapes[:, :4], 12)
+
+
+def test_the_papers_three_characteristic_modes_are_checked(arm_modes):
+    """``mode_character``: the coarse arm keeps the first paper's three modes in both conditions; a first mode that
+    is no rigid rotation, a sway outside its band, or a missing elbow mode each fail it; a mode of the body on its
+    support is skipped."""
+    import dataclasses
+
+    from handarm.analysis.fidelity import mode_character
+
+    for condition, (modes, desc) in arm_modes.items():
+        c = mode_character(modes.frequencies_hz, desc, condition)
+        assert c["kept"] and len(c["modes"]) == 3, c
+    modes, desc = arm_modes["shoulder_motion"]
+    f = modes.frequencies_hz
+    assert not mode_character(f, [dataclasses.replace(desc[0], rigid_rotation=False)] + desc[1:],
+                              "shoulder_motion")["rigid_rotation"]
+    assert not mode_character(f * 2, desc, "shoulder_motion")["sway"]  # the z_h mode leaves 8-18 Hz
+    no_elbow = [dataclasses.replace(d, strain_region="trunk") for d in desc]
+    assert not mode_character(f, no_elbow, "shoulder_motion")["elbow"]
+    rocking = dataclasses.replace(desc[0], strain_region="pelvis_support_v", rigid_rotation=False)
+    on_support = [dataclasses.replace(desc[0], strain_region="pelvis_support_h")] + desc[1:]  # still the rotation
+    c = mode_character(np.concatenate([[0.5], f]), [rocking] + on_support, "shoulder_motion")
+    assert c["kept"] and c["modes"][0]["frequency_hz"] == f[0]

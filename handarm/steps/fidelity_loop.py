@@ -22,11 +22,12 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
-from handarm.analysis.fidelity import F_BASIS_HZ, model_resonances, table5_score
+from handarm.analysis.fidelity import F_BASIS_HZ, mode_character, model_resonances, table5_score
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import Score, assign, chance_cells, format_p, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
+from handarm.fem.modal import describe_modes, modal_analysis
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
 from handarm.fem.support import SUPPORT_REGIONS
@@ -84,6 +85,21 @@ def pooled_leave_one_out(splits: list[dict]) -> dict:
             rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
     return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"),
                                                   "table5_measured": table5_by_location(rows, fl.LOCATIONS).as_dict()}
+
+
+#: Modes computed for :func:`_characters`: the paper's three characteristic modes and the supported body's two
+#: modes on its support below them.
+N_CHARACTER_MODES = 6
+
+
+def _characters(model, params) -> list[dict]:
+    """The first paper's three characteristic modes in both conditions (:func:`mode_character`), full FE, free
+    palm as in the modal step (sensor masses and mounts left out: modes of the arm)."""
+    out = []
+    for cond in ("shoulder_motion", "fixed_shoulder"):
+        modes = modal_analysis(model.system(params, cond), N_CHARACTER_MODES)
+        out.append(mode_character(modes.frequencies_hz, describe_modes(model, params, cond, modes), cond))
+    return out
 
 
 #: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
@@ -144,7 +160,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
             # Table 5's measured values are Table 4 means: out of sample only for a fit on neither (the OMA column)
             "table5_measured": _held_out(full, "table5_measured").as_dict() if fit == "table5_oma" else None,
-            "unexplained": unexplained(full, target),
+            "unexplained": unexplained(full, target), "modes": _characters(s["model"], v.params),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
@@ -181,7 +197,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "splits": splits, "pooled_leave_one_out": pooled_leave_one_out(splits),
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
-               "in_sample_table5": table5_in_sample,
+               "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped["model"], p),
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", _markdown(summary))
@@ -236,6 +252,7 @@ def _markdown(s: dict) -> str:
     for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
             [("loo pooled", pool["unexplained"])]:
         lines += [f"| {name} | {g} | {', '.join(str(v) for v in vals)} |" for g, vals in un.items() if vals]
+    lines += _modes_markdown(s)
     lines += ["", "## Both structures per split", "",
               "The structure not chosen, for comparison (held-out score on the reduced arm).", "",
               "| split | structure | fit-set matches at start | log posterior | accepted | held out: matched | model "
@@ -273,3 +290,22 @@ def _markdown(s: dict) -> str:
               f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
+
+
+def _modes_markdown(s: dict) -> list[str]:
+    """The section on the first paper's three characteristic modes of the start and of each split's variant."""
+    lines = ["", "## The first three modes", "",
+             "Does each model keep the first paper's characteristic modes (Table 3, section 3.1)? The rigid rotation "
+             "about the shoulder along y_h first; with shoulder motion a z_h mode at 8-18 Hz second, with the "
+             "shoulder fixed no z_h mode below 20 Hz; an elbow mode among the first three "
+             "(`handarm.analysis.fidelity.mode_character`, full FE, free palm; modes of the body rocking on its "
+             "support skipped).", "",
+             "| model | condition | first three modes (Hz) | rigid rotation | z_h sway | elbow | kept |",
+             "|---|---|---|---|---|---|---|"]
+    yes = {True: "yes", False: "**no**"}
+    for name, chars in [("start", s["start_modes"])] + [(x["split"], x["modes"]) for x in s["splits"]]:
+        for c in chars:
+            f = ", ".join(f"{m['frequency_hz']:.1f}" for m in c["modes"])
+            lines.append(f"| {name} | {c['condition']} | {f} | {yes[c['rigid_rotation']]} | {yes[c['sway']]} | "
+                         f"{yes[c['elbow']]} | {yes[c['kept']]} |")
+    return lines
