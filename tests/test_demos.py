@@ -21,3 +21,11 @@ def test_demo_diagnose_a_measured_set():
     ns = runpy.run_path(str(DEMOS / "demo_diagnose_a_measured_set.py"), run_name="__main__")
     assert ns["CLAIMED"] == ["point_mass@wrist"]
     assert abs(ns["MASS_KG"] - 0.04) < 0.008
+
+
+def test_demo_score_resonances_honestly():
+    ns = runpy.run_path(str(DEMOS / "demo_score_resonances_honestly.py"), run_name="__main__")
+    # the paper's FE columns: 8 of 54 at precision 0.53, no better than chance (the fidelity report's row)
+    assert (ns["PAPER"].matched, ns["PAPER"].n_model) == (8, 15)
+    # a dense list and a perfect one both match all 54; only the chance level tells them apart
+    assert ns["EXCESS"]["dense, every 10 %"] < 5 < 30 < ns["EXCESS"]["perfect"]
