@@ -7,7 +7,9 @@ support (:mod:`handarm.fem.support`), the material parameter set with its per-re
 accelerometers), sensors on a compliant mount (``sensor_mounts``: location -> mass, natural frequency and damping
 ratio, :mod:`handarm.fem.mount`; a resonance of the measuring chain, seen in the transmissibility, not a mode of
 the arm), the damping ratio of the modes below Rayleigh's lower pair (``damping_floor_zeta``,
-:class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down), and where it came from
+:class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down), whether the trunk is banded
+(``trunk_bands``: a lumbar band and a shoulder-girdle band around the trunk's core,
+:class:`~handarm.geometry.anatomy.Anatomy`; :func:`variant_model` meshes it), and where it came from
 (``fitted_to``: what was fitted to which data; ``note``). The closed loop on the
 measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity
 --variants DIR`` scores every file in a folder.
@@ -23,10 +25,12 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     sensor_masses = { wrist = 0.012 }
     sensor_mounts = { elbow = { mass_kg = 0.0095, f_hz = 340.0, zeta = 0.2 } }
     damping_floor_zeta = 0.12
+    trunk_bands = true
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,9 +57,12 @@ class Variant:
     sensor_masses: dict[str, float] = field(default_factory=dict)
     sensor_mounts: dict[str, Mount] = field(default_factory=dict)
     damping_floor_zeta: float | None = None
+    trunk_bands: bool = False
 
     def __post_init__(self) -> None:
         check_condition(self.condition)
+        if not isinstance(self.trunk_bands, bool):
+            raise ParameterError("trunk_bands", f"must be true or false, got {self.trunk_bands!r}")
         self.damping()  # checks the floor
         if self.grip not in GRIPS:
             raise ParameterError("grip", f"unknown grip {self.grip!r}; known: {', '.join(GRIPS)}")
@@ -88,7 +95,8 @@ class Variant:
     def key(self) -> str:
         """Equal for two variants that build the same model (their names and provenance aside)."""
         masses, mounts = sorted(self.sensor_masses.items()), sorted(self.sensor_mounts.items())
-        return (f"{self.condition} {self.grip} {self.support} {masses} {mounts} {self.damping_floor_zeta} "
+        return (f"{self.condition} {self.grip} {self.support} {self.trunk_bands} {masses} {mounts} "
+                f"{self.damping_floor_zeta} "
                 f"{self.params.to_toml().split(chr(10), 1)[1]}")
 
     def to_toml(self) -> str:
@@ -104,6 +112,8 @@ class Variant:
                 for k, m in self.sensor_mounts.items()) + " }")
         if self.damping_floor_zeta is not None:
             head.append(f"damping_floor_zeta = {self.damping_floor_zeta:.6g}")
+        if self.trunk_bands:
+            head.append("trunk_bands = true")
         head.append("")
         return self.params.to_toml().replace(f'name = "{self.params.name}"\n', f'name = "{self.name}"\n\n'
                                              + "\n".join(head), 1)
@@ -115,13 +125,14 @@ def load_variant(path: str | Path) -> Variant:
     data = read_toml(path, "variant file")
     v = data.get("variant")
     keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts",
-            "damping_floor_zeta"}
+            "damping_floor_zeta", "trunk_bands"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
                             + f" (entries: {', '.join(sorted(keys))})")
-    if not isinstance(v.get("support", False), bool):
-        raise DataFileError(path, "variant.support must be true or false")
+    for flag in ("support", "trunk_bands"):
+        if not isinstance(v.get(flag, False), bool):
+            raise DataFileError(path, f"variant.{flag} must be true or false")
     masses = v.get("sensor_masses", {})
     if not isinstance(masses, dict):
         raise DataFileError(path, "variant.sensor_masses must be a table location = kg")
@@ -132,7 +143,7 @@ def load_variant(path: str | Path) -> Variant:
                        condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
                        note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts,
-                       damping_floor_zeta=v.get("damping_floor_zeta"))
+                       damping_floor_zeta=v.get("damping_floor_zeta"), trunk_bands=v.get("trunk_bands", False))
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None
 
@@ -166,4 +177,23 @@ def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
     if v.sensor_mounts:
         raise ParameterError("variant", f"{variant}: sensor mounts are a resonance of the measuring chain, not of the "
                              "arm; the fidelity step scores them (handarm fidelity --variants), this step does not")
-    return ArmModel.from_file(mesh, support=v.support, contact=v.contact), v.params, dict(v.sensor_masses), v.name
+    return variant_model(mesh, v), v.params, dict(v.sensor_masses), v.name
+
+
+def variant_model(mesh: str | Path, v: Variant):
+    """The FE model of a variant on the pipeline's mesh: its support and contact on that mesh, or, for a banded
+    trunk on a mesh without bands, the mesh's subject, posture and element sizes meshed again with the bands
+    (every other anatomical dimension the default :class:`~handarm.geometry.anatomy.Anatomy`'s, as the
+    pipeline's mesh)."""
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.anatomy import Anatomy
+    from handarm.geometry.layout import TRUNK_BAND_REGIONS, build_layout
+
+    model = ArmModel.from_file(mesh, support=v.support, contact=v.contact)
+    if not v.trunk_bands or set(TRUNK_BAND_REGIONS) <= set(model.regions):
+        return model
+    meta = json.loads(Path(mesh).with_suffix(".json").read_text())
+    layout = build_layout(model.layout.subject, elbow_angle_deg=model.layout.elbow_angle_deg,
+                          anatomy=Anatomy(trunk_bands=True))
+    return ArmModel.of_layout(layout, mesh_size=float(meta["mesh_size"]),
+                              wall_elements=int(meta.get("wall_elements", 2)), support=v.support, contact=v.contact)

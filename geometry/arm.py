@@ -93,7 +93,7 @@ def build_mesh(layout: Layout, path: str | Path, *, mesh_size: float = MESH_SIZE
             gmsh.write(str(tmp))
     finally:
         gmsh.finalize()
-    meta = layout.to_dict() | {"mesh_size": mesh_size, "wall_size": wall_size}
+    meta = layout.to_dict() | {"mesh_size": mesh_size, "wall_size": wall_size, "wall_elements": int(wall_elements)}
     write_text(path.with_suffix(".json"), json.dumps(meta, indent=2))
     return path
 

@@ -160,6 +160,31 @@ def test_a_variant_keeps_its_damping_floor_and_the_loop_tells_dampings_apart(tmp
     assert Counting.calls == 2
 
 
+def test_a_banded_trunk_variant_reads_back_and_is_meshed_with_its_bands(tmp_path, arm_mesh):
+    """``trunk_bands`` goes to the file and back; on a mesh without bands the variant's model is the same subject
+    and element sizes meshed with the lumbar and shoulder-girdle bands, which a variant's parameters may then
+    name; a flag that is no boolean names the entry."""
+    from handarm.fem.variant import Variant, load_variant, variant_model
+    from handarm.geometry.layout import TRUNK_BAND_REGIONS
+
+    v = Variant("b", default_parameters(), "shoulder_motion", "free_y", True, trunk_bands=True)
+    path = tmp_path / "b.toml"
+    path.write_text(v.to_toml())
+    back = load_variant(path)
+    assert back.trunk_bands and back.key == v.key and back.key != Variant("b", default_parameters(), grip="free_y",
+                                                                            support=True).key
+    plain = ArmModel.from_file(arm_mesh, support=True)
+    banded = variant_model(arm_mesh, back)
+    assert set(TRUNK_BAND_REGIONS) <= set(banded.regions) and not set(TRUNK_BAND_REGIONS) & set(plain.regions)
+    assert banded.supported and banded.layout.subject == plain.layout.subject
+    # the bands and the core together are the block: its mass to rounding, on a mesh of the same sizes
+    mass = {m: m.matrices(default_parameters())[1].sum() / 2 for m in (plain, banded)}
+    assert mass[banded] == pytest.approx(mass[plain], rel=1e-6)
+    path.write_text(v.to_toml().replace("trunk_bands = true", "trunk_bands = 1"))
+    with pytest.raises(DataFileError, match="trunk_bands"):
+        load_variant(path)
+
+
 def test_a_variant_with_a_sensor_mount_reads_back_and_the_modal_step_refuses_it(tmp_path, arm_mesh, capsys):
     """A mount is a resonance of the measuring chain: the variant keeps it, the fidelity step scores it, the modal
     step says why it will not use it (never ignores it silently)."""

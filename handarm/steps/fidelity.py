@@ -20,7 +20,7 @@ from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
-from handarm.fem.variant import Variant, load_variant
+from handarm.fem.variant import Variant, load_variant, variant_model
 from handarm.io import prune, write_csv, write_json, write_text
 from handarm.reference import table5_column
 
@@ -65,14 +65,15 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
     todo = builtin_variants(p)
     if variants_dir is not None:
         todo += [load_variant(f) for f in sorted(Path(variants_dir).glob("*.toml"))]
-    models: dict[tuple[bool, bool], ArmModel] = {}
+    models: dict[tuple[bool, bool, bool], ArmModel] = {}
     variants: dict[str, dict] = {}
     done: dict[str, list[dict]] = {}
     for v in tqdm(todo, desc="model transmissibility", unit="variant"):
         if v.key not in done:
-            if (v.support, v.contact) not in models:
-                models[v.support, v.contact] = ArmModel.from_file(mesh, support=v.support, contact=v.contact)
-            done[v.key] = model_resonances(models[v.support, v.contact], v.params, v.condition, grip=v.grip,
+            structure = (v.support, v.contact, v.trunk_bands)
+            if structure not in models:
+                models[structure] = variant_model(mesh, v)
+            done[v.key] = model_resonances(models[structure], v.params, v.condition, grip=v.grip,
                                            masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping())
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,

@@ -33,8 +33,10 @@ from handarm.fem.reduced import BasisData, Modification, ReducedArm
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.fem.system import FlooredRayleigh
 from handarm.fem.variant import Variant
+from handarm.geometry.anatomy import Anatomy
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
+from handarm.geometry.layout import build_layout
 from handarm.geometry.sensors import channel_parts
 from handarm.io import prune, write_json, write_text
 from handarm.reference import table5_column, table5_sources
@@ -104,8 +106,16 @@ def _characters(model, params) -> list[dict]:
 
 #: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
 #: ``results/fidelity``), or on the compliant hand-handle contact (:mod:`handarm.fem.contact`). Both rest the
-#: pelvis on the compliant support.
+#: pelvis on the compliant support; their trunk is :data:`TRUNK_BANDS`'s.
 STRUCTURES = (("clamped_palm", "free_y"), ("contact", "contact"))
+#: Whether the loop's structures have the banded trunk: a core with a lumbar band and a shoulder-girdle band
+#: (:class:`~handarm.geometry.anatomy.Anatomy`), all three of the trunk's material at the start (the paper's block),
+#: the library then holding the bands (``trunk_band@...``) beside the core (``trunk``). Off: run on the real
+#: tables with it on (2026-12-18), the leave-one-out folds took the same steps and scored the same 29 of 54, no
+#: band step gained more than 0.54 in any split, the OMA fit took the core (x0.16) instead of the wrist band and
+#: its variant failed the three-mode check (its first arm mode a 30 Hz trunk mode), and each evaluation cost
+#: 1.5-2.4x more (the bands' derivative vectors add about 100 basis vectors), so the loop would exceed its 5 minutes.
+TRUNK_BANDS = False
 
 
 def _variant(arm: ReducedArm, params, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
@@ -116,7 +126,7 @@ def _variant(arm: ReducedArm, params, mod: Modification, name: str, grip: str, f
     p = dataclasses.replace(params, overrides=overrides, name=name)
     floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
     return Variant(name, p, "shoulder_motion", grip, True, fitted_to, note, sensor_masses=dict(mod.masses),
-                   sensor_mounts=dict(mod.mounts), damping_floor_zeta=floor)
+                   sensor_mounts=dict(mod.mounts), damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS)
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -127,8 +137,8 @@ def _by_group(rows: list[dict]) -> dict[str, list[float]]:
 
 
 def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
-    model = ArmModel.of_subject(resolve_subject(subject), mesh_size=mesh_size, support=True,
-                                contact=grip == "contact")
+    layout = build_layout(resolve_subject(subject), anatomy=Anatomy(trunk_bands=TRUNK_BANDS))
+    model = ArmModel.of_layout(layout, mesh_size=mesh_size, support=True, contact=grip == "contact")
     data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip=grip)
     regions = fl.varied_regions(model.region_names, model.weights(p)[0])
     arm = ReducedArm(data, default_damping(), regions=regions)
@@ -194,6 +204,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
         contact["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
         "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
+               "trunk_bands": TRUNK_BANDS,
                "splits": splits, "pooled_leave_one_out": pooled_leave_one_out(splits),
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
@@ -216,9 +227,12 @@ def _markdown(s: dict) -> str:
              "Start: the mean subject's shoulder-motion arm on its compliant support (1e4 N/m), parameter set "
              f"`{s['parameters']}`, {1000 * s['mesh_size']:.0f} mm mesh, reduced arm, in two structures: the palm "
              "clamped in the handle along z_h and free along y_h (`clamped_palm`), or moved by the handle through "
-             "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`). "
-             "Candidates: the support (its fore-aft and vertical springs together and apart), the contact "
-             "springs, each joint band, each segment's muscle, the trunk, each "
+             "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`); "
+             + ("both with the banded trunk, its core and its lumbar and shoulder-girdle bands all of the trunk's "
+                "material at the start (the paper's homogeneous block, `handarm.geometry.anatomy`). "
+                if s.get("trunk_bands") else "both with the paper's homogeneous trunk block. ")
+             + "Candidates: the support (its fore-aft and vertical springs together and apart), the contact "
+             "springs, each joint band, each segment's muscle, the trunk (and a banded trunk's bands), each "
              "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
              "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, and the damping "
              "ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's alpha / (2 w), with log-normal "
@@ -272,22 +286,7 @@ def _markdown(s: dict) -> str:
         lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | "
                   + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
-    lines += ["", "## In-sample, for orientation only: scanned on Table 4 itself", "",
-              "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
-    t5 = s["in_sample_table5"]
-    lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
-              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
-              f"Table 4 {_score_text(t5['table4'])}. What the library can reach on Table 5 when Table 5 chooses "
-              "(the out-of-sample rows above are what the other lists choose); Table 5's values it leaves without "
-              f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
-              "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
-              "|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {r['support_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | {chance_cells(r)} |"
-              for r in s["in_sample_support_scan"]]
-    lines += ["", "| contact z_h (N/m) | contact y_h (N/m) | matched of 54 | model res. | precision | chance | p |",
-              "|---:|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
-              f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
+    lines += _in_sample_markdown(s)
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
@@ -308,4 +307,25 @@ def _modes_markdown(s: dict) -> list[str]:
             f = ", ".join(f"{m['frequency_hz']:.1f}" for m in c["modes"])
             lines.append(f"| {name} | {c['condition']} | {f} | {yes[c['rigid_rotation']]} | {yes[c['sway']]} | "
                          f"{yes[c['elbow']]} | {yes[c['kept']]} |")
+    return lines
+
+
+def _in_sample_markdown(s: dict) -> list[str]:
+    """The in-sample section: what the measured tables would pick if they were fitted (never a claim)."""
+    lines = ["", "## In-sample, for orientation only: scanned on Table 4 itself", "",
+              "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
+    t5 = s["in_sample_table5"]
+    lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
+              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
+              f"Table 4 {_score_text(t5['table4'])}. What the library can reach on Table 5 when Table 5 chooses "
+              "(the out-of-sample rows above are what the other lists choose); Table 5's values it leaves without "
+              f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
+              "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
+              "|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['support_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | {chance_cells(r)} |"
+              for r in s["in_sample_support_scan"]]
+    lines += ["", "| contact z_h (N/m) | contact y_h (N/m) | matched of 54 | model res. | precision | chance | p |",
+              "|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
+              f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
     return lines
