@@ -134,6 +134,23 @@ class _Assembler:
         return self.data(linear_elasticity(*plane_stress_lame(1.0, nu)), region, thickness)
 
 
+def mesh_meta(mesh_path: str | Path) -> tuple[Layout, dict]:
+    """The layout and the element sizes (``mesh_size``, ``wall_elements``...) beside a mesh written by
+    :func:`~handarm.geometry.arm.build_mesh`; a missing or malformed file is named."""
+    mesh_path = Path(mesh_path)
+    meta_path = mesh_path.with_suffix(".json")
+    for p in (mesh_path, meta_path):
+        if not p.exists():
+            raise DataFileError(p, "not found (run `handarm mesh` first)")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DataFileError(meta_path, f"not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise DataFileError(meta_path, "must hold a JSON object (the layout)")
+    return Layout.from_dict(meta, source=str(meta_path)), meta
+
+
 class ArmModel:
     """The FE model of one :class:`~handarm.geometry.layout.Layout` on its gmsh mesh.
 
@@ -177,19 +194,8 @@ class ArmModel:
     @classmethod
     def from_file(cls, mesh_path: str | Path, *, support: bool = False, contact: bool = False) -> ArmModel:
         """The model of a mesh written by :func:`~handarm.geometry.arm.build_mesh` (``.msh`` + layout ``.json``)."""
-        mesh_path = Path(mesh_path)
-        meta_path = mesh_path.with_suffix(".json")
-        for p in (mesh_path, meta_path):
-            if not p.exists():
-                raise DataFileError(p, "not found (run `handarm mesh` first)")
-        try:
-            meta = json.loads(meta_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise DataFileError(meta_path, f"not valid JSON ({exc})") from None
-        if not isinstance(meta, dict):
-            raise DataFileError(meta_path, "must hold a JSON object (the layout)")
-        layout = Layout.from_dict(meta, source=str(meta_path))
-        return cls(_load_mesh(mesh_path), layout, source=str(mesh_path), support=support, contact=contact)
+        layout, _ = mesh_meta(mesh_path)
+        return cls(_load_mesh(Path(mesh_path)), layout, source=str(mesh_path), support=support, contact=contact)
 
     def __init__(self, mesh: MeshTri, layout: Layout, *, source: str = "<memory>", support: bool = False,
                  contact: bool = False):

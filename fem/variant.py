@@ -30,7 +30,6 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -185,15 +184,13 @@ def variant_model(mesh: str | Path, v: Variant):
     trunk on a mesh without bands, the mesh's subject, posture and element sizes meshed again with the bands
     (every other anatomical dimension the default :class:`~handarm.geometry.anatomy.Anatomy`'s, as the
     pipeline's mesh)."""
-    from handarm.fem.model import ArmModel
+    from handarm.fem.model import ArmModel, mesh_meta
     from handarm.geometry.anatomy import Anatomy
     from handarm.geometry.layout import TRUNK_BAND_REGIONS, build_layout
 
-    model = ArmModel.from_file(mesh, support=v.support, contact=v.contact)
-    if not v.trunk_bands or set(TRUNK_BAND_REGIONS) <= set(model.regions):
-        return model
-    meta = json.loads(Path(mesh).with_suffix(".json").read_text())
-    layout = build_layout(model.layout.subject, elbow_angle_deg=model.layout.elbow_angle_deg,
-                          anatomy=Anatomy(trunk_bands=True))
+    layout, meta = mesh_meta(mesh)
+    if not v.trunk_bands or set(TRUNK_BAND_REGIONS) <= set(layout.by_name):
+        return ArmModel.from_file(mesh, support=v.support, contact=v.contact)
+    layout = build_layout(layout.subject, elbow_angle_deg=layout.elbow_angle_deg, anatomy=Anatomy(trunk_bands=True))
     return ArmModel.of_layout(layout, mesh_size=float(meta["mesh_size"]),
                               wall_elements=int(meta.get("wall_elements", 2)), support=v.support, contact=v.contact)

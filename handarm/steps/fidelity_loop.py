@@ -94,14 +94,20 @@ def pooled_leave_one_out(splits: list[dict]) -> dict:
 N_CHARACTER_MODES = 6
 
 
-def _characters(model, params) -> list[dict]:
-    """The first paper's three characteristic modes in both conditions (:func:`mode_character`), full FE, free
-    palm as in the modal step (sensor masses and mounts left out: modes of the arm)."""
-    out = []
-    for cond in ("shoulder_motion", "fixed_shoulder"):
-        modes = modal_analysis(model.system(params, cond), N_CHARACTER_MODES)
-        out.append(mode_character(modes.frequencies_hz, describe_modes(model, params, cond, modes), cond))
-    return out
+def _characters(structure: dict, params) -> list[dict]:
+    """The first paper's three characteristic modes of a structure's model in both conditions
+    (:func:`mode_character`), full FE, free palm as in the modal step (sensor masses, mounts and the damping
+    floor left out: modes of the arm). Kept per parameter set: the start and the leave-one-out variants differ
+    only in their damping."""
+    key = params.to_toml().split("\n", 1)[1]  # the name aside
+    cache = structure.setdefault("characters", {})
+    if key not in cache:
+        model, out = structure["model"], []
+        for cond in ("shoulder_motion", "fixed_shoulder"):
+            modes = modal_analysis(model.system(params, cond), N_CHARACTER_MODES)
+            out.append(mode_character(modes.frequencies_hz, describe_modes(model, params, cond, modes), cond))
+        cache[key] = out
+    return cache[key]
 
 
 #: Starting structures (name, grip): the palm clamped in the handle along z_h and free along y_h (the best of
@@ -170,7 +176,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
             # Table 5's measured values are Table 4 means: out of sample only for a fit on neither (the OMA column)
             "table5_measured": _held_out(full, "table5_measured").as_dict() if fit == "table5_oma" else None,
-            "unexplained": unexplained(full, target), "modes": _characters(s["model"], v.params),
+            "unexplained": unexplained(full, target), "modes": _characters(s, v.params),
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
@@ -208,7 +214,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "splits": splits, "pooled_leave_one_out": pooled_leave_one_out(splits),
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
-               "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped["model"], p),
+               "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", _markdown(summary))
@@ -312,8 +318,8 @@ def _modes_markdown(s: dict) -> list[str]:
 
 def _in_sample_markdown(s: dict) -> list[str]:
     """The in-sample section: what the measured tables would pick if they were fitted (never a claim)."""
-    lines = ["", "## In-sample, for orientation only: scanned on Table 4 itself", "",
-              "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
+    lines = ["", "## In-sample, for orientation only: fitted on the measured tables themselves", "",
+             "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
     t5 = s["in_sample_table5"]
     lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
               f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
