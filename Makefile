@@ -79,7 +79,7 @@ fidelity: results/fidelity/score.json results/fidelity/loop.json
 results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/*.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --variants results/fidelity/variants --out results/fidelity
 # The closed loop on the measured tables, scored out of sample (~2 min; 12 mm mesh, reduced arm, full-FE check).
-results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py handarm/steps/fidelity_loop.py
+results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py handarm/steps/fidelity_loop.py analysis/diagnosis/next_step.py
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
@@ -87,7 +87,7 @@ results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity
 # 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
 # seed 7's cases, so the study scores them on draws they were not set on.
 diagnosis-table5: results/diagnosis/table5/report.md
-results/diagnosis/table5/report.md: $(M) fem/reduced.py analysis/diagnosis/*.py handarm/steps/diagnose.py
+results/diagnosis/table5/report.md: $(M) fem/reduced.py fem/glove_arm.py fem/lumped.py analysis/diagnosis/*.py handarm/steps/diagnose.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py

@@ -20,15 +20,13 @@ import numpy as np
 
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
-from handarm.analysis.scoring import Score, score
+from handarm.analysis.scoring import BAND_HZ, Score, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.reduced import BasisData, Modification, ReducedArm
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table4_measured, table4_paper_fe, table5_column
 
-#: The measured band of the paper's resonances (Table 4 and 5 list 2.3-450 Hz).
-BAND_HZ = (2.0, 500.0)
 #: Modes kept for the transmissibility: twice the band (the reduced arm's static vectors carry the rest). On the
 #: pipeline's mesh the peaks agree with a 1500 Hz basis to 4e-5 (measured) in half the time, and with the
 #: laboratory's noise-free H1 within 2 % (tests/test_fidelity.py).

@@ -31,6 +31,7 @@ from scipy.optimize import linear_sum_assignment
 from handarm.errors import ParameterError
 
 SLACK = 0.05
+#: The measured band of the paper's resonances (Table 4 and 5 list 2.3-450 Hz): chance lists are drawn in it.
 BAND_HZ = (2.0, 500.0)
 N_RANDOM = 2000
 

@@ -53,7 +53,7 @@ from __future__ import annotations
 import numpy as np
 
 from handarm.errors import ParameterError
-from handarm.fem.lumped import GROUND, HANDLE, Connection, Dof, Topology, check_values
+from handarm.fem.lumped import GROUND, HANDLE, Connection, Dof, Topology, check_values, normal_modes
 from handarm.fem.lumped import driving_point as lumped_driving_point
 from handarm.reference import glove_table2, glove_table3
 
@@ -176,3 +176,24 @@ def driving_point(f_hz, params: dict[str, float] | None = None, *, glove: str | 
     for con, p in power.items():
         by_segment[CONNECTION_SEGMENT[con]] += p[0]
     return force[0], by_segment
+
+
+#: What each DOF is, in words (its mass: the module docstring).
+DOF_LABELS = {"z_f1": "index finger", "z_f2": "middle finger", "z_p": "palm", "z_tf": "finger skin",
+              "z_tp": "palm skin", "z_fa": "forearm", "z_ua": "upper arm", "th_ua": "upper-arm rotation",
+              "th_b": "trunk rotation"}
+
+
+def hand_arm_modes(params: dict[str, float] | None = None, *, glove: str | dict = "bare") -> list[dict]:
+    """The model's undamped modes with the handle held still (:func:`handarm.fem.lumped.normal_modes`): each
+    mode's frequency (Hz), the DOF with the largest share of its kinetic energy, that DOF in words
+    (:data:`DOF_LABELS`) and the share. With the bare hand (the default) these are the second paper's hand-arm
+    modes, its Table 3 parameters on this module's masses (bent arm, elbow at 90 deg)."""
+    top = topology()
+    f, energy = normal_modes(top, values(params, glove=glove))
+    out = []
+    for fi, e in zip(f, energy):
+        i = int(np.argmax(e))
+        out.append({"frequency_hz": float(fi), "dof": top.dofs[i].name, "label": DOF_LABELS[top.dofs[i].name],
+                    "share": float(e[i])})
+    return out

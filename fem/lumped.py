@@ -175,6 +175,19 @@ def state_space_modes(top: Topology, values: dict[str, np.ndarray]):
     return mu, left, rk, rc, off, names
 
 
+def normal_modes(top: Topology, values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped natural frequencies (Hz, ascending) of one parameter set with the handle held still, and each
+    mode's kinetic energy share per DOF (n_modes, n_dof; rows sum to 1): ``K phi = w^2 M phi``."""
+    from scipy.linalg import eigh
+
+    M, K, *_ = top.assemble(values)
+    if M.shape[0] != 1:
+        raise ParameterError("values", f"normal_modes takes one parameter set, got {M.shape[0]}")
+    w2, phi = eigh(K[0], M[0])
+    energy = (phi * (M[0] @ phi)).T
+    return np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi), energy / energy.sum(axis=1, keepdims=True)
+
+
 def transmissibility_modal(top: Topology, values: dict[str, np.ndarray], f_hz: np.ndarray) -> np.ndarray:
     """T (P, n_f, n_out) by one state-space eigendecomposition per parameter set and modal synthesis.
 

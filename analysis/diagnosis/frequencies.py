@@ -41,6 +41,8 @@ class FrequencyDiagnosis:
     verdict: str
     score_before: dict
     score_after: dict
+    #: the targets the final model leaves without a partner within the pairing slack (what is still unexplained)
+    unpartnered: list[float]
 
 
 def frequency_chi2(f_model: np.ndarray, targets: np.ndarray, sigma: float, tol: float = 0.10) -> tuple[float, dict]:
@@ -116,4 +118,6 @@ def diagnose_frequencies(targets, family, *, sigma: float, tol: float = 0.10, fm
                    f"more than the measurement scatter (p = {p:.2g})")
     else:
         verdict = "no candidate is supported by the evidence"
-    return FrequencyDiagnosis(targets, sigma, f0, steps, ranking, claimed, current[3], verdict, s0, current[2])
+    unpartnered = match_frequencies(current[3], targets, tolerance=tol).measured_unmatched
+    return FrequencyDiagnosis(targets, sigma, f0, steps, ranking, claimed, current[3], verdict, s0, current[2],
+                              unpartnered)

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from handarm.analysis.diagnosis.fe_family import FEFamily
 from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_scatter
-from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
+from handarm.analysis.diagnosis.loop import MAX_EFFECTS, Diagnosis, DiagnosisSettings
+from handarm.analysis.diagnosis.next_step import next_step, next_step_text
 from handarm.analysis.diagnosis.session import diagnose_set
 from handarm.analysis.diagnosis.summary import at_bounds, family_base, summarise, unmatched_resonances
 from handarm.analysis.diagnosis.verdict import CLAIM_SHARE
@@ -139,6 +140,20 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict
     return "\n".join(lines) + "\n"
 
 
+def _next_step(d) -> dict | None:
+    """The next step of a frequency diagnosis that leaves targets without a partner (None when it explains
+    them): its unpartnered targets against the second paper's bare-hand modes."""
+    if not d.unpartnered or d.verdict.startswith("explained"):
+        return None
+    ns = next_step(d.unpartnered)
+    last = d.steps[-1] if d.steps else None
+    why = (f"the library's best further step, `{last['candidate']}`, lowers BIC by {last['delta_bic']:.1f} only"
+           if last and not last["accepted"] else f"the loop stopped at its limit of {MAX_EFFECTS} effects")
+    return ns | {"text": f"{len(d.unpartnered)} targets have no model partner within 10 % "
+                         f"({', '.join(f'{v:g}' for v in d.unpartnered)} Hz) and {why}; "
+                         f"{next_step_text(ns)}"}
+
+
 def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/diagnosis/table5", *,
                 params=None, f_basis: float = 800.0) -> dict:
     """Frequency-only diagnosis of the paper's measured resonances (Table 5) from the fixed-shoulder model.
@@ -177,9 +192,13 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
                                "final_frequencies_hz": d.final_frequencies.tolist()}
         sb, sa = d.score_before, d.score_after
         hb, ha = (score(f, targets).as_dict() for f in (d.base_frequencies, d.final_frequencies))
-        out["runs"][column] |= {"honest_score_before": hb, "honest_score_after": ha}
-        lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", "",
-                  "| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes | "
+        ns = _next_step(d)
+        out["runs"][column] |= {"honest_score_before": hb, "honest_score_after": ha, "unpartnered_hz": d.unpartnered,
+                                "next_step": ns}
+        lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", ""]
+        if ns:
+            lines += [f"Next step: {ns['text']}.", ""]
+        lines += ["| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes | "
                   "precision | chance (5 %) | p |", "|---|---:|---:|---:|---:|---:|---:|---:|",
                   f"| before (fixed shoulder) | {sb['matched_5pct']} | {sb['matched_within_tolerance']} | "
                   f"{100 * sb['rms_relative_error']:.1f} % | {hb['n_model']} | {chance_cells(hb)} |",

@@ -22,7 +22,8 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
-from handarm.analysis.fidelity import F_BASIS_HZ, mode_character, model_resonances, table5_score
+from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_text, reference_modes
+from handarm.analysis.fidelity import BAND_HZ, F_BASIS_HZ, mode_character, model_resonances, table5_score
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import Score, assign, chance_cells, format_p, score
 from handarm.fem.harmonic import default_damping
@@ -209,9 +210,10 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     grid = [{"contact_z_n_per_m": float(kz), "contact_y_n_per_m": float(ky), **_held_out(fl.model_rows(
         contact["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
         "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
+    pooled = pooled_leave_one_out(splits)
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
-               "splits": splits, "pooled_leave_one_out": pooled_leave_one_out(splits),
+               "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample),
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
@@ -219,6 +221,17 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", _markdown(summary))
     return summary
+
+
+def _next_steps(pooled: dict, table5_in_sample: dict) -> dict:
+    """What the unexplained resonances ask for next (:func:`~handarm.analysis.diagnosis.next_step.next_step`):
+    Table 4's ranges the cross-validated loop leaves without a partner, and Table 5's values that even a fit on
+    Table 5 leaves, each set against the second paper's bare-hand modes."""
+    ref = reference_modes()
+    ranges = [tuple(float(x) for x in r.split("-")) for rows in pooled["unexplained"].values() for r in rows]
+    return {"reference": REFERENCE_NAME, "reference_modes": ref,
+            "table4_leave_one_out": next_step(ranges, ref), "table5_in_sample": next_step(
+                table5_in_sample["unexplained"], ref)}
 
 
 def _score_text(d: dict) -> str:
@@ -293,6 +306,7 @@ def _markdown(s: dict) -> str:
                   + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
+    lines += _next_step_markdown(s["next_step"])
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
@@ -314,6 +328,22 @@ def _modes_markdown(s: dict) -> list[str]:
             lines.append(f"| {name} | {c['condition']} | {f} | {yes[c['rigid_rotation']]} | {yes[c['sway']]} | "
                          f"{yes[c['elbow']]} | {yes[c['kept']]} |")
     return lines
+
+
+def _next_step_markdown(ns: dict) -> list[str]:
+    """The section on what the unexplained resonances ask for next."""
+    modes = ", ".join(f"{m['label']} {m['frequency_hz']:.0f} Hz" for m in ns["reference_modes"]
+                      if m["frequency_hz"] <= BAND_HZ[1])
+    return ["", "## What the evidence asks for next", "",
+            "No candidate of the library partners the resonances above. Is the missing structure the hand's own? "
+            f"The second paper's lumped hand-arm model, bare hand, has palm, forearm and finger masses of their own "
+            f"(`handarm.fem.glove_arm.hand_arm_modes`; bent arm, its Table 3 parameters): its modes in the band are "
+            f"{modes}. Set against them (`handarm.analysis.diagnosis.next_step`, a value counts when a mode lies "
+            "within 10 % of it; the chance level places each value at random in 2-500 Hz):", "",
+            f"- Table 4's ranges the leave-one-out loop leaves without a partner: "
+            f"{next_step_text(ns['table4_leave_one_out'], ns['reference'])}.",
+            f"- Table 5's values even the fit on Table 5 leaves: "
+            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."]
 
 
 def _in_sample_markdown(s: dict) -> list[str]:

@@ -126,7 +126,8 @@ def _diagnosis(results: Path) -> list[str]:
                    f"{run['honest_score_after']['precision']:.2f}; chance "
                    f"{run['honest_score_after']['chance_mean']:.1f}, "
                    f"p {format_p(run['honest_score_after']['p_chance'])}). "
-                   f"Verdict: {run['verdict']}.")
+                   f"Verdict: {run['verdict']}."
+                   + (f" Next step: {run['next_step']['text']}." if run.get("next_step") else ""))
     out += ["", "Details: [table5/report.md](diagnosis/table5/report.md)."]
     st = d / "study.json"
     if st.exists():
