@@ -20,6 +20,7 @@ without a measured partner.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,6 +157,20 @@ def match_frequencies(model_hz, measured_hz, *, tolerance: float = 0.05) -> Matc
     return Match(sorted((float(meas[i]), f) for i, f, _ in pairs), [float(x) for i, x in enumerate(meas)
                                                                     if i not in used_r],
                  [float(x) for x in rest], tolerance)
+
+
+def agreement(reference: Mapping[str, Sequence[float]], other: Mapping[str, Sequence[float]], *,
+              tolerance: float = 0.05) -> dict:
+    """How closely two resonance lists per channel agree (a reduced model's against its full solve): the largest
+    relative difference of their one-to-one pairs within ``tolerance`` (:func:`match_frequencies`, relative to
+    ``reference``), the number of pairs, and the resonances of either list left without a partner."""
+    worst, pairs, unpaired = 0.0, 0, 0
+    for g in sorted(set(reference) | set(other)):
+        m = match_frequencies(other.get(g, []), reference.get(g, []), tolerance=tolerance)
+        worst = max([worst] + [abs(mo - me) / me for me, mo in m.pairs])
+        pairs += m.matched
+        unpaired += len(m.measured_unmatched) + len(m.model_unmatched)
+    return {"max_relative_difference": float(worst), "pairs": pairs, "unpaired": unpaired}
 
 
 def group_by_first(items, frequency, tol: float) -> list[list]:

@@ -63,3 +63,21 @@ def test_a_laterally_free_palm_shows_the_low_arm_modes_a_held_palm_suppresses(ar
     assert low["free_y"] and all(4.0 < f < 11.0 for f in low["free_y"])
     with pytest.raises(ParameterError, match="grip"):
         palm_partition(arm_model, "shoulder_motion", "glued")
+
+
+def test_a_reduced_variant_is_confirmed_by_its_full_solve_or_flagged():
+    """The agreement of two resonance lists per channel (a reduced arm's against its full solve), and the loop
+    report flagging a variant whose reduced resonances are off by more than the tolerance."""
+    from handarm.analysis.resonances import agreement
+    from handarm.steps.fidelity_loop import CONFIRM_TOL, _confirmation_markdown
+
+    full = {"wrist.z": [10.0, 100.0], "elbow.y": [50.0]}
+    a = agreement(full, {"wrist.z": [10.0, 101.0], "elbow.y": [50.0, 300.0]})
+    assert a == {"max_relative_difference": pytest.approx(0.01), "pairs": 3, "unpaired": 1}
+    assert agreement(full, full) == {"max_relative_difference": 0.0, "pairs": 3, "unpaired": 0}
+    good = {"split": "a", "confirmation": {**agreement(full, full), "fit_reduced": 5, "fit_full": 5}}
+    bad = {"split": "b", "confirmation": {**a, "fit_reduced": 5, "fit_full": 4}}
+    text = "\n".join(_confirmation_markdown([good, bad]))
+    assert "`a`: 0.0e+00 over 3 pairs, 0 unpaired; fit set 5 -> 5 matched;" in text
+    assert "`b`: 1.0e-02" in text and text.count("not within the tolerance") == 1 and CONFIRM_TOL < 0.01
+    assert "does not reproduce the fit-set score" in text

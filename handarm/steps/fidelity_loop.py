@@ -24,7 +24,7 @@ from tqdm import tqdm
 from handarm.analysis import fidelity_loop as fl
 from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_text, reference_modes
 from handarm.analysis.fidelity import BAND_HZ, F_BASIS_HZ, mode_character, model_resonances, table5_score
-from handarm.analysis.resonances import merge_close
+from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, chance_cells, format_p, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
@@ -171,13 +171,16 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
     full = _by_group(model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"],
                                       masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping()))
+    reduced = fl.model_rows(s["arm"], mod)
+    confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
+                                               "fit_full": fl.fit_score(full, fit)}
     return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
             "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
             # Table 5's measured values are Table 4 means: out of sample only for a fit on neither (the OMA column)
             "table5_measured": _held_out(full, "table5_measured").as_dict() if fit == "table5_oma" else None,
-            "unexplained": unexplained(full, target), "modes": _characters(s, v.params),
+            "unexplained": unexplained(full, target), "modes": _characters(s, v.params), "confirmation": confirmation,
             "fit_before": best["start"], "variant": f"variants/{name}.toml",
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
@@ -268,6 +271,7 @@ def _markdown(s: dict) -> str:
         b, a = x["held_out_before"], x["held_out_after"]
         lines.append(f"| {x['split']} | {x['fit']} | {x['score_on']} | {x['structure']} | {acc} | {b['matched']} of "
                      f"{b['n_measured']} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
+    lines += _confirmation_markdown(s["splits"])
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
               f"two, scored on all of Table 4): {_score_text(pool)}."]
@@ -309,6 +313,28 @@ def _markdown(s: dict) -> str:
     lines += _next_step_markdown(s["next_step"])
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
+
+
+#: The agreement of reduced-arm and full-FE resonances a confirmation asks for (relative).
+CONFIRM_TOL = 1e-3
+
+
+def _confirmation_markdown(splits: list[dict]) -> list[str]:
+    """How each split's final variant, chosen on the reduced arm, fares in its full FE solve."""
+    lines = ["", f"Full FE confirmation of each split's variant (reduced arm against the full solve: the largest "
+             "relative difference of their resonances paired within 5 %, resonances of either without a partner, "
+             f"and the fit-set score of each; asked: within {CONFIRM_TOL:g}):", ""]
+    for x in splits:
+        c = x["confirmation"]
+        ok = c["max_relative_difference"] <= CONFIRM_TOL and not c["unpaired"]
+        lines.append(f"- `{x['split']}`: {c['max_relative_difference']:.1e} over {c['pairs']} pairs, {c['unpaired']} "
+                     f"unpaired; fit set {c['fit_reduced']} -> {c['fit_full']} matched"
+                     + ("" if ok else " (**not within the tolerance**: this far from its basis the reduced arm is "
+                        "off; " + ("the fit-set score is the same, so the accepted steps stand" if c["fit_reduced"]
+                                   == c["fit_full"] else "the full solve does not reproduce the fit-set score the "
+                                   "steps were accepted on") + "; the held-out scores are the full solve's)") + ";")
+    lines[-1] = lines[-1][:-1] + "."
+    return lines
 
 
 def _modes_markdown(s: dict) -> list[str]:
@@ -353,8 +379,9 @@ def _in_sample_markdown(s: dict) -> list[str]:
     t5 = s["in_sample_table5"]
     lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
               f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
-              f"Table 4 {_score_text(t5['table4'])}. What the library can reach on Table 5 when Table 5 chooses "
-              "(the out-of-sample rows above are what the other lists choose); Table 5's values it leaves without "
+              f"Table 4 {_score_text(t5['table4'])}. What the loop, one step at a time under its priors, reaches "
+              "on Table 5 when Table 5 chooses (the out-of-sample rows above are what the other lists choose); "
+              "Table 5's values it leaves without "
               f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
               "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
               "|---:|---:|---:|---:|---:|---:|"]
