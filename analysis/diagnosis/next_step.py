@@ -31,9 +31,10 @@ TOLERANCE = 0.10
 #: The reference model by default, in words.
 REFERENCE_NAME = "the second paper's bare-hand model"
 #: The next step when the reference is no pointer either: structure neither source paper's model has. Both are
-#: hypotheses, untested here: the first paper's arm is a 2D plane-stress model in the z_h-y_h plane (its section
-#: 2.1), so it has no x_h bending and no forearm torsion, motions a real arm couples into its y_h and z_h sensors;
-#: and soft tissue vibrates on the bone at 10-50 Hz (Wakeling & Nigg 2001, J Appl Physiol 90:412, the leg).
+#: hypotheses, untested here: the first paper's arm is a 2D plane-stress model in the z_h-y_h plane (its ANSYS x and
+#: y are z_h and y_h), so it has no x_h bending and no forearm torsion, motions a real arm couples into its y_h
+#: and z_h sensors; and soft tissue vibrates on the bone at 10-50 Hz (Wakeling & Nigg 2001, J Appl Physiol 90:412,
+#: the leg).
 OUTSIDE_BOTH = ("structure neither paper's model has (untested here): out-of-plane motion, which a 2D arm in the "
                 "z_h-y_h plane lacks (x_h bending, forearm torsion), and soft tissue vibrating along whole segments")
 
