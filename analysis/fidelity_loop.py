@@ -27,6 +27,11 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
 - **Structures**: the loop runs from each starting structure a caller gives (the palm clamped in the handle, or
   on the compliant contact); the fit set's log posterior (:func:`log_posterior`) picks one, never the held-out
   score, and an alternative replaces the reference structure only when it is higher by :data:`EVIDENCE`.
+- **Rebased steps** (``rebase``, optional): after an accepted modulus step the loop goes on from the reduced
+  arm solved again at the accepted moduli (:meth:`~handarm.fem.reduced.ReducedArm.rebased`) and scores the
+  accepted model there: a reduced arm is exact at its basis and first-order away from it (1.2e-2 at a joint
+  band 2.4x stiffer, measured against full FE). Each rebase is a basis solve, costly where a step softens the
+  model a lot (more modes below the basis cut-off).
 - **Evidence rule** (:data:`EVIDENCE`): a step is accepted only when its log posterior gain is at least 2 (a
   Bayes factor of e^2 = 7.4, "positive" to "strong" on Kass & Raftery's 1995 scale). The rule sees only the fit
   set; the held-out score is reported, never used.
@@ -45,6 +50,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -225,6 +231,8 @@ class Step:
     gain: float
     accepted: bool
     scans: dict = field(default_factory=dict)
+    #: with a rebased loop, the fit-set score of the accepted model on the arm rebased there (exact)
+    fit_confirmed: int | None = None
 
 
 def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[str, list[float]]:
@@ -251,21 +259,33 @@ def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int,
     return best
 
 
+class Loop(NamedTuple):
+    """A closed loop's result: the final modification (relative to the arm it started on), its steps, and the
+    reduced arm it ended on (the start, or one rebased at its accepted moduli)."""
+
+    mod: Modification
+    steps: list[Step]
+    arm: ReducedArm
+
+
 def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
-                cache: dict | None = None) -> tuple[Modification, list[Step]]:
-    """Greedy steps while the evidence rule accepts one (module docstring); returns the final modification.
-    ``cache``: a dict shared by loops on the same arm (:func:`cached_rows`)."""
-    mod = Modification()
-    current = fit_score(cached_rows(arm, mod, cache), fit)
+                cache: dict | None = None, rebase: bool = False) -> Loop:
+    """Greedy steps while the evidence rule accepts one (module docstring). ``cache``: a dict shared by loops on
+    the same arm (:func:`cached_rows`). ``rebase``: after each accepted modulus step, go on from the arm rebased
+    at the accepted moduli (:meth:`~handarm.fem.reduced.ReducedArm.rebased`): the next steps are then scanned
+    where the reduced arm is exact, not first-order far from its basis (one basis solve per such step)."""
+    mod = cur_mod = Modification()
+    cur = arm
+    current = fit_score(cached_rows(cur, cur_mod, cache), fit)
     steps: list[Step] = []
     used: set[str] = set()
-    library = {c.name: c for c in candidates(arm.regions, arm.E0)}
     for _ in range(max_steps):
+        library = {c.name: c for c in candidates(cur.regions, cur.E0)}  # ranges relative to the current moduli
         trials = []
         for c in library.values():
             if c.name in used:
                 continue
-            value, m, gain = fit_candidate(arm, mod, c, fit, current, cache)
+            value, m, gain = fit_candidate(cur, cur_mod, c, fit, current, cache if cur is arm else None)
             trials.append((gain, c, value, m))
             if progress is not None:
                 progress(c.name)
@@ -275,8 +295,11 @@ def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
         if not ok:
             break
         used.add(c.name)
-        mod, current = c.apply(mod, value), m
-    return mod, steps
+        mod, cur_mod, current = c.apply(mod, value), c.apply(cur_mod, value), m
+        if rebase and c.kind == "modulus":
+            cur, cur_mod = arm.rebased(mod.E_factor), dataclasses.replace(mod, E_factor={})
+            current = steps[-1].fit_confirmed = fit_score(model_rows(cur, cur_mod), fit)  # scored where exact
+    return Loop(mod, steps, cur)
 
 
 def log_posterior(steps: list[Step], start: int) -> float:

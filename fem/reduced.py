@@ -37,6 +37,7 @@ Accuracy is tested against full FE eigensolutions with the same modifications (`
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -131,6 +132,7 @@ class BasisData:
     def __init__(self, model: ArmModel, params: Parameters, condition: str, f_basis: float = F_BASIS_HZ, *,
                  grip: str = "held"):
         self.model, self.params, self.condition, self.f_basis = model, params, check_condition(condition), f_basis
+        self.grip = grip
         self.K, self.M = model.matrices(params)
         union = palm_partition(model, "shoulder_motion", grip)  # the union space of both conditions
         self.palm, self.r, self.free, self.handle = union.palm, union.r, union.free, union.handle
@@ -206,6 +208,7 @@ class ReducedArm:
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
                  segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ):
         self.data, self.damping, self.condition = data, damping, data.condition
+        self._built_with = (tuple(regions), tuple(segments), f_derivative)
         model = data.model
         for reg in regions:
             if reg not in model.regions:
@@ -252,6 +255,26 @@ class ReducedArm:
         self.station_Q = {seg: np.asarray(data.stations(seg) @ Qfull).reshape(2, N_STATIONS, -1) for seg in segments}
         self.station_psi = {seg: np.asarray(data.stations(seg) @ psifull).reshape(2, N_STATIONS) for seg in segments}
         self._eig_cache: dict = {}
+
+    def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None) -> Parameters:
+        """The base parameter set with these modulus factors as per-region overrides (what a variant file
+        records of a modification's ``E_factor``)."""
+        p = self.data.params
+        overrides = dict(p.overrides)
+        for reg, fac in E_factor.items():
+            i = self.regions.index(reg)
+            overrides[reg] = dataclasses.replace(self.data.model.material(p, reg), E=float(self.E0[i] * fac))
+        return dataclasses.replace(p, overrides=overrides, name=name or p.name)
+
+    def rebased(self, E_factor: dict[str, float]) -> ReducedArm:
+        """The same reduced arm with its basis solved again at these modulus factors. Near its basis a reduced arm
+        is exact (5e-5 of the resonances on the closed loop's mesh); its first-order derivative vectors carry it
+        only so far: 1.2e-2 at a joint band 2.4x stiffer, 4-5e-2 at the ends of the joint and trunk ranges
+        (measured against full FE solves)."""
+        d = self.data
+        data = BasisData(d.model, self.scaled_parameters(E_factor), d.condition, d.f_basis, grip=d.grip)
+        regions, segments, f_derivative = self._built_with
+        return ReducedArm(data, self.damping, regions=regions, segments=segments, f_derivative=f_derivative)
 
     def _segment_rows(self, segment: str, fraction: float) -> tuple[np.ndarray, np.ndarray]:
         """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at ``fraction`` along ``segment``."""

@@ -102,19 +102,39 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     """The measured table is made by a known variant (the support's fore-aft spring 5x stiffer than its vertical
     one), as a noise-free lab's peaks would be (resonances within +-3 % per location and axis, the peak rule of the
     fidelity path); the loop, started from the base model, names the fore-aft spring first, within one grid step
-    of the truth, and stops there."""
+    of the truth, and stops there; rebased at its first step, it scans the second on the arm solved there."""
     from handarm.analysis import fidelity_loop as fl
     from handarm.fem.reduced import Modification
 
     arm = loop_arm
     truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support_h": 5.0}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
-    mod, steps = fl.closed_loop(arm, table, max_steps=2)
+    mod, steps, end = fl.closed_loop(arm, table, max_steps=2, rebase=True)
     assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
     support = next(c for c in fl.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].value < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
+    # rebased: the second step was scanned on the arm solved at the accepted spring, which scored it there
+    j = arm.regions.index("pelvis_support_h")
+    assert end is not arm and end.E0[j] == pytest.approx(steps[0].value * arm.E0[j])
+    assert mod.E_factor == {"pelvis_support_h": steps[0].value}
+    assert steps[0].fit_confirmed == fl.fit_score(fl.model_rows(end, Modification()), table)
+
+
+def test_a_rebased_arm_is_exact_where_a_step_lands(loop_arm):
+    """Far from its basis a reduced arm is first-order: a wrist band 2.4x stiffer moves its natural frequencies
+    by more than 1e-4 from the arm rebased there, whose basis is that model's own modes (so exact)."""
+    from handarm.fem.reduced import Modification
+
+    arm = loop_arm
+    i = arm.regions.index("wrist_joint")
+    far = arm.rebased({"wrist_joint": 2.4})
+    assert far.E0[i] == pytest.approx(2.4 * arm.E0[i]) and far.data.grip == arm.data.grip
+    f_first, f_exact = arm.modes(Modification(E_factor={"wrist_joint": 2.4}))[0][:20], far.modes(Modification())[0][:20]
+    np.testing.assert_allclose(f_exact, far.data.blocks["shoulder_motion"].frequencies_hz[:20], rtol=1e-6)
+    err = np.max(np.abs(f_first / f_exact - 1))
+    assert 1e-4 < err < 5e-2
 
 
 def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
@@ -131,7 +151,7 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
     base = fl.model_rows(arm, Modification())
     assert sum(map(len, truth.values())) > sum(map(len, base.values()))  # the floor shows more peaks
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
-    _, steps = fl.closed_loop(arm, table, max_steps=1)
+    _, steps, _ = fl.closed_loop(arm, table, max_steps=1)
     assert steps[0].candidate == "low_frequency_damping" and steps[0].accepted
     assert steps[0].value < 0.2
 

@@ -123,17 +123,18 @@ STRUCTURES = (("clamped_palm", "free_y"), ("contact", "contact"))
 #: its variant failed the three-mode check (its first arm mode a 30 Hz trunk mode), and each evaluation cost
 #: 1.5-2.4x more (the bands' derivative vectors add about 100 basis vectors), so the loop would exceed its 5 minutes.
 TRUNK_BANDS = False
+#: Whether the loop goes on from an arm rebased at each accepted modulus step (``closed_loop(rebase=True)``). Off:
+#: on the real tables (2026-12-18) the contact structure's leave-one-out step to a 20x softer trunk asked for that
+#: model's modes below 1.5 kHz, hundreds of them; the run passed 9 minutes and 4.3 GB and was stopped. The report
+#: instead gives each variant's distance from its full solve (``Full FE confirmation``).
+REBASE = False
 
 
-def _variant(arm: ReducedArm, params, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
-    overrides = dict(params.overrides)
-    for reg, fac in mod.E_factor.items():
-        i = arm.regions.index(reg)
-        overrides[reg] = dataclasses.replace(arm.data.model.material(params, reg), E=float(arm.E0[i] * fac))
-    p = dataclasses.replace(params, overrides=overrides, name=name)
+def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
     floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
-    return Variant(name, p, "shoulder_motion", grip, True, fitted_to, note, sensor_masses=dict(mod.masses),
-                   sensor_mounts=dict(mod.mounts), damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS)
+    return Variant(name, arm.scaled_parameters(mod.E_factor, name), "shoulder_motion", grip, True, fitted_to, note,
+                   sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts), damping_floor_zeta=floor,
+                   trunk_bands=TRUNK_BANDS)
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -153,13 +154,19 @@ def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
             "cache": {}}
 
 
+def _final_rows(run: dict) -> dict[str, list[float]]:
+    """A loop run's final resonances on the reduced arm it ended on (rebased at its moduli, or the start's)."""
+    mod = run["mod"] if run["arm"] is run["structure"]["arm"] else dataclasses.replace(run["mod"], E_factor={})
+    return fl.model_rows(run["arm"], mod)
+
+
 def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict:
     """Every structure's loop on one split; the fit set's log posterior chooses (module docstring)."""
     runs = []
     for s in st:
-        mod, steps = fl.closed_loop(s["arm"], fit, cache=s["cache"])
+        mod, steps, arm = fl.closed_loop(s["arm"], fit, cache=s["cache"], rebase=REBASE)
         start = fl.fit_score(s["base"], fit)
-        runs.append({"structure": s, "mod": mod, "steps": steps, "start": start,
+        runs.append({"structure": s, "mod": mod, "steps": steps, "arm": arm, "start": start,
                      "log_posterior": fl.log_posterior(steps, start)})
     # another structure replaces the first (the reference) only by the evidence rule's margin
     best = max(runs[1:], key=lambda r: r["log_posterior"], default=runs[0])
@@ -167,11 +174,11 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
         best = runs[0]
     s, mod = best["structure"], best["mod"]
     note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
-    v = _variant(s["arm"], p, mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
+    v = _variant(s["arm"], mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
     full = _by_group(model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"],
                                       masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping()))
-    reduced = fl.model_rows(s["arm"], mod)
+    reduced = _final_rows(best)
     confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
                                                "fit_full": fl.fit_score(full, fit)}
     return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
@@ -185,8 +192,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
                             "accepted": [f"{x.candidate} {x.value:.3g}" for x in r["steps"] if x.accepted],
-                            "held_out_reduced": _held_out(fl.model_rows(r["structure"]["arm"], r["mod"]),
-                                                          target).as_dict()} for r in runs]}
+                            "held_out_reduced": _held_out(_final_rows(r), target).as_dict()} for r in runs]}
 
 
 def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None, subject: str = "mean",
@@ -201,8 +207,8 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     prune(out_dir / "variants", {f"{name}.toml" for name, _, _ in fl.SPLITS}, "*.toml")  # an earlier run's splits
     clamped, contact = st
     k0 = p.materials["support"].E
-    mod, steps = fl.closed_loop(clamped["arm"], "table5_measured", cache=clamped["cache"])  # in sample
-    rows = fl.model_rows(clamped["arm"], mod)
+    run = fl.closed_loop(clamped["arm"], "table5_measured", cache=clamped["cache"], rebase=REBASE)  # in sample
+    steps, rows = run.steps, _final_rows({"structure": clamped, **run._asdict()})
     table5_in_sample = {"accepted": [f"{x.candidate} {x.value:.3g}" for x in steps if x.accepted],
                         "table5_measured": _held_out(rows, "table5_measured").as_dict(),
                         "table4": _held_out(rows, "table4").as_dict(),
