@@ -260,12 +260,18 @@ def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int,
 
 
 class Loop(NamedTuple):
-    """A closed loop's result: the final modification (relative to the arm it started on), its steps, and the
-    reduced arm it ended on (the start, or one rebased at its accepted moduli)."""
+    """A closed loop's result: the final modification (relative to the arm it started on), its steps, the reduced
+    arm it ended on (the start, or one rebased at its accepted moduli) and the final modification relative to
+    that arm."""
 
     mod: Modification
     steps: list[Step]
     arm: ReducedArm
+    arm_mod: Modification
+
+    def rows(self) -> dict[str, list[float]]:
+        """The final model's resonances per channel on the arm the loop ended on."""
+        return model_rows(self.arm, self.arm_mod)
 
 
 def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
@@ -299,7 +305,7 @@ def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
         if rebase and c.kind == "modulus":
             cur, cur_mod = arm.rebased(mod.E_factor), dataclasses.replace(mod, E_factor={})
             current = steps[-1].fit_confirmed = fit_score(model_rows(cur, cur_mod), fit)  # scored where exact
-    return Loop(mod, steps, cur)
+    return Loop(mod, steps, cur, cur_mod)
 
 
 def log_posterior(steps: list[Step], start: int) -> float:

@@ -222,7 +222,7 @@ def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifia
                                                                   contact_model.weights(p)[0]))
     rows = fl.model_rows(arm, Modification(E_factor={"handle_contact_z": 0.25}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in rows.items()}
-    _, steps, _ = fl.closed_loop(arm, table, max_steps=1)
+    steps = fl.closed_loop(arm, table, max_steps=1).steps
     assert steps[0].candidate == "contact_z" and steps[0].accepted
     c = next(c for c in lib if c.name == "contact_z")
     step = (c.high / c.low) ** (1 / (fl.N_GRID - 1))

@@ -109,7 +109,7 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     arm = loop_arm
     truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support_h": 5.0}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
-    mod, steps, end = fl.closed_loop(arm, table, max_steps=2, rebase=True)
+    mod, steps, end, _ = fl.closed_loop(arm, table, max_steps=2, rebase=True)
     assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
     support = next(c for c in fl.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
@@ -151,7 +151,7 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
     base = fl.model_rows(arm, Modification())
     assert sum(map(len, truth.values())) > sum(map(len, base.values()))  # the floor shows more peaks
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
-    _, steps, _ = fl.closed_loop(arm, table, max_steps=1)
+    steps = fl.closed_loop(arm, table, max_steps=1).steps
     assert steps[0].candidate == "low_frequency_damping" and steps[0].accepted
     assert steps[0].value < 0.2
 

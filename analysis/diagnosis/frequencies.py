@@ -18,6 +18,10 @@ from handarm.analysis.diagnosis.loop import DELTA_BIC, MAX_EFFECTS
 from handarm.analysis.diagnosis.observation import ALPHA
 from handarm.analysis.resonances import match_frequencies
 
+#: The slack within which a target pairs with a model frequency (relative); a target without a partner counts as an
+#: error of this size.
+PAIRING_TOL = 0.10
+
 
 def paired_scatter(a, b, floor: float = 0.02) -> tuple[float, int]:
     """Scatter of one measured resonance frequency from two measured lists that report the same resonances (rows
@@ -45,7 +49,8 @@ class FrequencyDiagnosis:
     unpartnered: list[float]
 
 
-def frequency_chi2(f_model: np.ndarray, targets: np.ndarray, sigma: float, tol: float = 0.10) -> tuple[float, dict]:
+def frequency_chi2(f_model: np.ndarray, targets: np.ndarray, sigma: float,
+                   tol: float = PAIRING_TOL) -> tuple[float, dict]:
     """chi2 of a one-to-one pairing of model and measured frequencies (relative errors over ``sigma``); a target
     without a model partner within ``tol`` counts as an error of ``tol`` (it cannot be ignored)."""
     m = match_frequencies(f_model, targets, tolerance=tol)
@@ -59,7 +64,7 @@ def frequency_chi2(f_model: np.ndarray, targets: np.ndarray, sigma: float, tol: 
                                                "model_unmatched": s.get("model_unmatched")}
 
 
-def diagnose_frequencies(targets, family, *, sigma: float, tol: float = 0.10, fmax: float | None = None,
+def diagnose_frequencies(targets, family, *, sigma: float, tol: float = PAIRING_TOL, fmax: float | None = None,
                          max_effects: int = MAX_EFFECTS, delta_bic: float = DELTA_BIC) -> FrequencyDiagnosis:
     """The diagnosis loop on a list of measured natural frequencies (no curves): candidates that move natural
     frequencies (the family's ``frequencies(effects)``), one parameter each, fitted by a grid and a bounded

@@ -23,11 +23,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from handarm.analysis.diagnosis.frequencies import PAIRING_TOL
 from handarm.analysis.scoring import BAND_HZ
 from handarm.errors import ParameterError
 
-#: Relative slack between a measured resonance and a reference mode (the frequency diagnosis's pairing slack).
-TOLERANCE = 0.10
+#: Relative slack between a measured resonance and a reference mode: the frequency diagnosis's pairing slack.
+TOLERANCE = PAIRING_TOL
 #: The reference model by default, in words.
 REFERENCE_NAME = "the second paper's bare-hand model"
 #: The next step when the reference is no pointer either: structure neither source paper's model has. Both are

@@ -149,7 +149,7 @@ def _next_step(d) -> dict | None:
     last = d.steps[-1] if d.steps else None
     why = (f"the library's best further step, `{last['candidate']}`, lowers BIC by {last['delta_bic']:.1f} only"
            if last and not last["accepted"] else f"the loop stopped at its limit of {MAX_EFFECTS} effects")
-    return ns | {"text": f"{len(d.unpartnered)} targets have no model partner within 10 % "
+    return ns | {"text": f"{len(d.unpartnered)} targets have no model partner within {100 * ns['tolerance']:.0f} % "
                          f"({', '.join(f'{v:g}' for v in d.unpartnered)} Hz) and {why}; "
                          f"{next_step_text(ns)}"}
 

@@ -154,31 +154,25 @@ def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
             "cache": {}}
 
 
-def _final_rows(run: dict) -> dict[str, list[float]]:
-    """A loop run's final resonances on the reduced arm it ended on (rebased at its moduli, or the start's)."""
-    mod = run["mod"] if run["arm"] is run["structure"]["arm"] else dataclasses.replace(run["mod"], E_factor={})
-    return fl.model_rows(run["arm"], mod)
-
-
 def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict:
     """Every structure's loop on one split; the fit set's log posterior chooses (module docstring)."""
     runs = []
     for s in st:
-        mod, steps, arm = fl.closed_loop(s["arm"], fit, cache=s["cache"], rebase=REBASE)
+        loop = fl.closed_loop(s["arm"], fit, cache=s["cache"], rebase=REBASE)
         start = fl.fit_score(s["base"], fit)
-        runs.append({"structure": s, "mod": mod, "steps": steps, "arm": arm, "start": start,
-                     "log_posterior": fl.log_posterior(steps, start)})
+        runs.append({"structure": s, "loop": loop, "steps": loop.steps, "start": start,
+                     "log_posterior": fl.log_posterior(loop.steps, start)})
     # another structure replaces the first (the reference) only by the evidence rule's margin
     best = max(runs[1:], key=lambda r: r["log_posterior"], default=runs[0])
     if best["log_posterior"] < runs[0]["log_posterior"] + fl.EVIDENCE:
         best = runs[0]
-    s, mod = best["structure"], best["mod"]
+    s, mod = best["structure"], best["loop"].mod
     note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
     v = _variant(s["arm"], mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
     full = _by_group(model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"],
                                       masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping()))
-    reduced = _final_rows(best)
+    reduced = best["loop"].rows()
     confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
                                                "fit_full": fl.fit_score(full, fit)}
     return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
@@ -192,7 +186,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
             "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
                             "log_posterior": round(r["log_posterior"], 2),
                             "accepted": [f"{x.candidate} {x.value:.3g}" for x in r["steps"] if x.accepted],
-                            "held_out_reduced": _held_out(_final_rows(r), target).as_dict()} for r in runs]}
+                            "held_out_reduced": _held_out(r["loop"].rows(), target).as_dict()} for r in runs]}
 
 
 def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None, subject: str = "mean",
@@ -208,7 +202,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     clamped, contact = st
     k0 = p.materials["support"].E
     run = fl.closed_loop(clamped["arm"], "table5_measured", cache=clamped["cache"], rebase=REBASE)  # in sample
-    steps, rows = run.steps, _final_rows({"structure": clamped, **run._asdict()})
+    steps, rows = run.steps, run.rows()
     table5_in_sample = {"accepted": [f"{x.candidate} {x.value:.3g}" for x in steps if x.accepted],
                         "table5_measured": _held_out(rows, "table5_measured").as_dict(),
                         "table4": _held_out(rows, "table4").as_dict(),
@@ -371,7 +365,8 @@ def _next_step_markdown(ns: dict) -> list[str]:
             f"The second paper's lumped hand-arm model, bare hand, has palm, forearm and finger masses of their own "
             f"(`handarm.fem.glove_arm.hand_arm_modes`; bent arm, its Table 3 parameters): its modes in the band are "
             f"{modes}. Set against them (`handarm.analysis.diagnosis.next_step`, a value counts when a mode lies "
-            "within 10 % of it; the chance level places each value at random in 2-500 Hz):", "",
+            f"within {100 * ns['table5_in_sample']['tolerance']:.0f} % of it; the chance level places each value at "
+            f"random in {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz):", "",
             f"- Table 4's ranges the leave-one-out loop leaves without a partner: "
             f"{next_step_text(ns['table4_leave_one_out'], ns['reference'])}.",
             f"- Table 5's values even the fit on Table 5 leaves: "
