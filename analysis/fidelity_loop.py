@@ -310,8 +310,10 @@ def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
 
 def log_posterior(steps: list[Step], start: int) -> float:
     """The fit set's log posterior of a loop's final model relative to a score of ``start`` matches (the
-    accepted steps' gains added to the start's advantage): what compares two starting structures."""
-    return sum(s.gain for s in steps if s.accepted) + start
+    accepted steps' gains added to the start's advantage): what compares two starting structures. A step scored
+    again on a rebased arm (``fit_confirmed``) counts with that score."""
+    return sum(s.gain + (s.fit_confirmed - s.fit_matched if s.fit_confirmed is not None else 0)
+               for s in steps if s.accepted) + start
 
 
 def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> list[dict]:

@@ -69,7 +69,7 @@ def test_a_reduced_variant_is_confirmed_by_its_full_solve_or_flagged():
     """The agreement of two resonance lists per channel (a reduced arm's against its full solve), and the loop
     report flagging a variant whose reduced resonances are off by more than the tolerance."""
     from handarm.analysis.resonances import agreement
-    from handarm.steps.fidelity_loop import CONFIRM_TOL, _confirmation_markdown
+    from handarm.steps.fidelity_loop_report import CONFIRM_TOL, _confirmation_markdown
 
     full = {"wrist.z": [10.0, 100.0], "elbow.y": [50.0]}
     a = agreement(full, {"wrist.z": [10.0, 101.0], "elbow.y": [50.0, 300.0]})
@@ -81,3 +81,5 @@ def test_a_reduced_variant_is_confirmed_by_its_full_solve_or_flagged():
     assert "`a`: 0.0e+00 over 3 pairs, 0 unpaired; fit set 5 -> 5 matched;" in text
     assert "`b`: 1.0e-02" in text and text.count("not within the tolerance") == 1 and CONFIRM_TOL < 0.01
     assert "does not reproduce the fit-set score" in text
+    rebased = "\n".join(_confirmation_markdown([good | {"rebased": True}]))
+    assert "`a` (the chosen structure's loop run again, rebased where its modulus steps land): 0.0e+00" in rebased

@@ -93,7 +93,8 @@ def test_a_coincidence_no_better_than_chance_is_no_pointer():
 
 
 def test_the_loop_report_says_what_the_evidence_asks_for_next():
-    from handarm.steps.fidelity_loop import _next_step_markdown, _next_steps
+    from handarm.steps.fidelity_loop import _next_steps
+    from handarm.steps.fidelity_loop_report import _next_step_markdown
 
     pooled = {"unexplained": {"wrist.z": ["93.8-127.3", "2.3-3.1"], "elbow.y": []}}
     ns = _next_steps(pooled, {"unexplained": [100.1, 437.5]})

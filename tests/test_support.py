@@ -122,6 +122,17 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     assert steps[0].fit_confirmed == fl.fit_score(fl.model_rows(end, Modification()), table)
 
 
+def test_a_step_scored_again_where_it_landed_counts_with_that_score():
+    """The log posterior that compares structures adds each accepted step's gain, corrected by the difference of
+    its rebased (exact) and first-order fit-set scores; rejected steps never count."""
+    from handarm.analysis.fidelity_loop import Step, log_posterior
+
+    steps = [Step("a", "", 2.0, 11, 2.7, True, fit_confirmed=10), Step("b", "", 1.0, 12, 3.0, True),
+             Step("c", "", 1.0, 14, 1.5, False)]
+    assert log_posterior(steps, 8) == pytest.approx(8 + (2.7 - 1) + 3.0)
+    assert log_posterior(steps[1:], 8) == pytest.approx(11.0)
+
+
 def test_a_rebased_arm_is_exact_where_a_step_lands(loop_arm):
     """Far from its basis a reduced arm is first-order: a wrist band 2.4x stiffer moves its natural frequencies
     by more than 1e-4 from the arm rebased there, whose basis is that model's own modes (so exact)."""

@@ -22,10 +22,10 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
-from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_text, reference_modes
-from handarm.analysis.fidelity import BAND_HZ, F_BASIS_HZ, mode_character, model_resonances, table5_score
+from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, reference_modes
+from handarm.analysis.fidelity import F_BASIS_HZ, mode_character, model_resonances, table5_score
 from handarm.analysis.resonances import agreement, merge_close
-from handarm.analysis.scoring import Score, assign, chance_cells, format_p, score
+from handarm.analysis.scoring import Score, assign, score
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
@@ -41,6 +41,7 @@ from handarm.geometry.layout import build_layout
 from handarm.geometry.sensors import channel_parts
 from handarm.io import prune, write_json, write_text
 from handarm.reference import table5_column, table5_sources
+from handarm.steps.fidelity_loop_report import loop_markdown
 
 
 def _held_out(rows: dict[str, list[float]], target: str) -> Score:
@@ -128,6 +129,11 @@ TRUNK_BANDS = False
 #: model's modes below 1.5 kHz, hundreds of them; the run passed 9 minutes and 4.3 GB and was stopped. The report
 #: instead gives each variant's distance from its full solve (``Full FE confirmation``).
 REBASE = False
+#: Whether the structure a split chooses runs its loop again with rebasing (``closed_loop(rebase=True)``) when its
+#: first-order loop accepted a modulus step: only that structure pays the basis solves, and its accepted steps
+#: are then scored where the reduced arm is exact, so its variant's reduced resonances are the full solve's
+#: (within ``CONFIRM_TOL``; the OMA fit's wrist band 2.39x stiffer was 1.2e-2 off on the first-order arm).
+REBASE_CHOSEN = True
 
 
 def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
@@ -166,6 +172,10 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     best = max(runs[1:], key=lambda r: r["log_posterior"], default=runs[0])
     if best["log_posterior"] < runs[0]["log_posterior"] + fl.EVIDENCE:
         best = runs[0]
+    rebased = REBASE_CHOSEN and not REBASE and bool(best["loop"].mod.E_factor)
+    if rebased:  # the chosen structure only: the first-order loop's steps cached, the rebased arm's scans not
+        loop = fl.closed_loop(best["structure"]["arm"], fit, cache=best["structure"]["cache"], rebase=True)
+        best |= {"loop": loop, "steps": loop.steps, "log_posterior": fl.log_posterior(loop.steps, best["start"])}
     s, mod = best["structure"], best["loop"].mod
     note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
     v = _variant(s["arm"], mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
@@ -175,7 +185,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     reduced = best["loop"].rows()
     confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
                                                "fit_full": fl.fit_score(full, fit)}
-    return {"split": name, "fit": fit, "score_on": target, "structure": s["name"],
+    return {"split": name, "fit": fit, "score_on": target, "structure": s["name"], "rebased": rebased,
             "steps": [dataclasses.asdict(x) for x in best["steps"]],
             "held_out_before": _held_out(s["base"], target).as_dict(),
             "held_out_after": _held_out(full, target).as_dict(), "held_out_rows": full,
@@ -222,7 +232,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
-    write_text(out_dir / "loop.md", _markdown(summary))
+    write_text(out_dir / "loop.md", loop_markdown(summary))
     return summary
 
 
@@ -235,161 +245,3 @@ def _next_steps(pooled: dict, table5_in_sample: dict) -> dict:
     return {"reference": REFERENCE_NAME, "reference_modes": ref,
             "table4_leave_one_out": next_step(ranges, ref), "table5_in_sample": next_step(
                 table5_in_sample["unexplained"], ref)}
-
-
-def _score_text(d: dict) -> str:
-    """A score in a sentence: matched of measured, model resonances, precision and the chance level."""
-    return (f"**{d['matched']} of {d['n_measured']}**, {d['n_model']} model resonances, precision "
-            f"{d['precision']:.2f}, chance {d['chance_mean']:.1f} +- {d['chance_std']:.1f}, "
-            f"p {format_p(d['p_chance'])}")
-
-
-def _markdown(s: dict) -> str:
-    lines = ["# The closed loop on the measured tables", "",
-             "Start: the mean subject's shoulder-motion arm on its compliant support (1e4 N/m), parameter set "
-             f"`{s['parameters']}`, {1000 * s['mesh_size']:.0f} mm mesh, reduced arm, in two structures: the palm "
-             "clamped in the handle along z_h and free along y_h (`clamped_palm`), or moved by the handle through "
-             "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`); "
-             + ("both with the banded trunk, its core and its lumbar and shoulder-girdle bands all of the trunk's "
-                "material at the start (the paper's homogeneous block, `handarm.geometry.anatomy`). "
-                if s.get("trunk_bands") else "both with the paper's homogeneous trunk block. ")
-             + "Candidates: the support (its fore-aft and vertical springs together and apart), the contact "
-             "springs, each joint band, each segment's muscle, the trunk (and a banded trunk's bands), each "
-             "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
-             "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, and the damping "
-             "ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's alpha / (2 w), with log-normal "
-             "priors (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
-             f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
-             "posterior is higher by that margin too. The held-out score is "
-             "never used by the loop; it is measured on the final variant by a full FE solve.", "",
-             "| split | fit on | scored on | structure | steps (accepted) | held out before | held out after: "
-             "matched | model res. | precision | chance | p |", "|---|---|---|---|---|---|---:|---:|---:|---:|---:|"]
-    for x in s["splits"]:
-        acc = "; ".join(f"{st['candidate']} {st['value']:.3g} (+{st['gain']:.1f})" for st in x["steps"]
-                        if st["accepted"]) or "none (best: " + ", ".join(
-            f"{st['candidate']} {st['gain']:+.1f}" for st in x["steps"][-1:]) + ")"
-        b, a = x["held_out_before"], x["held_out_after"]
-        lines.append(f"| {x['split']} | {x['fit']} | {x['score_on']} | {x['structure']} | {acc} | {b['matched']} of "
-                     f"{b['n_measured']} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
-    lines += _confirmation_markdown(s["splits"])
-    pool = s["pooled_leave_one_out"]
-    lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
-              f"two, scored on all of Table 4): {_score_text(pool)}."]
-    t5 = [x for x in s["splits"] if x.get("table5_measured")]
-    lines += ["", "Table 5's measured column, out of sample. Its 21 values are Table 4 rows' means (one row each, "
-              "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
-              "Scored instead:"]
-    lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
-              f"them: {_score_text(x['table5_measured'])};"
-              for x in t5]
-    lines += ["- each value against the leave-one-out variant that did not see its location (that location's "
-              f"resonances, both axes merged within 1 %): {_score_text(pool['table5_measured'])}."]
-    lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
-              "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
-    for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
-            [("loo pooled", pool["unexplained"])]:
-        lines += [f"| {name} | {g} | {', '.join(str(v) for v in vals)} |" for g, vals in un.items() if vals]
-    lines += _modes_markdown(s)
-    lines += ["", "## Both structures per split", "",
-              "The structure not chosen, for comparison (held-out score on the reduced arm).", "",
-              "| split | structure | fit-set matches at start | log posterior | accepted | held out: matched | model "
-              "res. | precision | chance | p |", "|---|---|---:|---:|---|---:|---:|---:|---:|---:|"]
-    for x in s["splits"]:
-        for r in x["structures"]:
-            h = r["held_out_reduced"]
-            lines.append(f"| {x['split']} | {r['structure']} | {r['fit_start']} | {r['log_posterior']:.1f} | "
-                         f"{'; '.join(r['accepted']) or 'none'} | {h['matched']} of {h['n_measured']} | "
-                         f"{h['n_model']} | {chance_cells(h)} |")
-    lines += ["", "## Identifiability", "",
-              "The largest relative shift of the first 20 natural frequencies when a candidate goes to either end of "
-              "its range (values relative to the start: a factor, or kg). Below the 5 % matching slack no "
-              "resonance table can tell its value.", "",
-              "| structure | candidate | range | largest shift | identifiable |", "|---|---|---|---:|---|"]
-    for name, rows in s["identifiability"].items():
-        lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | "
-                  + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
-                  + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
-    lines += _in_sample_markdown(s)
-    lines += _next_step_markdown(s["next_step"])
-    lines += ["", f"{s['seconds']:.0f} s on this machine."]
-    return "\n".join(lines) + "\n"
-
-
-#: The agreement of reduced-arm and full-FE resonances a confirmation asks for (relative).
-CONFIRM_TOL = 1e-3
-
-
-def _confirmation_markdown(splits: list[dict]) -> list[str]:
-    """How each split's final variant, chosen on the reduced arm, fares in its full FE solve."""
-    lines = ["", f"Full FE confirmation of each split's variant (reduced arm against the full solve: the largest "
-             "relative difference of their resonances paired within 5 %, resonances of either without a partner, "
-             f"and the fit-set score of each; asked: within {CONFIRM_TOL:g}):", ""]
-    for x in splits:
-        c = x["confirmation"]
-        ok = c["max_relative_difference"] <= CONFIRM_TOL and not c["unpaired"]
-        lines.append(f"- `{x['split']}`: {c['max_relative_difference']:.1e} over {c['pairs']} pairs, {c['unpaired']} "
-                     f"unpaired; fit set {c['fit_reduced']} -> {c['fit_full']} matched"
-                     + ("" if ok else " (**not within the tolerance**: this far from its basis the reduced arm is "
-                        "off; " + ("the fit-set score is the same, so the accepted steps stand" if c["fit_reduced"]
-                                   == c["fit_full"] else "the full solve does not reproduce the fit-set score the "
-                                   "steps were accepted on") + "; the held-out scores are the full solve's)") + ";")
-    lines[-1] = lines[-1][:-1] + "."
-    return lines
-
-
-def _modes_markdown(s: dict) -> list[str]:
-    """The section on the first paper's three characteristic modes of the start and of each split's variant."""
-    lines = ["", "## The first three modes", "",
-             "Does each model keep the first paper's characteristic modes (Table 3, section 3.1)? The rigid rotation "
-             "about the shoulder along y_h first; with shoulder motion a z_h mode at 8-18 Hz second, with the "
-             "shoulder fixed no z_h mode below 20 Hz; an elbow mode among the first three "
-             "(`handarm.analysis.fidelity.mode_character`, full FE, free palm; modes of the body rocking on its "
-             "support skipped).", "",
-             "| model | condition | first three modes (Hz) | rigid rotation | z_h sway | elbow | kept |",
-             "|---|---|---|---|---|---|---|"]
-    yes = {True: "yes", False: "**no**"}
-    for name, chars in [("start", s["start_modes"])] + [(x["split"], x["modes"]) for x in s["splits"]]:
-        for c in chars:
-            f = ", ".join(f"{m['frequency_hz']:.1f}" for m in c["modes"])
-            lines.append(f"| {name} | {c['condition']} | {f} | {yes[c['rigid_rotation']]} | {yes[c['sway']]} | "
-                         f"{yes[c['elbow']]} | {yes[c['kept']]} |")
-    return lines
-
-
-def _next_step_markdown(ns: dict) -> list[str]:
-    """The section on what the unexplained resonances ask for next."""
-    modes = ", ".join(f"{m['label']} {m['frequency_hz']:.0f} Hz" for m in ns["reference_modes"]
-                      if m["frequency_hz"] <= BAND_HZ[1])
-    return ["", "## What the evidence asks for next", "",
-            "No candidate of the library partners the resonances above. Is the missing structure the hand's own? "
-            f"The second paper's lumped hand-arm model, bare hand, has palm, forearm and finger masses of their own "
-            f"(`handarm.fem.glove_arm.hand_arm_modes`; bent arm, its Table 3 parameters): its modes in the band are "
-            f"{modes}. Set against them (`handarm.analysis.diagnosis.next_step`, a value counts when a mode lies "
-            f"within {100 * ns['table5_in_sample']['tolerance']:.0f} % of it; the chance level places each value at "
-            f"random in {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz):", "",
-            f"- Table 4's ranges the leave-one-out loop leaves without a partner: "
-            f"{next_step_text(ns['table4_leave_one_out'], ns['reference'])}.",
-            f"- Table 5's values even the fit on Table 5 leaves: "
-            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."]
-
-
-def _in_sample_markdown(s: dict) -> list[str]:
-    """The in-sample section: what the measured tables would pick if they were fitted (never a claim)."""
-    lines = ["", "## In-sample, for orientation only: fitted on the measured tables themselves", "",
-             "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
-    t5 = s["in_sample_table5"]
-    lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
-              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
-              f"Table 4 {_score_text(t5['table4'])}. What the loop, one step at a time under its priors, reaches "
-              "on Table 5 when Table 5 chooses (the out-of-sample rows above are what the other lists choose); "
-              "Table 5's values it leaves without "
-              f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
-              "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
-              "|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {r['support_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | {chance_cells(r)} |"
-              for r in s["in_sample_support_scan"]]
-    lines += ["", "| contact z_h (N/m) | contact y_h (N/m) | matched of 54 | model res. | precision | chance | p |",
-              "|---:|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
-              f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
-    return lines

@@ -1,0 +1,172 @@
+"""``loop.md`` of step ``handarm fidelity-loop`` (:mod:`handarm.steps.fidelity_loop`): the loop's summary in
+words and tables. Every score is printed with its precision and chance level (:func:`_score_text`,
+:func:`~handarm.analysis.scoring.chance_cells`)."""
+
+from __future__ import annotations
+
+from handarm.analysis.diagnosis.next_step import next_step_text
+from handarm.analysis.fidelity import BAND_HZ
+from handarm.analysis.scoring import chance_cells, format_p
+
+
+def _score_text(d: dict) -> str:
+    """A score in a sentence: matched of measured, model resonances, precision and the chance level."""
+    return (f"**{d['matched']} of {d['n_measured']}**, {d['n_model']} model resonances, precision "
+            f"{d['precision']:.2f}, chance {d['chance_mean']:.1f} +- {d['chance_std']:.1f}, "
+            f"p {format_p(d['p_chance'])}")
+
+
+def loop_markdown(s: dict) -> str:
+    """``loop.md``: the splits' table, the confirmations, the out-of-sample Table 5 scores, the unexplained
+    resonances, the first three modes, both structures, identifiability, the in-sample orientation and the next
+    step."""
+    lines = ["# The closed loop on the measured tables", "",
+             "Start: the mean subject's shoulder-motion arm on its compliant support (1e4 N/m), parameter set "
+             f"`{s['parameters']}`, {1000 * s['mesh_size']:.0f} mm mesh, reduced arm, in two structures: the palm "
+             "clamped in the handle along z_h and free along y_h (`clamped_palm`), or moved by the handle through "
+             "the palm's soft tissue (`contact`: 5.7e4 N/m along z_h, 1.8e4 N/m along y_h, `handarm.fem.contact`); "
+             + ("both with the banded trunk, its core and its lumbar and shoulder-girdle bands all of the trunk's "
+                "material at the start (the paper's homogeneous block, `handarm.geometry.anatomy`). "
+                if s.get("trunk_bands") else "both with the paper's homogeneous trunk block. ")
+             + "Candidates: the support (its fore-aft and vertical springs together and apart), the contact "
+             "springs, each joint band, each segment's muscle, the trunk (and a banded trunk's bands), each "
+             "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
+             "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, and the damping "
+             "ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's alpha / (2 w), with log-normal "
+             "priors (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
+             f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
+             "posterior is higher by that margin too. The held-out score is "
+             "never used by the loop; it is measured on the final variant by a full FE solve.", "",
+             "| split | fit on | scored on | structure | steps (accepted) | held out before | held out after: "
+             "matched | model res. | precision | chance | p |", "|---|---|---|---|---|---|---:|---:|---:|---:|---:|"]
+    for x in s["splits"]:
+        acc = "; ".join(f"{st['candidate']} {st['value']:.3g} (+{st['gain']:.1f})" for st in x["steps"]
+                        if st["accepted"]) or "none (best: " + ", ".join(
+            f"{st['candidate']} {st['gain']:+.1f}" for st in x["steps"][-1:]) + ")"
+        b, a = x["held_out_before"], x["held_out_after"]
+        lines.append(f"| {x['split']} | {x['fit']} | {x['score_on']} | {x['structure']} | {acc} | {b['matched']} of "
+                     f"{b['n_measured']} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} |")
+    lines += _confirmation_markdown(s["splits"])
+    pool = s["pooled_leave_one_out"]
+    lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
+              f"two, scored on all of Table 4): {_score_text(pool)}."]
+    t5 = [x for x in s["splits"] if x.get("table5_measured")]
+    lines += ["", "Table 5's measured column, out of sample. Its 21 values are Table 4 rows' means (one row each, "
+              "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
+              "Scored instead:"]
+    lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
+              f"them: {_score_text(x['table5_measured'])};"
+              for x in t5]
+    lines += ["- each value against the leave-one-out variant that did not see its location (that location's "
+              f"resonances, both axes merged within 1 %): {_score_text(pool['table5_measured'])}."]
+    lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
+              "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
+    for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
+            [("loo pooled", pool["unexplained"])]:
+        lines += [f"| {name} | {g} | {', '.join(str(v) for v in vals)} |" for g, vals in un.items() if vals]
+    lines += _modes_markdown(s)
+    lines += ["", "## Both structures per split", "",
+              "The structure not chosen, for comparison (held-out score on the reduced arm).", "",
+              "| split | structure | fit-set matches at start | log posterior | accepted | held out: matched | model "
+              "res. | precision | chance | p |", "|---|---|---:|---:|---|---:|---:|---:|---:|---:|"]
+    for x in s["splits"]:
+        for r in x["structures"]:
+            h = r["held_out_reduced"]
+            lines.append(f"| {x['split']} | {r['structure']} | {r['fit_start']} | {r['log_posterior']:.1f} | "
+                         f"{'; '.join(r['accepted']) or 'none'} | {h['matched']} of {h['n_measured']} | "
+                         f"{h['n_model']} | {chance_cells(h)} |")
+    lines += ["", "## Identifiability", "",
+              "The largest relative shift of the first 20 natural frequencies when a candidate goes to either end of "
+              "its range (values relative to the start: a factor, or kg). Below the 5 % matching slack no "
+              "resonance table can tell its value.", "",
+              "| structure | candidate | range | largest shift | identifiable |", "|---|---|---|---:|---|"]
+    for name, rows in s["identifiability"].items():
+        lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | "
+                  + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
+                  + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
+    lines += _in_sample_markdown(s)
+    lines += _next_step_markdown(s["next_step"])
+    lines += ["", f"{s['seconds']:.0f} s on this machine."]
+    return "\n".join(lines) + "\n"
+
+
+#: The agreement of reduced-arm and full-FE resonances a confirmation asks for (relative).
+CONFIRM_TOL = 1e-3
+
+
+def _confirmation_markdown(splits: list[dict]) -> list[str]:
+    """How each split's final variant, chosen on the reduced arm, fares in its full FE solve."""
+    lines = ["", f"Full FE confirmation of each split's variant (reduced arm against the full solve: the largest "
+             "relative difference of their resonances paired within 5 %, resonances of either without a partner, "
+             f"and the fit-set score of each; asked: within {CONFIRM_TOL:g}):", ""]
+    for x in splits:
+        c = x["confirmation"]
+        ok = c["max_relative_difference"] <= CONFIRM_TOL and not c["unpaired"]
+        how = " (the chosen structure's loop run again, rebased where its modulus steps land)" if x.get(
+            "rebased") else ""
+        lines.append(f"- `{x['split']}`{how}: {c['max_relative_difference']:.1e} over {c['pairs']} pairs, "
+                     f"{c['unpaired']} unpaired; fit set {c['fit_reduced']} -> {c['fit_full']} matched"
+                     + ("" if ok else " (**not within the tolerance**: this far from its basis the reduced arm is "
+                        "off; " + ("the fit-set score is the same, so the accepted steps stand" if c["fit_reduced"]
+                                   == c["fit_full"] else "the full solve does not reproduce the fit-set score the "
+                                   "steps were accepted on") + "; the held-out scores are the full solve's)") + ";")
+    lines[-1] = lines[-1][:-1] + "."
+    return lines
+
+
+def _modes_markdown(s: dict) -> list[str]:
+    """The section on the first paper's three characteristic modes of the start and of each split's variant."""
+    lines = ["", "## The first three modes", "",
+             "Does each model keep the first paper's characteristic modes (Table 3, section 3.1)? The rigid rotation "
+             "about the shoulder along y_h first; with shoulder motion a z_h mode at 8-18 Hz second, with the "
+             "shoulder fixed no z_h mode below 20 Hz; an elbow mode among the first three "
+             "(`handarm.analysis.fidelity.mode_character`, full FE, free palm; modes of the body rocking on its "
+             "support skipped).", "",
+             "| model | condition | first three modes (Hz) | rigid rotation | z_h sway | elbow | kept |",
+             "|---|---|---|---|---|---|---|"]
+    yes = {True: "yes", False: "**no**"}
+    for name, chars in [("start", s["start_modes"])] + [(x["split"], x["modes"]) for x in s["splits"]]:
+        for c in chars:
+            f = ", ".join(f"{m['frequency_hz']:.1f}" for m in c["modes"])
+            lines.append(f"| {name} | {c['condition']} | {f} | {yes[c['rigid_rotation']]} | {yes[c['sway']]} | "
+                         f"{yes[c['elbow']]} | {yes[c['kept']]} |")
+    return lines
+
+
+def _next_step_markdown(ns: dict) -> list[str]:
+    """The section on what the unexplained resonances ask for next."""
+    modes = ", ".join(f"{m['label']} {m['frequency_hz']:.0f} Hz" for m in ns["reference_modes"]
+                      if m["frequency_hz"] <= BAND_HZ[1])
+    return ["", "## What the evidence asks for next", "",
+            "No candidate of the library partners the resonances above. Is the missing structure the hand's own? "
+            f"The second paper's lumped hand-arm model, bare hand, has palm, forearm and finger masses of their own "
+            f"(`handarm.fem.glove_arm.hand_arm_modes`; bent arm, its Table 3 parameters): its modes in the band are "
+            f"{modes}. Set against them (`handarm.analysis.diagnosis.next_step`, a value counts when a mode lies "
+            f"within {100 * ns['table5_in_sample']['tolerance']:.0f} % of it; the chance level places each value at "
+            f"random in {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz):", "",
+            f"- Table 4's ranges the leave-one-out loop leaves without a partner: "
+            f"{next_step_text(ns['table4_leave_one_out'], ns['reference'])}.",
+            f"- Table 5's values even the fit on Table 5 leaves: "
+            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."]
+
+
+def _in_sample_markdown(s: dict) -> list[str]:
+    """The in-sample section: what the measured tables would pick if they were fitted (never a claim)."""
+    lines = ["", "## In-sample, for orientation only: fitted on the measured tables themselves", "",
+             "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
+    t5 = s["in_sample_table5"]
+    lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
+              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
+              f"Table 4 {_score_text(t5['table4'])}. What the loop, one step at a time under its priors, reaches "
+              "on Table 5 when Table 5 chooses (the out-of-sample rows above are what the other lists choose); "
+              "Table 5's values it leaves without "
+              f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
+              "| support (N/m), clamped palm | matched of 54 | model res. | precision | chance | p |",
+              "|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['support_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | {chance_cells(r)} |"
+              for r in s["in_sample_support_scan"]]
+    lines += ["", "| contact z_h (N/m) | contact y_h (N/m) | matched of 54 | model res. | precision | chance | p |",
+              "|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
+              f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
+    return lines
