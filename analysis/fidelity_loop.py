@@ -15,7 +15,9 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
   the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`); and the sensor on the soft tissue
   over the bone at each location (``sensor_mount@<loc>``: the sensor's mass on a compliant layer, its natural
   frequency in :data:`SENSOR_MOUNT_HZ`, :mod:`handarm.fem.mount`): a resonance of the measuring chain, not of
-  the arm, that a strapped accelerometer's transmissibility shows all the same; and the damping of the slow
+  the arm, that a strapped accelerometer's transmissibility shows all the same; the soft tissue under the strap
+  moving on the bone with the sensor on it (``tissue@<loc>``: a wobbling mass of :data:`TISSUE_MASS_KG`, its
+  natural frequency in :data:`TISSUE_HZ`), which, unlike the sensor's 10 g, loads the arm; and the damping of the slow
   modes (``low_frequency_damping``: the modal damping ratio held constant below Rayleigh's lower pair instead of
   Rayleigh's ``alpha / (2 w)``, :class:`~handarm.fem.system.FlooredRayleigh`, over :data:`DAMPING_FLOOR`).
 - **Fit** (:func:`fit_candidate`): a scan of the parameter over a log grid spanning the range, scored by a maximum
@@ -80,8 +82,9 @@ class Candidate:
     """One physical effect with one parameter within ``[low, high]``: a factor on ``target``'s modulus
     (``kind="modulus"``, a region; the current value is 1) or a point mass in kg at a sensor location
     (``kind="mass"``) or the natural frequency in Hz of the sensor on the tissue at a location (``kind="mount"``)
-    or the damping ratio of the modes below Rayleigh's lower pair (``kind="damping"``); for a mass, a mount or a
-    damping ratio the prior centre is the range's geometric middle."""
+    or of the tissue under the strap, with the sensor, on the bone (``kind="tissue"``) or the damping ratio of
+    the modes below Rayleigh's lower pair (``kind="damping"``); for a mass, a mount, the tissue or a damping ratio
+    the prior centre is the range's geometric middle."""
 
     name: str
     target: str  # a region (several joined by "+": one factor on each), a location, or "" for the damping
@@ -110,6 +113,9 @@ class Candidate:
         if self.kind == "mount":
             mount = Mount(float(np.sqrt(np.prod(SENSOR_MASS_KG))), float(value), SENSOR_MOUNT_ZETA)
             return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
+        if self.kind == "tissue":  # the same place as a sensor mount: the sensor's support, now with the tissue
+            mount = Mount(TISSUE_MASS_KG, float(value), TISSUE_ZETA)
+            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
         if self.kind == "damping":
             return dataclasses.replace(mod, damping=floored_damping(float(value)))
         E = dict(mod.E_factor)
@@ -134,6 +140,17 @@ SENSOR_MASS_KG = (0.003, 0.030)
 #: assumed damping ratio of 0.2 (soft tissue is lossy; no source in this project measures it).
 SENSOR_MOUNT_HZ = (20.0, 600.0)
 SENSOR_MOUNT_ZETA = 0.2
+#: The soft tissue under a strapped sensor as a wobbling mass on the bone, the sensor reading its motion (the
+#: wobbling-mass idea of impact biomechanics, Gruber et al. 1998, J. Biomech. 31:439-444; skin-mounted sensors
+#: on muscle measure soft-tissue vibration at 10-50 Hz, Wakeling & Nigg 2001, J. Biomech. 34:539-543). Its
+#: mass: the soft tissue of a 3 cm slice (a Velcro strip's width) of a limb about 8 cm across, muscle density
+#: 1060 kg/m^3: pi 0.04^2 0.03 1060 = 0.16 kg, less the bone's share, 0.15 kg (an estimate; no source in this
+#: project weighs it). Its frequency is scanned over 10-200 Hz: Wakeling & Nigg's band for relaxed muscle, up to
+#: the stiffer tissue of a gripping, pushing arm (an assumption); its damping ratio 0.3 is assumed (soft tissue
+#: vibration decays within a few cycles).
+TISSUE_MASS_KG = 0.15
+TISSUE_HZ = (10.0, 200.0)
+TISSUE_ZETA = 0.3
 #: The damping ratio of the modes below Rayleigh's lower pair (12 Hz): from lightly damped (0.05) to the 0.43 that
 #: Rayleigh's mass term gives the supported body's 3.2 Hz sway mode (the model as it starts); the geometric
 #: middle, 0.15, is the prior centre. No source in this project measures the hand-arm's damping below 10 Hz.
@@ -172,6 +189,8 @@ def candidates(regions, moduli) -> list[Candidate]:
                              "(first paper, section 2.2)", kind="mass"))
         out.append(Candidate(f"sensor_mount@{loc}", loc, *SENSOR_MOUNT_HZ, "the sensor on the soft tissue over "
                              "the bone (handarm.fem.mount)", kind="mount"))
+        out.append(Candidate(f"tissue@{loc}", loc, *TISSUE_HZ, "the soft tissue under the strap wobbling on the "
+                             "bone, the sensor on it (Gruber et al. 1998; Wakeling & Nigg 2001)", kind="tissue"))
     out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
                          "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
     return out
@@ -241,7 +260,7 @@ def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[
     if cache is None:
         return model_rows(arm, mod)
     key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())),
-           tuple(sorted((loc, m.f_hz) for loc, m in mod.mounts.items())), mod.damping)
+           tuple(sorted((loc, m.mass_kg, m.f_hz, m.zeta) for loc, m in mod.mounts.items())), mod.damping)
     if key not in cache:
         cache[key] = model_rows(arm, mod)
     return cache[key]
@@ -320,9 +339,9 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
     """How far each candidate can move the first ``n_modes`` natural frequencies over its range: the largest
     relative shift at either end. Below ``slack`` (the 5 % matching slack of :mod:`handarm.analysis.scoring`) no
     resonance can leave or reach a measured partner, so no resonance table can identify the candidate. A sensor
-    mount adds a resonance of its own that moves over its whole range (``high / low - 1``); a damping ratio moves no
-    natural frequency but decides which slow modes show a peak (``max_shift`` None; identifiable when the resonance
-    lists at the two ends differ)."""
+    mount or the tissue under it adds a resonance of its own that moves over its whole range (``high / low - 1``);
+    a damping ratio moves no natural frequency but decides which slow modes show a peak (``max_shift`` None;
+    identifiable when the resonance lists at the two ends differ)."""
     f0 = arm.modes(Modification())[0][:n_modes]
     out = []
     for c in candidates(arm.regions, arm.E0):
@@ -331,7 +350,7 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
             continue
-        shift = c.high / c.low - 1 if c.kind == "mount" else max(
+        shift = c.high / c.low - 1 if c.kind in ("mount", "tissue") else max(
             float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
                     "identifiable": shift > slack})

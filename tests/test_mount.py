@@ -129,6 +129,28 @@ def test_the_loops_sensor_mount_adds_the_measuring_chains_resonance_at_its_locat
     assert _peak_error(T1, T0) < 0.05
 
 
+def test_the_tissue_under_the_strap_loads_the_arm_where_the_sensor_alone_does_not(arm):
+    """``tissue@elbow`` at 40 Hz: 0.15 kg of soft tissue wobbling on the bone with the sensor on it. The elbow
+    channels read the tissue; unlike the 9.5 g sensor mount at the same frequency, the tissue's reaction moves the
+    other locations' curves by more than a few % of their peak; a sensor mount and the tissue at one location share
+    its one support (the later replaces the earlier), and the loop's cache tells them apart."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.fem.reduced import Modification
+
+    lib = {c.name: c for c in fl.candidates(arm.regions, arm.E0)}
+    tissue, sensor = lib["tissue@elbow"], lib["sensor_mount@elbow"]
+    mod = tissue.apply(Modification(), 40.0)
+    assert mod.mounts["elbow"].mass_kg == fl.TISSUE_MASS_KG and mod.mounts["elbow"].zeta == fl.TISSUE_ZETA
+    assert tissue.apply(sensor.apply(Modification(), 40.0), 40.0).mounts == mod.mounts
+    others = [i for i, ch in enumerate(arm.outputs) if not ch.startswith("elbow.")]
+    T0, T_t, T_s = (arm.transmissibility(m, F)[:, others] for m in (Modification(), mod, sensor.apply(
+        Modification(), 40.0)))
+    assert _peak_error(T_t, T0) > 0.05 > _peak_error(T_s, T0)
+    cache: dict = {}
+    a, b = fl.cached_rows(arm, mod, cache), fl.cached_rows(arm, sensor.apply(Modification(), 40.0), cache)
+    assert len(cache) == 2 and a != b
+
+
 def test_the_labs_two_mass_path_is_newtons_law_with_rubber_springs():
     """The lab's form-mismatched excitation path (:func:`handarm.lab.pole_residue.chain`) against the two-mass
     equations with complex (hysteretic) stiffness solved directly at each frequency; its massless-sleeve limit is

@@ -93,7 +93,7 @@ def test_a_coincidence_no_better_than_chance_is_no_pointer():
 
 
 def test_the_loop_report_says_what_the_evidence_asks_for_next():
-    from handarm.steps.fidelity_loop import _next_steps
+    from handarm.steps.fidelity_loop import _best_scan, _next_steps
     from handarm.steps.fidelity_loop_report import _next_step_markdown
 
     pooled = {"unexplained": {"wrist.z": ["93.8-127.3", "2.3-3.1"], "elbow.y": []}}
@@ -102,6 +102,16 @@ def test_the_loop_report_says_what_the_evidence_asks_for_next():
     assert ns["table5_in_sample"]["n_near"] == 1
     text = "\n".join(_next_step_markdown(ns))
     assert "## What the evidence asks for next" in text and "palm" in text and "p " in text
+    assert "`tissue@" not in text
+    # how near the evidence came to the tissue under the straps: the best gain of any scan of any split
+    splits = [{"split": "a", "steps": [{"scans": {"tissue@wrist": -0.5, "trunk": 3.0}},
+                                       {"scans": {"tissue@elbow": 1.25}}]},
+              {"split": "b", "steps": [{"scans": {"tissue@wrist": 0.5}}]}]
+    best = _best_scan(splits, "tissue@")
+    assert (best["best_gain"], best["candidate"], best["split"]) == (1.25, "tissue@elbow", "a")
+    assert _best_scan(splits, "absent@")["best_gain"] is None
+    text = "\n".join(_next_step_markdown(ns | {"tissue": best}))
+    assert "best log posterior gain in any scan of any split, the in-sample fit on Table 5 included, is +1.25" in text
 
 
 def test_a_partly_explained_table5_diagnosis_names_its_next_step():

@@ -226,7 +226,9 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     pooled = pooled_leave_one_out(splits)
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
-               "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample),
+               "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample) | {
+                   "tissue": _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
+                       dataclasses.asdict(x) for x in steps]}], "tissue@")},
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
@@ -234,6 +236,15 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", loop_markdown(summary))
     return summary
+
+
+def _best_scan(splits: list[dict], prefix: str) -> dict:
+    """The highest log posterior gain that candidates named ``prefix...`` reached in any step's scan of any
+    split: how near the evidence came to asking for that effect."""
+    gains = [(g, name, x["split"]) for x in splits for st in x["steps"] for name, g in st["scans"].items()
+             if name.startswith(prefix)]
+    g, name, split = max(gains, default=(None, None, None), key=lambda t: t[0])
+    return {"prefix": prefix, "best_gain": g, "candidate": name, "split": split}
 
 
 def _next_steps(pooled: dict, table5_in_sample: dict) -> dict:

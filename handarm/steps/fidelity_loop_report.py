@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from handarm.analysis.diagnosis.next_step import next_step_text
 from handarm.analysis.fidelity import BAND_HZ
+from handarm.analysis.fidelity_loop import EVIDENCE
 from handarm.analysis.scoring import chance_cells, format_p
 
 
@@ -31,8 +32,10 @@ def loop_markdown(s: dict) -> str:
              + "Candidates: the support (its fore-aft and vertical springs together and apart), the contact "
              "springs, each joint band, each segment's muscle, the trunk (and a banded trunk's bands), each "
              "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
-             "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, and the damping "
-             "ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's alpha / (2 w), with log-normal "
+             "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, the soft tissue "
+             "under the strap wobbling on the bone with the sensor on it (0.15 kg at 10-200 Hz, zeta 0.3) at each "
+             "location, and the damping ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's "
+             "alpha / (2 w), with log-normal "
              "priors (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
              f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
              "posterior is higher by that margin too. The held-out score is "
@@ -147,7 +150,20 @@ def _next_step_markdown(ns: dict) -> list[str]:
             f"- Table 4's ranges the leave-one-out loop leaves without a partner: "
             f"{next_step_text(ns['table4_leave_one_out'], ns['reference'])}.",
             f"- Table 5's values even the fit on Table 5 leaves: "
-            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."]
+            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."] + _tissue_markdown(ns.get("tissue"))
+
+
+def _tissue_markdown(t: dict | None) -> list[str]:
+    """The soft tissue under the straps, a candidate of the library: how near the evidence came to asking
+    for it."""
+    if not t or t["best_gain"] is None:
+        return []
+    return ["", "The soft tissue under each strap, wobbling on the bone with the sensor on it, is in the library "
+            "(`tissue@<location>`, `handarm.analysis.fidelity_loop.TISSUE_MASS_KG`): its best log posterior gain "
+            f"in any scan of any split, the in-sample fit on Table 5 included, is {t['best_gain']:+.2f} "
+            f"(`{t['candidate']}`, {t['split']}), against the {EVIDENCE:g} a step needs: that tissue, lumped at the "
+            "sensors, is not what the measurements ask for; soft tissue along whole segments and out-of-plane "
+            "motion remain untested."]
 
 
 def _in_sample_markdown(s: dict) -> list[str]:
