@@ -89,3 +89,15 @@ def couple(T_out: np.ndarray, T_att: np.ndarray, H_aa: np.ndarray, H_oa: np.ndar
     A = np.eye(T_att.shape[1])[None] - H_aa * G[:, None, :]
     u_a = np.linalg.solve(A, T_att[..., None])[..., 0]
     return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a), u_a
+
+
+def couple_modal(T_out: np.ndarray, T_att: np.ndarray, P_att: np.ndarray, P_out: np.ndarray, inv: np.ndarray, f_hz,
+                 dyn_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`couple` with the receptances of a modal model, ``H[f, i, j] = sum_k P_i[k] P_j[k] inv[f, k]``: its
+    mass-normalised shapes read at the attachment DOFs (``P_att``, (n_a, n_modes)) and at the outputs (``P_out``),
+    ``inv`` (n_f, n_modes) the inverses of the modal denominators. One matrix product for every attachment DOF at
+    once, not an einsum over every frequency."""
+    na = P_att.shape[0]
+    B = np.vstack([P_att, P_out]).T  # (n_modes, n_a + n_out)
+    H = (inv @ np.hstack([P_att[a][:, None] * B for a in range(na)])).reshape(len(inv), na, -1)
+    return couple(T_out, T_att, H[:, :, :na].transpose(0, 2, 1), H[:, :, na:].transpose(0, 2, 1), f_hz, dyn_mass)

@@ -51,7 +51,7 @@ from handarm.fem.contact import CONTACT_REGIONS, contact_stiffness
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
-from handarm.fem.mount import Mount, couple
+from handarm.fem.mount import Mount, couple_modal
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.segments import segment_points
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
@@ -79,7 +79,8 @@ class Modification:
     :class:`~handarm.fem.mount.Mount`, the sensor there on a mount with mass (the location's channels read the
     mount's mass; coupled by receptance, :func:`handarm.fem.mount.couple`); ``segment_masses``: ``(segment,
     fraction, kg)`` point masses on a segment's bone axis (:mod:`handarm.geometry.segments`; the arm must be built
-    with that segment in ``segments``).
+    with that segment in ``segments``); ``segment_mounts``: ``(segment, fraction, Mount)``, a mass on a spring at a
+    point of a segment's bone axis (soft tissue wobbling on the bone; no sensor reads it).
     """
 
     E_factor: dict[str, float] = field(default_factory=dict)
@@ -91,6 +92,7 @@ class Modification:
     eta: float = 0.0
     mounts: dict[str, Mount] = field(default_factory=dict)
     segment_masses: tuple[tuple[str, float, float], ...] = ()
+    segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
 
 
 def _orthonormal(V: np.ndarray, n_first: int | None = None, tol: float = 1e-8) -> tuple[np.ndarray, int]:
@@ -368,26 +370,30 @@ class ReducedArm:
         n = phi.shape[0]
         phi_o = self.Qs[:, :n] @ phi
         T = self.psi_s[None] + modal(phi_o)
-        return self._mounted(T, mod.mounts, phi, phi_o, inv, modal, f_hz) if mod.mounts else T
+        if not (mod.mounts or mod.segment_mounts):
+            return T
+        return self._mounted(T, mod.mounts, mod.segment_mounts, phi, phi_o, inv, modal, f_hz)
 
-    def _mounted(self, T, mounts, phi, phi_o, inv, modal, f_hz) -> np.ndarray:
-        """``T`` with the mounts' dynamic masses coupled at their nodes (modal receptances of the reduced arm;
-        the attachment vectors at every sensor DOF make their static flexibility exact)."""
-        for loc in mounts:
+    def _attachments(self, mounts, segment_mounts) -> tuple[np.ndarray, np.ndarray, list]:
+        """Basis rows ``(n_a, nQ)``, quasi-static motion ``(n_a,)`` and the mount of each attachment DOF: a
+        sensor node's two DOFs, or a segment point's two (interpolated between its stations)."""
+        points = []
+        for loc, m in mounts.items():
             if loc not in self.loc_rows:
                 raise ParameterError("mounts", f"unknown location {loc!r}; known: {list(self.loc_rows)}")
+            points.append((self.Q[self.loc_rows[loc]], self.psi[self.loc_rows[loc]], m))
+        points += [(*self._segment_rows(seg, float(frac)), m) for seg, frac, m in segment_mounts]
+        return (np.vstack([q for q, _, _ in points]), np.concatenate([p for _, p, _ in points]),
+                [m for _, _, m in points for _ in (0, 1)])
+
+    def _mounted(self, T, mounts, segment_mounts, phi, phi_o, inv, modal, f_hz) -> np.ndarray:
+        """``T`` with the mounts' dynamic masses coupled by the reduced arm's modal receptances (the attachment
+        vectors at every sensor DOF, and the station vectors along a segment, make their static flexibility exact)."""
         n = phi.shape[0]
-        rows = [r for loc in mounts for r in self.loc_rows[loc]]
-        P_a = self.Q[rows, :n] @ phi
-        # H_aa[f, a, b] = sum_k P_a[a, k] P_a[b, k] / den[f, k], H_oa[f, o, a] the same with phi_o: one matrix
-        # product for every attachment DOF at once (not an einsum over every frequency)
-        B = np.vstack([P_a, phi_o]).T  # (n_modes, n_a + n_out)
-        H = (inv @ np.hstack([P_a[a][:, None] * B for a in range(len(rows))])).reshape(len(inv), len(rows), -1)
-        H_aa = H[:, :, :len(rows)].transpose(0, 2, 1)
-        H_oa = H[:, :, len(rows):].transpose(0, 2, 1)
-        T_a = self.psi[rows][None] + modal(P_a)
-        D = np.column_stack([m.dynamic_mass(f_hz) for loc, m in mounts.items() for _ in self.loc_rows[loc]])
-        T, _ = couple(T, T_a, H_aa, H_oa, f_hz, D)
+        Q_a, psi_a, each = self._attachments(mounts, segment_mounts)
+        P_a = Q_a[:, :n] @ phi
+        D = np.column_stack([m.dynamic_mass(f_hz) for m in each])
+        T, _ = couple_modal(T, psi_a[None] + modal(P_a), P_a, phi_o, inv, f_hz, D)
         for loc, m in mounts.items():  # the mounted sensor reads its own mass
             cols = [i for i, ch in enumerate(self.outputs) if ch.startswith(loc + ".")]
             T[:, cols] *= m.transmissibility(f_hz)[:, None]

@@ -96,6 +96,48 @@ def test_a_mass_anywhere_on_the_forearm_matches_the_full_fe_model(arm, arm_model
     assert np.max(np.abs(full / bare - 1)) > 0.01  # the mass moves some mode by far more than that tolerance
 
 
+def test_a_mount_on_a_segment_is_the_fe_arm_with_a_sprung_mass_there(arm, arm_model, params):
+    """300 g on a 60 Hz, 15 % spring at 60 % of the forearm (soft tissue wobbling on the bone): the reduced arm's
+    receptance coupling at a point between two stations against a direct frequency-domain solve of the FE arm
+    with the mass's two DOFs on springs and a dashpot to the point's interpolated motion (an independent route);
+    in the limits, a massless one changes nothing and a rigid one is the same point mass in the pencil."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from handarm.fem.base_excitation import palm_partition
+    from handarm.fem.reduced import Modification, ReducedArm
+    from handarm.fem.system import Rayleigh
+    from handarm.geometry.segments import segment_points
+    from handarm.geometry.sensors import CHANNEL_PROBES
+
+    arm = ReducedArm(arm.data, arm.damping, segments=("forearm",))
+    mount, f = Mount(0.3, 60.0, 0.15), np.geomspace(20.0, 400.0, 16)
+    red = arm.transmissibility(Modification(segment_mounts=(("forearm", 0.6, mount),)), f)
+    K, M = arm_model.matrices(params)
+    P = sp.csr_matrix(arm_model.basis.probes(segment_points(arm_model.layout, "forearm", [0.6]).T))
+    n, k, d = K.shape[0], mount.stiffness, arm.damping
+    spring = sp.bmat([[P.T @ P, -P.T], [-P, sp.eye(2)]])  # strains by the mass's motion less the point's
+    grow = lambda A: sp.block_diag([A, sp.csr_matrix((2, 2))])  # noqa: E731
+    Ka, Ma = grow(K) + k * spring, sp.block_diag([M, mount.mass_kg * sp.eye(2)])
+    Ca = grow(d.alpha * M + d.beta * K) + mount.dashpot * spring
+    part = palm_partition(arm_model, "shoulder_motion")
+    free = np.r_[part.free, n, n + 1]
+    rows = np.searchsorted(part.free, [arm_model.sensor_dofs[p][c] for p, c in CHANNEL_PROBES.values()])
+    (Kf, Kb), (Cf, Cb), (Mf, Mb) = ((A.tocsr()[free][:, free].tocsc(), A.tocsr()[free][:, part.palm] @ part.r)
+                                    for A in (Ka, Ca, Ma))
+    full = [spla.spsolve(Kf + 1j * w * Cf - w**2 * Mf, -(Kb + 1j * w * Cb - w**2 * Mb))[rows] for w in 2 * np.pi * f]
+    assert _peak_error(red, np.array(full)) < 2e-3  # 1.9e-4 measured
+    bare = arm.transmissibility(Modification(), f)
+    assert _peak_error(bare, np.array(full)) > 0.05  # 0.39: the tissue matters far beyond that tolerance
+    light = arm.transmissibility(Modification(segment_mounts=(("forearm", 0.6, Mount(1e-7, 60.0, 0.15)),)), f)
+    assert _peak_error(light, bare) < 1e-6
+    b = Modification(damping=Rayleigh(0.0, d.beta))  # a mount's mass takes no mass-proportional damping
+    rigid = arm.transmissibility(Modification(segment_mounts=(("forearm", 0.6, Mount(0.3, 1e5, 0.0)),),
+                                              damping=b.damping), f)
+    mass = arm.transmissibility(Modification(segment_masses=(("forearm", 0.6, 0.3),), damping=b.damping), f)
+    assert _peak_error(rigid, mass) < 1e-5
+
+
 def test_segment_positions_run_from_the_distal_joint():
     from handarm.geometry.anthropometry import subject
     from handarm.geometry.layout import build_layout
