@@ -22,7 +22,8 @@ from handarm.analysis.measurement.transmissibility import TransmissibilityCurve,
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import BAND_HZ, Score, score
 from handarm.fem.harmonic import default_damping
-from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.reduced import Modification, ReducedArm
+from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table4_measured, table4_paper_fe, table5_column

@@ -13,7 +13,8 @@ import numpy as np
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
-from handarm.fem.reduced import BasisData, ReducedArm, project_region
+from handarm.fem.reduced import ReducedArm
+from handarm.fem.reduced_basis import BasisData, project_region
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.io import write_json

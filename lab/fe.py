@@ -5,7 +5,7 @@ hand clamped in the handle). With constraint modes ``Psi = -K_FF^-1 K_Fb r`` the
 ``M_FF y'' + C_FF y' + K_FF y = -(M_FF Psi + M_Fb r)(a + alpha v)`` for Rayleigh damping (the beta term cancels
 since ``K_FF Psi + K_Fb r = 0``); each mode's acceleration is ``-Gamma_k s (s + alpha) / (s^2 + 2 zeta w s + w^2)``
 times the handle acceleration, and the sensor reads ``Psi + sum phi_k (...)``. Modes up to ``f_modes`` (default
-:data:`handarm.fem.reduced.F_BASIS_HZ`, 1500 Hz) are kept; the analysis band is below 600 Hz. Rayleigh damping
+:data:`handarm.fem.reduced_basis.F_BASIS_HZ`, 1500 Hz) are kept; the analysis band is below 600 Hz. Rayleigh damping
 (plus an optional loss factor) keeps the modes uncoupled: closed-form residues per mode. Discrete dashpots make the
 damping non-proportional: the kept modes, augmented with the dashpots' static attachment vectors, are then coupled
 in a first-order state space (:func:`_nonproportional`; within 3e-6 of direct complex solves in the tests). A
@@ -25,7 +25,7 @@ from handarm.fem.base_excitation import enforced_motion, palm_partition
 from handarm.fem.harmonic import default_damping
 from handarm.fem.modal import Modes, modes_up_to
 from handarm.fem.mount import Mount, augment
-from handarm.fem.reduced import F_BASIS_HZ
+from handarm.fem.reduced_basis import F_BASIS_HZ
 from handarm.fem.system import LinearSystem
 from handarm.geometry.segments import segment_axis, segment_points
 from handarm.geometry.sensors import CHANNEL_PROBES

@@ -51,7 +51,7 @@ from handarm.errors import ParameterError
 from handarm.fem.glove_arm import SEGMENT_DOF, topology, values
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
-from handarm.fem.reduced import F_BASIS_HZ
+from handarm.fem.reduced_basis import F_BASIS_HZ
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS

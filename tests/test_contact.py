@@ -15,7 +15,8 @@ from handarm.fem.contact import CONTACT_REGIONS, contact_stiffness, handle_motio
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import Parameters, default_parameters
 from handarm.fem.model import ArmModel
-from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.reduced import Modification, ReducedArm
+from handarm.fem.reduced_basis import BasisData
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.sensors import CHANNEL_PROBES
 

@@ -235,7 +235,7 @@ def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarr
 @pytest.fixture(scope="module")
 def fixed_family(arm_model, params):
     from handarm.analysis.diagnosis.fe_family import FEFamily
-    from handarm.fem.reduced import BasisData
+    from handarm.fem.reduced_basis import BasisData
 
     return FEFamily(arm_model, params, "fixed_shoulder",
                     data=BasisData(arm_model, params, "fixed_shoulder", f_basis=800.0))

@@ -158,8 +158,8 @@ def test_parameter_file_refuses_unknown_entries(tmp_path):
 
 def test_a_region_projected_on_its_own_rows_is_the_full_product(arm_model, params):
     """``Q^T K_r Q`` from the rows region r touches equals the dense product over every DOF (the reduced arm's
-    projection, :func:`handarm.fem.reduced.project_region`), for each region's K and M."""
-    from handarm.fem.reduced import project_region
+    projection, :func:`handarm.fem.reduced_basis.project_region`), for each region's K and M."""
+    from handarm.fem.reduced_basis import project_region
 
     Ks, Ms = arm_model.unit_matrices(params).restricted()
     Q = np.random.default_rng(0).standard_normal((arm_model.basis.N, 7))

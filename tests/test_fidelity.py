@@ -13,7 +13,7 @@ def test_model_resonances_are_the_peaks_a_noise_free_laboratory_measures(arm_mod
     (both models keep the modes below 1 kHz here, to keep the test short)."""
     from handarm.analysis.fidelity import model_resonances
     from handarm.analysis.measurement.transmissibility import h1, resonances
-    from handarm.fem.reduced import BasisData
+    from handarm.fem.reduced_basis import BasisData
     from handarm.lab.experiment import measure
     from handarm.lab.fe import fe_base_model
 
@@ -50,7 +50,7 @@ def test_a_laterally_free_palm_shows_the_low_arm_modes_a_held_palm_suppresses(ar
     from handarm.analysis.fidelity import model_resonances
     from handarm.errors import ParameterError
     from handarm.fem.base_excitation import palm_partition
-    from handarm.fem.reduced import BasisData
+    from handarm.fem.reduced_basis import BasisData
 
     held, free = palm_partition(arm_model, "shoulder_motion"), palm_partition(arm_model, "shoulder_motion", "free_y")
     assert free.palm.size * 2 == held.palm.size and np.all(free.r == 1.0) and free.free.size > held.free.size

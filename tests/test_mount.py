@@ -15,7 +15,8 @@ F = np.linspace(20.0, 400.0, 300)
 @pytest.fixture(scope="module")
 def arm(arm_model, params):
     from handarm.fem.harmonic import default_damping
-    from handarm.fem.reduced import BasisData, ReducedArm
+    from handarm.fem.reduced import ReducedArm
+    from handarm.fem.reduced_basis import BasisData
 
     return ReducedArm(BasisData(arm_model, params, "shoulder_motion", f_basis=1200.0), default_damping())
 

@@ -27,7 +27,8 @@ def loop_arm(supported):
     """The loop's reduced arm of the supported model (palm free along y_h, Table 2 set, every modulus candidate)."""
     from handarm.analysis import fidelity_loop as fl
     from handarm.fem.harmonic import default_damping
-    from handarm.fem.reduced import BasisData, ReducedArm
+    from handarm.fem.reduced import ReducedArm
+    from handarm.fem.reduced_basis import BasisData
 
     p = default_parameters()
     data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")

@@ -37,7 +37,8 @@ from handarm.analysis.diagnosis.family import (
 from handarm.fem.harmonic import default_damping
 from handarm.fem.lumped import mount_transmissibility
 from handarm.fem.mount import Mount
-from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.reduced import Modification, ReducedArm
+from handarm.fem.reduced_basis import BasisData
 from handarm.fem.system import Rayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.segments import SEGMENT_JOINTS, from_nearest_joint, segment_axis

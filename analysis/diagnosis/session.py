@@ -28,7 +28,7 @@ def fe_family_for(m: Measurement, *, mesh_size: float = STUDY_MESH_SIZE, params=
     from handarm.analysis.diagnosis.fe_family import FEFamily
     from handarm.fem.materials import default_parameters
     from handarm.fem.model import ArmModel
-    from handarm.fem.reduced import F_BASIS_HZ, BasisData
+    from handarm.fem.reduced_basis import F_BASIS_HZ, BasisData
     from handarm.geometry.anthropometry import subject
 
     dims = m.meta.get("anthropometry") or {}

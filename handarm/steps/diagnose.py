@@ -17,7 +17,7 @@ from handarm.analysis.diagnosis.verdict import CLAIM_SHARE
 from handarm.analysis.scoring import chance_cells, score
 from handarm.fem.materials import Parameters, default_parameters, resolve_parameters
 from handarm.fem.model import ArmModel
-from handarm.fem.reduced import BasisData
+from handarm.fem.reduced_basis import BasisData
 from handarm.io import write_json, write_text
 from handarm.reference import table5, table5_column
 

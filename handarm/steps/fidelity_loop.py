@@ -30,7 +30,8 @@ from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
 from handarm.fem.model import ArmModel
-from handarm.fem.reduced import BasisData, Modification, ReducedArm
+from handarm.fem.reduced import Modification, ReducedArm
+from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.fem.system import FlooredRayleigh
 from handarm.fem.variant import Variant
