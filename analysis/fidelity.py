@@ -36,16 +36,19 @@ F_BASIS_HZ = 1000.0
 
 def model_resonances(model, params, condition: str, *, grip: str = "held", damping=None, n: int = 4000,
                      data: BasisData | None = None, masses: dict[str, float] | None = None,
-                     mounts: dict | None = None) -> list[dict]:
+                     mounts: dict | None = None, segment_mounts=()) -> list[dict]:
     """Resonances of the model's handle-to-sensor transmissibility, per measured channel (``location``, ``axis``,
     ``frequency_hz``, ``damping_ratio``), on ``n`` log-spaced frequencies over :data:`BAND_HZ`; ``grip``: how the
     handle holds the palm (:mod:`handarm.fem.base_excitation`); ``masses``: point masses (kg) at sensor locations
     (the basis holds each sensor's static attachment vectors, :mod:`handarm.fem.reduced`); ``mounts``: location ->
-    :class:`~handarm.fem.mount.Mount`, sensors on a compliant mount."""
+    :class:`~handarm.fem.mount.Mount`, sensors on a compliant mount; ``segment_mounts``: ``(segment, fraction,
+    Mount)``, sprung masses on the segments (the basis then holds those segments' station vectors)."""
     data = data or BasisData(model, params, condition, f_basis=F_BASIS_HZ, grip=grip)
-    arm = ReducedArm(data, damping or default_damping())
+    segments = tuple(sorted({seg for seg, _, _ in segment_mounts}))
+    arm = ReducedArm(data, damping or default_damping(), segments=segments)
     f = np.geomspace(*BAND_HZ, n)
-    T = arm.transmissibility(Modification(masses=dict(masses or {}), mounts=dict(mounts or {})), f)
+    T = arm.transmissibility(Modification(masses=dict(masses or {}), mounts=dict(mounts or {}),
+                                          segment_mounts=tuple(segment_mounts)), f)
     rows = []
     for i, ch in enumerate(CHANNEL_PROBES):
         location, axis = channel_parts(ch)

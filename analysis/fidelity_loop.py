@@ -4,22 +4,8 @@ on data it was not fitted to -> repeat while the evidence supports a further ste
 The first paper's measurements reach this project only as resonance lists (Table 4's ranges per location and
 axis, Table 5's measured and OMA columns), so the loop works on those:
 
-- **Candidates** (:func:`candidates`): one parameter each, on the reduced arm
-  (:class:`~handarm.fem.reduced.Modification`): a region's modulus factor for the body's support below the pelvis
-  (:mod:`handarm.fem.support`, when the model has one: its fore-aft and vertical springs together, and each
-  alone), the compliant bands of a banded trunk (``trunk_band@lumbar_band``, ``trunk_band@shoulder_girdle``,
-  :class:`~handarm.geometry.anatomy.Anatomy`, when the model has them), the hand-handle contact springs along z_h
-  and y_h
-  (:mod:`handarm.fem.contact`, when the model has them), each joint band, each segment's muscle and the trunk
-  block, each within its documented range (:data:`handarm.fem.materials.RANGES`; the muscle within Table 2);
-  the strapped sensor's mass at each location (:data:`SENSOR_MASS_KG`); and the sensor on the soft tissue
-  over the bone at each location (``sensor_mount@<loc>``: the sensor's mass on a compliant layer, its natural
-  frequency in :data:`SENSOR_MOUNT_HZ`, :mod:`handarm.fem.mount`): a resonance of the measuring chain, not of
-  the arm, that a strapped accelerometer's transmissibility shows all the same; the soft tissue under the strap
-  moving on the bone with the sensor on it (``tissue@<loc>``: a wobbling mass of :data:`TISSUE_MASS_KG`, its
-  natural frequency in :data:`TISSUE_HZ`), which, unlike the sensor's 10 g, loads the arm; and the damping of the slow
-  modes (``low_frequency_damping``: the modal damping ratio held constant below Rayleigh's lower pair instead of
-  Rayleigh's ``alpha / (2 w)``, :class:`~handarm.fem.system.FlooredRayleigh`, over :data:`DAMPING_FLOOR`).
+- **Candidates** (:func:`~handarm.analysis.loop_candidates.candidates`): one parameter each, the library of
+  :mod:`handarm.analysis.loop_candidates` (each effect, its range and its source).
 - **Fit** (:func:`fit_candidate`): a scan of the parameter over a log grid spanning the range, scored by a maximum
   a posteriori rule: ``matched(fit set) + ln prior``. The prior is log-normal about the current value (a
   modulus) or the range's geometric middle (a mass), with a standard deviation of a quarter of the documented
@@ -57,16 +43,11 @@ from typing import NamedTuple
 import numpy as np
 
 from handarm.analysis.fidelity import BAND_HZ, table4_ranges
+from handarm.analysis.loop_candidates import LOCATIONS, Candidate, candidates, muscle_kg
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
-from handarm.fem.contact import CONTACT_REGIONS
-from handarm.fem.harmonic import floored_damping
-from handarm.fem.materials import RANGES
-from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
-from handarm.fem.support import SUPPORT_REGIONS
-from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS, TRUNK_BAND_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
 from handarm.reference import table5_column
 
@@ -74,131 +55,6 @@ from handarm.reference import table5_column
 EVIDENCE = 2.0
 #: Grid points per candidate scan (log-spaced over the documented range).
 N_GRID = 13
-LOCATIONS = ("wrist", "elbow", "shoulder")
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One physical effect with one parameter within ``[low, high]``: a factor on ``target``'s modulus
-    (``kind="modulus"``, a region; the current value is 1) or a point mass in kg at a sensor location
-    (``kind="mass"``) or the natural frequency in Hz of the sensor on the tissue at a location (``kind="mount"``)
-    or of the tissue under the strap, with the sensor, on the bone (``kind="tissue"``) or the damping ratio of
-    the modes below Rayleigh's lower pair (``kind="damping"``); for a mass, a mount, the tissue or a damping ratio
-    the prior centre is the range's geometric middle."""
-
-    name: str
-    target: str  # a region (several joined by "+": one factor on each), a location, or "" for the damping
-    low: float
-    high: float
-    source: str
-    kind: str = "modulus"
-
-    @property
-    def prior_sd(self) -> float:
-        return np.log(self.high / self.low) / 4.0
-
-    @property
-    def centre(self) -> float:
-        return 1.0 if self.kind == "modulus" else float(np.sqrt(self.low * self.high))
-
-    def log_prior(self, value: float) -> float:
-        """``-(ln value/centre)^2 / (2 sd^2)``: 0 at the prior centre."""
-        return -np.log(value / self.centre) ** 2 / (2 * self.prior_sd**2)
-
-    def apply(self, mod: Modification, value: float) -> Modification:
-        """``mod`` with this effect at ``value`` on top."""
-        if self.kind == "mass":
-            return dataclasses.replace(mod, masses={**mod.masses, self.target: mod.masses.get(self.target, 0.0)
-                                                    + value})
-        if self.kind == "mount":
-            mount = Mount(float(np.sqrt(np.prod(SENSOR_MASS_KG))), float(value), SENSOR_MOUNT_ZETA)
-            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
-        if self.kind == "tissue":  # the same place as a sensor mount: the sensor's support, now with the tissue
-            mount = Mount(TISSUE_MASS_KG, float(value), TISSUE_ZETA)
-            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
-        if self.kind == "damping":
-            return dataclasses.replace(mod, damping=floored_damping(float(value)))
-        E = dict(mod.E_factor)
-        for region in self.regions:
-            E[region] = E.get(region, 1.0) * value
-        return dataclasses.replace(mod, E_factor=E)
-
-    @property
-    def regions(self) -> tuple[str, ...]:
-        """The regions whose modulus a ``modulus`` candidate scales (none for the other kinds)."""
-        return tuple(self.target.split("+")) if self.kind == "modulus" else ()
-
-
-#: The strapped sensors' mass (kg): the first paper's tri-axial PCB accelerometers on Velcro strips fastened near
-#: each joint (section 2.2). A tri-axial PCB accelerometer weighs about 4-10 g, a strip with its mount some more;
-#: the range 3-30 g holds both, its geometric middle (9.5 g) is the prior centre.
-SENSOR_MASS_KG = (0.003, 0.030)
-#: The sensor on the soft tissue over the bone: the accelerometer (the geometric middle of
-#: :data:`SENSOR_MASS_KG`) on the skin and muscle between strap and bone, a mount whose natural frequency is
-#: scanned over 20-600 Hz (ISO 5349-2:2001 asks for a mounting resonance well above the band of interest,
-#: which a Velcro strip over muscle need not meet; the range spans the band of the measurements) with an
-#: assumed damping ratio of 0.2 (soft tissue is lossy; no source in this project measures it).
-SENSOR_MOUNT_HZ = (20.0, 600.0)
-SENSOR_MOUNT_ZETA = 0.2
-#: The soft tissue under a strapped sensor as a wobbling mass on the bone, the sensor reading its motion (the
-#: wobbling-mass idea of impact biomechanics, Gruber et al. 1998, J. Biomech. 31:439-444; skin-mounted sensors
-#: on muscle measure soft-tissue vibration at 10-50 Hz, Wakeling & Nigg 2001, J. Biomech. 34:539-543). Its
-#: mass: the soft tissue of a 3 cm slice (a Velcro strip's width) of a limb about 8 cm across, muscle density
-#: 1060 kg/m^3: pi 0.04^2 0.03 1060 = 0.16 kg, less the bone's share, 0.15 kg (an estimate; no source in this
-#: project weighs it). Its frequency is scanned over 10-200 Hz: Wakeling & Nigg's band for relaxed muscle, up to
-#: the stiffer tissue of a gripping, pushing arm (an assumption); its damping ratio 0.3 is assumed (soft tissue
-#: vibration decays within a few cycles).
-TISSUE_MASS_KG = 0.15
-TISSUE_HZ = (10.0, 200.0)
-TISSUE_ZETA = 0.3
-#: The damping ratio of the modes below Rayleigh's lower pair (12 Hz): from lightly damped (0.05) to the 0.43 that
-#: Rayleigh's mass term gives the supported body's 3.2 Hz sway mode (the model as it starts); the geometric
-#: middle, 0.15, is the prior centre. No source in this project measures the hand-arm's damping below 10 Hz.
-DAMPING_FLOOR = (0.05, 0.43)
-
-
-def candidates(regions, moduli) -> list[Candidate]:
-    """The library for a model of these regions and their current moduli (module docstring; each range relative
-    to the current value): ``arm.regions, arm.E0`` of a reduced arm, or ``model.region_names,
-    model.weights(params)[0]`` before one is built."""
-    out = []
-    E = dict(zip(regions, moduli))
-
-    def add(name, region, material, source):
-        r, e = RANGES[material]["E"], max(E[x] for x in region.split("+"))
-        out.append(Candidate(name, region, r.low / e, r.high / e, source))
-
-    if all(r in E for r in SUPPORT_REGIONS):
-        add("support", "+".join(SUPPORT_REGIONS), "support", "the body's support below the pelvis, both directions "
-            "(handarm.fem.support)")
-        add("support_fore_aft", "pelvis_support_h", "support", "the support's fore-aft (shear) spring")
-        add("support_vertical", "pelvis_support_v", "support", "the support's vertical (compression) spring")
-    for region, (material, axis) in CONTACT_REGIONS.items():
-        if region in E:
-            add(f"contact_{axis}", region, material, f"hand-handle contact along {axis}_h (handarm.fem.contact)")
-    for reg in JOINT_REGIONS:
-        add(f"joint_band@{reg.removesuffix('_joint')}", reg, "joint", "joint band: cartilage to capsule")
-    for reg in MUSCLE_REGIONS:
-        add(f"muscle@{reg.removesuffix('_muscle')}", reg, "muscle_tissue", "Table 2 muscle/tissue range")
-    add("trunk", "trunk", "trunk", "trunk block (a banded trunk's core): disc modulus to 2x muscle")
-    for reg in TRUNK_BAND_REGIONS:
-        if reg in E:
-            add(f"trunk_band@{reg}", reg, "trunk", "a banded trunk's compliant band (handarm.geometry.anatomy)")
-    for loc in LOCATIONS:
-        out.append(Candidate(f"sensor_mass@{loc}", loc, *SENSOR_MASS_KG, "strapped tri-axial accelerometer "
-                             "(first paper, section 2.2)", kind="mass"))
-        out.append(Candidate(f"sensor_mount@{loc}", loc, *SENSOR_MOUNT_HZ, "the sensor on the soft tissue over "
-                             "the bone (handarm.fem.mount)", kind="mount"))
-        out.append(Candidate(f"tissue@{loc}", loc, *TISSUE_HZ, "the soft tissue under the strap wobbling on the "
-                             "bone, the sensor on it (Gruber et al. 1998; Wakeling & Nigg 2001)", kind="tissue"))
-    out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
-                         "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
-    return out
-
-
-def varied_regions(regions, moduli) -> tuple[str, ...]:
-    """Every region a :func:`candidates` library scales: the ``regions`` a reduced arm for the loop needs."""
-    return tuple(dict.fromkeys(r for c in candidates(regions, moduli) for r in c.regions))
 
 
 def model_rows(arm: ReducedArm, mod: Modification, n: int = 2000) -> dict[str, list[float]]:
@@ -260,7 +116,8 @@ def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[
     if cache is None:
         return model_rows(arm, mod)
     key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())),
-           tuple(sorted((loc, m.mass_kg, m.f_hz, m.zeta) for loc, m in mod.mounts.items())), mod.damping)
+           tuple(sorted((loc, m.mass_kg, m.f_hz, m.zeta) for loc, m in mod.mounts.items())), mod.damping,
+           tuple(sorted(mod.rho_factor.items())), mod.segment_mounts)
     if key not in cache:
         cache[key] = model_rows(arm, mod)
     return cache[key]
@@ -305,7 +162,7 @@ def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
     steps: list[Step] = []
     used: set[str] = set()
     for _ in range(max_steps):
-        library = {c.name: c for c in candidates(cur.regions, cur.E0)}  # ranges relative to the current moduli
+        library = {c.name: c for c in candidates(cur.regions, cur.E0, muscle_kg(cur))}  # ranges: current moduli
         trials = []
         for c in library.values():
             if c.name in used:
@@ -339,18 +196,18 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
     """How far each candidate can move the first ``n_modes`` natural frequencies over its range: the largest
     relative shift at either end. Below ``slack`` (the 5 % matching slack of :mod:`handarm.analysis.scoring`) no
     resonance can leave or reach a measured partner, so no resonance table can identify the candidate. A sensor
-    mount or the tissue under it adds a resonance of its own that moves over its whole range (``high / low - 1``);
-    a damping ratio moves no natural frequency but decides which slow modes show a peak (``max_shift`` None;
-    identifiable when the resonance lists at the two ends differ)."""
+    mount, the tissue under it or a wobbling mass adds a resonance of its own that moves over its whole range
+    (``high / low - 1``); a damping ratio moves no natural frequency but decides which slow modes show a peak
+    (``max_shift`` None; identifiable when the resonance lists at the two ends differ)."""
     f0 = arm.modes(Modification())[0][:n_modes]
     out = []
-    for c in candidates(arm.regions, arm.E0):
+    for c in candidates(arm.regions, arm.E0, muscle_kg(arm)):
         if c.kind == "damping":
             lo, hi = (model_rows(arm, c.apply(Modification(), v)) for v in (c.low, c.high))
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
             continue
-        shift = c.high / c.low - 1 if c.kind in ("mount", "tissue") else max(
+        shift = c.high / c.low - 1 if c.kind in ("mount", "tissue", "wobble") else max(
             float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
                     "identifiable": shift > slack})

@@ -23,7 +23,8 @@ independent loss, Adams & Askenazi-type structural damping, applied modally).
 
 Basis (Craig-Bampton-like Ritz vectors, Craig & Kurdila, *Fundamentals of Structural Dynamics*, ch. 17):
 
-1. the base condition's normal modes up to ``f_basis`` (:data:`~handarm.fem.reduced_basis.F_BASIS_HZ`, 3x the 500 Hz analysis band);
+1. the base condition's normal modes up to ``f_basis`` (:data:`~handarm.fem.reduced_basis.F_BASIS_HZ`, 3x the
+   500 Hz analysis band);
 2. the static response to the inertial load of the handle's acceleration, ``K_FF^-1 (M_FF psi + M_Fb r)``
    (the mode-acceleration correction of the truncated modes), and attachment vectors ``K_FF^-1 e_d`` at every
    sensor DOF (a point mass or a spring there is then represented exactly in the static limit);
@@ -147,14 +148,16 @@ class ReducedArm:
         self.station_psi = {seg: np.asarray(data.stations(seg) @ psifull).reshape(2, N_STATIONS) for seg in segments}
         self._eig_cache: dict = {}
 
-    def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None) -> Parameters:
-        """The base parameter set with these modulus factors as per-region overrides (what a variant file
-        records of a modification's ``E_factor``)."""
-        p = self.data.params
+    def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None,
+                          rho_factor: dict[str, float] | None = None) -> Parameters:
+        """The base parameter set with these modulus (and density) factors as per-region overrides (what a variant
+        file records of a modification's ``E_factor`` and ``rho_factor``)."""
+        p, rho_factor = self.data.params, rho_factor or {}
         overrides = dict(p.overrides)
-        for reg, fac in E_factor.items():
+        for reg in {**E_factor, **rho_factor}:
             i = self.regions.index(reg)
-            overrides[reg] = dataclasses.replace(self.data.model.material(p, reg), E=float(self.E0[i] * fac))
+            overrides[reg] = dataclasses.replace(self.data.model.material(p, reg), E=float(
+                self.E0[i] * E_factor.get(reg, 1.0)), rho=float(self.rho0[i] * rho_factor.get(reg, 1.0)))
         return dataclasses.replace(p, overrides=overrides, name=name or p.name)
 
     def rebased(self, E_factor: dict[str, float]) -> ReducedArm:

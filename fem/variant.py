@@ -6,7 +6,10 @@ support (:mod:`handarm.fem.support`), the material parameter set with its per-re
 (:class:`~handarm.fem.materials.Parameters`), point masses at the sensors (``sensor_masses``, kg: the strapped
 accelerometers), sensors on a compliant mount (``sensor_mounts``: location -> mass, natural frequency and damping
 ratio, :mod:`handarm.fem.mount`; a resonance of the measuring chain, seen in the transmissibility, not a mode of
-the arm), the damping ratio of the modes below Rayleigh's lower pair (``damping_floor_zeta``,
+the arm), masses on springs at points of a segment's bone axis (``segment_mounts``: segment, fraction from its
+distal joint, mass, natural frequency and damping ratio; soft tissue wobbling on the bone, read by no sensor;
+the mass it takes from the muscle is in the parameter set's density override), the damping ratio of the modes
+below Rayleigh's lower pair (``damping_floor_zeta``,
 :class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down), whether the trunk is banded
 (``trunk_bands``: a lumbar band and a shoulder-girdle band around the trunk's core,
 :class:`~handarm.geometry.anatomy.Anatomy`; :func:`variant_model` meshes it), and where it came from
@@ -24,6 +27,7 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     note = "support x10"
     sensor_masses = { wrist = 0.012 }
     sensor_mounts = { elbow = { mass_kg = 0.0095, f_hz = 340.0, zeta = 0.2 } }
+    segment_mounts = [ { segment = "forearm", fraction = 0.5, mass_kg = 0.19, f_hz = 40.0, zeta = 0.3 } ]
     damping_floor_zeta = 0.12
     trunk_bands = true
 """
@@ -38,6 +42,7 @@ from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import Parameters, parameters_of
 from handarm.fem.mount import Mount
+from handarm.geometry.segments import SEGMENT_JOINTS
 from handarm.geometry.sensors import LOCATION_PROBES
 from handarm.io import read_toml
 
@@ -57,6 +62,7 @@ class Variant:
     sensor_mounts: dict[str, Mount] = field(default_factory=dict)
     damping_floor_zeta: float | None = None
     trunk_bands: bool = False
+    segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
 
     def __post_init__(self) -> None:
         check_condition(self.condition)
@@ -74,6 +80,12 @@ class Variant:
             if loc not in LOCATION_PROBES or not isinstance(m, Mount):
                 raise ParameterError("sensor_mounts", "need location -> Mount (locations: "
                                      f"{', '.join(LOCATION_PROBES)}), got {loc!r}: {m!r}")
+        for entry in self.segment_mounts:
+            ok = len(entry) == 3 and entry[0] in SEGMENT_JOINTS and isinstance(entry[2], Mount)
+            if not ok or isinstance(entry[1], bool) or not isinstance(entry[1], (int, float)) or \
+                    not 0 <= entry[1] <= 1:
+                raise ParameterError("segment_mounts", "need (segment, fraction in [0, 1], Mount) (segments: "
+                                     f"{', '.join(SEGMENT_JOINTS)}), got {entry!r}")
 
     def damping(self):
         """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair if set."""
@@ -95,7 +107,7 @@ class Variant:
         """Equal for two variants that build the same model (their names and provenance aside)."""
         masses, mounts = sorted(self.sensor_masses.items()), sorted(self.sensor_mounts.items())
         return (f"{self.condition} {self.grip} {self.support} {self.trunk_bands} {masses} {mounts} "
-                f"{self.damping_floor_zeta} "
+                f"{self.segment_mounts} {self.damping_floor_zeta} "
                 f"{self.params.to_toml().split(chr(10), 1)[1]}")
 
     def to_toml(self) -> str:
@@ -109,6 +121,10 @@ class Variant:
             head.append("sensor_mounts = { " + ", ".join(
                 f"{k} = {{ mass_kg = {m.mass_kg:.6g}, f_hz = {m.f_hz:.6g}, zeta = {m.zeta:.6g} }}"
                 for k, m in self.sensor_mounts.items()) + " }")
+        if self.segment_mounts:
+            head.append("segment_mounts = [ " + ", ".join(
+                f'{{ segment = "{seg}", fraction = {x:.6g}, mass_kg = {m.mass_kg:.6g}, f_hz = {m.f_hz:.6g}, '
+                f"zeta = {m.zeta:.6g} }}" for seg, x, m in self.segment_mounts) + " ]")
         if self.damping_floor_zeta is not None:
             head.append(f"damping_floor_zeta = {self.damping_floor_zeta:.6g}")
         if self.trunk_bands:
@@ -124,7 +140,7 @@ def load_variant(path: str | Path) -> Variant:
     data = read_toml(path, "variant file")
     v = data.get("variant")
     keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts",
-            "damping_floor_zeta", "trunk_bands"}
+            "segment_mounts", "damping_floor_zeta", "trunk_bands"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
@@ -136,13 +152,15 @@ def load_variant(path: str | Path) -> Variant:
     if not isinstance(masses, dict):
         raise DataFileError(path, "variant.sensor_masses must be a table location = kg")
     mounts = _mounts_of(v.get("sensor_mounts", {}), path)
+    segment_mounts = _segment_mounts_of(v.get("segment_mounts", []), path)
     params = parameters_of(data, path, extra=("variant",))
     try:
         return Variant(name=str(data.get("name", path.stem)), params=params,
                        condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
                        note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts,
-                       damping_floor_zeta=v.get("damping_floor_zeta"), trunk_bands=v.get("trunk_bands", False))
+                       damping_floor_zeta=v.get("damping_floor_zeta"), trunk_bands=v.get("trunk_bands", False),
+                       segment_mounts=segment_mounts)
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None
 
@@ -162,6 +180,23 @@ def _mounts_of(table, path: Path) -> dict[str, Mount]:
     return out
 
 
+def _segment_mounts_of(rows, path: Path) -> tuple[tuple[str, float, Mount], ...]:
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise DataFileError(path, "variant.segment_mounts must be a list of { segment, fraction, mass_kg, f_hz, "
+                            "zeta }")
+    out = []
+    for k, r in enumerate(rows):
+        if set(r) != {"segment", "fraction", "mass_kg", "f_hz", "zeta"}:
+            raise DataFileError(path, f"variant.segment_mounts[{k}] needs exactly segment, fraction, mass_kg, f_hz "
+                                f"and zeta, got {sorted(r)}")
+        try:
+            out.append((str(r["segment"]), float(r["fraction"]), Mount(float(r["mass_kg"]), float(r["f_hz"]),
+                                                                       float(r["zeta"]))))
+        except (TypeError, ValueError, ParameterError) as exc:
+            raise DataFileError(path, f"variant.segment_mounts[{k}]: {exc}") from None
+    return tuple(out)
+
+
 def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
     """What a step needs of ``--params`` or ``--variant`` (never both): ``(model, parameters, sensor masses,
     label)``; a variant builds its structure (support, contact) on the mesh and brings its own parameters."""
@@ -176,6 +211,10 @@ def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
     if v.sensor_mounts:
         raise ParameterError("variant", f"{variant}: sensor mounts are a resonance of the measuring chain, not of the "
                              "arm; the fidelity step scores them (handarm fidelity --variants), this step does not")
+    if v.segment_mounts:
+        raise ParameterError("variant", f"{variant}: its wobbling soft-tissue masses are coupled by the reduced arm "
+                             "only; the fidelity step scores them (handarm fidelity --variants), this step cannot "
+                             "build them yet")
     return variant_model(mesh, v), v.params, dict(v.sensor_masses), v.name
 
 

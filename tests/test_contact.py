@@ -124,11 +124,36 @@ def test_a_variant_with_the_contact_and_sensor_masses_reads_back(tmp_path):
         load_variant(path)
 
 
+def test_a_variant_keeps_its_wobbling_masses_and_a_step_that_cannot_build_them_says_so(tmp_path, arm_mesh):
+    """``segment_mounts`` (soft tissue wobbling on a segment's bone) go to the file and back; a bad entry names
+    it; the modal and harmonic steps, which cannot build them, refuse the variant by name."""
+    from handarm.fem.mount import Mount
+    from handarm.fem.variant import Variant, load_variant, variant_inputs
+
+    v = Variant("w", default_parameters(), "shoulder_motion", "free_y", True,
+                segment_mounts=(("forearm", 0.5, Mount(0.19, 40.0, 0.3)),))
+    path = tmp_path / "w.toml"
+    path.write_text(v.to_toml())
+    back = load_variant(path)
+    assert back.segment_mounts == v.segment_mounts and back.key == v.key
+    assert back.key != Variant("w", default_parameters(), "shoulder_motion", "free_y", True).key
+    path.write_text(v.to_toml().replace('segment = "forearm"', 'segment = "thigh"'))
+    with pytest.raises(DataFileError, match="segment_mounts"):
+        load_variant(path)
+    path.write_text(v.to_toml().replace("f_hz = 40", "f_hz = -40"))
+    with pytest.raises(DataFileError, match=r"segment_mounts\[0\].*f_hz"):
+        load_variant(path)
+    path.write_text(v.to_toml())
+    with pytest.raises(ParameterError, match="wobbling"):
+        variant_inputs(arm_mesh, path)
+
+
 def test_a_variant_keeps_its_damping_floor_and_the_loop_tells_dampings_apart(tmp_path):
     """The slow modes' damping ratio goes to the file and back into the model's damping; a bad one names the entry;
     the loop's cache of resonance lists keys on the damping (two modifications that differ only there are two
     evaluations)."""
     from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
     from handarm.fem.reduced import Modification
     from handarm.fem.system import FlooredRayleigh
     from handarm.fem.variant import Variant, load_variant
@@ -154,7 +179,7 @@ def test_a_variant_keeps_its_damping_floor_and_the_loop_tells_dampings_apart(tmp
     from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 
     regions = [*JOINT_REGIONS, *MUSCLE_REGIONS, "trunk"]
-    (c,) = [c for c in fl.candidates(regions, np.ones(len(regions))) if c.kind == "damping"]
+    (c,) = [c for c in lc.candidates(regions, np.ones(len(regions))) if c.kind == "damping"]
     cache: dict = {}
     for mod in (Modification(), c.apply(Modification(), 0.12), c.apply(Modification(), 0.12)):
         fl.cached_rows(Counting(), mod, cache)
@@ -215,11 +240,12 @@ def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifia
     strapped sensor (3-30 g on a limb of kilograms) moves no natural frequency by the 5 % slack: unidentifiable
     from resonance tables, and reported so."""
     from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
 
     p = default_parameters()
-    lib = fl.candidates(contact_model.region_names, contact_model.weights(p)[0])
+    lib = lc.candidates(contact_model.region_names, contact_model.weights(p)[0])
     arm = ReducedArm(BasisData(contact_model, p, "shoulder_motion", f_basis=1000.0, grip="contact"),
-                     default_damping(), regions=fl.varied_regions(contact_model.region_names,
+                     default_damping(), regions=lc.varied_regions(contact_model.region_names,
                                                                   contact_model.weights(p)[0]))
     rows = fl.model_rows(arm, Modification(E_factor={"handle_contact_z": 0.25}))
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in rows.items()}
@@ -230,7 +256,7 @@ def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifia
     assert 0.25 / step < steps[0].value < 0.25 * step
     ident = {r["candidate"]: r for r in fl.identifiability(arm)}
     assert ident["contact_z"]["identifiable"]
-    assert not any(ident[f"sensor_mass@{loc}"]["identifiable"] for loc in fl.LOCATIONS)
+    assert not any(ident[f"sensor_mass@{loc}"]["identifiable"] for loc in lc.LOCATIONS)
 
 
 def test_point_masses_at_a_sensor_lower_each_mode_as_first_order_perturbation_says(arm_model, params):

@@ -139,6 +139,30 @@ def test_a_mount_on_a_segment_is_the_fe_arm_with_a_sprung_mass_there(arm, arm_mo
     assert _peak_error(rigid, mass) < 1e-5
 
 
+def test_a_wobbling_share_of_a_segments_muscle_keeps_the_arms_mass(arm, arm_model, params):
+    """``wobble@forearm``: a quarter of the forearm's muscle leaves the muscle for a sprung mass at mid-segment, so
+    the arm's mass (a rigid translation's, full FE matrices of the variant's parameters, plus the sprung mass) is
+    the base model's; an arm without the forearm's station vectors has no such candidate."""
+    from handarm.analysis import loop_candidates as lc
+    from handarm.fem.reduced import Modification, ReducedArm
+
+    seg = ReducedArm(arm.data, arm.damping, segments=("forearm",))
+    kg = lc.muscle_kg(seg)
+    assert set(kg) == {"forearm"} and not lc.muscle_kg(arm)
+    lib = {c.name: c for c in lc.candidates(seg.regions, seg.E0, kg)}
+    c = lib["wobble@forearm"]
+    mod = c.apply(Modification(), 40.0)
+    ((where, at, mount),) = mod.segment_mounts
+    assert (where, at, mount.f_hz, mount.zeta) == ("forearm", lc.WOBBLE_AT, 40.0, lc.WOBBLE_ZETA)
+    assert mount.mass_kg == pytest.approx(lc.WOBBLE_SHARE * kg["forearm"]) and 0.05 < mount.mass_kg < 0.5
+    ex = np.zeros(arm_model.basis.N)
+    ex[arm_model.components[0]] = 1.0
+    base = ex @ (arm_model.matrices(params)[1] @ ex)
+    moved = ex @ (arm_model.matrices(seg.scaled_parameters({}, rho_factor=mod.rho_factor))[1] @ ex)
+    assert moved + mount.mass_kg == pytest.approx(base, rel=1e-10) and moved < base - 0.05
+    assert not any(x.kind == "wobble" for x in lc.candidates(arm.regions, arm.E0, lc.muscle_kg(arm)))
+
+
 def test_segment_positions_run_from_the_distal_joint():
     from handarm.geometry.anthropometry import subject
     from handarm.geometry.layout import build_layout
@@ -158,11 +182,12 @@ def test_the_loops_sensor_mount_adds_the_measuring_chains_resonance_at_its_locat
     tissue; the wrist channels gain a resonance near 180 Hz that the bare arm does not have; elsewhere the
     curves barely move."""
     from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
     from handarm.fem.reduced import Modification
 
-    c = next(c for c in fl.candidates(arm.regions, arm.E0) if c.name == "sensor_mount@wrist")
+    c = next(c for c in lc.candidates(arm.regions, arm.E0) if c.name == "sensor_mount@wrist")
     mod = c.apply(Modification(), 180.0)
-    assert mod.mounts["wrist"].mass_kg == pytest.approx(np.sqrt(np.prod(fl.SENSOR_MASS_KG)))
+    assert mod.mounts["wrist"].mass_kg == pytest.approx(np.sqrt(np.prod(lc.SENSOR_MASS_KG)))
     bare, mounted = fl.model_rows(arm, Modification()), fl.model_rows(arm, mod)
     new = [f for ch in ("wrist.z", "wrist.y") for f in mounted[ch] if min(abs(np.subtract(bare[ch], f))) > 5]
     assert any(abs(f / 180.0 - 1) < 0.15 for f in new), (bare, mounted)
@@ -178,12 +203,13 @@ def test_the_tissue_under_the_strap_loads_the_arm_where_the_sensor_alone_does_no
     other locations' curves by more than a few % of their peak; a sensor mount and the tissue at one location share
     its one support (the later replaces the earlier), and the loop's cache tells them apart."""
     from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
     from handarm.fem.reduced import Modification
 
-    lib = {c.name: c for c in fl.candidates(arm.regions, arm.E0)}
+    lib = {c.name: c for c in lc.candidates(arm.regions, arm.E0)}
     tissue, sensor = lib["tissue@elbow"], lib["sensor_mount@elbow"]
     mod = tissue.apply(Modification(), 40.0)
-    assert mod.mounts["elbow"].mass_kg == fl.TISSUE_MASS_KG and mod.mounts["elbow"].zeta == fl.TISSUE_ZETA
+    assert mod.mounts["elbow"].mass_kg == lc.TISSUE_MASS_KG and mod.mounts["elbow"].zeta == lc.TISSUE_ZETA
     assert tissue.apply(sensor.apply(Modification(), 40.0), 40.0).mounts == mod.mounts
     others = [i for i, ch in enumerate(arm.outputs) if not ch.startswith("elbow.")]
     T0, T_t, T_s = (arm.transmissibility(m, F)[:, others] for m in (Modification(), mod, sensor.apply(

@@ -111,7 +111,12 @@ def test_the_loop_report_says_what_the_evidence_asks_for_next():
     assert (best["best_gain"], best["candidate"], best["split"]) == (1.25, "tissue@elbow", "a")
     assert _best_scan(splits, "absent@")["best_gain"] is None
     text = "\n".join(_next_step_markdown(ns | {"tissue": best}))
-    assert "best log posterior gain in any scan of any split, the in-sample fit on Table 5 included, is +1.25" in text
+    assert "the in-sample fit on Table 5 included, against the 2 a step needs: the soft tissue under each strap" \
+        in text and "(`tissue@<location>`): +1.25 (`tissue@elbow`, a)" in text
+    assert "out-of-plane motion and soft tissue along whole segments remain untested" in text
+    wob = {"prefix": "wobble@", "best_gain": 0.5, "candidate": "wobble@forearm", "split": "b"}
+    text = "\n".join(_next_step_markdown(ns | {"tissue": best, "wobble": wob}))
+    assert "+0.50 (`wobble@forearm`, b)" in text and "out-of-plane motion remains untested" in text
 
 
 def test_a_partly_explained_table5_diagnosis_names_its_next_step():

@@ -25,14 +25,14 @@ def supported():
 @pytest.fixture(scope="module")
 def loop_arm(supported):
     """The loop's reduced arm of the supported model (palm free along y_h, Table 2 set, every modulus candidate)."""
-    from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
     from handarm.fem.harmonic import default_damping
     from handarm.fem.reduced import ReducedArm
     from handarm.fem.reduced_basis import BasisData
 
     p = default_parameters()
     data = BasisData(supported, p, "shoulder_motion", f_basis=1000.0, grip="free_y")
-    return ReducedArm(data, default_damping(), regions=fl.varied_regions(supported.region_names,
+    return ReducedArm(data, default_damping(), regions=lc.varied_regions(supported.region_names,
                                                                          supported.weights(p)[0]))
 
 
@@ -105,6 +105,7 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     fidelity path); the loop, started from the base model, names the fore-aft spring first, within one grid step
     of the truth, and stops there; rebased at its first step, it scans the second on the arm solved there."""
     from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
     from handarm.fem.reduced import Modification
 
     arm = loop_arm
@@ -112,7 +113,7 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
     mod, steps, end, _ = fl.closed_loop(arm, table, max_steps=2, rebase=True)
     assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
-    support = next(c for c in fl.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
+    support = next(c for c in lc.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].value < 5.0 * step
     assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
@@ -171,20 +172,20 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
 def test_the_library_offers_the_supports_springs_and_a_banded_trunks_bands():
     """The support's two springs together and apart, each over the support's range relative to its value; a
     banded trunk's bands when the model has them (none for the block); a candidate on two regions scales both."""
-    from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
     from handarm.fem.materials import RANGES
     from handarm.fem.reduced import Modification
 
     names = ("trunk", "shoulder_joint", "elbow_joint", "wrist_joint", "palm_muscle", "forearm_muscle",
              "upper_arm_muscle")
-    block = {c.name: c for c in fl.candidates(names + ("pelvis_support_h", "pelvis_support_v"),
+    block = {c.name: c for c in lc.candidates(names + ("pelvis_support_h", "pelvis_support_v"),
                                               [2e7, 4.5e6, 4.5e6, 4.5e6, 3e6, 3e6, 3e6, 1e4, 2e4])}
     assert {"support", "support_fore_aft", "support_vertical"} <= set(block)
     assert not any(n.startswith("trunk_band@") for n in block)
     assert block["support_vertical"].low == pytest.approx(RANGES["support"]["E"].low / 2e4)
     both = block["support"].apply(Modification(), 3.0)
     assert both.E_factor == {"pelvis_support_h": 3.0, "pelvis_support_v": 3.0}
-    banded = {c.name: c for c in fl.candidates(names + ("lumbar_band", "shoulder_girdle"), [2e7] + [4.5e6] * 3
+    banded = {c.name: c for c in lc.candidates(names + ("lumbar_band", "shoulder_girdle"), [2e7] + [4.5e6] * 3
                                                + [3e6] * 3 + [1e7, 1e7])}
     assert banded["trunk_band@shoulder_girdle"].high == pytest.approx(RANGES["trunk"]["E"].high / 1e7)
     assert "support" not in banded

@@ -74,7 +74,8 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
             if structure not in models:
                 models[structure] = variant_model(mesh, v)
             done[v.key] = model_resonances(models[structure], v.params, v.condition, grip=v.grip,
-                                           masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping())
+                                           masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping(),
+                                           segment_mounts=v.segment_mounts)
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])

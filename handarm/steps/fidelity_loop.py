@@ -22,6 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
+from handarm.analysis import loop_candidates as lc
 from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, reference_modes
 from handarm.analysis.fidelity import F_BASIS_HZ, mode_character, model_resonances, table5_score
 from handarm.analysis.resonances import agreement, merge_close
@@ -89,7 +90,7 @@ def pooled_leave_one_out(splits: list[dict]) -> dict:
             loc = x["score_on"].split(":")[1]
             rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
     return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"),
-                                                  "table5_measured": table5_by_location(rows, fl.LOCATIONS).as_dict()}
+                                                  "table5_measured": table5_by_location(rows, lc.LOCATIONS).as_dict()}
 
 
 #: Modes computed for :func:`_characters`: the paper's three characteristic modes and the supported body's two
@@ -100,8 +101,8 @@ N_CHARACTER_MODES = 6
 def _characters(structure: dict, params) -> list[dict]:
     """The first paper's three characteristic modes of a structure's model in both conditions
     (:func:`mode_character`), full FE, free palm as in the modal step (sensor masses, mounts and the damping
-    floor left out: modes of the arm). Kept per parameter set: the start and the leave-one-out variants differ
-    only in their damping."""
+    floor left out: modes of the arm; a wobbling share's sprung mass is left out too, so its segment is lighter
+    by it here). Kept per parameter set: the start and the leave-one-out variants differ only in their damping."""
     key = params.to_toml().split("\n", 1)[1]  # the name aside
     cache = structure.setdefault("characters", {})
     if key not in cache:
@@ -139,9 +140,9 @@ REBASE_CHOSEN = True
 
 def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
     floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
-    return Variant(name, arm.scaled_parameters(mod.E_factor, name), "shoulder_motion", grip, True, fitted_to, note,
-                   sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts), damping_floor_zeta=floor,
-                   trunk_bands=TRUNK_BANDS)
+    return Variant(name, arm.scaled_parameters(mod.E_factor, name, mod.rho_factor), "shoulder_motion", grip, True,
+                   fitted_to, note, sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts),
+                   damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS, segment_mounts=mod.segment_mounts)
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -155,8 +156,8 @@ def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
     layout = build_layout(resolve_subject(subject), anatomy=Anatomy(trunk_bands=TRUNK_BANDS))
     model = ArmModel.of_layout(layout, mesh_size=mesh_size, support=True, contact=grip == "contact")
     data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip=grip)
-    regions = fl.varied_regions(model.region_names, model.weights(p)[0])
-    arm = ReducedArm(data, default_damping(), regions=regions)
+    regions = lc.varied_regions(model.region_names, model.weights(p)[0])
+    arm = ReducedArm(data, default_damping(), regions=regions, segments=lc.WOBBLE_SEGMENTS)
     return {"name": name, "grip": grip, "model": model, "arm": arm, "base": fl.model_rows(arm, Modification()),
             "cache": {}}
 
@@ -182,7 +183,8 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     v = _variant(s["arm"], mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
     full = _by_group(model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"],
-                                      masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping()))
+                                      masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping(),
+                                      segment_mounts=v.segment_mounts))
     reduced = best["loop"].rows()
     confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
                                                "fit_full": fl.fit_score(full, fit)}
@@ -228,8 +230,8 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
                "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample) | {
-                   "tissue": _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
-                       dataclasses.asdict(x) for x in steps]}], "tissue@")},
+                   k: _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
+                       dataclasses.asdict(x) for x in steps]}], f"{k}@") for k in ("tissue", "wobble")},
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),

@@ -34,9 +34,10 @@ def loop_markdown(s: dict) -> str:
              "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
              "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, the soft tissue "
              "under the strap wobbling on the bone with the sensor on it (0.15 kg at 10-200 Hz, zeta 0.3) at each "
-             "location, and the damping ratio of the modes below 12 Hz held at 0.05-0.43 instead of Rayleigh's "
-             "alpha / (2 w), with log-normal "
-             "priors (`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
+             "location, a quarter of the forearm's or the upper arm's muscle wobbling on the bone at mid-segment "
+             "(5-150 Hz, zeta 0.3), and the damping ratio of the modes below 12 Hz held at 0.05-0.43 instead of "
+             "Rayleigh's alpha / (2 w), with log-normal priors (`handarm.analysis.loop_candidates`, "
+             "`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
              f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
              "posterior is higher by that margin too. The held-out score is "
              "never used by the loop; it is measured on the final variant by a full FE solve.", "",
@@ -150,20 +151,25 @@ def _next_step_markdown(ns: dict) -> list[str]:
             f"- Table 4's ranges the leave-one-out loop leaves without a partner: "
             f"{next_step_text(ns['table4_leave_one_out'], ns['reference'])}.",
             f"- Table 5's values even the fit on Table 5 leaves: "
-            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."] + _tissue_markdown(ns.get("tissue"))
+            f"{next_step_text(ns['table5_in_sample'], ns['reference'])}."] + _tissue_markdown(ns)
 
 
-def _tissue_markdown(t: dict | None) -> list[str]:
-    """The soft tissue under the straps, a candidate of the library: how near the evidence came to asking
-    for it."""
-    if not t or t["best_gain"] is None:
+def _tissue_markdown(ns: dict) -> list[str]:
+    """The soft tissue of the library (under the straps; along the segments): how near the evidence came to
+    asking for it, and what stays untested."""
+    what = {"tissue": "the soft tissue under each strap, wobbling on the bone with the sensor on it "
+                      "(`tissue@<location>`)",
+            "wobble": "a quarter of the forearm's or the upper arm's muscle wobbling on the bone at mid-segment "
+                      "(`wobble@<segment>`)"}
+    done = {k: ns[k] for k in what if ns.get(k) and ns[k]["best_gain"] is not None}
+    if not done:
         return []
-    return ["", "The soft tissue under each strap, wobbling on the bone with the sensor on it, is in the library "
-            "(`tissue@<location>`, `handarm.analysis.fidelity_loop.TISSUE_MASS_KG`): its best log posterior gain "
-            f"in any scan of any split, the in-sample fit on Table 5 included, is {t['best_gain']:+.2f} "
-            f"(`{t['candidate']}`, {t['split']}), against the {EVIDENCE:g} a step needs: that tissue, lumped at the "
-            "sensors, is not what the measurements ask for; soft tissue along whole segments and out-of-plane "
-            "motion remain untested."]
+    parts = [f"{what[k]}: {t['best_gain']:+.2f} (`{t['candidate']}`, {t['split']})" for k, t in done.items()]
+    left = ["out-of-plane motion"] + ([] if "wobble" in done else ["soft tissue along whole segments"])
+    return ["", "Soft tissue on the bone is in the library (`handarm.analysis.loop_candidates`). Its best log "
+            "posterior gain in any scan of any split, the in-sample fit on Table 5 included, against the "
+            f"{EVIDENCE:g} a step needs: " + "; ".join(parts) + ". It is not what the measurements ask for; "
+            + " and ".join(left) + (" remains" if len(left) == 1 else " remain") + " untested."]
 
 
 def _in_sample_markdown(s: dict) -> list[str]:
