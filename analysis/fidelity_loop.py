@@ -125,13 +125,18 @@ def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[
 
 def fit_candidate(arm, base: Modification, c: Candidate, fit, current: int,
                   cache: dict | None = None) -> tuple[float, int, float]:
-    """The MAP value of one candidate on top of ``base``: (value, fit-set matches, log posterior gain)."""
+    """The MAP value of one candidate on top of ``base``: (value, fit-set matches, log posterior gain). The scan
+    runs on one BLAS thread: a reduced arm's dense eigenproblem of a few hundred unknowns is faster there than on
+    two (14 against 36 ms per eigensolution on this 2-core machine, where two BLAS libraries' pools compete)."""
+    from threadpoolctl import threadpool_limits
+
     best = (c.centre, current, 0.0 if c.kind == "modulus" else -np.inf)
-    for value in np.geomspace(c.low, c.high, N_GRID):
-        m = fit_score(cached_rows(arm, c.apply(base, value), cache), fit)
-        gain = (m - current) + c.log_prior(value)
-        if gain > best[2]:
-            best = (float(value), m, float(gain))
+    with threadpool_limits(limits=1):
+        for value in np.geomspace(c.low, c.high, N_GRID):
+            m = fit_score(cached_rows(arm, c.apply(base, value), cache), fit)
+            gain = (m - current) + c.log_prior(value)
+            if gain > best[2]:
+                best = (float(value), m, float(gain))
     return best
 
 
