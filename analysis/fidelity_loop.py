@@ -111,13 +111,11 @@ class Step:
 
 
 def cached_rows(arm: ReducedArm, mod: Modification, cache: dict | None) -> dict[str, list[float]]:
-    """:func:`model_rows` through ``cache`` (keyed by the modification's factors and masses): loops on several
+    """:func:`model_rows` through ``cache`` (keyed by :meth:`~handarm.fem.reduced.Modification.key`): loops on several
     fit sets from one start evaluate the same modifications."""
     if cache is None:
         return model_rows(arm, mod)
-    key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.masses.items())),
-           tuple(sorted((loc, m.mass_kg, m.f_hz, m.zeta) for loc, m in mod.mounts.items())), mod.damping,
-           tuple(sorted(mod.rho_factor.items())), mod.segment_mounts)
+    key = mod.key()
     if key not in cache:
         cache[key] = model_rows(arm, mod)
     return cache[key]

@@ -82,6 +82,12 @@ class Modification:
     segment_masses: tuple[tuple[str, float, float], ...] = ()
     segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
 
+    def key(self) -> tuple:
+        """Every field in a hashable form (what a cache of evaluations keys on: two modifications with equal keys
+        evaluate the same)."""
+        return tuple((f.name, tuple(sorted(v.items())) if isinstance(v, dict) else v)
+                     for f in dataclasses.fields(self) for v in (getattr(self, f.name),))
+
 
 class ReducedArm:
     """The FE arm projected onto a fixed Ritz basis; :meth:`transmissibility` evaluates a :class:`Modification`.

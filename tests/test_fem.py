@@ -169,3 +169,22 @@ def test_a_region_projected_on_its_own_rows_is_the_full_product(arm_model, param
                                    atol=1e-10 * abs(A).max() * np.abs(Q).max() ** 2)
         np.testing.assert_allclose(project_region(A, Q, Q[:, 0]), Q.T @ (A @ Q[:, 0]), rtol=1e-12,
                                    atol=1e-10 * abs(A).max() * np.abs(Q).max() ** 2)
+
+
+def test_a_modifications_key_tells_every_field_apart():
+    """Caches of evaluations key on :meth:`Modification.key`: equal for equal modifications (dicts in any order),
+    different when any one field differs, hashable with mounts, sprung masses and a damping floor."""
+    from handarm.fem.harmonic import floored_damping
+    from handarm.fem.mount import Mount
+    from handarm.fem.reduced import Modification
+
+    m = Mount(0.1, 40.0, 0.3)
+    a = Modification(E_factor={"wrist_joint": 2.0, "trunk": 0.5}, mounts={"elbow": m}, damping=floored_damping(0.1),
+                     segment_mounts=(("forearm", 0.5, m),))
+    b = Modification(E_factor={"trunk": 0.5, "wrist_joint": 2.0}, mounts={"elbow": m}, damping=floored_damping(0.1),
+                     segment_mounts=(("forearm", 0.5, m),))
+    assert a.key() == b.key() and hash(a.key()) == hash(b.key())
+    others = [Modification(eta=0.01), Modification(springs={"wrist": 1e3}), Modification(motion=True),
+              Modification(rho_factor={"forearm_muscle": 0.75}), Modification(mounts={"elbow": Mount(0.2, 40.0, 0.3)}),
+              Modification(segment_masses=(("forearm", 0.5, 0.1),)), Modification()]
+    assert len({x.key() for x in others + [a]}) == len(others) + 1
