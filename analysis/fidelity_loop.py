@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 
 from handarm.analysis.fidelity import BAND_HZ, table4_ranges
-from handarm.analysis.loop_candidates import LOCATIONS, Candidate, candidates, muscle_kg
+from handarm.analysis.loop_candidates import LOCATIONS, MOUNTED, Candidate, candidates, muscle_kg
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
@@ -210,7 +210,7 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
             continue
-        shift = c.high / c.low - 1 if c.kind in ("mount", "tissue", "wobble") else max(
+        shift = c.high / c.low - 1 if c.kind in (*MOUNTED, "wobble") else max(
             float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
                     "identifiable": shift > slack})

@@ -75,12 +75,9 @@ class Candidate:
         if self.kind == "mass":
             return dataclasses.replace(mod, masses={**mod.masses, self.target: mod.masses.get(self.target, 0.0)
                                                     + value})
-        if self.kind == "mount":
-            mount = Mount(float(np.sqrt(np.prod(SENSOR_MASS_KG))), float(value), SENSOR_MOUNT_ZETA)
-            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
-        if self.kind == "tissue":  # the same place as a sensor mount: the sensor's support, now with the tissue
-            mount = Mount(TISSUE_MASS_KG, float(value), TISSUE_ZETA)
-            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: mount})
+        if self.kind in MOUNTED:  # the sensor's support at a location: the sensor alone, or with the tissue
+            kg, zeta = MOUNTED[self.kind]
+            return dataclasses.replace(mod, mounts={**mod.mounts, self.target: Mount(kg, float(value), zeta)})
         if self.kind == "damping":
             return dataclasses.replace(mod, damping=floored_damping(float(value)))
         if self.kind == "wobble":  # the wobbling share leaves the muscle: the segment's mass is kept
@@ -132,6 +129,9 @@ WOBBLE_SEGMENTS = ("forearm", "upper_arm")
 WOBBLE_SHARE, WOBBLE_AT = 0.25, 0.5
 WOBBLE_HZ = (5.0, 150.0)
 WOBBLE_ZETA = 0.3
+#: The candidate kinds that put a mass on a spring at a sensor location: kind -> (mass in kg, damping ratio).
+MOUNTED = {"mount": (float(np.sqrt(np.prod(SENSOR_MASS_KG))), SENSOR_MOUNT_ZETA),
+           "tissue": (TISSUE_MASS_KG, TISSUE_ZETA)}
 #: The damping ratio of the modes below Rayleigh's lower pair (12 Hz): from lightly damped (0.05) to the 0.43 that
 #: Rayleigh's mass term gives the supported body's 3.2 Hz sway mode (the model as it starts); the geometric
 #: middle, 0.15, is the prior centre. No source in this project measures the hand-arm's damping below 10 Hz.

@@ -4,6 +4,7 @@ words and tables. Every score is printed with its precision and chance level (:f
 
 from __future__ import annotations
 
+from handarm.analysis import loop_candidates as lc
 from handarm.analysis.diagnosis.next_step import next_step_text
 from handarm.analysis.fidelity import BAND_HZ
 from handarm.analysis.fidelity_loop import EVIDENCE
@@ -33,9 +34,11 @@ def loop_markdown(s: dict) -> str:
              "springs, each joint band, each segment's muscle, the trunk (and a banded trunk's bands), each "
              "over its documented range, a strapped sensor's mass (3-30 g) and the sensor on the soft tissue over "
              "the bone (its mass on a layer resonating at 20-600 Hz, zeta 0.2) at each location, the soft tissue "
-             "under the strap wobbling on the bone with the sensor on it (0.15 kg at 10-200 Hz, zeta 0.3) at each "
-             "location, a quarter of the forearm's or the upper arm's muscle wobbling on the bone at mid-segment "
-             "(5-150 Hz, zeta 0.3), and the damping ratio of the modes below 12 Hz held at 0.05-0.43 instead of "
+             f"under the strap wobbling on the bone with the sensor on it ({lc.TISSUE_MASS_KG:g} kg at "
+             f"{lc.TISSUE_HZ[0]:g}-{lc.TISSUE_HZ[1]:g} Hz, zeta {lc.TISSUE_ZETA:g}) at each location, "
+             f"{lc.WOBBLE_SHARE:g} of the forearm's or the upper arm's muscle wobbling on the bone at mid-segment "
+             f"({lc.WOBBLE_HZ[0]:g}-{lc.WOBBLE_HZ[1]:g} Hz, zeta {lc.WOBBLE_ZETA:g}), and the damping ratio of the "
+             "modes below 12 Hz held at 0.05-0.43 instead of "
              "Rayleigh's alpha / (2 w), with log-normal priors (`handarm.analysis.loop_candidates`, "
              "`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
              f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
@@ -159,8 +162,8 @@ def _tissue_markdown(ns: dict) -> list[str]:
     asking for it, and what stays untested."""
     what = {"tissue": "the soft tissue under each strap, wobbling on the bone with the sensor on it "
                       "(`tissue@<location>`)",
-            "wobble": "a quarter of the forearm's or the upper arm's muscle wobbling on the bone at mid-segment "
-                      "(`wobble@<segment>`)"}
+            "wobble": f"{lc.WOBBLE_SHARE:g} of the forearm's or the upper arm's muscle wobbling on the bone at "
+                      "mid-segment (`wobble@<segment>`)"}
     done = {k: ns[k] for k in what if ns.get(k) and ns[k]["best_gain"] is not None}
     if not done:
         return []
