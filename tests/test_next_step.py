@@ -102,7 +102,7 @@ def test_the_loop_report_says_what_the_evidence_asks_for_next():
     assert ns["table5_in_sample"]["n_near"] == 1
     text = "\n".join(_next_step_markdown(ns))
     assert "## What the evidence asks for next" in text and "palm" in text and "p " in text
-    assert "`tissue@" not in text
+    assert "(`tissue@<location>`)" not in text
     # how near the evidence came to the tissue under the straps: the best gain of any scan of any split
     splits = [{"split": "a", "steps": [{"scans": {"tissue@wrist": -0.5, "trunk": 3.0}},
                                        {"scans": {"tissue@elbow": 1.25}}]},
@@ -113,10 +113,10 @@ def test_the_loop_report_says_what_the_evidence_asks_for_next():
     text = "\n".join(_next_step_markdown(ns | {"tissue": best}))
     assert "the in-sample fit on Table 5 included, against the 2 a step needs: the soft tissue under each strap" \
         in text and "(`tissue@<location>`): +1.25 (`tissue@elbow`, a)" in text
-    assert "out-of-plane motion and soft tissue along whole segments remain untested" in text
+    assert "It is not what the measurements ask for." in text
     wob = {"prefix": "wobble@", "best_gain": 0.5, "candidate": "wobble@forearm", "split": "b"}
     text = "\n".join(_next_step_markdown(ns | {"tissue": best, "wobble": wob}))
-    assert "+0.50 (`wobble@forearm`, b)" in text and "out-of-plane motion remains untested" in text
+    assert "+0.50 (`wobble@forearm`, b)" in text
 
 
 def test_a_partly_explained_table5_diagnosis_names_its_next_step():
@@ -132,3 +132,45 @@ def test_a_partly_explained_table5_diagnosis_names_its_next_step():
     assert "`joint_stiffness@shoulder_joint`, lowers BIC by 8.2 only" in ns["text"]
     assert ns["by_mode"][0]["label"] == "palm" and ns["without_counterpart"] == [2.6]
     assert _next_step(SimpleNamespace(unpartnered=[], verdict="explained: y", steps=[])) is None
+
+
+def test_a_pooled_pointer_sets_each_group_against_its_own_modes():
+    from handarm.analysis.diagnosis.next_step import next_step, next_step_by_group
+
+    ref = {"wrist": [{"frequency_hz": 100.0, "label": "a"}], "elbow": [{"frequency_hz": 30.0, "label": "b"}]}
+    un = {"wrist": [101.0, (28.0, 31.0)], "elbow": [(28.0, 31.0)], "shoulder": [50.0]}
+    ns = next_step_by_group(un, ref)
+    # the elbow's range falls on the elbow's mode, not the wrist's; the shoulder has no modes to catch its value
+    assert ns["n_near"] == 2 and [m["label"] for m in ns["by_mode"]] == ["b", "a"]
+    assert ns["without_counterpart"] == [(28.0, 31.0), 50.0]
+    parts = [next_step(un["wrist"], ref["wrist"]), next_step(un["elbow"], ref["elbow"])]
+    assert np.isclose(ns["chance_mean"], sum(p["chance_mean"] for p in parts))
+    assert 0 < ns["p_chance"] < 1
+    # one group: the pooled result is next_step's
+    one = next_step_by_group({"wrist": un["wrist"]}, ref)
+    assert one["p_chance"] == pytest.approx(parts[0]["p_chance"]) and one["n_near"] == parts[0]["n_near"]
+
+
+def test_the_loop_report_tests_out_of_plane_motion_as_a_pointer_and_an_upper_bound():
+    from handarm.analysis.diagnosis.next_step import next_step, next_step_by_group
+    from handarm.analysis.scoring import score
+    from handarm.steps.fidelity_loop_report import _out_of_plane_markdown, out_of_plane_verdict
+
+    ranges = {"wrist.z": [(10.0, 11.0), (40.0, 44.0)]}
+    before, after = score({"wrist.z": [10.5]}, ranges).as_dict(), score({"wrist.z": [10.5, 42.0]}, ranges).as_dict()
+    t5 = score([10.5], [10.6, 42.0]).as_dict()
+    res = {"wrist": [{"frequency_hz": 42.0, "damping_ratio": 0.1, "label": "out-of-plane forearm torsion (wrist)"}]}
+    s = {"pooled_leave_one_out": before, "splits": [{"fit": "table5_oma", "table5_measured": t5}],
+         "out_of_plane": {"resonances": res, "seconds": 1.0,
+                          "table4_leave_one_out": next_step_by_group({"wrist": [(40.0, 44.0)]}, res),
+                          "table5_in_sample": next_step([42.0], res["wrist"]),
+                          "upper_bound": [{"axes": ["z"], "table4_leave_one_out": after, "oma_table5": t5}]}}
+    text = "\n".join(_out_of_plane_markdown(s))
+    assert "## Out-of-plane motion" in text and "wrist 42.0" in text
+    assert "1 of 1 lie within 10 % of an out-of-plane resonance at their location" in text
+    assert "| the z_h channels | 2 of 2 | 2 |" in text
+    verdict = out_of_plane_verdict(s)
+    assert "add 1 model resonances and 1 matches of Table 4" in verdict and "next candidate" in verdict
+    # the same resonance where nothing was left to explain: no gain, so no more than chance
+    s["out_of_plane"]["upper_bound"][0]["table4_leave_one_out"] = score({"wrist.z": [10.5, 80.0]}, ranges).as_dict()
+    assert "no more than chance" in out_of_plane_verdict(s)

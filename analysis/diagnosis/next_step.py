@@ -19,7 +19,7 @@ catches at least as many (exact, from each value's own probability).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -31,13 +31,15 @@ from handarm.errors import ParameterError
 TOLERANCE = PAIRING_TOL
 #: The reference model by default, in words.
 REFERENCE_NAME = "the second paper's bare-hand model"
-#: The next step when the reference is no pointer either: structure neither source paper's model has. Both are
-#: hypotheses, untested here: the first paper's arm is a 2D plane-stress model in the z_h-y_h plane (its ANSYS x and
-#: y are z_h and y_h), so it has no x_h bending and no forearm torsion, motions a real arm couples into its y_h
-#: and z_h sensors; and soft tissue vibrates on the bone at 10-50 Hz (Wakeling & Nigg 2001, J Appl Physiol 90:412,
-#: the leg).
-OUTSIDE_BOTH = ("structure neither paper's model has (untested here): out-of-plane motion, which a 2D arm in the "
-                "z_h-y_h plane lacks (x_h bending, forearm torsion), and soft tissue vibrating along whole segments")
+#: The next step when the reference is no pointer either: structure neither source paper's model has. The first
+#: paper's arm is a 2D plane-stress model in the z_h-y_h plane (its ANSYS x and y are z_h and y_h), so it has no
+#: x_h bending and no forearm torsion, motions a real arm couples into its y_h and z_h sensors (the out-of-plane
+#: slab, :mod:`handarm.fem.plate`); and soft tissue vibrates on the bone at 10-50 Hz (Wakeling & Nigg 2001, J Appl
+#: Physiol 90:412, the leg; the closed loop's ``tissue`` and ``wobble`` candidates). The closed loop's report on
+#: the measured tables tests both (``results/fidelity/loop.md``).
+OUTSIDE_BOTH = ("structure neither paper's model has: out-of-plane motion, which a 2D arm in the z_h-y_h plane "
+                "lacks (x_h bending, forearm torsion: `handarm.fem.plate`), or soft tissue vibrating on the bone "
+                "(the closed loop's `tissue@` and `wobble@` candidates)")
 
 
 def reference_modes() -> list[dict]:
@@ -101,7 +103,8 @@ def next_step(unexplained: Sequence[float | tuple[float, float]], reference: Seq
         ``by_mode``: per reference mode that explains at least one value, its label, frequency and the values
         (in input order, each given to the nearest such mode); ``without_counterpart``: the values no mode is
         near; ``tolerance``; ``n_near``, ``chance_mean`` (values a same-mode list catches by chance) and
-        ``p_chance`` (chance catches at least ``n_near``).
+        ``p_chance`` (chance catches at least ``n_near``), ``chance_each`` (each value's probability of a mode
+        near it by chance).
     """
     if not 0 < tol < 1:
         raise ParameterError("tol", f"must be a relative tolerance in (0, 1), got {tol!r}")
@@ -122,7 +125,21 @@ def next_step(unexplained: Sequence[float | tuple[float, float]], reference: Seq
     q = [chance_near(v, modes, tol) for v in unexplained]
     n_near = len(unexplained) - len(alone)
     return {"by_mode": by_mode, "without_counterpart": alone, "tolerance": tol, "n_near": n_near,
-            "chance_mean": float(sum(q)), "p_chance": _at_least(q, n_near)}
+            "chance_mean": float(sum(q)), "p_chance": _at_least(q, n_near), "chance_each": q}
+
+
+def next_step_by_group(unexplained: Mapping[str, Sequence[float | tuple[float, float]]],
+                       reference: Mapping[str, Sequence[dict]], tol: float = TOLERANCE) -> dict:
+    """:func:`next_step` group by group (a sensor location's unexplained values against the reference modes seen
+    at that location), pooled: the same keys, the values near a mode and the chance level summed over groups,
+    and the probability that chance catches at least as many (exact over every value's own probability). A group
+    without reference modes catches nothing."""
+    parts = [next_step(v, list(reference.get(g, ())), tol) for g, v in unexplained.items() if v]
+    q = [x for part in parts for x in part["chance_each"]]
+    n_near = sum(part["n_near"] for part in parts)
+    return {"by_mode": sorted((m for part in parts for m in part["by_mode"]), key=lambda m: m["frequency_hz"]),
+            "without_counterpart": [v for part in parts for v in part["without_counterpart"]], "tolerance": tol,
+            "n_near": n_near, "chance_mean": float(sum(q)), "p_chance": _at_least(q, n_near), "chance_each": q}
 
 
 def _hz(v) -> str:

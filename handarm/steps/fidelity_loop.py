@@ -23,7 +23,8 @@ from tqdm import tqdm
 
 from handarm.analysis import fidelity_loop as fl
 from handarm.analysis import loop_candidates as lc
-from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, reference_modes
+from handarm.analysis import out_of_plane as oop
+from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_by_group, reference_modes
 from handarm.analysis.fidelity import F_BASIS_HZ, mode_character, model_resonances, table5_score
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score
@@ -31,6 +32,7 @@ from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
 from handarm.fem.model import ArmModel
+from handarm.fem.plate import PlateArm
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
@@ -233,6 +235,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                    k: _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
                        dataclasses.asdict(x) for x in steps]}], f"{k}@") for k in ("tissue", "wobble")},
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
+               "out_of_plane": _out_of_plane(clamped, p, splits, pooled, table5_in_sample),
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
                "seconds": time.perf_counter() - t0}
@@ -259,3 +262,26 @@ def _next_steps(pooled: dict, table5_in_sample: dict) -> dict:
     return {"reference": REFERENCE_NAME, "reference_modes": ref,
             "table4_leave_one_out": next_step(ranges, ref), "table5_in_sample": next_step(
                 table5_in_sample["unexplained"], ref)}
+
+
+def _out_of_plane(structure: dict, p, splits: list[dict], pooled: dict, table5_in_sample: dict) -> dict:
+    """The out-of-plane hypothesis (:mod:`handarm.analysis.out_of_plane`) on the start arm of ``structure`` (its
+    parameters and Rayleigh damping; the variants' damping floor and wrist band are left out): its x_h resonances
+    per location, as a pointer to the resonances the loop leaves (Table 4's, pooled over the leave-one-out folds,
+    per location; Table 5's that even the fit on Table 5 leaves, against every location's), and the upper bound
+    of every out-of-plane resonance added to the splits' held-out model resonances."""
+    t0 = time.perf_counter()
+    res = oop.out_of_plane_resonances(PlateArm(structure["model"]), p, "shoulder_motion", default_damping())
+    ranges = {g: [tuple(float(x) for x in r.split("-")) for r in v] for g, v in pooled["unexplained"].items()}
+    bounds = []
+    for axes in (("z",), ("z", "y")):
+        added = [x | {"held_out_rows": oop.with_out_of_plane(x["held_out_rows"], res, axes)} for x in splits]
+        pl = pooled_leave_one_out(added)
+        rows = next(x["held_out_rows"] for x in added if x["fit"] == "table5_oma")
+        bounds.append({"axes": list(axes), "table4_leave_one_out": {k: v for k, v in pl.items() if k not in (
+            "unexplained", "table5_measured")}, "table5_by_location": pl["table5_measured"],
+            "oma_table4": _held_out(rows, "table4").as_dict(), "oma_table5": _held_out(rows, "table5_measured")
+            .as_dict()})
+    return {"resonances": res, "table4_leave_one_out": next_step_by_group(oop.by_location(ranges), res),
+            "table5_in_sample": next_step(table5_in_sample["unexplained"], [r for v in res.values() for r in v]),
+            "upper_bound": bounds, "seconds": time.perf_counter() - t0}

@@ -93,6 +93,7 @@ def loop_markdown(s: dict) -> str:
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
     lines += _next_step_markdown(s["next_step"])
+    lines += _out_of_plane_markdown(s)
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
@@ -168,11 +169,73 @@ def _tissue_markdown(ns: dict) -> list[str]:
     if not done:
         return []
     parts = [f"{what[k]}: {t['best_gain']:+.2f} (`{t['candidate']}`, {t['split']})" for k, t in done.items()]
-    left = ["out-of-plane motion"] + ([] if "wobble" in done else ["soft tissue along whole segments"])
     return ["", "Soft tissue on the bone is in the library (`handarm.analysis.loop_candidates`). Its best log "
             "posterior gain in any scan of any split, the in-sample fit on Table 5 included, against the "
-            f"{EVIDENCE:g} a step needs: " + "; ".join(parts) + ". It is not what the measurements ask for; "
-            + " and ".join(left) + (" remains" if len(left) == 1 else " remain") + " untested."]
+            f"{EVIDENCE:g} a step needs: " + "; ".join(parts) + ". It is not what the measurements ask for."]
+
+
+def _pointer_text(ns: dict, where: str) -> str:
+    """A :func:`~handarm.analysis.diagnosis.next_step.next_step` result against the out-of-plane resonances."""
+    n = ns["n_near"] + len(ns["without_counterpart"])
+    verdict = "a pointer" if ns["p_chance"] < 0.05 else "no pointer"
+    near = "; ".join(f"{m['frequency_hz']:.1f} Hz, {m['label']}" for m in ns["by_mode"])
+    return (f"{ns['n_near']} of {n} lie within {100 * ns['tolerance']:.0f} % of an out-of-plane resonance "
+            f"{where}, against {ns['chance_mean']:.1f} for values placed at random, p {ns['p_chance']:.2g}: "
+            f"{verdict}" + (f" ({near})" if near else ""))
+
+
+def out_of_plane_verdict(s: dict) -> str:
+    """What the out-of-plane upper bound says, in words (loop.md and REPORT.md); ``s``: ``loop.json``."""
+    base, z = s["pooled_leave_one_out"], s["out_of_plane"]["upper_bound"][0]["table4_leave_one_out"]
+    oma = next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma")
+    z5 = s["out_of_plane"]["upper_bound"][0]["oma_table5"]
+    gain, chance = z["matched"] - base["matched"], z["chance_mean"] - base["chance_mean"]
+    text = (f"On the z_h channels the out-of-plane resonances add {z['n_model'] - base['n_model']} model "
+            f"resonances and {gain} matches of Table 4 (leave-one-out pooled), where random values of that number "
+            f"add {chance:.1f}; on Table 5 (the OMA fit) {z5['matched'] - oma['matched']} match, against "
+            f"{z5['chance_mean'] - oma['chance_mean']:.1f}: ")
+    if gain > chance:
+        return text + ("they explain more than values placed at random: a coupling of the out-of-plane motion "
+                       "into the measured channels is the loop's next candidate.")
+    return text + ("they explain no more than chance. Neither the out-of-plane slab nor soft tissue on the bone is "
+                   "what the measurements ask for; what is left lies outside a 2D slab and its bending (a 3D arm: "
+                   "round bones in muscle, the forearm's two bones, the fingers), untested here.")
+
+
+def _out_of_plane_markdown(s: dict) -> list[str]:
+    """The out-of-plane section: the x_h resonances, the pointer test and the upper bound."""
+    o = s.get("out_of_plane")
+    if not o:
+        return []
+    res = "; ".join(f"{loc} " + ", ".join(f"{r['frequency_hz']:.1f}" for r in rows) for loc, rows in
+                    o["resonances"].items())
+    lines = ["", "## Out-of-plane motion", "",
+             "The 2D arm moves in the z_h-y_h plane only. The same slab bending along x_h and twisting, a "
+             "Reissner-Mindlin plate on the plane-stress mesh with the same regions, moduli, densities and "
+             "thicknesses (`handarm.fem.plate`: the grip holds the palm along x_h, the pelvis rests on the "
+             "support's fore-aft spring), is the start arm's out-of-plane motion. Its resonances as the sensors "
+             "would see them (peaks of the transmissibility along x_h with the handle moving the grip, "
+             f"`handarm.analysis.out_of_plane`; {o['seconds']:.0f} s), in Hz: {res}. Each is named below by the "
+             "out-of-plane mode nearest it and that mode's segment with the most kinetic energy (with the start "
+             "arm's soft trunk, most modes move the trunk most, the arm with it).", "",
+             "- As a pointer, Table 4's ranges the leave-one-out loop leaves without a partner: "
+             f"{_pointer_text(o['table4_leave_one_out'], 'at their location')}.",
+             "- Table 5's values even the fit on Table 5 leaves: "
+             f"{_pointer_text(o['table5_in_sample'], 'at any location')}.", "",
+             "As an upper bound: every out-of-plane resonance added to the held-out model resonances at its "
+             "location, as if the coupling made each one a peak of the measured channels (no coupling strength "
+             "can add more):", "",
+             "| out-of-plane resonances added to | Table 4, leave-one-out pooled | model res. | precision | chance | p "
+             "| Table 5, OMA fit | model res. | precision | chance | p |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    rows = [("none (the loop's variants)", s["pooled_leave_one_out"],
+             next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma"))]
+    rows += [(" and ".join(f"the {a}_h channels" for a in b["axes"]), b["table4_leave_one_out"], b["oma_table5"])
+             for b in o["upper_bound"]]
+    lines += [f"| {name} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} | "
+              f"{b['matched']} of {b['n_measured']} | {b['n_model']} | {chance_cells(b)} |" for name, a, b in rows]
+    lines += ["", out_of_plane_verdict(s)]
+    return lines
 
 
 def _in_sample_markdown(s: dict) -> list[str]:

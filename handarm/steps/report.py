@@ -56,8 +56,15 @@ def _fidelity_section(results: Path) -> list[str]:
     loop = results / "fidelity" / "loop.md"
     if loop.exists():  # the closed loop's out-of-sample table (its first table, without its title)
         text = loop.read_text().split("\n## ")[0].split("\n", 2)[2]
-        lines += ["### The closed loop on the tables, out of sample", "", text.strip(),
-                  "", "Details and the in-sample support scan: [fidelity/loop.md](fidelity/loop.md).", ""]
+        lines += ["### The closed loop on the tables, out of sample", "", text.strip(), ""]
+        summary = results / "fidelity" / "loop.json"
+        s = json.loads(summary.read_text()) if summary.exists() else {}
+        if s.get("out_of_plane"):
+            from handarm.steps.fidelity_loop_report import out_of_plane_verdict
+
+            lines += ["Out-of-plane motion, tested on what the loop leaves ([fidelity/loop.md](fidelity/loop.md), "
+                      f"\"Out-of-plane motion\"). {out_of_plane_verdict(s)}", ""]
+        lines += ["Details and the in-sample support scan: [fidelity/loop.md](fidelity/loop.md).", ""]
     return lines
 
 
