@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
 
+from handarm.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion
 from handarm.fem.conditions import check_condition
 from handarm.fem.harmonic import modal_basis, modal_frf
@@ -127,8 +128,8 @@ class PlateArm:
 
     def __init__(self, model: ArmModel):
         if model.contact:
-            raise ValueError("the out-of-plane arm holds the palm in the grip; build it from a model without "
-                             "contact springs")
+            raise ParameterError("contact", "the out-of-plane arm holds the palm in the grip; build it from a "
+                                            "model without the hand-handle contact springs")
         self.model = model
         self.mesh = model.mesh
         self.basis = plate_basis(model.mesh)
@@ -206,9 +207,16 @@ class PlateArm:
         w2 = (2 * np.pi * f) ** 2
         return {loc: em.psi[j] - w2 * H[:, i] for i, (loc, j) in enumerate(probes.items())}
 
-    def system(self, params: Parameters, condition: str) -> LinearSystem:
-        """The condensed out-of-plane system; outputs ``<probe>.x`` read ``w`` at each sensor."""
+    def system(self, params: Parameters, condition: str, masses: dict[str, float] | None = None) -> LinearSystem:
+        """The condensed out-of-plane system; outputs ``<probe>.x`` read ``w`` at each sensor. ``masses``: point
+        masses (kg) at sensor locations, moving with ``w`` (a strapped accelerometer, as in plane)."""
         K, M = self.unit_matrices(params).combine(*self.model.weights(params))
+        if masses:
+            unknown = sorted(set(masses) - set(LOCATION_PROBES))
+            if unknown:
+                raise ParameterError("masses", f"unknown location {unknown[0]!r}; known: {', '.join(LOCATION_PROBES)}")
+            dofs = [self.sensor_dofs[LOCATION_PROBES[loc]] for loc in masses]
+            M = (M + sp.csr_matrix((list(map(float, masses.values())), (dofs, dofs)), shape=M.shape)).tocsr()
         free = np.setdiff1d(np.arange(self.basis.N), self.clamped_dofs(condition))
         index = -np.ones(self.basis.N, np.int64)
         index[free] = np.arange(free.size)
@@ -218,11 +226,11 @@ class PlateArm:
                             meta={"family": "fe_out_of_plane", "condition": condition, "free": free,
                                   "params": params.name})
 
-    def modes(self, params: Parameters, condition: str, n_modes: int | None = None,
-               f_cut_hz: float = 750.0) -> PlateModes:
+    def modes(self, params: Parameters, condition: str, n_modes: int | None = None, f_cut_hz: float = 750.0,
+              masses: dict[str, float] | None = None) -> PlateModes:
         """The first ``n_modes`` out-of-plane modes (all below ``f_cut_hz`` when None), each labelled by
-        :func:`describe_plate_modes`."""
-        system = self.system(params, condition)
+        :func:`describe_plate_modes`; ``masses`` as in :meth:`system`."""
+        system = self.system(params, condition, masses)
         modes = modal_analysis(system, n_modes) if n_modes else modes_up_to(system, f_cut_hz)
         full = np.zeros((self.basis.N, len(modes)))
         full[system.meta["free"]] = modes.shapes

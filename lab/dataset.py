@@ -16,6 +16,7 @@ from tqdm import tqdm
 from handarm.analysis.measurement.format import write
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
+from handarm.fem.reduced_basis import F_BASIS_HZ
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.io import write_json
@@ -34,7 +35,7 @@ def _simulate_subject(job: tuple[int, dict], conf: dict) -> list[Path]:
     s, dims = job
     subj = subject("low").replace(name=f"subject_{s}", **dims)
     model = ArmModel.of_subject(subj, mesh_size=conf["mesh_size"])
-    pr = fe_base_model(model, conf["params"], conf["condition"], effects=conf["effects"])
+    pr = fe_base_model(model, conf["params"], conf["condition"], effects=conf["effects"], f_modes=conf["f_modes"])
     files = []
     for r in range(1, conf["n_reps"] + 1):
         m = measure(pr, duration_s=conf["duration_s"], snr_db=conf["snr_db"], seed=conf["seed"] * 1000 + s * 10 + r,
@@ -48,7 +49,7 @@ def _simulate_subject(job: tuple[int, dict], conf: dict) -> list[Path]:
 def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 3, duration_s: float = 30.0,
                      seed: int = 0, mesh_size: float = STUDY_MESH_SIZE, params=None, effects=(), snr_db: float = 40.0,
                      condition: str = "shoulder_motion", progress: bool = True, workers: int | None = 1,
-                     scheduler: str | None = None) -> Dataset:
+                     scheduler: str | None = None, f_modes: float = F_BASIS_HZ) -> Dataset:
     """Six virtual subjects x three repetitions on the FE model: ``<out>/measurements/*.npz`` + ``truth.json``.
 
     Virtual subject i has every Table 1 dimension drawn uniformly within its range (seeded), the default (or
@@ -57,6 +58,7 @@ def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 
     repetition, and the subject's measured Table 1 dimensions as ``anthropometry``). Subjects are tasks on the
     project's executor (:mod:`handarm.analysis.study.executor`): ``workers`` local processes or a running
     ``scheduler``; one worker (the default) runs them in this process. The files do not depend on which.
+    ``f_modes``: the arm's modes kept (Hz, :func:`~handarm.lab.fe.fe_base_model`).
     """
     out = Path(out_dir)
     params = params or default_parameters()
@@ -71,7 +73,8 @@ def simulate_dataset(out_dir: str | Path, *, n_subjects: int = 6, n_reps: int = 
         truth["subjects"][f"subject_{s}"] = dims
         jobs.append((s, dims))
     conf = {"out": str(out), "mesh_size": mesh_size, "params": params, "condition": condition,
-            "effects": tuple(effects), "n_reps": n_reps, "duration_s": duration_s, "snr_db": snr_db, "seed": seed}
+            "effects": tuple(effects), "n_reps": n_reps, "duration_s": duration_s, "snr_db": snr_db, "seed": seed,
+            "f_modes": f_modes}
     if scheduler is None and workers == 1:
         files = [_simulate_subject(j, conf) for j in tqdm(jobs, desc="virtual lab", unit="subject",
                                                           disable=not progress)]

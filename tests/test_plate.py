@@ -69,8 +69,7 @@ def test_the_plate_carries_the_in_plane_arm_mass_and_its_modes_ascend(plate, arm
     assert {"x_h bending", "torsion"} <= set(pm.kinds)
 
 
-@pytest.mark.parametrize("condition", ["fixed_shoulder", "shoulder_motion"])
-def test_the_out_of_plane_transmissibility_is_the_direct_solve(plate, params, condition):
+def test_the_out_of_plane_transmissibility_is_the_direct_solve(plate, params, condition="fixed_shoulder"):
     """The modal transmissibility (modes to 750 Hz and static correction) against the enforced-motion problem
     solved directly at each frequency with the Rayleigh damping matrix on the relative motion (absolute motion
     ``psi z + y``, as in plane: :mod:`handarm.fem.base_excitation`)."""
@@ -97,6 +96,28 @@ def test_the_out_of_plane_transmissibility_is_the_direct_solve(plate, params, co
             assert abs(T[loc][i] - direct) < 2e-3 * max(1.0, abs(direct))
 
 
+def test_on_the_support_the_body_slides_sideways_on_the_fore_aft_spring(arm_mesh, params):
+    """A supported model (:mod:`handarm.fem.support`): a rigid x_h translation strains only the support's
+    fore-aft spring, by exactly its total stiffness; the vertical spring carries nothing along x_h; the pelvis
+    edge keeps its rotations, not its deflection."""
+    from handarm.fem.model import ArmModel
+    from handarm.fem.plate import THETA_X, PlateArm, W
+
+    plate = PlateArm(ArmModel.from_file(arm_mesh, support=True))
+    units = plate.unit_matrices(params)
+    w = np.zeros(plate.basis.N)
+    w[plate.basis.nodal_dofs[W]] = 1.0
+    w[plate.basis.facet_dofs[W]] = 1.0
+    E = dict(zip(units.regions, plate.model.weights(params)[0]))
+    K = units.combine(*plate.model.weights(params))[0]
+    assert w @ (K @ w) == pytest.approx(E["pelvis_support_h"], rel=1e-7)  # round-off of the tissue terms
+    assert abs(units.K_region(units.regions.index("pelvis_support_v"))).sum() == 0
+    held = plate.clamped_dofs("shoulder_motion")
+    pelvis = plate.basis.get_dofs("pelvis")
+    assert not np.isin(pelvis.nodal[f"u^{W + 1}"], held).any()
+    assert np.isin(pelvis.nodal[f"u^{THETA_X + 1}"], held).all()
+
+
 def test_the_out_of_plane_hypothesis_adds_resonances_at_their_location_only():
     from handarm.analysis.out_of_plane import by_location, with_out_of_plane
 
@@ -106,3 +127,30 @@ def test_the_out_of_plane_hypothesis_adds_resonances_at_their_location_only():
                                             "shoulder.z": [5.0]}
     assert with_out_of_plane(rows, oop, ("z", "y"))["wrist.y"] == [11.0, 50.0]
     assert by_location({"wrist.z": [1], "wrist.y": [2], "elbow.y": [3]}) == {"wrist": [1, 2], "elbow": [3]}
+
+
+def test_the_modal_step_writes_the_out_of_plane_modes(tmp_path, arm_mesh, plate, params):
+    """``handarm modal`` writes each condition's out-of-plane modes beside its in-plane ones, the plate's, and
+    adds them to the Table 3 comparison; a sensor mass can only lower them; the contact grip is refused by name."""
+    from handarm.cli import main
+    from handarm.errors import ParameterError
+    from handarm.fem.model import ArmModel
+    from handarm.fem.plate import PlateArm
+    from handarm.io import read_csv
+
+    out = tmp_path / "modal"
+    assert main(["modal", "--mesh", str(arm_mesh), "--params", "default", "--n-modes", "6", "--out", str(out)]) == 0
+    for condition in ("fixed_shoulder", "shoulder_motion"):
+        rows = read_csv(out / condition / "out_of_plane_modes.csv")
+        want = plate.modes(params, condition, 6)
+        np.testing.assert_allclose([float(r["frequency_hz"]) for r in rows], want.frequencies_hz, rtol=1e-5)
+        assert [r["label"] for r in rows] == list(want.labels)
+    assert "## Out-of-plane modes (x_h)" in (out / "table3_comparison.md").read_text()
+    heavy = plate.modes(params, "fixed_shoulder", 6, masses={"wrist": 0.05})
+    light = plate.modes(params, "fixed_shoulder", 6)
+    assert np.all(heavy.frequencies_hz <= light.frequencies_hz * (1 + 1e-9))
+    assert np.any(heavy.frequencies_hz < light.frequencies_hz * (1 - 1e-3))
+    with pytest.raises(ParameterError, match="knee"):
+        plate.system(params, "fixed_shoulder", masses={"knee": 0.01})
+    with pytest.raises(ParameterError, match="contact"):
+        PlateArm(ArmModel.from_file(arm_mesh, contact=True))

@@ -239,12 +239,13 @@ def test_the_virtual_lab_writes_the_same_files_on_two_workers(tmp_path):
     from handarm.fem.materials import default_parameters
     from handarm.lab.dataset import _simulate_subject, simulate_dataset
 
-    kw = {"n_subjects": 2, "n_reps": 1, "duration_s": 2.0, "mesh_size": 0.03, "seed": 4}
+    kw = {"n_subjects": 2, "n_reps": 1, "duration_s": 2.0, "mesh_size": 0.03, "seed": 4, "f_modes": 600.0}
     b = simulate_dataset(tmp_path / "b", workers=2, progress=False, **kw)
     assert [p.name for p in b.files] == ["subject_1_rep1.npz", "subject_2_rep1.npz"]
     dims = json.loads((tmp_path / "b" / "truth.json").read_text())["subjects"]["subject_2"]
     conf = {"out": str(tmp_path / "a"), "mesh_size": 0.03, "params": default_parameters(), "effects": (),
-            "condition": "shoulder_motion", "n_reps": 1, "duration_s": 2.0, "snr_db": 40.0, "seed": 4}
+            "condition": "shoulder_motion", "n_reps": 1, "duration_s": 2.0, "snr_db": 40.0, "seed": 4,
+            "f_modes": 600.0}
     (pa,) = _simulate_subject((2, dims), conf)  # the same subject in this process
     ma, mb = read(pa), read(b.files[1])
     assert list(ma.channels) == list(mb.channels)

@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.modal import describe_modes, modal_analysis
+from handarm.fem.plate import PlateArm
 from handarm.fem.variant import variant_inputs
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import MESH_SIZE, build_mesh
@@ -44,7 +45,11 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
     model, p, masses, name = variant_inputs(mesh, variant, params)
     timing = {"assembly_s": time.perf_counter() - t0, "n_dofs": int(model.basis.N)} | (
         {"variant": name} if name else {})
-    rows = {}
+    rows, oop = {}, {}
+    # the out-of-plane slab holds the palm in the grip; with the contact springs it is not that structure
+    plate = None if model.contact else PlateArm(model)
+    if plate is None:
+        timing["out_of_plane"] = "not computed: the out-of-plane arm holds the palm in the grip, not on the contact"
     for condition in tqdm(CONDITIONS, desc="modal analysis", unit="condition"):
         t0 = time.perf_counter()
         modes = modal_analysis(model.system(p, condition, masses=masses), n_modes)
@@ -53,7 +58,15 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
         write_modes_csv(out_dir / condition / "modes.csv", rows[condition])
         write_modes_vtu(model, model.expand(modes.shapes, condition), modes.frequencies_hz,
                         out_dir / condition / "modes.vtu")
-    write_table3(out_dir / "table3_comparison.md", rows, p.name)
+        if plate is not None:
+            t0 = time.perf_counter()
+            pm = plate.modes(p, condition, n_modes, masses=masses)
+            timing[f"{condition}_out_of_plane_s"] = time.perf_counter() - t0
+            oop[condition] = [{"mode": k + 1, "frequency_hz": float(f), "segment": seg, "kind": kind, "label": lab,
+                               "residual": float(r)} for k, (f, seg, kind, lab, r) in enumerate(zip(
+                                   pm.frequencies_hz, pm.segments, pm.kinds, pm.labels, pm.modes.residuals))]
+            write_csv(out_dir / condition / "out_of_plane_modes.csv", oop[condition], OUT_OF_PLANE_COLUMNS)
+    write_table3(out_dir / "table3_comparison.md", rows, p.name, oop)
     write_json(out_dir / "timing.json", timing | {"parameters": p.name})
     return timing
 
@@ -131,5 +144,29 @@ def _paper(row, field: str) -> str:
     return f"{v:.1f}" if isinstance(v, float) else v
 
 
-def write_table3(path: str | Path, rows: dict[str, list[dict]], params_name: str = "default") -> Path:
-    return write_text(path, table3_markdown(rows, params_name))
+def write_table3(path: str | Path, rows: dict[str, list[dict]], params_name: str = "default",
+                 out_of_plane: dict[str, list[dict]] | None = None) -> Path:
+    text = table3_markdown(rows, params_name)
+    if out_of_plane:
+        text += "\n" + out_of_plane_markdown(out_of_plane)
+    return write_text(path, text)
+
+
+#: Columns of ``out_of_plane_modes.csv``.
+OUT_OF_PLANE_COLUMNS = ["mode", "frequency_hz", "segment", "kind", "label", "residual"]
+
+
+def out_of_plane_markdown(rows: dict[str, list[dict]]) -> str:
+    """The out-of-plane modes of both conditions (:mod:`handarm.fem.plate`), which the paper's 2D model lacks."""
+    fs, sm = rows.get("fixed_shoulder", []), rows.get("shoulder_motion", [])
+    out = ["## Out-of-plane modes (x_h), which the paper's 2D model has not", "",
+           "The same slab bending along x_h and twisting (`handarm.fem.plate`, a Reissner-Mindlin plate on this "
+           "mesh with the same regions and parameters; the grip holds the palm along x_h). Each mode is named by "
+           "its segment with the most kinetic energy.", "",
+           "| mode | fixed: handarm (Hz) | fixed: what moves | motion: handarm (Hz) | motion: what moves |",
+           "|---:|---:|---|---:|---|"]
+    for k in range(max(len(fs), len(sm))):
+        f, s = (fs[k] if k < len(fs) else {}), (sm[k] if k < len(sm) else {})
+        out.append(f"| {k + 1} | {f.get('frequency_hz', float('nan')):.1f} | {f.get('label', '')} | "
+                   f"{s.get('frequency_hz', float('nan')):.1f} | {s.get('label', '')} |")
+    return "\n".join(out) + "\n"
