@@ -29,3 +29,10 @@ def test_demo_score_resonances_honestly():
     assert (ns["PAPER"].matched, ns["PAPER"].n_model) == (8, 15)
     # a dense list and a perfect one both match all 54; only the chance level tells them apart
     assert ns["EXCESS"]["dense, every 10 %"] < 5 < 30 < ns["EXCESS"]["perfect"]
+
+
+def test_demo_out_of_plane_motion():
+    ns = runpy.run_path(str(DEMOS / "demo_out_of_plane_motion.py"), run_name="__main__")
+    # the slab moved along x_h is the in-plane arm's mass; the wrist sees the first out-of-plane mode as a peak
+    assert abs(ns["MASS_KG"] / ns["TABLE_MASS_KG"] - 1) < 1e-9
+    assert 5.0 < ns["FIRST_FIXED_HZ"] < 60.0 and len(ns["PEAKS"]["wrist"]) >= 2
