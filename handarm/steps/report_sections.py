@@ -129,6 +129,11 @@ def _diagnosis(results: Path) -> list[str]:
                    f"Verdict: {run['verdict']}."
                    + (f" Next step: {run['next_step']['text']}." if run.get("next_step") else ""))
     out += ["", "Details: [table5/report.md](diagnosis/table5/report.md)."]
+    loop = results / "fidelity" / "loop.json"
+    if loop.exists() and json.loads(loop.read_text()).get("out_of_plane"):
+        out += ["", "Both next steps named here were tested on the measured tables by the closed loop: soft tissue "
+                "on the bone and out-of-plane motion; see \"Out-of-plane motion, tested on what the loop leaves\" "
+                "above and [fidelity/loop.md](fidelity/loop.md)."]
     st = d / "study.json"
     if st.exists():
         s = json.loads(st.read_text())["summary"]
