@@ -47,7 +47,7 @@ from handarm.fem.conditions import check_condition
 from handarm.fem.harmonic import modal_basis, modal_frf
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import Modes, modal_analysis, modes_up_to
-from handarm.fem.model import ArmModel, UnitMatrices, _Assembler
+from handarm.fem.model import NU_DEFAULT, ArmModel, UnitMatrices, _Assembler
 from handarm.fem.support import winkler_data
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.sensors import LOCATION_PROBES
@@ -112,12 +112,6 @@ class PlateModes:
     def frequencies_hz(self) -> np.ndarray:
         return self.modes.frequencies_hz
 
-    def reference(self, band: tuple[float, float] = (0.0, np.inf)) -> list[dict]:
-        """The modes in ``band`` as a reference list (``frequency_hz``, ``label``) for
-        :func:`handarm.analysis.diagnosis.next_step.next_step`."""
-        return [{"frequency_hz": float(f), "label": lab} for f, lab in zip(self.frequencies_hz, self.labels)
-                if band[0] <= f <= band[1]]
-
 
 class PlateArm:
     """The out-of-plane (x_h) motion of an :class:`~handarm.fem.model.ArmModel`'s slab (module docstring).
@@ -143,7 +137,7 @@ class PlateArm:
         """Unit region matrices in the in-plane model's region order (springs other than the lateral support
         carry nothing along x_h)."""
         m = self.model
-        nus = tuple(0.3 if params is None else params.material_of(r, mat).nu
+        nus = tuple(NU_DEFAULT if params is None else params.material_of(r, mat).nu
                     for r, mat in zip(m.region_names, m.region_materials))
         if nus not in self._units:
             a, zero = self._assembler, np.zeros(self._assembler.full.nnz)
