@@ -226,9 +226,13 @@ class PlateArm:
         :func:`describe_plate_modes`; ``masses`` as in :meth:`system`."""
         system = self.system(params, condition, masses)
         modes = modal_analysis(system, n_modes) if n_modes else modes_up_to(system, f_cut_hz)
-        full = np.zeros((self.basis.N, len(modes)))
-        full[system.meta["free"]] = modes.shapes
-        return describe_plate_modes(self, params, modes, full)
+        return describe_plate_modes(self, params, modes, self.expand(modes.shapes, condition))
+
+    def expand(self, x: np.ndarray, condition: str) -> np.ndarray:
+        """Full-length DOF vector(s) from condensed ones of :meth:`system` (zeros on held DOFs)."""
+        out = np.zeros((self.basis.N,) + x.shape[1:], dtype=x.dtype)
+        out[np.setdiff1d(np.arange(self.basis.N), self.clamped_dofs(condition))] = x
+        return out
 
 
 def _long_axis(mesh, elements: np.ndarray) -> np.ndarray:

@@ -260,7 +260,7 @@ COMMANDS = (
     Command("modal", "first modes for fixed_shoulder and shoulder_motion, Table 3 comparison", _modal, (
         _mesh_arg, _params_arg, _variant_arg, arg("--n-modes", type=int, default=20),
         arg("--out", default="results/modal"))),
-    Command("images", "off-screen PNGs of the first mode shapes of each condition", _images, (
+    Command("images", "off-screen PNGs of the first modes of each condition, in plane and out of plane", _images, (
         arg("--modal", default="results/modal"), arg("--n-images", type=int, default=8))),
     Command("harmonic", "50 N harmonic response at X1-X4, resonances, Tables 4/5, Wh weighting", _harmonic, (
         _mesh_arg, _params_arg, _variant_arg,

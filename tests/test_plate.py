@@ -146,10 +146,23 @@ def test_the_modal_step_writes_the_out_of_plane_modes(tmp_path, arm_mesh, plate,
         np.testing.assert_allclose([float(r["frequency_hz"]) for r in rows], want.frequencies_hz, rtol=1e-5)
         assert [r["label"] for r in rows] == list(want.labels)
     assert "## Out-of-plane modes (x_h)" in (out / "table3_comparison.md").read_text()
+    # the images step draws them from the VTU the modal step wrote: the plate's deflection, coloured by sign
+    from matplotlib.image import imread
+
+    from handarm.analysis.render import deflection, read_modes_vtu
+
+    _, _, shapes = read_modes_vtu(out / "fixed_shoulder" / "out_of_plane_modes.vtu")
+    fixed = plate.modes(params, "fixed_shoulder", 6)
+    w = deflection(plate, plate.expand(fixed.modes.shapes, "fixed_shoulder"))
+    got = shapes[next(k for k in shapes if k.startswith("mode_01_"))]
+    np.testing.assert_allclose(np.abs(got), np.abs(w[:, 0]), rtol=1e-9, atol=1e-12 * np.abs(w).max())
+    assert main(["images", "--modal", str(out), "--n-images", "1"]) == 0
+    img = imread(out / "fixed_shoulder" / "out_of_plane_01.png")
+    red, blue = img[..., 0] - img[..., 2] > 0.3, img[..., 2] - img[..., 0] > 0.3
+    assert red.mean() + blue.mean() > 0.02  # deflection drawn, not all background
     heavy = plate.modes(params, "fixed_shoulder", 6, masses={"wrist": 0.05})
-    light = plate.modes(params, "fixed_shoulder", 6)
-    assert np.all(heavy.frequencies_hz <= light.frequencies_hz * (1 + 1e-9))
-    assert np.any(heavy.frequencies_hz < light.frequencies_hz * (1 - 1e-3))
+    assert np.all(heavy.frequencies_hz <= fixed.frequencies_hz * (1 + 1e-9))
+    assert np.any(heavy.frequencies_hz < fixed.frequencies_hz * (1 - 1e-3))
     with pytest.raises(ParameterError, match="knee"):
         plate.system(params, "fixed_shoulder", masses={"knee": 0.01})
     with pytest.raises(ParameterError, match="contact"):

@@ -38,7 +38,7 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
     masses) instead of ``params``; with the contact, the modes are those of the hand on a still handle.
     Returns a dict of wall times (s) for assembly and each condition's eigensolution.
     """
-    from handarm.analysis.render import write_modes_vtu
+    from handarm.analysis.render import write_modes_vtu, write_out_of_plane_vtu
 
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
@@ -66,28 +66,35 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
                                "residual": float(r)} for k, (f, seg, kind, lab, r) in enumerate(zip(
                                    pm.frequencies_hz, pm.segments, pm.kinds, pm.labels, pm.modes.residuals))]
             write_csv(out_dir / condition / "out_of_plane_modes.csv", oop[condition], OUT_OF_PLANE_COLUMNS)
+            write_out_of_plane_vtu(plate, plate.expand(pm.modes.shapes, condition), pm.frequencies_hz,
+                                   out_dir / condition / "out_of_plane_modes.vtu")
     write_table3(out_dir / "table3_comparison.md", rows, p.name, oop)
     write_json(out_dir / "timing.json", timing | {"parameters": p.name})
     return timing
 
 
 def images_step(modal_dir: str | Path = "results/modal", *, n_images: int = 8) -> list[Path]:
-    """Off-screen PNGs of the first ``n_images`` modes of each condition (``<condition>/mode_01.png`` ...), drawn
-    from the ``modes.vtu`` and ``modes.csv`` the modal step wrote (no FE assembly)."""
-    from handarm.analysis.render import read_modes_vtu, render_mode
+    """Off-screen PNGs of the first ``n_images`` modes of each condition (``<condition>/mode_01.png`` ...), and of
+    its out-of-plane modes where the modal step wrote them (``out_of_plane_01.png`` ...), drawn from the VTU and
+    CSV files the modal step wrote (no FE assembly)."""
+    from handarm.analysis.render import read_modes_vtu, render_mode, render_out_of_plane
 
+    modal_dir = Path(modal_dir)
+    kinds = [("modes", "mode", render_mode, "remark", "")]
+    if all((modal_dir / c / "out_of_plane_modes.vtu").exists() for c in CONDITIONS):
+        kinds.append(("out_of_plane_modes", "out_of_plane", render_out_of_plane, "label", "out-of-plane "))
+    data = {(c, k[0]): (read_modes_vtu(modal_dir / c / f"{k[0]}.vtu"), read_csv(modal_dir / c / f"{k[0]}.csv"))
+            for c in CONDITIONS for k in kinds}
     written = []
-    jobs = [(c, k) for c in CONDITIONS for k in range(n_images)]
-    data = {c: (read_modes_vtu(Path(modal_dir) / c / "modes.vtu"), read_csv(Path(modal_dir) / c / "modes.csv"))
-            for c in CONDITIONS}
-    for c, k in tqdm(jobs, desc="mode images", unit="image"):
-        (points, cells, shapes), rows = data[c]
+    jobs = [(c, kind, i) for kind in kinds for c in CONDITIONS for i in range(n_images)]
+    for c, (stem, png, render, what, prefix), k in tqdm(jobs, desc="mode images", unit="image"):
+        (points, cells, shapes), rows = data[(c, stem)]
         name = next((n for n in shapes if n.startswith(f"mode_{k + 1:02d}_")), None)
         if name is None or k >= len(rows):
             continue
-        title = f"{c.replace('_', ' ')} - mode {k + 1}: {float(rows[k]['frequency_hz']):.1f} Hz\n{rows[k]['remark']}"
-        written.append(render_mode(points, cells, shapes[name], Path(modal_dir) / c / f"mode_{k + 1:02d}.png",
-                                   title=title))
+        title = (f"{c.replace('_', ' ')} - {prefix}mode {k + 1}: {float(rows[k]['frequency_hz']):.1f} Hz\n"
+                 f"{rows[k][what]}")
+        written.append(render(points, cells, shapes[name], modal_dir / c / f"{png}_{k + 1:02d}.png", title=title))
     return written
 
 
