@@ -31,14 +31,22 @@ def _modal_section(results: Path) -> list[str]:
         first_z = f"{float(z[0]['frequency_hz']):.1f} Hz (mode {z[0]['mode']})" if z else "none"
         out += [f"- **{c}**: mode 1 at {float(rows[0]['frequency_hz']):.1f} Hz ({rows[0]['remark']}); "
                 f"first z_h-dominant mode {first_z}. [modes.csv](modal/{c}/modes.csv)"]
+    for c in CONDITIONS:
+        oop = modal / c / "out_of_plane_modes.csv"
+        if oop.exists():
+            rows = read_csv(oop)[:3]
+            out += [f"- **{c}**, out of plane (x_h bending and torsion, which the paper's 2D model has not): "
+                    + ", ".join(f"{float(r['frequency_hz']):.1f} Hz ({r['label'].removeprefix('out-of-plane ')})"
+                                for r in rows) + f". [out_of_plane_modes.csv](modal/{c}/out_of_plane_modes.csv)"]
     out += ["", "Side by side with the paper's Table 3: [table3_comparison.md](modal/table3_comparison.md).", ""]
     for c in CONDITIONS:
-        pngs = sorted((modal / c).glob("mode_*.png"))
-        if pngs:
-            out += [f"### Mode shapes, {c.replace('_', ' ')}", ""]
-            out += [" ".join(f"![{p.stem}](modal/{c}/{p.name})" for p in pngs[i:i + 2]) for i in
-                    range(0, len(pngs), 2)]
-            out += [""]
+        for stem, what in (("mode", "Mode shapes"), ("out_of_plane", "Out-of-plane mode shapes")):
+            pngs = sorted((modal / c).glob(f"{stem}_*.png"))
+            if pngs:
+                out += [f"### {what}, {c.replace('_', ' ')}", ""]
+                out += [" ".join(f"![{p.stem}](modal/{c}/{p.name})" for p in pngs[i:i + 2]) for i in
+                        range(0, len(pngs), 2)]
+                out += [""]
     return out
 
 
