@@ -5,6 +5,7 @@ contact against the clamped palm it tends to, variant files with both, and the c
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -290,7 +291,12 @@ def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
     path = tmp_path / "v.toml"
     path.write_text(v.to_toml())
     out = tmp_path / "modal"
+    (out / "shoulder_motion").mkdir(parents=True)
+    (out / "shoulder_motion" / "out_of_plane_modes.csv").write_text("an earlier run's\n")
     assert main(["modal", "--mesh", str(arm_mesh), "--variant", str(path), "--n-modes", "6", "--out", str(out)]) == 0
+    # the out-of-plane arm holds the palm in the grip: not this contact variant's, and an earlier run's is gone
+    assert "not computed" in json.loads((out / "timing.json").read_text())["out_of_plane"]
+    assert not (out / "shoulder_motion" / "out_of_plane_modes.csv").exists()
     got = [float(r["frequency_hz"]) for r in read_csv(out / "shoulder_motion" / "modes.csv")]
     model = ArmModel.from_file(arm_mesh, support=True, contact=True)
     want = modal_analysis(model.system(v.params, "shoulder_motion", masses={"elbow": 0.02}), 6).frequencies_hz

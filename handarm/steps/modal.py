@@ -19,7 +19,7 @@ from handarm.fem.variant import variant_inputs
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import MESH_SIZE, build_mesh
 from handarm.geometry.layout import build_layout
-from handarm.io import read_csv, write_csv, write_json, write_text
+from handarm.io import prune, read_csv, write_csv, write_json, write_text
 from handarm.reference import table3
 
 
@@ -68,6 +68,8 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
             write_csv(out_dir / condition / "out_of_plane_modes.csv", oop[condition], OUT_OF_PLANE_COLUMNS)
             write_out_of_plane_vtu(plate, plate.expand(pm.modes.shapes, condition), pm.frequencies_hz,
                                    out_dir / condition / "out_of_plane_modes.vtu")
+        else:  # an earlier run's out-of-plane modes are not this model's
+            prune(out_dir / condition, (), "out_of_plane*")
     write_table3(out_dir / "table3_comparison.md", rows, p.name, oop)
     write_json(out_dir / "timing.json", timing | {"parameters": p.name})
     return timing
@@ -85,6 +87,9 @@ def images_step(modal_dir: str | Path = "results/modal", *, n_images: int = 8) -
         kinds.append(("out_of_plane_modes", "out_of_plane", render_out_of_plane, "label", "out-of-plane "))
     data = {(c, k[0]): (read_modes_vtu(modal_dir / c / f"{k[0]}.vtu"), read_csv(modal_dir / c / f"{k[0]}.csv"))
             for c in CONDITIONS for k in kinds}
+    if len(kinds) == 1:  # the modal step wrote no out-of-plane modes: an earlier run's images are not of this model
+        for c in CONDITIONS:
+            prune(modal_dir / c, (), "out_of_plane_*.png")
     written = []
     jobs = [(c, kind, i) for kind in kinds for c in CONDITIONS for i in range(n_images)]
     for c, (stem, png, render, what, prefix), k in tqdm(jobs, desc="mode images", unit="image"):
