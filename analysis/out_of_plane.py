@@ -15,9 +15,11 @@ and tests them two ways:
   placed at random;
 - as an upper bound (:func:`with_out_of_plane`): every out-of-plane resonance added to the in-plane model's list at
   its location, as if the coupling were strong enough for each to stand out as a peak in the measured channels
-  (``z_h`` only: the plane tilted about y_h, the forearm's axis rotated out of the plane; or both axes). Whatever
-  the coupling's size, the resonances the coupling adds can be no more than these, so if they raise recall no more
-  than a random list of their density would, no coupling strength makes the hypothesis explain the measurements.
+  (``z_h`` only: the plane tilted about y_h, the forearm's axis rotated out of the plane; or both axes). A coupling
+  of any size mixes the two responses, ``cos^2 T_in + sin^2 T_out`` for a tilt, whose peaks are those of either
+  (up to the small shifts where two peaks of the two motions overlap): the resonances a coupling adds are at most
+  these. If they raise recall no more than a random list of their density would, no coupling strength makes the
+  hypothesis explain the measurements.
 """
 
 from __future__ import annotations

@@ -223,8 +223,8 @@ def _out_of_plane_markdown(s: dict) -> list[str]:
              "- Table 5's values even the fit on Table 5 leaves: "
              f"{_pointer_text(o['table5_in_sample'], 'at any location')}.", "",
              "As an upper bound: every out-of-plane resonance added to the held-out model resonances at its "
-             "location, as if the coupling made each one a peak of the measured channels (no coupling strength "
-             "can add more):", "",
+             "location, as if the coupling made each one a peak of the measured channels (a coupling of any size "
+             "adds at most these, up to small shifts where peaks of the two motions overlap):", "",
              "| out-of-plane resonances added to | Table 4, leave-one-out pooled | model res. | precision | chance | p "
              "| Table 5, OMA fit | model res. | precision | chance | p |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
