@@ -8,7 +8,8 @@ strapped accelerometers are not aligned with it). This module gives the same sla
 densities and out-of-plane thicknesses, the motion that plane stress leaves out, so that its modes can be set
 against the measured resonances the in-plane arm leaves unexplained.
 
-Kinematics (Reissner-Mindlin, the thick-plate theory: the segments are 3-8 cm thick over 10-30 cm lengths, far
+Kinematics (Reissner-Mindlin, the thick-plate theory of Reissner, J. Appl. Mech. 12, A69, 1945, and Mindlin,
+J. Appl. Mech. 18, 31, 1951: the segments are 3-8 cm thick over 10-30 cm lengths, far
 from the thin-plate limit): deflection ``w`` along x_h and the rotations ``theta = (theta_x, theta_y)`` of the
 normal, independent fields; curvature ``kappa = sym grad theta``, transverse shear ``gamma = grad w - theta``.
 A region of modulus ``E``, Poisson ratio ``nu``, density ``rho`` and thickness ``t`` stores
