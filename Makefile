@@ -99,7 +99,7 @@ results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*
 # pipeline's mesh), and the glove-hand-arm model bare and with the Air1 glove.
 BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 glove_bare glove_air1
 GOST := handarm/data/gost_12_4_094_table23_impedance_yh.csv
-BIO_SRC := fem/driving_point.py fem/lumped.py fem/glove_arm.py analysis/biodynamics.py handarm/steps/biodynamics.py
+BIO_SRC := fem/driving_point.py fem/plate.py fem/lumped.py fem/glove_arm.py analysis/biodynamics.py handarm/steps/biodynamics.py
 biodynamics: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json)
 results/biodynamics/%/impedance.json: $(M) $(P) $(BIO_SRC) $(GOST)
 	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE) --reference $(GOST)) --out results/biodynamics

@@ -51,7 +51,8 @@ from handarm.fem.modal import modes_up_to
 from handarm.fem.reduced_modal import project
 from handarm.fem.system import LinearSystem, Rayleigh
 
-#: Drive axes of the hand (ISO 5349-1): z_h normal to the handle, y_h along it.
+#: Drive axes of the in-plane arm (ISO 5349-1): z_h normal to the handle, y_h along it. The out-of-plane arm
+#: (:class:`~handarm.fem.plate.PlateArm`) is driven along x_h, its ``drive_axes``.
 DRIVE_AXES = ("z", "y")
 SOLVERS = ("modal", "direct")
 
@@ -194,6 +195,8 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
                    cutoff_factor: float = 1.5, n_krylov: int = 6) -> dict[str, DrivingPoint]:
     """Driving-point force, impedance and per-region absorbed power of ``model`` under ``params`` and
     ``condition``, for the handle moving the palm along each hand axis of ``axes`` (module docstring).
+    ``model``: an :class:`~handarm.fem.model.ArmModel` (z_h, y_h) or a :class:`~handarm.fem.plate.PlateArm`
+    (x_h: the grip holds the palm along x_h whatever ``grip``, which frees y_h only).
 
     Parameters
     ----------
@@ -213,9 +216,10 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
     if grip == "contact":
         raise ParameterError("grip", "the driving point is the palm clamped in the handle (held or free_y); with "
                              "the compliant contact the handle force is the springs' (handarm.fem.contact)")
+    known = getattr(model, "drive_axes", DRIVE_AXES)
     for axis in axes:
-        if axis not in DRIVE_AXES:
-            raise ParameterError("axis", f"unknown drive axis {axis!r}; known: {', '.join(DRIVE_AXES)}")
+        if axis not in known:
+            raise ParameterError("axis", f"unknown drive axis {axis!r} for this model; known: {', '.join(known)}")
     if solver not in SOLVERS:
         raise ParameterError("solver", f"unknown solver {solver!r}; known: {', '.join(SOLVERS)}")
     unit = model.unit_matrices(params)
@@ -225,7 +229,8 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
     K, M = unit.combine(E, rho)
     w, cache, out = 2 * np.pi * f, {}, {}
     for axis in axes:
-        part = palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis])
+        part = (model.grip_partition(condition) if axis not in DRIVE_AXES else
+                palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis]))
         if solver == "direct":
             force, c, proj = _direct(model, K, M, parts, part, t, f)
             Cw = t.dashpots

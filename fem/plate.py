@@ -173,6 +173,23 @@ class PlateArm:
             held = b.get_dofs("pelvis").flatten()
         return np.unique(np.concatenate([grip, held]).astype(np.int64))
 
+    #: The hand axis the handle drives this model along (:mod:`handarm.fem.driving_point`).
+    drive_axes = ("x",)
+
+    @property
+    def region_names(self) -> tuple[str, ...]:
+        return self.model.region_names
+
+    def weights(self, params: Parameters) -> tuple[np.ndarray, np.ndarray]:
+        """Region moduli and densities: the in-plane model's (one body)."""
+        return self.model.weights(params)
+
+    def grip_partition(self, condition: str) -> PalmPartition:
+        """The grip's ``w`` DOFs, moved by the handle (``r = 1``), and the free DOFs under ``condition``."""
+        grip = self.grip_dofs()
+        return PalmPartition(grip, np.ones(grip.size), np.setdiff1d(np.arange(self.basis.N),
+                                                                    self.clamped_dofs(condition)))
+
     def grip_dofs(self) -> np.ndarray:
         """The ``w`` DOFs of the palm contact edge: the grip, moved by the handle along x_h."""
         d = self.basis.get_dofs("palm_contact")
@@ -189,9 +206,8 @@ class PlateArm:
         unit handle acceleration.
         """
         K, M = self.unit_matrices(params).combine(*self.model.weights(params))
-        grip = self.grip_dofs()
-        free = np.setdiff1d(np.arange(self.basis.N), self.clamped_dofs(condition))
-        em = enforced_motion(K, M, PalmPartition(grip, np.ones(grip.size), free))
+        part = self.grip_partition(condition)
+        em, free = enforced_motion(K, M, part), part.free
         index = -np.ones(self.basis.N, np.int64)
         index[free] = np.arange(free.size)
         probes = {loc: index[self.sensor_dofs[p]] for loc, p in LOCATION_PROBES.items()}

@@ -184,7 +184,7 @@ def test_impedance_and_power_steps_write_the_documented_tables(tmp_path, arm_mes
     assert "handarm impedance --model glove_bare" in capsys.readouterr().err
     assert main(["impedance", "--model", "fe_elbow90", "--out", str(out)]) == 2
     assert "model" in capsys.readouterr().err
-    for model, axes in (("glove_air1", {"z"}), ("fe_fixed_shoulder_elbow180", {"z", "y"})):
+    for model, axes in (("glove_air1", {"z"}), ("fe_fixed_shoulder_elbow180", {"z", "y", "x"})):
         axis = "y" if "y" in axes else "z"
         assert main(["impedance", "--model", model, "--mesh", str(arm_mesh), "--reference", ref,
                      "--reference-axis", axis, "--out", str(out)]) == 0
@@ -214,3 +214,4 @@ def test_impedance_and_power_steps_write_the_documented_tables(tmp_path, arm_mes
         assert s["reference"]["n_compared"] > 0 and s["reference"]["axis"] == axis
         assert s["reference"]["constant_rms_error_db"] > 0
         assert json.loads((d / "power.json").read_text())["identity_rel_error"] < 1e-6
+        assert set(s["modulus_peaks_hz"]) == axes  # where |Z| peaks, per axis

@@ -9,6 +9,8 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from handarm.errors import ParameterError
+
 
 def _strip_frequencies(nu: float, t: float, n_modes: int = 8) -> np.ndarray:
     from skfem import MeshTri, asm, condense
@@ -167,3 +169,25 @@ def test_the_modal_step_writes_the_out_of_plane_modes(tmp_path, arm_mesh, plate,
         plate.system(params, "fixed_shoulder", masses={"knee": 0.01})
     with pytest.raises(ParameterError, match="contact"):
         PlateArm(ArmModel.from_file(arm_mesh, contact=True))
+
+
+def test_the_x_h_driving_point_is_the_direct_solve_and_its_power_is_the_input(plate, params):
+    """The handle driving the grip along x_h (:mod:`handarm.fem.driving_point` on the plate): modal against
+    direct, the power absorbed by the regions equal to the input power, and, at 0.05 Hz, the clamped slab a
+    spring (-90 deg); the plate has no in-plane drive."""
+    from handarm.fem.driving_point import driving_point
+    from handarm.fem.system import Rayleigh
+
+    f = np.array([10.0, 31.5, 100.0, 250.0])
+    direct = driving_point(plate, params, "fixed_shoulder", f, axis="x", solver="direct", eta=0.05)
+    modal = driving_point(plate, params, "fixed_shoulder", f, axis="x", eta=0.05)
+    np.testing.assert_allclose(modal.impedance, direct.impedance, rtol=5e-3)
+    for dp in (direct, modal):
+        total = sum(dp.power.values())
+        np.testing.assert_allclose(total, dp.input_power, rtol=1e-6)
+        assert all(np.all(p >= -1e-12 * total.max()) for p in dp.power.values())
+    slow = driving_point(plate, params, "fixed_shoulder", [0.05], axis="x", damping=Rayleigh(0.0, 0.0),
+                         solver="direct")
+    assert np.degrees(np.angle(slow.impedance[0])) == pytest.approx(-90.0, abs=1e-6)
+    with pytest.raises(ParameterError, match="axis"):
+        driving_point(plate, params, "fixed_shoulder", f, axis="z")

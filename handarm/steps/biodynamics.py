@@ -4,7 +4,8 @@ folder per model under ``results/biodynamics/<model>/`` (libraries: :mod:`handar
 :func:`handarm.fem.glove_arm.driving_point`, :mod:`handarm.analysis.biodynamics`).
 
 Models: ``fe_<condition>_elbow<angle>`` (the FE arm of the mean subject, or of ``--subject``; the pipeline's mesh
-when its posture matches, otherwise meshed in memory at the same size) and ``glove_bare`` / ``glove_air1`` (the
+when its posture matches, otherwise meshed in memory at the same size; driven along z_h and y_h in plane and along
+x_h out of plane, :mod:`handarm.fem.plate`) and ``glove_bare`` / ``glove_air1`` (the
 glove-hand-arm lumped model, z_h only). ``impedance`` writes the driving-point curves and the solved powers
 (``driving_point.npz``, not committed); ``power`` reads them.
 """
@@ -29,6 +30,7 @@ from handarm.analysis.biodynamics import (
     third_octave_spectrum,
     weighted_rms,
 )
+from handarm.analysis.resonances import find_resonances
 from handarm.analysis.weighting import wh
 from handarm.errors import DataFileError, ParameterError
 from handarm.fem.conditions import CONDITIONS
@@ -95,12 +97,14 @@ def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tup
         return {"z": force}, power, {}, {"source": "glove-hand-arm lumped model (second paper)", "parameters":
                                          "Table 3", "segment": {k: k for k in power}, "tissue": {},
                                          "order": list(power)}
-    from handarm.fem.driving_point import driving_points
+    from handarm.fem.driving_point import driving_point, driving_points
     from handarm.fem.materials import resolve_parameters
+    from handarm.fem.plate import PlateArm
 
     model, source = _arm(mesh, elbow, subject, mesh_size)
     p = resolve_parameters(params)
     dps = driving_points(model, p, what, f)
+    dps["x"] = driving_point(PlateArm(model), p, what, f, axis="x")  # the same slab out of plane
     regions = model.layout.by_name
     meta = {"source": source, "parameters": p.name, "n_dofs": int(model.basis.N),
             "segment": {r: regions[r].segment for r in model.region_names},
@@ -146,7 +150,10 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
                             **{f"power:{k}": v for k, v in power.items()},
                             **{f"energy:{k}": v for k, v in energy.items()}, meta=json.dumps(meta))
     summary = {"model": model, **{k: meta[k] for k in ("source", "parameters") if k in meta},
-               "band_hz": list(ISO10068_BAND_HZ), "seconds": round(seconds, 2), "third_octave": third}
+               "band_hz": list(ISO10068_BAND_HZ), "seconds": round(seconds, 2), "third_octave": third,
+               # where |Z| peaks per axis (the rule that picks a model curve's resonances): what studies report
+               "modulus_peaks_hz": {a: [round(r.frequency_hz, 1) for r in find_resonances(f, np.abs(z))]
+                                    for a, z in Z.items()}}
     ref = None
     if reference:
         if reference_axis not in Z:

@@ -167,29 +167,39 @@ def _biodynamics(results: Path) -> list[str]:
     if not models:
         return []
     out = ["## Driving-point impedance and absorbed power (ISO 10068 quantities)", "",
-           "The handle moves the palm (held) along z_h or y_h; impedance Z = F / v at the contact, modal solver "
+           "The handle moves the palm (held) along z_h or y_h, or, for the FE arm, the grip along x_h (the same "
+           "slab out of plane, `handarm.fem.plate`); impedance Z = F / v at the contact, modal solver "
            "(checked against direct solves in the tests). Absorbed power per unit rms handle acceleration along z_h, "
            "per segment; its sum equals the driving-point input power (identity error in the last column). "
            "Reference: GOST 12.4.094-88 Table 23 (y_h, elbow 90 deg, grip 50 N, push 25 N), one-third-octave "
            "values 5-200 Hz compared inside the computed 10-500 Hz; its band is printed at 5, 80 and 200 Hz only. "
            "Beside each rms error, the best constant's (the reference's own spread): a model below it tells "
            "the curve's shape.", "",
-           "| model | Z along z_h at 16 / 80 / 250 Hz (modulus, N s/m) | Z along y_h at 16 / 80 / 250 Hz | reference "
-           "(y_h): in band, rms dB, rms deg | most power absorbed in | identity |", "|---|---|---|---|---|---:|"]
+           "| model | Z along z_h at 16 / 80 / 250 Hz (modulus, N s/m) | Z along y_h at 16 / 80 / 250 Hz | Z along "
+           "x_h at 16 / 80 / 250 Hz | reference (y_h): in band, rms dB, rms deg | most power absorbed in | "
+           "identity |", "|---|---|---|---|---|---|---:|"]
     for m in models:
         imp = json.loads((root / m / "impedance.json").read_text())
         pw = json.loads((root / m / "power.json").read_text()) if (root / m / "power.json").exists() else {}
         at = {(r["axis"], r["nominal_hz"]): r["modulus_ns_per_m"] for r in imp["third_octave"]}
         cells = [" / ".join(f"{at[(a, f)]:.0f}" for f in (16.0, 80.0, 250.0)) if (a, 16.0) in at else "-"
-                 for a in ("z", "y")]
+                 for a in ("z", "y", "x")]
         r = imp.get("reference")
         ref = (f"{r['inside_band']} of {r['n_with_band']}, {r['rms_error_db']:.1f} dB, {r['rms_error_deg']:.0f} deg"
                f" (constant: {r['constant_rms_error_db']:.1f} dB, {r['constant_rms_error_deg']:.0f} deg)" if r else "-")
         share = pw.get("power_share", {})
         top = ", ".join(f"{k} {100 * v:.0f} %" for k, v in sorted(share.items(), key=lambda kv: -kv[1])[:2])
         ident = f"{pw['identity_rel_error']:.0e}" if pw else "-"
-        out.append(f"| [{m}](biodynamics/{m}/impedance.png) | {cells[0]} | {cells[1]} | {ref} | {top or '-'} | "
-                   f"{ident} |")
+        out.append(f"| [{m}](biodynamics/{m}/impedance.png) | {cells[0]} | {cells[1]} | {cells[2]} | {ref} | "
+                   f"{top or '-'} | {ident} |")
+    peaks = {m: json.loads((root / m / "impedance.json").read_text()).get("modulus_peaks_hz", {}).get("x")
+             for m in models}
+    peaks = {m: v for m, v in peaks.items() if v is not None}
+    if peaks:
+        out += ["", "Where |Z| along x_h peaks (Hz): " + "; ".join(
+            f"{m} {', '.join(f'{x:g}' for x in v) or 'nowhere in the band'}" for m, v in peaks.items())
+            + ". Aldien et al. (Ind. Health 43, 495, 2005; 7 males, elbow at 90 and 180 deg, grip 10-50 N) report "
+            "the measured x_h impedance peaking near 25 and 150 Hz (from the abstract; no curve to score)."]
     out += ["", "Frequency of the maximum of the weighting derived from each segment's absorbed power (W = "
             "sqrt(P / P_max): a unit weighted acceleration dissipates the same power at every frequency), beside "
             "Wh's; and A(8) for 4 h of a flat spectrum (1 m/s^2 rms in every one-third-octave band 10-500 Hz):", "",
