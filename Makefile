@@ -94,7 +94,7 @@ diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py
 	$(HANDARM) diagnose-study --out results/diagnosis --workers 2 --seed 8
 
-# Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~4 min): the FE arm in
+# Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~5 min): the FE arm in
 # both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the
 # pipeline's mesh), and the glove-hand-arm model bare and with the Air1 glove.
 BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 glove_bare glove_air1
