@@ -89,8 +89,7 @@ def inertia_form(thickness: float) -> BilinearForm:
 
     @BilinearForm
     def form(u, v, w):
-        return thickness * u[W] * v[W] + J * (u[THETA_X] * v[THETA_X]
-                                                          + u[THETA_Y] * v[THETA_Y])
+        return thickness * u[W] * v[W] + J * (u[THETA_X] * v[THETA_X] + u[THETA_Y] * v[THETA_Y])
 
     return form
 
@@ -120,6 +119,9 @@ class PlateArm:
     Shares the in-plane model's mesh, regions, region order and parameters: ``model.weights(params)`` gives the
     moduli and densities of both.
     """
+
+    #: The hand axis the handle drives this model along (:mod:`handarm.fem.driving_point`).
+    drive_axes = ("x",)
 
     def __init__(self, model: ArmModel):
         if model.contact:
@@ -173,9 +175,6 @@ class PlateArm:
             held = b.get_dofs("pelvis").flatten()
         return np.unique(np.concatenate([grip, held]).astype(np.int64))
 
-    #: The hand axis the handle drives this model along (:mod:`handarm.fem.driving_point`).
-    drive_axes = ("x",)
-
     @property
     def region_names(self) -> tuple[str, ...]:
         return self.model.region_names
@@ -228,7 +227,7 @@ class PlateArm:
                 raise ParameterError("masses", f"unknown location {unknown[0]!r}; known: {', '.join(LOCATION_PROBES)}")
             dofs = [self.sensor_dofs[LOCATION_PROBES[loc]] for loc in masses]
             M = (M + sp.csr_matrix((list(map(float, masses.values())), (dofs, dofs)), shape=M.shape)).tocsr()
-        free = np.setdiff1d(np.arange(self.basis.N), self.clamped_dofs(condition))
+        free = self.grip_partition(condition).free
         index = -np.ones(self.basis.N, np.int64)
         index[free] = np.arange(free.size)
         outputs = {f"{name}.x": sp.csr_matrix(([1.0], ([0], [index[d]])), shape=(1, free.size))
@@ -248,7 +247,7 @@ class PlateArm:
     def expand(self, x: np.ndarray, condition: str) -> np.ndarray:
         """Full-length DOF vector(s) from condensed ones of :meth:`system` (zeros on held DOFs)."""
         out = np.zeros((self.basis.N,) + x.shape[1:], dtype=x.dtype)
-        out[np.setdiff1d(np.arange(self.basis.N), self.clamped_dofs(condition))] = x
+        out[self.grip_partition(condition).free] = x
         return out
 
 
@@ -274,11 +273,12 @@ def describe_plate_modes(arm: PlateArm, params: Parameters, modes: Modes, full: 
             energy[segments.index(s)] += rho[i] * np.einsum("im,im->m", full, units.M_region(i) @ full)
     elements = {s: np.concatenate([arm.mesh.subdomains[r] for r, s2, k in zip(units.regions, seg_of, meshed)
                                    if s2 == s and k]) for s in segments}
+    axis = {s: _long_axis(arm.mesh, e) for s, e in elements.items()}
     names, kinds = [], []
     for m in range(full.shape[1]):
         seg = segments[int(np.argmax(energy[:, m]))]
         g = arm.basis.interpolate(full[:, m]).grad[W][:, elements[seg]]
-        d = _long_axis(arm.mesh, elements[seg])
+        d = axis[seg]
         along = float(np.sum((d[0] * g[0] + d[1] * g[1]) ** 2))
         across = float(np.sum((-d[1] * g[0] + d[0] * g[1]) ** 2))
         names.append(seg)
