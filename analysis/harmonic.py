@@ -3,7 +3,9 @@
 problem -> solve -> post-process, for each boundary condition and force axis:
 
 1. A 50 N harmonic force on the palm contact edge (uniform traction, ``ArmModel.palm_loads``), in z_h and,
-   separately, in y_h; Rayleigh damping (:data:`handarm.fem.harmonic.DEFAULT_DAMPING_PAIRS`).
+   separately, in y_h; Rayleigh damping (:data:`handarm.fem.harmonic.DEFAULT_DAMPING_PAIRS`). Along x_h, out of
+   the paper's plane, on the same slab's plate model (:func:`sweep_out_of_plane`), kept apart from the Table 4
+   and 5 comparisons (x_h was not measured).
 2. Responses at the sixteen probes (X1-X4 = palm, wrist, elbow, shoulder; on bone ``_b`` and muscle ``_m``;
    z and y) on 1000 log-spaced frequencies in 1-500 Hz, then again on a grid refined around every peak.
 3. Resonances: peaks of the displacement magnitude of the response along the force axis at every probe, with
@@ -32,12 +34,24 @@ def sweep(model: ArmModel, params, condition: str, *, fmin=1.0, fmax=500.0, n=10
           cutoff_factor: float = 1.2, masses: dict[str, float] | None = None) -> dict[str, FRF]:
     """FRFs (m per 50 N) for both force axes, each on its peak-refined grid; ``masses``: point masses (kg) at
     sensor locations (:meth:`~handarm.fem.model.ArmModel.system`)."""
-    damping = damping or default_damping()
-    system = model.system(params, condition, damping=damping, masses=masses)
+    system = model.system(params, condition, damping=damping or default_damping(), masses=masses)
+    return _sweep(system, AXES, fmin, fmax, n, cutoff_factor)
+
+
+def sweep_out_of_plane(plate, params, condition: str, *, fmin=1.0, fmax=500.0, n=1000, damping=None,
+                       cutoff_factor: float = 1.2, masses: dict[str, float] | None = None) -> dict[str, FRF]:
+    """The FRF (m per 50 N) of the force along x_h on the palm, the palm free out of plane, of the same slab's
+    out-of-plane motion (:class:`~handarm.fem.plate.PlateArm`); ``{"x": FRF}`` with outputs ``<probe>.x``."""
+    system = plate.system(params, condition, masses, damping=damping or default_damping(), grip=False)
+    return _sweep(system, ("x",), fmin, fmax, n, cutoff_factor)
+
+
+def _sweep(system, axes, fmin, fmax, n, cutoff_factor) -> dict[str, FRF]:
+    """Each force axis's FRF by modal superposition on a log grid refined around every peak."""
     modes = modes_up_to(system, cutoff_factor * fmax)
     out = {}
     f0 = frequency_grid(fmin, fmax, n)
-    for axis in AXES:
+    for axis in axes:
         basis = modal_basis(system, f"palm_{axis}", modes=modes, fmax=fmax, cutoff_factor=cutoff_factor)
         frf = modal_frf(basis, f0)
         peaks = [r.frequency_hz for name in frf.outputs for r in find_resonances(f0, frf.column(name))]

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
+from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, FacetBasis, LinearForm, asm
 
 from handarm.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion
@@ -161,9 +161,12 @@ class PlateArm:
 
     def clamped_dofs(self, condition: str) -> np.ndarray:
         """The grip's ``w`` on the palm contact, and the condition's clamp (module docstring)."""
+        return np.union1d(self.grip_dofs(), self._condition_dofs(condition))
+
+    def _condition_dofs(self, condition: str) -> np.ndarray:
+        """What the boundary condition holds (module docstring)."""
         check_condition(condition)
         b, m = self.basis, self.model
-        grip = self.grip_dofs()
         if condition == "fixed_shoulder":
             trunk = [r for r, reg in m.regions.items() if reg.segment == "trunk" and r in m.mesh.subdomains]
             held = np.concatenate([b.get_dofs(elements=r).flatten() for r in trunk])
@@ -173,7 +176,7 @@ class PlateArm:
                                   + [pelvis.facet[f"u^{c + 1}"] for c in (THETA_X, THETA_Y)])
         else:
             held = b.get_dofs("pelvis").flatten()
-        return np.unique(np.concatenate([grip, held]).astype(np.int64))
+        return np.unique(held.astype(np.int64))
 
     @property
     def region_names(self) -> tuple[str, ...]:
@@ -186,8 +189,7 @@ class PlateArm:
     def grip_partition(self, condition: str) -> PalmPartition:
         """The grip's ``w`` DOFs, moved by the handle (``r = 1``), and the free DOFs under ``condition``."""
         grip = self.grip_dofs()
-        return PalmPartition(grip, np.ones(grip.size), np.setdiff1d(np.arange(self.basis.N),
-                                                                    self.clamped_dofs(condition)))
+        return PalmPartition(grip, np.ones(grip.size), self._free(condition))
 
     def grip_dofs(self) -> np.ndarray:
         """The ``w`` DOFs of the palm contact edge: the grip, moved by the handle along x_h."""
@@ -217,9 +219,12 @@ class PlateArm:
         w2 = (2 * np.pi * f) ** 2
         return {loc: em.psi[j] - w2 * H[:, i] for i, (loc, j) in enumerate(probes.items())}
 
-    def system(self, params: Parameters, condition: str, masses: dict[str, float] | None = None) -> LinearSystem:
+    def system(self, params: Parameters, condition: str, masses: dict[str, float] | None = None, *,
+               damping: Rayleigh | None = None, grip: bool = True) -> LinearSystem:
         """The condensed out-of-plane system; outputs ``<probe>.x`` read ``w`` at each sensor. ``masses``: point
-        masses (kg) at sensor locations, moving with ``w`` (a strapped accelerometer, as in plane)."""
+        masses (kg) at sensor locations, moving with ``w`` (a strapped accelerometer, as in plane). ``grip=False``
+        frees the palm along x_h and gives the input ``palm_x``, a 1 N resultant spread over the palm contact edge
+        (the in-plane model's ``palm_loads``, for the force-driven harmonic analysis)."""
         K, M = self.unit_matrices(params).combine(*self.model.weights(params))
         if masses:
             unknown = sorted(set(masses) - set(LOCATION_PROBES))
@@ -227,14 +232,28 @@ class PlateArm:
                 raise ParameterError("masses", f"unknown location {unknown[0]!r}; known: {', '.join(LOCATION_PROBES)}")
             dofs = [self.sensor_dofs[LOCATION_PROBES[loc]] for loc in masses]
             M = (M + sp.csr_matrix((list(map(float, masses.values())), (dofs, dofs)), shape=M.shape)).tocsr()
-        free = self.grip_partition(condition).free
+        free = self._free(condition, grip)
         index = -np.ones(self.basis.N, np.int64)
         index[free] = np.arange(free.size)
         outputs = {f"{name}.x": sp.csr_matrix(([1.0], ([0], [index[d]])), shape=(1, free.size))
                    for name, d in self.sensor_dofs.items() if index[d] >= 0}
-        return LinearSystem(M=M[free][:, free].tocsc(), K=K[free][:, free].tocsc(), outputs=outputs,
-                            meta={"family": "fe_out_of_plane", "condition": condition, "free": free,
-                                  "params": params.name})
+        inputs = {} if grip else {"palm_x": self.palm_load()[free]}
+        return LinearSystem(M=M[free][:, free].tocsc(), K=K[free][:, free].tocsc(), inputs=inputs, outputs=outputs,
+                            damping=damping, meta={"family": "fe_out_of_plane", "condition": condition,
+                                                   "free": free, "params": params.name})
+
+    def _free(self, condition: str, grip: bool = True) -> np.ndarray:
+        held = self.clamped_dofs(condition) if grip else self._condition_dofs(condition)
+        return np.setdiff1d(np.arange(self.basis.N), held)
+
+    def palm_load(self) -> np.ndarray:
+        """Unit total force (1 N) along x_h on the palm contact edge, as a uniform traction."""
+        m = self.model
+        facets = m.mesh.boundaries["palm_contact"]
+        fb = FacetBasis(m.mesh, self.basis.elem, facets=facets)
+        ends = m.mesh.p[:, m.mesh.facets[:, facets]]
+        length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
+        return asm(LinearForm(lambda v, w: v[W] / length), fb)
 
     def modes(self, params: Parameters, condition: str, n_modes: int | None = None, f_cut_hz: float = 750.0,
               masses: dict[str, float] | None = None) -> PlateModes:
@@ -247,7 +266,7 @@ class PlateArm:
     def expand(self, x: np.ndarray, condition: str) -> np.ndarray:
         """Full-length DOF vector(s) from condensed ones of :meth:`system` (zeros on held DOFs)."""
         out = np.zeros((self.basis.N,) + x.shape[1:], dtype=x.dtype)
-        out[self.grip_partition(condition).free] = x
+        out[self._free(condition)] = x
         return out
 
 

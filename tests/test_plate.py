@@ -191,3 +191,30 @@ def test_the_x_h_driving_point_is_the_direct_solve_and_its_power_is_the_input(pl
     assert np.degrees(np.angle(slow.impedance[0])) == pytest.approx(-90.0, abs=1e-6)
     with pytest.raises(ParameterError, match="axis"):
         driving_point(plate, params, "fixed_shoulder", f, axis="z")
+
+
+def test_the_x_h_harmonic_response_is_the_direct_solve_and_the_step_writes_it(tmp_path, plate, params, arm_mesh):
+    """50 N along x_h on the free palm (:func:`handarm.analysis.harmonic.sweep_out_of_plane`): the load is a 50 N
+    resultant, the modal FRF equals a direct solve, and ``handarm harmonic`` writes its resonances and figure
+    apart from the scored tables."""
+    from handarm.analysis.harmonic import FORCE_N, sweep_out_of_plane
+    from handarm.cli import main
+    from handarm.fem.harmonic import default_damping, harmonic_response
+    from handarm.io import read_csv
+
+    grip = plate.grip_dofs()
+    assert plate.palm_load()[grip].sum() == pytest.approx(1.0, rel=1e-12)
+    frf = sweep_out_of_plane(plate, params, "fixed_shoulder", fmin=5.0, fmax=300.0, n=60)["x"]
+    pick = frf.frequencies_hz[[5, 20, 40, 55]]
+    system = plate.system(params, "fixed_shoulder", damping=default_damping(), grip=False)
+    direct = harmonic_response(system, pick, "palm_x", ["Wrist_b.x", "Elbow_m.x"], solver="direct")
+    for name in ("Wrist_b.x", "Elbow_m.x"):
+        got = frf.column(name)[[5, 20, 40, 55]]
+        np.testing.assert_allclose(got, FORCE_N * direct.column(name), rtol=5e-3)
+    out = tmp_path / "harmonic"
+    assert main(["harmonic", "--mesh", str(arm_mesh), "--params", "default", "--band", "5", "300", "--n", "80",
+                 "--out", str(out)]) == 0
+    rows = read_csv(out / "fixed_shoulder" / "resonances_x.csv")
+    assert rows and {r["axis"] for r in rows} == {"x"}
+    assert (out / "shoulder_motion" / "response_x.png").exists()
+    assert {r["axis"] for r in read_csv(out / "fixed_shoulder" / "resonances.csv")} == {"z", "y"}

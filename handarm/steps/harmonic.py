@@ -10,14 +10,22 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from handarm.analysis.harmonic import FORCE_N, resonance_rows, sweep, table5_scores, weighted_peaks
+from handarm.analysis.harmonic import (
+    FORCE_N,
+    resonance_rows,
+    sweep,
+    sweep_out_of_plane,
+    table5_scores,
+    weighted_peaks,
+)
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import chance_cells
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import default_damping
+from handarm.fem.plate import PlateArm
 from handarm.fem.variant import load_variant, variant_inputs
 from handarm.geometry.sensors import AXES
-from handarm.io import atomic_path, write_csv, write_json, write_text
+from handarm.io import atomic_path, prune, write_csv, write_json, write_text
 from handarm.reference import table4_measured, table4_paper_fe, table5
 
 
@@ -81,6 +89,7 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
     model, p, masses, _ = variant_inputs(mesh, variant, params)
     d = load_variant(variant).damping() if variant is not None else default_damping()
     res, weighted, timing = {}, [], {}
+    plate = None if model.contact else PlateArm(model)  # out of plane; not the contact grip's structure
     for condition in tqdm(CONDITIONS, desc="harmonic analysis", unit="condition"):
         t0 = time.perf_counter()
         frfs = sweep(model, p, condition, fmin=fmin, fmax=fmax, n=n, masses=masses, damping=d)
@@ -94,6 +103,16 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
             np.savez_compressed(fh, **{f"f_{a}": frfs[a].frequencies_hz for a in AXES},
                                 **{f"H_{a}": frfs[a].H for a in AXES}, outputs=np.array(frfs["z"].outputs))
         response_figures(frfs, condition, cdir, FORCE_N)
+        if plate is None:
+            prune(cdir, (), "*_x.*")  # an earlier run's out-of-plane results are not this model's
+            continue
+        t0 = time.perf_counter()
+        frf_x = sweep_out_of_plane(plate, p, condition, fmin=fmin, fmax=fmax, n=n, masses=masses, damping=d)
+        timing[f"{condition}_out_of_plane_s"] = time.perf_counter() - t0
+        write_csv(cdir / "resonances_x.csv", resonance_rows(frf_x),
+                  ["location", "tissue", "axis", "frequency_hz", "damping_ratio", "displacement_m"])
+        weighted += [r | {"condition": condition} for r in weighted_peaks(frf_x)]
+        response_figures(frf_x, condition, cdir, FORCE_N)
     write_text(out_dir / "table4_comparison.md", table4_markdown(res))
     text, scores = table5_markdown(res)
     write_text(out_dir / "table5_comparison.md", text)

@@ -17,7 +17,9 @@ def _harmonic(results: Path) -> list[str]:
     summary = json.loads((h / "summary.json").read_text())
     r = summary["rayleigh"]
     out = ["## Harmonic response at X1-X4 (first paper, section 3.2)", "",
-           f"50 N at the palm contact edge, in z_h and in y_h; Rayleigh damping alpha = {r['alpha']:.3g} 1/s, "
+           f"50 N at the palm contact edge, in z_h and in y_h, and along x_h on the same slab out of plane "
+           f"(`handarm.fem.plate`, the palm free; not measured, so in no table's score); Rayleigh damping alpha = "
+           f"{r['alpha']:.3g} 1/s, "
            f"beta = {r['beta']:.3g} s. Resonances: [fixed shoulder](harmonic/fixed_shoulder/resonances.csv), "
            "[shoulder motion](harmonic/shoulder_motion/resonances.csv). Comparisons: "
            "[Table 4](harmonic/table4_comparison.md), [Table 5](harmonic/table5_comparison.md).", "",
@@ -33,13 +35,15 @@ def _harmonic(results: Path) -> list[str]:
             "force axis):", "", "| condition | axis | palm | wrist | elbow | shoulder |",
             "|---|---|---:|---:|---:|---:|"]
     for c in CONDITIONS:
-        for axis in ("z", "y"):
+        for axis in ("z", "y", "x"):
             cells = {r["location"]: float(r["frequency_hz"]) for r in rows if r["condition"] == c and r["axis"] == axis}
+            if not cells:
+                continue
             out.append(f"| {c} | {axis}_h | " + " | ".join(f"{cells[k]:.1f} Hz" for k in
                                                           ("palm", "wrist", "elbow", "shoulder")) + " |")
     out.append("")
     for c in CONDITIONS:
-        for axis in ("z", "y"):
+        for axis in ("z", "y", "x"):
             if (h / c / f"response_{axis}.png").exists():
                 out.append(f"![{c} {axis}](harmonic/{c}/response_{axis}.png)")
     return out + [""]
