@@ -280,7 +280,8 @@ def test_point_masses_at_a_sensor_lower_each_mode_as_first_order_perturbation_sa
 
 def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
     """``handarm modal --variant``: the variant's structure, parameters and sensor masses, the same modes as the
-    library gives for them; ``--params`` with ``--variant`` is refused."""
+    library gives for them; ``--params`` with ``--variant`` is refused. A contact variant has no out-of-plane
+    results in the modal and harmonic steps, and an earlier run's are removed."""
     from handarm.cli import main
     from handarm.fem.modal import modal_analysis
     from handarm.fem.variant import Variant
@@ -297,6 +298,13 @@ def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
     # the out-of-plane arm holds the palm in the grip: not this contact variant's, and an earlier run's is gone
     assert "not computed" in json.loads((out / "timing.json").read_text())["out_of_plane"]
     assert not (out / "shoulder_motion" / "out_of_plane_modes.csv").exists()
+    harm = tmp_path / "harmonic"  # the harmonic step likewise: no x_h results, an earlier run's removed
+    (harm / "fixed_shoulder").mkdir(parents=True)
+    (harm / "fixed_shoulder" / "resonances_x.csv").write_text("an earlier run's\n")
+    assert main(["harmonic", "--mesh", str(arm_mesh), "--variant", str(path), "--band", "5", "300", "--n", "60",
+                 "--out", str(harm)]) == 0
+    assert (harm / "fixed_shoulder" / "resonances.csv").exists()
+    assert not list(harm.glob("*/*_x.*"))
     got = [float(r["frequency_hz"]) for r in read_csv(out / "shoulder_motion" / "modes.csv")]
     model = ArmModel.from_file(arm_mesh, support=True, contact=True)
     want = modal_analysis(model.system(v.params, "shoulder_motion", masses={"elbow": 0.02}), 6).frequencies_hz
