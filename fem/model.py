@@ -134,6 +134,17 @@ class _Assembler:
         return self.data(linear_elasticity(*plane_stress_lame(1.0, nu)), region, thickness)
 
 
+def edge_load(mesh, basis: Basis, boundary: str, direction) -> np.ndarray:
+    """The load vector of a uniform traction along ``direction`` (one weight per field component of ``basis``)
+    over the named boundary, scaled so that its resultant is 1 N (the palm's handle force, in plane and out)."""
+    facets = mesh.boundaries[boundary]
+    ends = mesh.p[:, mesh.facets[:, facets]]
+    length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
+    d = np.asarray(direction, float) / length
+    return asm(LinearForm(lambda v, w: sum(di * v[i] for i, di in enumerate(d) if di)),
+               FacetBasis(mesh, basis.elem, facets=facets))
+
+
 def mesh_meta(mesh_path: str | Path) -> tuple[Layout, dict]:
     """The layout and the element sizes (``mesh_size``, ``wall_elements``...) beside a mesh written by
     :func:`~handarm.geometry.arm.build_mesh`; a missing or malformed file is named."""
@@ -271,16 +282,8 @@ class ArmModel:
         The handle force is spread as a uniform traction over the palm contact edge (the distal face of the
         palm, where the handle sits in the paper's extended-arm grip), so that its resultant is 1 N.
         """
-        facets = self.mesh.boundaries["palm_contact"]
-        fb = FacetBasis(self.mesh, self.basis.elem, facets=facets)
-        ends = self.mesh.p[:, self.mesh.facets[:, facets]]
-        length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
-        out = {}
-        for axis, comp in AXIS_COMPONENT.items():
-            d = np.zeros(2)
-            d[comp] = 1.0 / length
-            out[axis] = asm(LinearForm(lambda v, w, d=d: d[0] * v[0] + d[1] * v[1]), fb)
-        return out
+        return {axis: edge_load(self.mesh, self.basis, "palm_contact", np.eye(2)[comp])
+                for axis, comp in AXIS_COMPONENT.items()}
 
     def clamped_dofs(self, condition: str) -> np.ndarray:
         """DOFs fixed by a boundary condition (:mod:`handarm.fem.conditions`).

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, FacetBasis, LinearForm, asm
+from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
 
 from handarm.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion
@@ -48,7 +48,7 @@ from handarm.fem.conditions import check_condition
 from handarm.fem.harmonic import modal_basis, modal_frf
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import Modes, modal_analysis, modes_up_to
-from handarm.fem.model import NU_DEFAULT, ArmModel, UnitMatrices, _Assembler
+from handarm.fem.model import NU_DEFAULT, ArmModel, UnitMatrices, _Assembler, edge_load
 from handarm.fem.support import winkler_data
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.sensors import LOCATION_PROBES
@@ -248,12 +248,7 @@ class PlateArm:
 
     def palm_load(self) -> np.ndarray:
         """Unit total force (1 N) along x_h on the palm contact edge, as a uniform traction."""
-        m = self.model
-        facets = m.mesh.boundaries["palm_contact"]
-        fb = FacetBasis(m.mesh, self.basis.elem, facets=facets)
-        ends = m.mesh.p[:, m.mesh.facets[:, facets]]
-        length = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=0).sum())
-        return asm(LinearForm(lambda v, w: v[W] / length), fb)
+        return edge_load(self.mesh, self.basis, "palm_contact", (1.0, 0.0, 0.0))
 
     def modes(self, params: Parameters, condition: str, n_modes: int | None = None, f_cut_hz: float = 750.0,
               masses: dict[str, float] | None = None) -> PlateModes:
@@ -261,7 +256,9 @@ class PlateArm:
         :func:`describe_plate_modes`; ``masses`` as in :meth:`system`."""
         system = self.system(params, condition, masses)
         modes = modal_analysis(system, n_modes) if n_modes else modes_up_to(system, f_cut_hz)
-        return describe_plate_modes(self, params, modes, self.expand(modes.shapes, condition))
+        full = np.zeros((self.basis.N, len(modes)))
+        full[system.meta["free"]] = modes.shapes
+        return describe_plate_modes(self, params, modes, full)
 
     def expand(self, x: np.ndarray, condition: str) -> np.ndarray:
         """Full-length DOF vector(s) from condensed ones of :meth:`system` (zeros on held DOFs)."""
