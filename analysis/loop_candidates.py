@@ -36,8 +36,10 @@ from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS, TRUNK_BAND_REGIONS
+from handarm.geometry.sensors import RESPONSE_LOCATIONS
 
-LOCATIONS = ("wrist", "elbow", "shoulder")
+#: The sensor locations the library's sensor and tissue candidates act at.
+LOCATIONS = RESPONSE_LOCATIONS
 
 
 @dataclass(frozen=True)

@@ -30,10 +30,7 @@ import numpy as np
 
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.scoring import BAND_HZ
-from handarm.geometry.sensors import channel_parts
-
-#: Response locations of the measured channels.
-SENSOR_LOCATIONS = ("wrist", "elbow", "shoulder")
+from handarm.geometry.sensors import RESPONSE_LOCATIONS, channel_parts
 
 
 def out_of_plane_resonances(plate, params, condition: str, damping, *, n: int = 4000) -> dict[str, list[dict]]:
@@ -44,7 +41,7 @@ def out_of_plane_resonances(plate, params, condition: str, damping, *, n: int = 
     modes = plate.modes(params, condition, f_cut_hz=1.5 * BAND_HZ[1])
     T = plate.transmissibility(params, condition, f, damping, modes=modes.modes)
     out = {}
-    for loc in SENSOR_LOCATIONS:
+    for loc in RESPONSE_LOCATIONS:
         rows = resonances(TransmissibilityCurve(f, T[loc], np.ones(f.size), f"{loc}.x"))
         out[loc] = [{"frequency_hz": float(r["frequency_hz"]), "damping_ratio": float(r["damping_ratio"]),
                      "label": f"{modes.labels[int(np.argmin(np.abs(modes.frequencies_hz - r['frequency_hz'])))]}"

@@ -46,12 +46,14 @@ def channel_parts(channel: str) -> tuple[str, str]:
     return location, axis
 
 
-#: The measured response channels of the experiment (paper section 2.2): wrist, elbow, shoulder, z_h then y_h.
-RESPONSE_CHANNELS = tuple(channel_name(loc, ax) for loc in ("wrist", "elbow", "shoulder") for ax in AXES)
+#: Where the experiment strapped its response accelerometers (paper section 2.2).
+RESPONSE_LOCATIONS = ("wrist", "elbow", "shoulder")
+#: The measured response channels of the experiment: wrist, elbow, shoulder, z_h then y_h.
+RESPONSE_CHANNELS = tuple(channel_name(loc, ax) for loc in RESPONSE_LOCATIONS for ax in AXES)
 #: Every channel a hand-arm measurement file must carry.
 REQUIRED_CHANNELS = (HANDLE_CHANNEL, *RESPONSE_CHANNELS)
 #: Measured channel -> (FE probe, displacement component): the strapped accelerometer reads the tissue probe.
 CHANNEL_PROBES = {channel_name(loc, ax): (probe_name(loc, "m"), AXIS_COMPONENT[ax])
-                  for loc in ("wrist", "elbow", "shoulder") for ax in AXES}
+                  for loc in RESPONSE_LOCATIONS for ax in AXES}
 #: Location -> the FE probe a sensor (or a mass, strap or spring at that sensor) sits on.
 LOCATION_PROBES = {loc: probe_name(loc, "m") for loc in LOCATIONS}
