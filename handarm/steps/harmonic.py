@@ -78,6 +78,10 @@ def table5_markdown(res: dict[str, list[dict]]) -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {k: v.as_dict() for k, v in scores.items()}
 
 
+#: Columns of ``resonances.csv`` and ``resonances_x.csv``.
+RESONANCE_COLUMNS = ["location", "tissue", "axis", "frequency_hz", "damping_ratio", "displacement_m"]
+
+
 def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, params=None, fmin=1.0, fmax=500.0,
                   n=1000, variant=None) -> dict:
     """Run the harmonic analysis for both conditions and write every table and figure; ``variant``: a model
@@ -96,8 +100,7 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
         timing[f"{condition}_s"] = time.perf_counter() - t0
         cdir = out_dir / condition
         res[condition] = resonance_rows(frfs)
-        write_csv(cdir / "resonances.csv", res[condition],
-                  ["location", "tissue", "axis", "frequency_hz", "damping_ratio", "displacement_m"])
+        write_csv(cdir / "resonances.csv", res[condition], RESONANCE_COLUMNS)
         weighted += [r | {"condition": condition} for r in weighted_peaks(frfs)]
         with atomic_path(cdir / "frf.npz") as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **{f"f_{a}": frfs[a].frequencies_hz for a in AXES},
@@ -109,8 +112,7 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
         t0 = time.perf_counter()
         frf_x = sweep_out_of_plane(plate, p, condition, fmin=fmin, fmax=fmax, n=n, masses=masses, damping=d)
         timing[f"{condition}_out_of_plane_s"] = time.perf_counter() - t0
-        write_csv(cdir / "resonances_x.csv", resonance_rows(frf_x),
-                  ["location", "tissue", "axis", "frequency_hz", "damping_ratio", "displacement_m"])
+        write_csv(cdir / "resonances_x.csv", resonance_rows(frf_x), RESONANCE_COLUMNS)
         weighted += [r | {"condition": condition} for r in weighted_peaks(frf_x)]
         response_figures(frf_x, condition, cdir, FORCE_N)
     write_text(out_dir / "table4_comparison.md", table4_markdown(res))

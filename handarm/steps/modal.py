@@ -62,9 +62,7 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
             t0 = time.perf_counter()
             pm = plate.modes(p, condition, n_modes, masses=masses)
             timing[f"{condition}_out_of_plane_s"] = time.perf_counter() - t0
-            oop[condition] = [{"mode": k + 1, "frequency_hz": float(f), "segment": seg, "kind": kind, "label": lab,
-                               "residual": float(r)} for k, (f, seg, kind, lab, r) in enumerate(zip(
-                                   pm.frequencies_hz, pm.segments, pm.kinds, pm.labels, pm.modes.residuals))]
+            oop[condition] = out_of_plane_rows(pm)
             write_csv(out_dir / condition / "out_of_plane_modes.csv", oop[condition], OUT_OF_PLANE_COLUMNS)
             write_out_of_plane_vtu(plate, plate.expand(pm.modes.shapes, condition), pm.frequencies_hz,
                                    out_dir / condition / "out_of_plane_modes.vtu")
@@ -166,6 +164,14 @@ def write_table3(path: str | Path, rows: dict[str, list[dict]], params_name: str
 
 #: Columns of ``out_of_plane_modes.csv``.
 OUT_OF_PLANE_COLUMNS = ["mode", "frequency_hz", "segment", "kind", "label", "residual"]
+
+
+def out_of_plane_rows(pm) -> list[dict]:
+    """One row per out-of-plane mode (:class:`~handarm.fem.plate.PlateModes`), in the ``out_of_plane_modes.csv``
+    layout."""
+    return [{"mode": k + 1, "frequency_hz": float(f), "segment": seg, "kind": kind, "label": lab, "residual": float(r)}
+            for k, (f, seg, kind, lab, r) in enumerate(zip(pm.frequencies_hz, pm.segments, pm.kinds, pm.labels,
+                                                           pm.modes.residuals))]
 
 
 def out_of_plane_markdown(rows: dict[str, list[dict]]) -> str:
