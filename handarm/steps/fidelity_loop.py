@@ -253,12 +253,17 @@ def _best_scan(splits: list[dict], prefix: str) -> dict:
     return {"prefix": prefix, "best_gain": g, "candidate": name, "split": split}
 
 
+def _unexplained_ranges(pooled: dict) -> dict[str, list[tuple[float, float]]]:
+    """The pooled leave-one-out splits' unexplained Table 4 ranges (``"low-high"`` per channel) as numbers."""
+    return {g: [tuple(float(x) for x in r.split("-")) for r in v] for g, v in pooled["unexplained"].items()}
+
+
 def _next_steps(pooled: dict, table5_in_sample: dict) -> dict:
     """What the unexplained resonances ask for next (:func:`~handarm.analysis.diagnosis.next_step.next_step`):
     Table 4's ranges the cross-validated loop leaves without a partner, and Table 5's values that even a fit on
     Table 5 leaves, each set against the second paper's bare-hand modes."""
     ref = reference_modes()
-    ranges = [tuple(float(x) for x in r.split("-")) for rows in pooled["unexplained"].values() for r in rows]
+    ranges = [r for rows in _unexplained_ranges(pooled).values() for r in rows]
     return {"reference": REFERENCE_NAME, "reference_modes": ref,
             "table4_leave_one_out": next_step(ranges, ref), "table5_in_sample": next_step(
                 table5_in_sample["unexplained"], ref)}
@@ -272,7 +277,7 @@ def _out_of_plane(structure: dict, p, splits: list[dict], pooled: dict, table5_i
     of every out-of-plane resonance added to the splits' held-out model resonances."""
     t0 = time.perf_counter()
     res = oop.out_of_plane_resonances(PlateArm(structure["model"]), p, "shoulder_motion", default_damping())
-    ranges = {g: [tuple(float(x) for x in r.split("-")) for r in v] for g, v in pooled["unexplained"].items()}
+    ranges = _unexplained_ranges(pooled)
     bounds = []
     for axes in (("z",), ("z", "y")):
         added = [x | {"held_out_rows": oop.with_out_of_plane(x["held_out_rows"], res, axes)} for x in splits]
