@@ -10,6 +10,8 @@ terms here:
   rule that picks measured peaks (:func:`handarm.analysis.measurement.transmissibility.resonances`);
 - :func:`table4_score` and :func:`table5_score`: the one honest score (:mod:`handarm.analysis.scoring`) against
   Table 4's ranges per location and axis, and against Table 5's measured and OMA columns;
+- :func:`measured_as_model`: the measurement's own resonances scored as a model's, the ceiling of every score
+  (on Table 5 its precision is 0.41, not 1: Table 5 lists 21 of the 51 distinct resonances Table 4 measured);
 - :func:`mode_character`: whether a model keeps the paper's three characteristic modes (a fit that matches more
   resonances by turning the arm into another structure is no better model).
 """
@@ -90,6 +92,24 @@ def table4_score(resonance_rows: list[dict] | dict[str, list[float]], **kw) -> S
 def table5_score(frequencies, column: str = "measured_transmissibility_hz", **kw) -> Score:
     """Score a list of model resonances (all channels merged within 1 %) against a Table 5 column."""
     return score(merge_close(frequencies), table5_column(column), **kw)
+
+
+def measured_as_model() -> dict[str, list[float]]:
+    """The measurement's own resonances as a model's: each Table 4 row's six-subject mean, per ``location.axis``.
+
+    Scored like a model (:func:`table4_score`, :func:`table5_score` of the values pooled) it is the best a model
+    can do that resonates wherever the measured transmissibility does. On Table 4 it matches every range at
+    precision 1. On Table 5 it matches all 21 values, but its precision is only the share of the measured
+    resonances that Table 5 lists: the first paper's Table 5 prints 21 of Table 4's rows
+    (:func:`handarm.reference.table5_sources`), and a model resonance at any of the others (366 Hz at the wrist, 278
+    Hz at the elbow, ...) has no Table 5 partner although the measurement shows it. Precision on Table 5 is
+    therefore capped below 1 for a faithful model, and the unpartnered count it measures is read on Table 4, where
+    each channel's resonances are all listed.
+    """
+    out: dict[str, list[float]] = {}
+    for r in table4_measured():
+        out.setdefault(channel_name(r.location, r.axis), []).append(r.mean_hz)
+    return out
 
 
 #: The band of the z_h mode that only shoulder motion gives: the first paper's 13.4 Hz (Table 3, "all parts along

@@ -90,3 +90,30 @@ def test_table5_measured_values_are_table4_means_and_score_by_their_location():
     moved = table5_by_location({"elbow.z": wrist}, ("wrist", "elbow", "shoulder"))
     assert moved.n_measured == 21 and moved.matched <= 1  # the elbow's own four values, by chance at most one
     assert table5_by_location(rows, ("wrist",)).n_measured == 11
+
+
+def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precision():
+    """Table 4's own means, scored as a model's resonances, match every range at precision 1; on Table 5 they match
+    all 21 values at a precision below 0.5, because Table 5 lists 21 of the 51 distinct measured resonances. A model
+    that resonates wherever the measurement does cannot reach precision 0.5 on Table 5."""
+    from handarm.analysis.fidelity import measured_as_model, table4_score, table5_score
+    from handarm.analysis.resonances import merge_close
+    from handarm.steps.fidelity import MEASUREMENT, _scores, markdown
+
+    model = measured_as_model()
+    t4 = table4_score(model, n_random=200)
+    assert (t4.matched, t4.n_measured, t4.n_model, t4.p_chance < 0.01) == (54, 54, 54, True)
+    flat = [f for v in model.values() for f in v]
+    t5 = table5_score(flat, n_random=200)
+    assert (t5.matched, t5.n_measured) == (21, 21) and t5.n_model == len(merge_close(flat)) == 51
+    assert t5.precision == pytest.approx(21 / 51) and t5.precision < 0.5
+    d = _scores(model, "nothing")
+    text = markdown({"parameters": "x", "slack": 0.05, "band_hz": [2, 500], "n_random": 2000,
+                     "variants": {MEASUREMENT: {k: (v.as_dict() if hasattr(v, "as_dict") else v)
+                                                for k, v in d.items()}}})
+    assert "precision 0.41 only" in text and "21 of the 51 distinct" in text
+    from handarm.steps.fidelity_loop import table5_ceiling
+
+    c = table5_ceiling()  # as loop.md scores Table 5: merged, and each value against its own location
+    assert c["pooled"]["matched"] == c["by_location"]["matched"] == 21
+    assert c["pooled"]["precision"] < 0.5 and c["by_location"]["precision"] < 0.5

@@ -13,7 +13,14 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from handarm.analysis.fidelity import BAND_HZ, model_resonances, paper_table4, table4_score, table5_score
+from handarm.analysis.fidelity import (
+    BAND_HZ,
+    measured_as_model,
+    model_resonances,
+    paper_table4,
+    table4_score,
+    table5_score,
+)
 from handarm.analysis.scoring import N_RANDOM, SLACK, Score, chance_cells
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
@@ -79,24 +86,34 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
-        f = [r["frequency_hz"] for r in rows]
-        variants[f"handarm {v.name}"] = {"fitted_to": v.fitted_to + (f" ({v.note})" if v.note else ""),
-                                         "table4": table4_score(rows), "table5_measured": table5_score(f),
-                                         "table5_oma": table5_score(f, "oma_arma_hz")}
+        variants[f"handarm {v.name}"] = _scores(rows, v.fitted_to + (f" ({v.note})" if v.note else ""))
     prune(model_dir, {v.name for v in todo}, "*/")  # an earlier run's variants, no longer scored
     for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
                               ("fixed_shoulder", "paper_fe_fixed_shoulder_hz")):
-        printed = table5_column(column)
-        variants[f"paper FE {condition}"] = {
-            "fitted_to": "by hand to OMA-ARMA (paper 2.1.3); Table 5 values chosen for the comparison",
-            "table4": table4_score(paper_table4(condition)), "table5_measured": table5_score(printed),
-            "table5_oma": table5_score(printed, "oma_arma_hz")}
+        variants[f"paper FE {condition}"] = _scores(
+            paper_table4(condition), "by hand to OMA-ARMA (paper 2.1.3); Table 5 values chosen for the comparison",
+            table5_column(column))
+    variants[MEASUREMENT] = _scores(measured_as_model(), "nothing: it is the measurement (the ceiling of a score)")
     out = {"parameters": p.name, "slack": SLACK, "band_hz": list(BAND_HZ), "n_random": N_RANDOM,
            "variants": {v: {k: (s.as_dict() if isinstance(s, Score) else s) for k, s in d.items()}
                         for v, d in variants.items()}}
     write_json(Path(out_dir) / "score.json", out)
     write_text(Path(out_dir) / "report.md", markdown(out))
     return out
+
+
+#: The score table's row of the measurement itself (:func:`handarm.analysis.fidelity.measured_as_model`).
+MEASUREMENT = "measurement: Table 4's means as resonances"
+
+
+def _scores(table4: list[dict] | dict[str, list[float]], fitted_to: str, table5=None) -> dict:
+    """The three scores of resonances given as rows (``location``, ``axis``, ``frequency_hz``) or per
+    ``location.axis``; Table 5 scores them pooled, or the ``table5`` list where one is printed for it."""
+    if table5 is None:
+        table5 = ([f for v in table4.values() for f in v] if isinstance(table4, dict)
+                  else [r["frequency_hz"] for r in table4])
+    return {"fitted_to": fitted_to, "table4": table4_score(table4), "table5_measured": table5_score(table5),
+            "table5_oma": table5_score(table5, "oma_arma_hz")}
 
 
 def score_table(out: dict) -> list[str]:
@@ -136,4 +153,14 @@ def markdown(out: dict) -> str:
     lines += ["", "A model that is better than chance has a small p; precision says how many of its resonances "
               "the measurement shows. The paper's Table 5 FE values were printed beside the measured ones they "
               "were meant to match, so their precision there is not evidence."]
+    if MEASUREMENT in out["variants"]:
+        m = out["variants"][MEASUREMENT]
+        t5, t4 = m["table5_measured"], m["table4"]
+        lines += ["", f"The row `{MEASUREMENT}` is the ceiling: the measurement scored as a model. On Table 4 it "
+                  f"matches {t4['matched']} of {t4['n_measured']} at precision {t4['precision']:.2f}; on Table 5 it "
+                  f"matches {t5['matched']} of {t5['n_measured']} at precision {t5['precision']:.2f} only, because "
+                  f"Table 5 lists {t5['n_measured']} of the {t5['n_model']} distinct resonances Table 4 measured "
+                  "(`handarm.reference.table5_sources`). On Table 5 a precision of 0.5 thus asks a model to leave "
+                  "out resonances the measurement shows; how many of a model's resonances the measurement does not "
+                  "show is read on Table 4, where every channel lists all of its own."]
     return "\n".join(lines) + "\n"

@@ -25,7 +25,7 @@ from handarm.analysis import fidelity_loop as fl
 from handarm.analysis import loop_candidates as lc
 from handarm.analysis import out_of_plane as oop
 from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_by_group, reference_modes
-from handarm.analysis.fidelity import F_BASIS_HZ, mode_character, model_resonances, table5_score
+from handarm.analysis.fidelity import F_BASIS_HZ, measured_as_model, mode_character, model_resonances, table5_score
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score
 from handarm.fem.harmonic import default_damping
@@ -93,6 +93,15 @@ def pooled_leave_one_out(splits: list[dict]) -> dict:
             rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
     return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"),
                                                   "table5_measured": table5_by_location(rows, lc.LOCATIONS).as_dict()}
+
+
+def table5_ceiling() -> dict:
+    """Table 5 scored on the measurement itself (:func:`handarm.analysis.fidelity.measured_as_model`), all channels
+    merged and by location as the held-out scores are: what a model that resonates wherever the measured
+    transmissibility does would score there."""
+    m = measured_as_model()
+    return {"pooled": _held_out(m, "table5_measured").as_dict(),
+            "by_location": table5_by_location(m, lc.LOCATIONS).as_dict()}
 
 
 #: Modes computed for :func:`_characters`: the paper's three characteristic modes and the supported body's two
@@ -231,6 +240,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     pooled = pooled_leave_one_out(splits)
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
+               "table5_ceiling": table5_ceiling(),
                "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample) | {
                    k: _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
                        dataclasses.asdict(x) for x in steps]}], f"{k}@") for k in ("tissue", "wobble")},

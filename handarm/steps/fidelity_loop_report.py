@@ -57,15 +57,7 @@ def loop_markdown(s: dict) -> str:
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
               f"two, scored on all of Table 4): {_score_text(pool)}."]
-    t5 = [x for x in s["splits"] if x.get("table5_measured")]
-    lines += ["", "Table 5's measured column, out of sample. Its 21 values are Table 4 rows' means (one row each, "
-              "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
-              "Scored instead:"]
-    lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
-              f"them: {_score_text(x['table5_measured'])};"
-              for x in t5]
-    lines += ["- each value against the leave-one-out variant that did not see its location (that location's "
-              f"resonances, both axes merged within 1 %): {_score_text(pool['table5_measured'])}."]
+    lines += _table5_markdown(s)
     lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
               "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
     for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
@@ -101,6 +93,33 @@ def loop_markdown(s: dict) -> str:
 #: The agreement of reduced-arm and full-FE resonances a confirmation asks for (relative).
 CONFIRM_TOL = 1e-3
 
+
+
+def _table5_markdown(s: dict) -> list[str]:
+    """Table 5's measured column out of sample: the OMA fit, the leave-one-out variants by location and the
+    measurement's own score, its ceiling."""
+    pool = s["pooled_leave_one_out"]
+    t5 = [x for x in s["splits"] if x.get("table5_measured")]
+    lines = ["", "Table 5's measured column, out of sample. Its 21 values are Table 4 rows' means (one row each, "
+              "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
+              "Scored instead:"]
+    lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
+              f"them: {_score_text(x['table5_measured'])};"
+              for x in t5]
+    lines += ["- each value against the leave-one-out variant that did not see its location (that location's "
+              f"resonances, both axes merged within 1 %): {_score_text(pool['table5_measured'])}"
+              + (";" if s.get("table5_ceiling") else ".")]
+    if s.get("table5_ceiling"):
+        c = s["table5_ceiling"]
+        lines += ["- the ceiling, the measurement itself (each Table 4 row's mean as a resonance, "
+                  f"`handarm.analysis.fidelity.measured_as_model`): merged, {_score_text(c['pooled'])}; by "
+                  f"location, {_score_text(c['by_location'])}. Table 5 lists {c['pooled']['n_measured']} of the "
+                  f"{c['pooled']['n_model']} distinct resonances Table 4 measured, so a model that resonates "
+                  f"wherever the measurement does reaches a precision of {c['pooled']['precision']:.2f} there"
+                  + (": a precision of 0.5 on Table 5 asks a model to leave out resonances the measurement shows."
+                     if c["pooled"]["precision"] < 0.5 else ".") + " A model's resonances the "
+                  "measurement does not show are counted on Table 4 (the precision of the splits' table)."]
+    return lines
 
 def _confirmation_markdown(splits: list[dict]) -> list[str]:
     """How each split's final variant, chosen on the reduced arm, fares in its full FE solve."""
