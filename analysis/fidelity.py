@@ -12,6 +12,8 @@ terms here:
   Table 4's ranges per location and axis, and against Table 5's measured and OMA columns;
 - :func:`measured_as_model`: the measurement's own resonances scored as a model's, the ceiling of every score
   (on Table 5 its precision is 0.41, not 1: Table 5 lists 21 of the 51 distinct resonances Table 4 measured);
+- :func:`table4_in_excitation` and :func:`table5_in_excitation`: the measured resonances whose subject range lies
+  inside the experiment's excitation band (2.5-2500 Hz), for a score that does not rest on the band's edge;
 - :func:`mode_character`: whether a model keeps the paper's three characteristic modes (a fit that matches more
   resonances by turning the arm into another structure is no better model).
 """
@@ -28,7 +30,7 @@ from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
-from handarm.reference import table4_measured, table4_paper_fe, table5_column
+from handarm.reference import table4_measured, table4_paper_fe, table5_column, table5_sources
 
 #: Modes kept for the transmissibility: twice the band (the reduced arm's static vectors carry the rest). On the
 #: pipeline's mesh the peaks agree with a 1500 Hz basis to 4e-5 (measured) in half the time, and with the
@@ -110,6 +112,27 @@ def measured_as_model() -> dict[str, list[float]]:
     for r in table4_measured():
         out.setdefault(channel_name(r.location, r.axis), []).append(r.mean_hz)
     return out
+
+
+#: The first paper's excitation (section 2.2): broadband random vibration of the handle along z_h, 2.5-2500 Hz.
+#: Table 4's ranges that start below 2.5 Hz (2.3 Hz: five of the six channels) are peaks at, or beyond, the lower
+#: edge of what was excited, where a transmissibility estimate loses its input; they may be real or an artefact
+#: of that edge, and the tables cannot tell which.
+EXCITATION_HZ = (2.5, 2500.0)
+#: The band of a score that leaves the excitation's edge out: from its lower limit to the top of the scored band.
+IN_EXCITATION_HZ = (EXCITATION_HZ[0], BAND_HZ[1])
+
+
+def table4_in_excitation() -> dict[str, list[tuple[float, float]]]:
+    """Table 4's ranges per ``location.axis`` whose low end is at or above the excitation's lower limit
+    (:data:`EXCITATION_HZ`); score against them with ``band_hz=IN_EXCITATION_HZ``."""
+    return {g: [r for r in v if r[0] >= EXCITATION_HZ[0]] for g, v in table4_ranges().items()}
+
+
+def table5_in_excitation() -> list[float]:
+    """Table 5's measured values whose Table 4 row (:func:`handarm.reference.table5_sources`) starts at or above
+    the excitation's lower limit."""
+    return [r.mean_hz for r in table5_sources() if r.low_hz >= EXCITATION_HZ[0]]
 
 
 #: The band of the z_h mode that only shoulder motion gives: the first paper's 13.4 Hz (Table 3, "all parts along

@@ -117,3 +117,23 @@ def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precis
     c = table5_ceiling()  # as loop.md scores Table 5: merged, and each value against its own location
     assert c["pooled"]["matched"] == c["by_location"]["matched"] == 21
     assert c["pooled"]["precision"] < 0.5 and c["by_location"]["precision"] < 0.5
+
+
+def test_scores_without_the_excitations_edge_leave_out_the_ranges_below_it():
+    """The experiment excited 2.5-2500 Hz: the five Table 4 ranges starting at 2.3 Hz (and Table 5's 2.6 Hz, the
+    wrist's z_h mean) are left out, and a model resonance below 2.5 Hz no longer counts."""
+    from handarm.analysis.fidelity import EXCITATION_HZ, table4_in_excitation, table4_ranges, table5_in_excitation
+    from handarm.steps.fidelity_loop import in_excitation
+
+    kept = table4_in_excitation()
+    assert sum(map(len, kept.values())) == 49 and all(lo >= EXCITATION_HZ[0] for v in kept.values() for lo, _ in v)
+    assert len(table5_in_excitation()) == 20 and 2.6 not in table5_in_excitation()
+    rows = {g: [np.sqrt(lo * hi) for lo, hi in v] for g, v in table4_ranges().items()}  # every range's centre
+    rows["wrist.z"][0] = 2.4  # inside 2.3-3.1, below the excitation
+    splits = [{"split": f"loo_{loc}", "score_on": f"table4:{loc}", "fit": "table4:x", "held_out_rows": rows}
+              for loc in ("wrist", "elbow", "shoulder")]
+    splits.append({"split": "oma", "score_on": "table4", "fit": "table5_oma", "held_out_rows": {"wrist.z": [2.4]}})
+    e = in_excitation(splits)
+    t4 = e["table4_leave_one_out"]
+    assert (t4["matched"], t4["n_measured"], t4["n_model"]) == (49, 49, 53)  # the 2.4 Hz resonance is not counted
+    assert e["table5_oma_fit"]["matched"] == 0 and e["table5_oma_fit"]["n_model"] == 0

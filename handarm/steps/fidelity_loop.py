@@ -25,7 +25,17 @@ from handarm.analysis import fidelity_loop as fl
 from handarm.analysis import loop_candidates as lc
 from handarm.analysis import out_of_plane as oop
 from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_by_group, reference_modes
-from handarm.analysis.fidelity import F_BASIS_HZ, measured_as_model, mode_character, model_resonances, table5_score
+from handarm.analysis.fidelity import (
+    EXCITATION_HZ,
+    F_BASIS_HZ,
+    IN_EXCITATION_HZ,
+    measured_as_model,
+    mode_character,
+    model_resonances,
+    table4_in_excitation,
+    table5_in_excitation,
+    table5_score,
+)
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score
 from handarm.fem.harmonic import default_damping
@@ -82,15 +92,34 @@ def table5_by_location(rows: dict[str, list[float]], locations) -> Score:
     return score(model, meas)
 
 
-def pooled_leave_one_out(splits: list[dict]) -> dict:
-    """The leave-one-location-out splits' held-out model resonances together: scored on all of Table 4 (each
-    location's resonances come from the variant fitted to the other two; a cross-validated score of the loop, with
-    its chance level on the pooled lists), and on Table 5's measured column (:func:`table5_by_location`)."""
+def _pooled_rows(splits: list[dict]) -> dict[str, list[float]]:
+    """Each held-out location's resonances from the leave-one-out variant that did not see it."""
     rows: dict[str, list[float]] = {}
     for x in splits:
         if x["split"].startswith("loo_"):
             loc = x["score_on"].split(":")[1]
             rows.update({g: f for g, f in x["held_out_rows"].items() if g.startswith(loc + ".")})
+    return rows
+
+
+def in_excitation(splits: list[dict]) -> dict:
+    """The out-of-sample scores again without the measured resonances at the excitation's lower edge
+    (:data:`handarm.analysis.fidelity.EXCITATION_HZ`), model and random resonances counted from 2.5 Hz: Table 4
+    pooled over the leave-one-out variants, and Table 5's measured column from the OMA fit."""
+    ranges, t5, band = table4_in_excitation(), table5_in_excitation(), IN_EXCITATION_HZ
+    pooled = _pooled_rows(splits)
+    oma = next(x["held_out_rows"] for x in splits if x["fit"] == "table5_oma")
+    return {"band_hz": list(band), "excitation_hz": list(EXCITATION_HZ),
+            "n_table4": sum(map(len, ranges.values())), "n_table5": len(t5),
+            "table4_leave_one_out": score({g: pooled.get(g, []) for g in ranges}, ranges, band_hz=band).as_dict(),
+            "table5_oma_fit": score(merge_close([f for v in oma.values() for f in v]), t5, band_hz=band).as_dict()}
+
+
+def pooled_leave_one_out(splits: list[dict]) -> dict:
+    """The leave-one-location-out splits' held-out model resonances together: scored on all of Table 4 (each
+    location's resonances come from the variant fitted to the other two; a cross-validated score of the loop, with
+    its chance level on the pooled lists), and on Table 5's measured column (:func:`table5_by_location`)."""
+    rows = _pooled_rows(splits)
     return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"),
                                                   "table5_measured": table5_by_location(rows, lc.LOCATIONS).as_dict()}
 
@@ -240,7 +269,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
     pooled = pooled_leave_one_out(splits)
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
-               "table5_ceiling": table5_ceiling(),
+               "table5_ceiling": table5_ceiling(), "in_excitation": in_excitation(splits),
                "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample) | {
                    k: _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
                        dataclasses.asdict(x) for x in steps]}], f"{k}@") for k in ("tissue", "wobble")},

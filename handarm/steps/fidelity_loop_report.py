@@ -57,7 +57,7 @@ def loop_markdown(s: dict) -> str:
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
               f"two, scored on all of Table 4): {_score_text(pool)}."]
-    lines += _table5_markdown(s)
+    lines += _table5_markdown(s) + _excitation_markdown(s)
     lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
               "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]
     for name, un in [(x["split"], x["unexplained"]) for x in s["splits"] if not x["split"].startswith("loo_")] + \
@@ -120,6 +120,21 @@ def _table5_markdown(s: dict) -> list[str]:
                      if c["pooled"]["precision"] < 0.5 else ".") + " A model's resonances the "
                   "measurement does not show are counted on Table 4 (the precision of the splits' table)."]
     return lines
+
+
+def _excitation_markdown(s: dict) -> list[str]:
+    """The out-of-sample scores without the measured resonances at the excitation's lower edge."""
+    e = s.get("in_excitation")
+    if not e:
+        return []
+    lo, hi = e["excitation_hz"]
+    return ["", f"Without the excitation's edge. The handle was driven at {lo:g}-{hi:g} Hz (first paper, section 2.2); "
+            f"Table 4's ranges that start below {lo:g} Hz are peaks at or beyond that edge, real or an artefact of "
+            f"it. Without them ({e['n_table4']} of Table 4's ranges and {e['n_table5']} of Table 5's values left), "
+            f"model and random resonances counted from {lo:g} Hz "
+            "(`handarm.analysis.fidelity.table4_in_excitation`): Table 4, leave one location out, pooled: "
+            f"{_score_text(e['table4_leave_one_out'])}; Table 5's measured column from the OMA fit: "
+            f"{_score_text(e['table5_oma_fit'])}."]
 
 def _confirmation_markdown(splits: list[dict]) -> list[str]:
     """How each split's final variant, chosen on the reduced arm, fares in its full FE solve."""
