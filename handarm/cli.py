@@ -129,6 +129,7 @@ def _simulate(a):
     from handarm.steps.lab import simulate_step
 
     ds = simulate_step(a.out, effects=effects_from_json(a.effects) if a.effects else [], params=a.params,
+                       variant=a.variant,
                        n_subjects=a.subjects, n_reps=a.reps, duration_s=a.duration, seed=a.seed, snr_db=a.snr,
                        workers=a.workers, scheduler=a.scheduler)
     print(f"{len(ds.files)} measurements in {ds.directory / 'measurements'}")
@@ -277,7 +278,7 @@ COMMANDS = (
         arg("--out", default="results/virtual_lab/default"), arg("--subjects", type=int, default=6),
         arg("--reps", type=int, default=3), arg("--duration", type=float, default=30.0, help="seconds per record"),
         arg("--snr", type=float, default=40.0, help="sensor signal-to-noise ratio (dB)"),
-        arg("--seed", type=int, default=0), _params_arg,
+        arg("--seed", type=int, default=0), _params_arg, _variant_arg,
         arg("--effects", default=None, help='JSON list, e.g. \'[{"kind": "point_mass", "location": '
             '"elbow", "value": 0.05}]\''), _workers_arg, _scheduler_arg)),
     Command("transmissibility", "H1 transmissibility and resonances of a measurement folder", _transmissibility,

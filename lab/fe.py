@@ -98,12 +98,18 @@ def _add_segment_mass(model, M, e):
 
 
 def fe_base_model(model, params, condition: str = "shoulder_motion", damping=None, effects=(),
-                  f_modes: float = F_BASIS_HZ) -> PoleResidue:
-    """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations)."""
+                  f_modes: float = F_BASIS_HZ, grip: str = "held") -> PoleResidue:
+    """Pole-residue base-excitation model of the FE arm (handle acceleration -> sensor absolute accelerations);
+    ``grip``: how the handle holds the palm, ``held`` or ``free_y`` (:mod:`handarm.fem.base_excitation`). The
+    ``contact`` grip is refused: through the contact springs the stiffness-proportional damping force of the
+    quasi-static motion no longer cancels, and the closed-form residues above assume it does."""
+    if grip == "contact":
+        raise ParameterError("grip", "the virtual laboratory prescribes the palm (grip 'held' or 'free_y'); the "
+                             "contact grip is modelled by the reduced arm only (handarm fidelity)")
     damping = damping or default_damping()
     eta = sum(e.value for e in effects if e.kind == "damping")
     K, M, Cx, read = _with_effects(model, params, effects, damping)
-    part = palm_partition(model, condition)
+    part = palm_partition(model, condition, grip)
     extra = np.concatenate([np.asarray(d) for d in read.values()]) if read else np.zeros(0, int)
     em = enforced_motion(K, M, dataclasses.replace(part, free=np.concatenate([part.free, extra]).astype(int)))
     free, palm, r, lu = em.part.free, em.part.palm, em.part.r, em.lu

@@ -312,3 +312,50 @@ def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
     assert main(["modal", "--mesh", str(arm_mesh), "--variant", str(path), "--params", "default",
                  "--out", str(out)]) == 2
     assert "--params or --variant" in capsys.readouterr().err
+
+
+def test_the_virtual_lab_builds_a_variant_as_the_reduced_arm_does(tmp_path):
+    """A loop-style variant (on the support, palm free along y_h, the damping floor, a strapped sensor's mass and a
+    sensor on a compliant mount) in the virtual laboratory: its pole-residue transmissibility equals the reduced
+    arm's of the same variant (the fidelity step's path) within 1 % of each channel's peak, 2-300 Hz, and differs
+    from that arm without the strapped sensors by more; ``handarm simulate --variant`` records it in the ground
+    truth apart from the injected effects, and refuses what the lab cannot build by name."""
+    import json
+
+    from handarm.errors import ParameterError
+    from handarm.fem.materials import default_parameters
+    from handarm.fem.mount import Mount
+    from handarm.fem.reduced import Modification, ReducedArm
+    from handarm.fem.reduced_basis import BasisData
+    from handarm.fem.variant import Variant
+    from handarm.geometry.anthropometry import subject
+    from handarm.lab.dataset import variant_lab_arm, variant_subject_model
+    from handarm.steps.lab import simulate_step
+
+    p = default_parameters()
+    v = Variant("loop_like", p, "shoulder_motion", "free_y", support=True, damping_floor_zeta=0.147,
+                sensor_masses={"wrist": 0.012}, sensor_mounts={"elbow": Mount(0.0095, 150.0, 0.2)})
+    model = variant_subject_model(subject("mean"), v, mesh_size=0.03)
+    assert model.supported
+    f = np.geomspace(2.0, 300.0, 600)
+    lab = np.abs(variant_lab_arm(model, v, f_modes=600.0).frf(f))
+    arm = ReducedArm(BasisData(model, p, v.condition, f_basis=600.0, grip=v.grip), v.damping())
+    T = arm.transmissibility(Modification(masses=dict(v.sensor_masses), mounts=dict(v.sensor_mounts)), f)
+    peak = np.abs(T).max(axis=0)
+    assert np.max(np.abs(lab - np.abs(T)) / peak) < 0.01
+    bare = np.abs(arm.transmissibility(Modification(), f))  # the same arm without the strapped sensors
+    assert np.max(np.abs(lab - bare) / peak) > 0.05
+
+    path = tmp_path / "loop_like.toml"
+    path.write_text(v.to_toml())
+    simulate_step(tmp_path / "set", variant=path, n_subjects=1, n_reps=1, duration_s=2.0, mesh_size=0.03,
+                  f_modes=300.0, progress=False)
+    truth = json.loads((tmp_path / "set" / "truth.json").read_text())
+    assert truth["variant"]["name"] == "loop_like" and truth["effects"] == []
+    assert (truth["condition"], truth["parameters"]) == ("shoulder_motion", "loop_like")
+    with pytest.raises(ParameterError, match="params"):
+        simulate_step(tmp_path / "x", variant=path, params="calibrated_shoulder_motion")
+    path.write_text(Variant("touching", p, grip="contact").to_toml())
+    with pytest.raises(ParameterError, match="contact grip"):
+        simulate_step(tmp_path / "x", variant=path)
+    assert not (tmp_path / "x").exists()
