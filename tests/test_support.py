@@ -124,6 +124,34 @@ def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
     assert steps[0].fit_confirmed == fl.fit_score(fl.model_rows(end, Modification()), table)
 
 
+def test_the_loop_recovers_a_known_variant_from_a_noisy_virtual_lab_set(supported, loop_arm):
+    """End to end: a virtual laboratory records the known variant (the support's fore-aft spring 5x stiffer, as a
+    variant file's per-region override; 30 s of random handle motion, sensor noise at 40 dB); its resonances are
+    picked from H1 by the measured peak rule, as the experiment's were, and widened by +-3 % to subject ranges.
+    The loop, started from the base model, names the fore-aft spring first, within one grid step of the truth,
+    and stops there, although noise adds peaks the model has not."""
+    from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.measurement.transmissibility import h1, resonances
+    from handarm.fem.variant import Variant
+    from handarm.geometry.sensors import CHANNEL_PROBES
+    from handarm.lab.dataset import variant_lab_arm
+    from handarm.lab.experiment import measure
+
+    p = default_parameters()
+    k = p.materials["support"]
+    truth = Variant("truth", dataclasses.replace(p, overrides={"pelvis_support_h": dataclasses.replace(k, E=5 * k.E)}),
+                    "shoulder_motion", "free_y", support=True)
+    m = measure(variant_lab_arm(supported, truth, f_modes=1000.0), duration_s=30.0, snr_db=40.0, seed=3)
+    table = {ch: [(0.97 * r["frequency_hz"], 1.03 * r["frequency_hz"]) for r in resonances(h1(m, ch, fmin=2.5))]
+             for ch in CHANNEL_PROBES}
+    _, steps, _, _ = fl.closed_loop(loop_arm, table, max_steps=2)
+    assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
+    support = next(c for c in lc.candidates(loop_arm.regions, loop_arm.E0) if c.name == "support_fore_aft")
+    step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
+    assert 5.0 / step < steps[0].value < 5.0 * step
+
+
 def test_a_step_scored_again_where_it_landed_counts_with_that_score():
     """The log posterior that compares structures adds each accepted step's gain, corrected by the difference of
     its rebased (exact) and first-order fit-set scores; rejected steps never count."""
