@@ -222,3 +222,44 @@ def weightings_figure(f_hz, weightings: dict[str, np.ndarray], wh_abs, path, *, 
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def matched_mask(f: np.ndarray, measured) -> np.ndarray:
+    """Which of the model frequencies ``f`` the one-to-one score pairs with a measured value or range."""
+    from handarm.analysis.scoring import assign
+
+    paired = {j for j in range(f.size) if any(x == f[j] for _, x, _ in assign(f, measured))}
+    return np.array([j in paired for j in range(f.size)], bool)
+
+
+def resonance_map_figure(ranges: dict[str, list[tuple[float, float]]], models: dict[str, dict[str, list[float]]],
+                         path, *, title: str = "", band_hz=(2.0, 500.0)) -> Path:
+    """Where each model resonates against where the measurement does, per location and axis: the measured ranges
+    as grey bars (their matching slack lighter), and a row of markers per model, filled where the one-to-one
+    score matches the resonance (:func:`handarm.analysis.scoring.assign`), hollow where it has no partner."""
+    from handarm.analysis.scoring import SLACK
+
+    groups, rows = list(ranges), len(models) + 1
+    fig, ax = plt.subplots(figsize=(11, 1.2 + 0.28 * rows * len(groups)))
+    for k, g in enumerate(groups):
+        top = -k * (rows + 0.6)
+        for lo, hi in ranges[g]:
+            ax.plot([lo * (1 - SLACK), hi * (1 + SLACK)], [top, top], color="0.8", lw=6, solid_capstyle="butt")
+            ax.plot([lo, hi], [top, top], color="0.45", lw=6, solid_capstyle="butt")
+        for i, (name, res) in enumerate(models.items()):
+            f = np.array([x for x in res.get(g, []) if band_hz[0] <= x <= band_hz[1]])
+            hit = matched_mask(f, ranges[g])
+            y = np.full(f.size, top - 1 - i)
+            ax.plot(f[hit], y[hit], "o", color=f"C{i}", ms=6, label=name if k == 0 else None)
+            ax.plot(f[~hit], y[~hit], "o", mfc="none", color=f"C{i}", ms=6)
+        ax.text(band_hz[0] * 0.93, top - (rows - 1) / 2, g.replace(".", " ") + "_h", ha="right", va="center")
+    ax.set_xscale("log")
+    ticks = [t for t in (2, 5, 10, 20, 50, 100, 200, 500) if band_hz[0] <= t <= band_hz[1]]
+    ax.set(xlim=band_hz, yticks=[], xticks=ticks, xticklabels=[str(t) for t in ticks], xlabel="frequency (Hz)",
+           title=title)
+    ax.grid(True, which="both", axis="x", alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1 if len(groups) > 3 else -0.2), ncol=len(models),
+              fontsize=8, title="filled: in a measured range (grey, slack lighter); hollow: no partner",
+              title_fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -137,3 +137,16 @@ def test_scores_without_the_excitations_edge_leave_out_the_ranges_below_it():
     t4 = e["table4_leave_one_out"]
     assert (t4["matched"], t4["n_measured"], t4["n_model"]) == (49, 49, 53)  # the 2.4 Hz resonance is not counted
     assert e["table5_oma_fit"]["matched"] == 0 and e["table5_oma_fit"]["n_model"] == 0
+
+
+def test_the_resonance_map_marks_each_model_resonance_the_score_pairs(tmp_path):
+    """The figure's filled markers are the one-to-one score's pairs: of two resonances in one range only one is
+    filled, one outside every range is hollow; the figure is written for every group."""
+    from handarm.analysis.plots import matched_mask, resonance_map_figure
+
+    f = np.array([10.0, 10.2, 30.0])
+    assert matched_mask(f, [(9.0, 11.0)]).tolist().count(True) == 1 and not matched_mask(f, [(9.0, 11.0)])[2]
+    assert matched_mask(f, [(9.0, 11.0), (29.0, 31.0), (10.1, 10.3)]).all()
+    path = resonance_map_figure({"wrist.z": [(9.0, 11.0)], "elbow.y": [(50.0, 60.0)]},
+                                {"a": {"wrist.z": f.tolist()}, "b": {"elbow.y": [55.0]}}, tmp_path / "map.png")
+    assert path.stat().st_size > 10_000

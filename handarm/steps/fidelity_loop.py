@@ -32,7 +32,9 @@ from handarm.analysis.fidelity import (
     measured_as_model,
     mode_character,
     model_resonances,
+    paper_table4,
     table4_in_excitation,
+    table4_ranges,
     table5_in_excitation,
     table5_score,
 )
@@ -113,6 +115,18 @@ def in_excitation(splits: list[dict]) -> dict:
             "n_table4": sum(map(len, ranges.values())), "n_table5": len(t5),
             "table4_leave_one_out": score({g: pooled.get(g, []) for g in ranges}, ranges, band_hz=band).as_dict(),
             "table5_oma_fit": score(merge_close([f for v in oma.values() for f in v]), t5, band_hz=band).as_dict()}
+
+
+def resonance_map(path: Path, start: dict[str, list[float]], splits: list[dict]) -> Path:
+    """The figure of where the models resonate against Table 4's ranges: the loop's start, the leave-one-out
+    variants pooled (each location held out), the OMA fit and the first paper's FE (shoulder motion)."""
+    from handarm.analysis.plots import resonance_map_figure
+
+    oma = next(x["held_out_rows"] for x in splits if x["fit"] == "table5_oma")
+    models = {"start": start, "leave one location out (held out)": _pooled_rows(splits),
+              "fitted on Table 5 OMA": oma, "paper FE, shoulder motion": paper_table4("shoulder_motion")}
+    return resonance_map_figure(table4_ranges(), models, path, title="Table 4's measured resonance ranges and the "
+                                "models' resonances (filled: matched one to one)")
 
 
 def pooled_leave_one_out(splits: list[dict]) -> dict:
@@ -267,6 +281,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
         contact["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
         "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
     pooled = pooled_leave_one_out(splits)
+    resonance_map(out_dir / "resonance_map.png", clamped["base"], splits)
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
                "table5_ceiling": table5_ceiling(), "in_excitation": in_excitation(splits),

@@ -56,7 +56,9 @@ def loop_markdown(s: dict) -> str:
     lines += _confirmation_markdown(s["splits"])
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
-              f"two, scored on all of Table 4): {_score_text(pool)}."]
+              f"two, scored on all of Table 4): {_score_text(pool)}.", "",
+              "![Where the models resonate against Table 4's ranges: the start, the leave-one-out variants pooled, "
+              "the OMA fit and the paper's FE](resonance_map.png)"]
     lines += _table5_markdown(s) + _excitation_markdown(s)
     lines += ["", "Measured resonances no model resonance partners (held out, the final variants; the pooled row for "
               "the leave-one-out splits):", "", "| split | location.axis | measured, unexplained |", "|---|---|---|"]

@@ -7,6 +7,7 @@ inputs are missing says so instead of inventing numbers.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from handarm.fem.conditions import CONDITIONS
@@ -64,6 +65,7 @@ def _fidelity_section(results: Path) -> list[str]:
     loop = results / "fidelity" / "loop.md"
     if loop.exists():  # the closed loop's out-of-sample table (its first table, without its title)
         text = loop.read_text().split("\n## ")[0].split("\n", 2)[2]
+        text = re.sub(r"\]\((?!https?:|/)", "](fidelity/", text)  # loop.md's own links, from results/
         lines += ["### The closed loop on the tables, out of sample", "", text.strip(), ""]
         summary = results / "fidelity" / "loop.json"
         s = json.loads(summary.read_text()) if summary.exists() else {}
