@@ -80,7 +80,7 @@ results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/*.py analy
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --variants results/fidelity/variants --out results/fidelity
 # The closed loop on the measured tables, scored out of sample (~4 min; 12 mm mesh, reduced arm, full-FE check, the
 # out-of-plane test).
-results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py analysis/loop_candidates.py analysis/out_of_plane.py handarm/steps/fidelity_loop.py handarm/steps/fidelity_loop_report.py analysis/diagnosis/next_step.py
+results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py analysis/posture.py analysis/scoring.py analysis/plots.py analysis/loop_candidates.py analysis/out_of_plane.py handarm/steps/fidelity_loop.py handarm/steps/fidelity_loop_report.py analysis/diagnosis/next_step.py
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind

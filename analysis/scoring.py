@@ -16,6 +16,10 @@ A bare "matched of 21" rewards modal density: a model with many resonances match
   list matches at least as many (one-sided, with the +1 correction of a Monte Carlo p-value, Davison & Hinkley
   1997, eq. 4.11).
 
+:func:`shift_chance` is a harder chance level: the model's own resonances moved together, circularly in
+log-frequency over the band by a random amount per group, which keeps their number, spacing and pattern and
+destroys only where they lie.
+
 Scores may be split into groups (a location and axis of Table 4): each group is matched on its own, the random
 lists keep each group's length, and the totals add up.
 """
@@ -157,3 +161,31 @@ def score(model: Mapping[str, Sequence[float]] | Sequence[float], measured, *, s
     p = float((1 + np.sum(chance >= total)) / (n_random + 1))
     rms = float(np.sqrt(np.mean(np.square(errors)))) if errors else float("nan")
     return Score(int(total), int(n_meas), int(n_mod), float(chance.mean()), float(chance.std()), p, rms, groups)
+
+
+def shift_chance(model: Mapping[str, Sequence[float]] | Sequence[float], measured, *, slack: float = SLACK,
+                 band_hz: tuple[float, float] = BAND_HZ, n_random: int = N_RANDOM, seed: int = 0) -> dict:
+    """The score of the model's own resonances shifted at random.
+
+    Each group's list moves by one random offset, uniform on the band's width, circularly in log-frequency (a
+    resonance pushed past the top re-enters at the bottom), and by at least twice the slack either way (a
+    smaller move is the model itself, not a shift). Unlike :func:`score`'s random lists this keeps the model's
+    count, spacing and pattern, so a model whose spacing happens to suit the measured one gains nothing from it
+    here. Returns the matched count, the shifted lists' mean and standard deviation, and ``p_shift``, the
+    probability that a shift matches at least as many (with the +1 Monte Carlo correction).
+    """
+    if not isinstance(measured, Mapping):
+        model, measured = {"all": model}, {"all": measured}
+    lo, hi = np.log(band_hz[0]), np.log(band_hz[1])
+    rng = np.random.default_rng(seed)
+    total, shifted = 0, np.zeros(n_random)
+    for g in measured:
+        f = np.asarray(model.get(g, []), float)
+        x = np.log(f[(f >= band_hz[0]) & (f <= band_hz[1])]) - lo
+        iv = _intervals(measured[g])
+        total += match_count(np.exp(x + lo), iv, slack)
+        m = 2 * np.log1p(slack)  # the smallest move either way
+        u = rng.uniform(m, hi - lo - m, n_random)
+        shifted += [match_count(np.exp(np.mod(x + d, hi - lo) + lo), iv, slack) for d in u]
+    return {"matched": int(total), "shift_mean": float(shifted.mean()), "shift_std": float(shifted.std()),
+            "p_shift": float((1 + np.sum(shifted >= total)) / (n_random + 1))}

@@ -150,3 +150,43 @@ def test_the_resonance_map_marks_each_model_resonance_the_score_pairs(tmp_path):
     path = resonance_map_figure({"wrist.z": [(9.0, 11.0)], "elbow.y": [(50.0, 60.0)]},
                                 {"a": {"wrist.z": f.tolist()}, "b": {"elbow.y": [55.0]}}, tmp_path / "map.png")
     assert path.stat().st_size > 10_000
+
+
+def test_the_shift_null_keeps_the_models_pattern_and_only_moves_it():
+    """The shifted chance level: the measured list itself is far above its own shifts; a list moved off the
+    measured one by 30 % matches little and its shifts match as much; a regular list (constant log spacing)
+    against a regular measurement of the same spacing is far above random lists, but not above its own shifts,
+    which match again wherever they move it by whole steps."""
+    from handarm.analysis.scoring import score, shift_chance
+
+    rng = np.random.default_rng(3)
+    measured = np.sort(np.exp(rng.uniform(np.log(3), np.log(400), 12)))
+    own = shift_chance(measured, measured, n_random=500)
+    assert own["matched"] == 12 and own["shift_mean"] < 6 and own["p_shift"] < 0.01
+    off = shift_chance(measured * 1.3, measured, n_random=500)
+    assert off["matched"] <= 3 and off["p_shift"] > 0.2
+    grid = 2.0 * 250.0 ** (np.arange(12) / 12)  # 12 equal log steps filling the 2-500 Hz band
+    near = grid * 1.03  # the same pattern, 3 % off: all matched, far above random lists...
+    assert score(near, grid, n_random=500).p_chance < 0.01
+    s = shift_chance(near, grid, n_random=500)  # ...but shifts by a whole step match again: the spacing did it
+    assert s["matched"] == 12 and s["p_shift"] > 0.05
+
+
+def test_the_posture_is_chosen_on_two_locations_and_scored_on_the_third():
+    """Each location's angle is the one the other two locations' Table 4 ranges favour (the first, the paper's
+    180 deg, on ties), and only that angle's resonances at the held-out location are pooled."""
+    from handarm.analysis.fidelity import table4_ranges
+    from handarm.analysis.posture import leave_one_location_out
+
+    ranges = table4_ranges()
+    centre = {g: [float(np.sqrt(lo * hi)) for lo, hi in v] for g, v in ranges.items()}
+    wrong = {g: [3.3 * f for f in v] for g, v in centre.items()}  # 3.3x off: next to nothing in a range
+    wrist_only = {g: (centre[g] if g.startswith("wrist") else wrong[g]) for g in ranges}
+    scans = {"wrist": {180.0: wrong, 160.0: wrong}, "elbow": {180.0: wrist_only, 160.0: centre},
+             "shoulder": {180.0: centre, 160.0: wrist_only}}
+    out = leave_one_location_out(scans)
+    assert out["chosen"]["wrist"]["angle_deg"] == 180.0  # a tie: the straight arm
+    assert out["chosen"]["elbow"]["angle_deg"] == 160.0  # wrist and shoulder favour 160 deg
+    assert out["chosen"]["shoulder"]["angle_deg"] == 180.0
+    assert out["rows"]["elbow.z"] == centre["elbow.z"] and out["rows"]["wrist.y"] == wrong["wrist.y"]
+    assert set(out["rows"]) == set(ranges)

@@ -38,8 +38,9 @@ from handarm.analysis.fidelity import (
     table5_in_excitation,
     table5_score,
 )
+from handarm.analysis.posture import ANGLES_DEG, leave_one_location_out, posture_rows
 from handarm.analysis.resonances import agreement, merge_close
-from handarm.analysis.scoring import Score, assign, score
+from handarm.analysis.scoring import Score, assign, score, shift_chance
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
@@ -49,7 +50,7 @@ from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.fem.system import FlooredRayleigh
-from handarm.fem.variant import Variant
+from handarm.fem.variant import Variant, load_variant
 from handarm.geometry.anatomy import Anatomy
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
@@ -117,6 +118,24 @@ def in_excitation(splits: list[dict]) -> dict:
             "table5_oma_fit": score(merge_close([f for v in oma.values() for f in v]), t5, band_hz=band).as_dict()}
 
 
+def _posture(splits: list[dict], out_dir: Path, subject: str, mesh_size: float) -> dict:
+    """The posture hypothesis (:mod:`handarm.analysis.posture`) on each leave-one-out variant: every elbow angle in
+    sample on Table 4 (the first such variant's), and the angle chosen on two locations scored on the third."""
+    cache: dict[str, dict] = {}
+    scans = {}
+    for x in splits:
+        if x["split"].startswith("loo_"):
+            v = load_variant(out_dir / "variants" / f"{x['split']}.toml")
+            if v.key not in cache:
+                cache[v.key] = posture_rows(v, resolve_subject(subject), mesh_size)
+            scans[x["score_on"].split(":")[1]] = cache[v.key]
+    loo = leave_one_location_out(scans)
+    first = next(iter(scans.values()))
+    return {"angles_deg": list(ANGLES_DEG), "in_sample": {f"{a:g}": _held_out(r, "table4").as_dict()
+                                                          for a, r in first.items()},
+            "chosen": loo["chosen"], "leave_one_out": _held_out(loo["rows"], "table4").as_dict()}
+
+
 def resonance_map(path: Path, start: dict[str, list[float]], splits: list[dict]) -> Path:
     """The figure of where the models resonate against Table 4's ranges: the loop's start, the leave-one-out
     variants pooled (each location held out), the OMA fit and the first paper's FE (shoulder motion)."""
@@ -134,7 +153,9 @@ def pooled_leave_one_out(splits: list[dict]) -> dict:
     location's resonances come from the variant fitted to the other two; a cross-validated score of the loop, with
     its chance level on the pooled lists), and on Table 5's measured column (:func:`table5_by_location`)."""
     rows = _pooled_rows(splits)
-    return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"),
+    ranges = fl.table4_of("table4")
+    shift = shift_chance({g: rows.get(g, []) for g in ranges}, ranges)
+    return _held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"), "shift": shift,
                                                   "table5_measured": table5_by_location(rows, lc.LOCATIONS).as_dict()}
 
 
@@ -282,9 +303,10 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
         "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
     pooled = pooled_leave_one_out(splits)
     resonance_map(out_dir / "resonance_map.png", clamped["base"], splits)
+    posture = _posture(splits, out_dir, subject, mesh_size)
     summary = {"parameters": p.name, "mesh_size": mesh_size, "subject": subject, "evidence": fl.EVIDENCE,
                "trunk_bands": TRUNK_BANDS,
-               "table5_ceiling": table5_ceiling(), "in_excitation": in_excitation(splits),
+               "table5_ceiling": table5_ceiling(), "in_excitation": in_excitation(splits), "posture": posture,
                "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample) | {
                    k: _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
                        dataclasses.asdict(x) for x in steps]}], f"{k}@") for k in ("tissue", "wobble")},

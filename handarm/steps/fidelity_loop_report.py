@@ -18,6 +18,16 @@ def _score_text(d: dict) -> str:
             f"p {format_p(d['p_chance'])}")
 
 
+def _shift_text(d: dict) -> str:
+    """The shifted chance level of a score (:func:`handarm.analysis.scoring.shift_chance`), in a sentence."""
+    if "shift" not in d:
+        return ""
+    x = d["shift"]
+    return (" Against a harder chance level, the same resonances moved together at random (circularly in "
+            "log-frequency, each location and axis by its own amount of at least 10 %, so their number, spacing and "
+            f"pattern stay the model's): {x['shift_mean']:.1f} +- {x['shift_std']:.1f}, p {format_p(x['p_shift'])}.")
+
+
 def loop_markdown(s: dict) -> str:
     """``loop.md``: the splits' table, the confirmations, the out-of-sample Table 5 scores, the unexplained
     resonances, the first three modes, both structures, identifiability, the in-sample orientation and the next
@@ -56,7 +66,7 @@ def loop_markdown(s: dict) -> str:
     lines += _confirmation_markdown(s["splits"])
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
-              f"two, scored on all of Table 4): {_score_text(pool)}.", "",
+              f"two, scored on all of Table 4): {_score_text(pool)}." + _shift_text(pool), "",
               "![Where the models resonate against Table 4's ranges: the start, the leave-one-out variants pooled, "
               "the OMA fit and the paper's FE](resonance_map.png)"]
     lines += _table5_markdown(s) + _excitation_markdown(s)
@@ -87,7 +97,7 @@ def loop_markdown(s: dict) -> str:
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
     lines += _next_step_markdown(s["next_step"])
-    lines += _out_of_plane_markdown(s)
+    lines += _out_of_plane_markdown(s) + _posture_markdown(s)
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
@@ -293,4 +303,25 @@ def _in_sample_markdown(s: dict) -> list[str]:
               "|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
               f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
+    return lines
+
+
+def _posture_markdown(s: dict) -> list[str]:
+    """The posture section: is the measured "extended" arm straight at the elbow?"""
+    x = s.get("posture")
+    if not x:
+        return []
+    lines = ["", "## Posture: is the extended arm straight?", "",
+             "The paper models and measures the extended arm at 180 deg and notes road-breaker operators at about "
+             "155 deg; a subject pushing on the handle may hold the elbow anywhere between, and a bent elbow turns "
+             "the arm's axial compliance into bending. Each angle is a new mesh, solved in full "
+             "(`handarm.analysis.posture`), with the leave-one-out variant's parameters and damping. In sample, "
+             "on all of Table 4:", "", "| elbow angle (deg) | matched | model res. | precision | chance | p |",
+             "|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {a} | {d['matched']} of {d['n_measured']} | {d['n_model']} | {chance_cells(d)} |"
+              for a, d in x["in_sample"].items()]
+    chosen = ", ".join(f"{loc} {c['angle_deg']:g} deg" for loc, c in x["chosen"].items())
+    lines += ["", f"Out of sample, the angle chosen on two locations' ranges (ties: 180 deg) and scored on the third "
+              f"({chosen}), pooled: {_score_text(x['leave_one_out'])}; the straight arm's: "
+              f"{_score_text(s['pooled_leave_one_out'])}."]
     return lines
