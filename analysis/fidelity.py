@@ -24,7 +24,7 @@ import numpy as np
 
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
-from handarm.analysis.scoring import BAND_HZ, Score, score
+from handarm.analysis.scoring import BAND_HZ, Score, score, shift_chance
 from handarm.fem.harmonic import default_damping
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
@@ -94,6 +94,19 @@ def table4_score(resonance_rows: list[dict] | dict[str, list[float]], **kw) -> S
 def table5_score(frequencies, column: str = "measured_transmissibility_hz", **kw) -> Score:
     """Score a list of model resonances (all channels merged within 1 %) against a Table 5 column."""
     return score(merge_close(frequencies), table5_column(column), **kw)
+
+
+def table4_shift(resonance_rows: list[dict] | dict[str, list[float]], **kw) -> dict:
+    """:func:`table4_score`'s harder chance level: the model's resonances shifted at random per location and axis
+    (:func:`handarm.analysis.scoring.shift_chance`)."""
+    model = resonance_rows if isinstance(resonance_rows, dict) else _by_group(resonance_rows)
+    ranges = table4_ranges()
+    return shift_chance({g: model.get(g, []) for g in ranges}, ranges, **kw)
+
+
+def table5_shift(frequencies, column: str = "measured_transmissibility_hz", **kw) -> dict:
+    """:func:`table5_score`'s harder chance level: the merged list shifted at random."""
+    return shift_chance(merge_close(frequencies), table5_column(column), **kw)
 
 
 def measured_as_model() -> dict[str, list[float]]:

@@ -83,6 +83,13 @@ def chance_cells(s: dict) -> str:
     return f"{s['precision']:.2f} | {s['chance_mean']:.1f} +- {s['chance_std']:.1f} | {format_p(s['p_chance'])}"
 
 
+def shift_cells(s: dict) -> str:
+    """The markdown cells ``shifted mean +- sd | p`` of a score carrying its :func:`shift_chance` (``s["shift"]``;
+    dashes without)."""
+    x = s.get("shift")
+    return "- | -" if not x else f"{x['shift_mean']:.1f} +- {x['shift_std']:.1f} | {format_p(x['p_shift'])}"
+
+
 def _intervals(measured) -> np.ndarray:
     """(n, 2) intervals from values (n,) or (low, high) pairs (n, 2)."""
     a = np.asarray(measured, float)

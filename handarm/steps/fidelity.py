@@ -19,9 +19,11 @@ from handarm.analysis.fidelity import (
     model_resonances,
     paper_table4,
     table4_score,
+    table4_shift,
     table5_score,
+    table5_shift,
 )
-from handarm.analysis.scoring import N_RANDOM, SLACK, Score, chance_cells
+from handarm.analysis.scoring import N_RANDOM, SLACK, chance_cells, shift_cells
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS
@@ -95,8 +97,7 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
             table5_column(column))
     variants[MEASUREMENT] = _scores(measured_as_model(), "nothing: it is the measurement (the ceiling of a score)")
     out = {"parameters": p.name, "slack": SLACK, "band_hz": list(BAND_HZ), "n_random": N_RANDOM,
-           "variants": {v: {k: (s.as_dict() if isinstance(s, Score) else s) for k, s in d.items()}
-                        for v, d in variants.items()}}
+           "variants": variants}
     write_json(Path(out_dir) / "score.json", out)
     write_text(Path(out_dir) / "report.md", markdown(out))
     return out
@@ -112,19 +113,22 @@ def _scores(table4: list[dict] | dict[str, list[float]], fitted_to: str, table5=
     if table5 is None:
         table5 = ([f for v in table4.values() for f in v] if isinstance(table4, dict)
                   else [r["frequency_hz"] for r in table4])
-    return {"fitted_to": fitted_to, "table4": table4_score(table4), "table5_measured": table5_score(table5),
-            "table5_oma": table5_score(table5, "oma_arma_hz")}
+    oma = "oma_arma_hz"
+    return {"fitted_to": fitted_to, "table4": table4_score(table4).as_dict() | {"shift": table4_shift(table4)},
+            "table5_measured": table5_score(table5).as_dict() | {"shift": table5_shift(table5)},
+            "table5_oma": table5_score(table5, oma).as_dict() | {"shift": table5_shift(table5, oma)}}
 
 
 def score_table(out: dict) -> list[str]:
     """The one table: per variant and measured list, matched / measured, model resonances, precision, chance."""
     lines = ["| model | fitted to | scored on | matched | model resonances | precision | chance (mean +- sd) "
-             "| p(chance >= matched) |", "|---|---|---|---:|---:|---:|---:|---:|"]
+             "| p(chance >= matched) | shifted (mean +- sd) | p(shifted >= matched) |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for v, d in out["variants"].items():
         for key, label in TARGETS:
             s = d[key]
             lines.append(f"| {v} | {d['fitted_to']} | {label} | {s['matched']} of {s['n_measured']} | "
-                         f"{s['n_model']} | {chance_cells(s)} |")
+                         f"{s['n_model']} | {chance_cells(s)} | {shift_cells(s)} |")
     return lines
 
 
@@ -146,7 +150,11 @@ def markdown(out: dict) -> str:
              f"{100 * out['slack']:.0f} % of it (of the subject range, for Table 4), one to one (per location and "
              "axis for Table 4; all channels merged within 1 % for Table 5). *Chance* is the same score for "
              f"{out['n_random']} random lists of the same length per location and axis, log-uniform on "
-             f"{lo:g}-{hi:g} Hz; *p* the fraction of them that match at least as many.", ""]
+             f"{lo:g}-{hi:g} Hz; *p* the fraction of them that match at least as many. *Shifted* is a harder chance "
+             "level: the model's own resonances moved together at random, circularly in log-frequency over the "
+             "band, each location and axis by its own amount of at least 10 % (`handarm.analysis.scoring."
+             "shift_chance`), so their number, spacing and pattern stay the model's and only where they lie is "
+             "random.", ""]
     lines += score_table(out)
     lines += ["", "The closed loop on these tables (fit on one list, scored on another, the evidence rule, the "
               "variants it wrote): [loop.md](loop.md) (`handarm fidelity-loop`)."]

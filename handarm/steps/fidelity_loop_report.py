@@ -324,4 +324,8 @@ def _posture_markdown(s: dict) -> list[str]:
     lines += ["", f"Out of sample, the angle chosen on two locations' ranges (ties: 180 deg) and scored on the third "
               f"({chosen}), pooled: {_score_text(x['leave_one_out'])}; the straight arm's: "
               f"{_score_text(s['pooled_leave_one_out'])}."]
+    straight = all(c["angle_deg"] == x["angles_deg"][0] for c in x["chosen"].values())
+    gain = x["leave_one_out"]["matched"] - s["pooled_leave_one_out"]["matched"]
+    lines += ["", "Every fold keeps the straight arm: the posture is not what the measurements ask for." if straight
+              else f"The folds bend the arm, for {gain:+d} held-out matches against the straight arm's."]
     return lines
