@@ -103,8 +103,9 @@ class UnitMatrices:
         return out
 
 
-class _Assembler:
-    """Scatters region matrices onto the common pattern of every pair of DOFs sharing an element."""
+class RegionAssembler:
+    """Scatters region matrices onto the common pattern of every pair of DOFs sharing an element (the in-plane
+    arm's and the out-of-plane plate's, :mod:`handarm.fem.plate`, on their own bases)."""
 
     def __init__(self, basis: Basis):
         # Built from the connectivity, not from an assembled matrix, whose structural zeros (e.g. x-y mass
@@ -229,7 +230,7 @@ class ArmModel:
         self.sensor_dofs = self._sensor_dofs()
         self.region_names = tuple(self.regions)
         self.region_materials = tuple(r.material for r in self.regions.values())
-        self._assembler = _Assembler(self.basis)
+        self._assembler = RegionAssembler(self.basis)
         t = [self.regions[r].thickness for r in self.region_names]
         self._M = np.array([np.zeros(self._assembler.full.nnz) if r in self._springs else
                             self._assembler.data(unit_mass, r, ti) for r, ti in zip(self.region_names, t)])

@@ -48,7 +48,7 @@ from handarm.fem.conditions import check_condition
 from handarm.fem.harmonic import modal_basis, modal_frf
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import Modes, modal_analysis, modes_up_to
-from handarm.fem.model import NU_DEFAULT, ArmModel, UnitMatrices, _Assembler, edge_load
+from handarm.fem.model import NU_DEFAULT, ArmModel, RegionAssembler, UnitMatrices, edge_load
 from handarm.fem.support import winkler_data
 from handarm.fem.system import LinearSystem, Rayleigh
 from handarm.geometry.sensors import LOCATION_PROBES
@@ -130,7 +130,7 @@ class PlateArm:
         self.model = model
         self.mesh = model.mesh
         self.basis = plate_basis(model.mesh)
-        self._assembler = _Assembler(self.basis)
+        self._assembler = RegionAssembler(self.basis)
         self._units: dict[tuple[float, ...], UnitMatrices] = {}
         # the in-plane model has checked that every sensor is a mesh node
         self.sensor_dofs = {name: int(self.basis.nodal_dofs[W, np.argmin(np.hypot(*(model.mesh.p.T - p).T))])
