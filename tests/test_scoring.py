@@ -190,3 +190,23 @@ def test_the_posture_is_chosen_on_two_locations_and_scored_on_the_third():
     assert out["chosen"]["shoulder"]["angle_deg"] == 180.0
     assert out["rows"]["elbow.z"] == centre["elbow.z"] and out["rows"]["wrist.y"] == wrong["wrist.y"]
     assert set(out["rows"]) == set(ranges)
+
+
+def test_the_loops_glance_table_names_each_familys_best_scan_and_its_accepted_steps():
+    """One row per candidate family: its best gain over every scan of every split, and where it was accepted."""
+    from handarm.steps.fidelity_loop_report import _glance_markdown
+
+    def step(cand, value, gain, accepted, scans):
+        return {"candidate": cand, "value": value, "gain": gain, "accepted": accepted, "scans": scans}
+
+    splits = [{"split": "a", "steps": [step("joint_band@wrist", 2.4, 2.7, True,
+                                            {"joint_band@wrist": 2.7, "tissue@elbow": -0.4, "tissue@wrist": 0.3}),
+                                       step("trunk", 1.0, 0.5, False, {"trunk": 0.5})]},
+              {"split": "b", "steps": [step("trunk", 1.0, 1.2, False, {"trunk": 1.2, "joint_band@elbow": 0.1})]}]
+    near = {"n_near": 3, "chance_each": [0.1] * 10, "chance_mean": 1.0, "p_chance": 0.02}
+    text = "\n".join(_glance_markdown({"splits": splits, "evidence": 2.0, "next_step": {"table4_leave_one_out": near},
+                                       "pooled_leave_one_out": {}}))
+    assert "| `joint_band` (library) | best gain in any scan: +2.70 (`joint_band@wrist`, a) | accepted: " \
+           "joint_band@wrist 2.4 (a) |" in text
+    assert "+1.20 (`trunk`, b) | accepted: never" in text and "+0.30 (`tissue@wrist`, a)" in text
+    assert "3 of 10, random 1.0, p 0.020" in text

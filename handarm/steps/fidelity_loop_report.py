@@ -97,7 +97,7 @@ def loop_markdown(s: dict) -> str:
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
     lines += _next_step_markdown(s["next_step"])
-    lines += _out_of_plane_markdown(s) + _posture_markdown(s)
+    lines += _out_of_plane_markdown(s) + _posture_markdown(s) + _glance_markdown(s)
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
@@ -328,4 +328,51 @@ def _posture_markdown(s: dict) -> list[str]:
     gain = x["leave_one_out"]["matched"] - s["pooled_leave_one_out"]["matched"]
     lines += ["", "Every fold keeps the straight arm: the posture is not what the measurements ask for." if straight
               else f"The folds bend the arm, for {gain:+d} held-out matches against the straight arm's."]
+    return lines
+
+
+def _glance_markdown(s: dict) -> list[str]:
+    """Every hypothesis tested on the measured tables, one row each: the library's candidates by family (their
+    best log posterior gain in any scan of any split, the chosen structure's loops), then the tests outside it."""
+    best: dict[str, tuple[float, str, str]] = {}
+    accepted: dict[str, list[str]] = {}
+    for x in s["splits"]:
+        for st in x["steps"]:
+            for cand, gain in st["scans"].items():
+                fam = cand.split("@")[0]
+                if fam not in best or gain > best[fam][0]:
+                    best[fam] = (gain, cand, x["split"])
+            if st["accepted"]:
+                accepted.setdefault(st["candidate"].split("@")[0], []).append(
+                    f"{st['candidate']} {st['value']:.3g} ({x['split']})")
+    lines = ["", "## At a glance: what was tested on the measured tables", "",
+             f"A library step needs a log posterior gain of {s['evidence']:g} on its fit set; the library's rows "
+             "are the chosen structure's loops (the other structure: \"Both structures per split\").", "",
+             "| hypothesis | test | result |", "|---|---|---|"]
+    for fam, (gain, cand, split) in sorted(best.items(), key=lambda kv: -kv[1][0]):
+        acc = "; ".join(accepted.get(fam, [])) or "never"
+        lines.append(f"| `{fam}` (library) | best gain in any scan: {round(gain, 2) + 0.0:+.2f} (`{cand}`, {split}) "
+                     f"| accepted: {acc} |")
+    ns, oop = s["next_step"], s.get("out_of_plane")
+    t4 = ns["table4_leave_one_out"]
+    lines.append(f"| the hand's own modes (the second paper's bare-hand model) | unexplained Table 4 ranges within "
+                 f"10 % of a mode | {t4['n_near']} of {len(t4['chance_each'])}, random {t4['chance_mean']:.1f}, "
+                 f"p {format_p(t4['p_chance'])} |")
+    if oop:
+        o = oop["table4_leave_one_out"]
+        ub, base = oop["upper_bound"][0]["table4_leave_one_out"], s["pooled_leave_one_out"]
+        lines.append(f"| out-of-plane motion (`handarm.fem.plate`) | unexplained ranges near an x_h resonance; "
+                     f"every x_h resonance added to the z_h channels | {o['n_near']} of {len(o['chance_each'])}, "
+                     f"random {o['chance_mean']:.1f}, p {format_p(o['p_chance'])}; +{ub['matched'] - base['matched']}"
+                     f" matches, random +{ub['chance_mean'] - base['chance_mean']:.1f} |")
+    if s.get("posture"):
+        x = s["posture"]
+        chosen = sorted({c["angle_deg"] for c in x["chosen"].values()})
+        lines.append(f"| a bent extended arm (`handarm.analysis.posture`) | elbow angle chosen on two locations, "
+                     f"scored on the third | angles chosen: {', '.join(f'{a:g}' for a in chosen)} deg; "
+                     f"{x['leave_one_out']['matched']} of {x['leave_one_out']['n_measured']} held out |")
+    if s.get("in_excitation"):
+        e = s["in_excitation"]["table4_leave_one_out"]
+        lines.append(f"| resonances at the excitation's edge (robustness, not a cause) | Table 4 without the "
+                     f"ranges below {s['in_excitation']['excitation_hz'][0]:g} Hz | {_score_text(e)} |")
     return lines
