@@ -74,7 +74,8 @@ def _fidelity_section(results: Path) -> list[str]:
 
             lines += ["Out-of-plane motion, tested on what the loop leaves ([fidelity/loop.md](fidelity/loop.md), "
                       f"\"Out-of-plane motion\"). {out_of_plane_verdict(s)}", ""]
-        lines += ["Details and the in-sample support scan: [fidelity/loop.md](fidelity/loop.md).", ""]
+        lines += ["Details, the in-sample support scan and a table of every hypothesis tested on the tables "
+                  "(\"At a glance\"): [fidelity/loop.md](fidelity/loop.md).", ""]
     return lines
 
 
