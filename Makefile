@@ -74,7 +74,7 @@ results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/defaul
 	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
 # Fidelity: every variant and the paper's FE columns scored against Tables 4 and 5, with chance levels.
-fidelity: results/fidelity/score.json results/fidelity/loop.json
+fidelity: results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json
 # The built-in variants and the loop's variant files, on the pipeline mesh (~8 min).
 results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/*.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --variants results/fidelity/variants --out results/fidelity
@@ -82,6 +82,9 @@ results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/*.py analy
 # out-of-plane test).
 results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py analysis/posture.py analysis/scoring.py analysis/plots.py analysis/loop_candidates.py analysis/out_of_plane.py handarm/steps/fidelity_loop.py handarm/steps/fidelity_loop_report.py analysis/diagnosis/next_step.py
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
+# The loop's variants observed as the subjects were: OMA-ARMA on five virtual-lab records each (~2 min).
+results/fidelity/observed.json: results/fidelity/loop.json lab/*.py fem/*.py analysis/measurement/*.py analysis/scoring.py handarm/steps/fidelity_observed.py
+	$(HANDARM) fidelity-observed --variants results/fidelity/variants --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
 # study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about 35 min on
@@ -116,7 +119,7 @@ results/studies/%/report.md: studies/%.toml .venv/.installed analysis/study/*.py
 	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
-results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json handarm/steps/report.py handarm/steps/report_sections.py
+results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json handarm/steps/report.py handarm/steps/report_sections.py
 	$(HANDARM) report --results results
 
 test: .venv/.installed

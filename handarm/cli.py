@@ -74,6 +74,18 @@ def _fidelity_loop(a):
         print(_score_line(f"{x['split']} (fit {x['fit']}, held out {x['score_on']})", x["held_out_after"]))
 
 
+def _fidelity_observed(a):
+    from handarm.steps.fidelity_observed import TARGETS, observed_step
+
+    out = observed_step(a.variants, a.out)
+    for r in out["variants"]:
+        for col, label in TARGETS:
+            x = r["scores"][col]
+            print(f"{r['variant']} on {label} ({'in' if x['in_sample'] else 'out of'} sample): "
+                  f"{x['matched_mean']:.1f} +- {x['matched_sd']:.1f} of {x['n_measured']}, "
+                  f"precision {x['precision_mean']:.2f}, chance {x['chance_mean']:.1f}")
+
+
 def _study(a):
     from handarm.steps.study import study_step
 
@@ -309,6 +321,10 @@ COMMANDS = (
     Command("fidelity-loop", "the closed loop on the measured tables: fit on one, score on another, leave one "
             "location out; writes the accepted variants", _fidelity_loop,
             (_params_arg, arg("--out", default="results/fidelity"))),
+    Command("fidelity-observed", "the loop's variants observed as the subjects were (OMA-ARMA on virtual-lab "
+            "records), scored on Table 5's two columns", _fidelity_observed,
+            (arg("--variants", default="results/fidelity/variants", help="folder of variant files"),
+             arg("--out", default="results/fidelity"))),
     Command("study", "sensitivity, uncertainty or population study on dask.distributed (resumable)", _study, (
         arg("study", help="study TOML file (model, inputs and their distributions, design)"),
         _scheduler_arg, _workers_arg,

@@ -359,3 +359,28 @@ def test_the_virtual_lab_builds_a_variant_as_the_reduced_arm_does(tmp_path):
     with pytest.raises(ParameterError, match="contact grip"):
         simulate_step(tmp_path / "x", variant=path)
     assert not (tmp_path / "x").exists()
+
+
+def test_a_variant_observed_by_oma_shows_its_own_modes_and_is_scored_in_or_out_of_sample():
+    """OMA-ARMA on a variant's virtual-lab record (the subjects' method for Table 5's OMA column) finds modes of
+    that variant's arm: at least three within 2 % of its poles; the step's labels say which Table 5 column a
+    variant's fit has seen, and each record is scored with its chance levels."""
+    from handarm.fem.materials import default_parameters
+    from handarm.fem.variant import Variant
+    from handarm.geometry.anthropometry import subject
+    from handarm.lab.dataset import variant_lab_arm, variant_subject_model
+    from handarm.lab.observed import observed_modes
+    from handarm.reference import table5_column
+    from handarm.steps.fidelity_observed import in_sample, score_records
+
+    v = Variant("v", default_parameters(), "shoulder_motion", "free_y", support=True, damping_floor_zeta=0.147)
+    (found,) = observed_modes(v, subject("mean"), mesh_size=0.03, seeds=(1,), duration_s=20.0, f_modes=600.0)
+    poles = np.abs(variant_lab_arm(variant_subject_model(subject("mean"), v, 0.03), v, f_modes=600.0).mu) / (2 * np.pi)
+    assert sum(np.min(np.abs(poles / f - 1)) < 0.02 for f in found) >= 3, found
+    assert in_sample("table5_oma", "oma_arma_hz") and not in_sample("table5_oma", "measured_transmissibility_hz")
+    assert in_sample("table4:wrist+elbow", "measured_transmissibility_hz")
+    assert not in_sample("table4:wrist+elbow", "oma_arma_hz")
+    oma = list(table5_column("oma_arma_hz"))
+    s = score_records([oma, [f * 1.3 for f in oma]], "oma_arma_hz")
+    assert (s["matched_max"], s["n_measured"]) == (17, 17) and s["matched_min"] < 8
+    assert s["records"][0]["p_chance"] < 0.01 and s["records"][0]["shift"]["p_shift"] < 0.01

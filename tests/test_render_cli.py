@@ -40,8 +40,8 @@ def test_vtu_has_every_mode(tmp_path, arm_model, arm_modes):
 
 
 @pytest.mark.parametrize("command", ["mesh", "convergence", "calibrate", "modal", "images", "harmonic", "glove",
-                                     "simulate", "transmissibility", "oma", "oma-check", "fidelity", "diagnose",
-                                     "diagnose-table5", "diagnose-study", "report"])
+                                     "simulate", "transmissibility", "oma", "oma-check", "fidelity", "fidelity-loop",
+                                     "fidelity-observed", "diagnose", "diagnose-table5", "diagnose-study", "report"])
 def test_every_subcommand_has_help(command, capsys):
     with pytest.raises(SystemExit) as exc:
         build_parser().parse_args([command, "--help"])
