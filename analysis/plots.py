@@ -228,8 +228,7 @@ def matched_mask(f: np.ndarray, measured) -> np.ndarray:
     """Which of the model frequencies ``f`` the one-to-one score pairs with a measured value or range."""
     from handarm.analysis.scoring import assign
 
-    paired = {j for j in range(f.size) if any(x == f[j] for _, x, _ in assign(f, measured))}
-    return np.array([j in paired for j in range(f.size)], bool)
+    return np.isin(f, [x for _, x, _ in assign(f, measured)])
 
 
 def resonance_map_figure(ranges: dict[str, list[tuple[float, float]]], models: dict[str, dict[str, list[float]]],

@@ -185,13 +185,13 @@ def shift_chance(model: Mapping[str, Sequence[float]] | Sequence[float], measure
         model, measured = {"all": model}, {"all": measured}
     lo, hi = np.log(band_hz[0]), np.log(band_hz[1])
     rng = np.random.default_rng(seed)
+    m = 2 * np.log1p(slack)  # the smallest move either way
     total, shifted = 0, np.zeros(n_random)
     for g in measured:
         f = np.asarray(model.get(g, []), float)
         x = np.log(f[(f >= band_hz[0]) & (f <= band_hz[1])]) - lo
         iv = _intervals(measured[g])
         total += match_count(np.exp(x + lo), iv, slack)
-        m = 2 * np.log1p(slack)  # the smallest move either way
         u = rng.uniform(m, hi - lo - m, n_random)
         shifted += [match_count(np.exp(np.mod(x + d, hi - lo) + lo), iv, slack) for d in u]
     return {"matched": int(total), "shift_mean": float(shifted.mean()), "shift_std": float(shifted.std()),
