@@ -105,13 +105,18 @@ def _pooled_rows(splits: list[dict]) -> dict[str, list[float]]:
     return rows
 
 
+def _oma_rows(splits: list[dict]) -> dict[str, list[float]]:
+    """The resonances of the variant fitted on Table 5's OMA column (its full FE solve)."""
+    return next(x["held_out_rows"] for x in splits if x["fit"] == "table5_oma")
+
+
 def in_excitation(splits: list[dict]) -> dict:
     """The out-of-sample scores again without the measured resonances at the excitation's lower edge
     (:data:`handarm.analysis.fidelity.EXCITATION_HZ`), model and random resonances counted from 2.5 Hz: Table 4
     pooled over the leave-one-out variants, and Table 5's measured column from the OMA fit."""
     ranges, t5, band = table4_in_excitation(), table5_in_excitation(), IN_EXCITATION_HZ
     pooled = _pooled_rows(splits)
-    oma = next(x["held_out_rows"] for x in splits if x["fit"] == "table5_oma")
+    oma = _oma_rows(splits)
     return {"band_hz": list(band), "excitation_hz": list(EXCITATION_HZ),
             "n_table4": sum(map(len, ranges.values())), "n_table5": len(t5),
             "table4_leave_one_out": score({g: pooled.get(g, []) for g in ranges}, ranges, band_hz=band).as_dict(),
@@ -141,7 +146,7 @@ def resonance_map(path: Path, start: dict[str, list[float]], splits: list[dict])
     variants pooled (each location held out), the OMA fit and the first paper's FE (shoulder motion)."""
     from handarm.analysis.plots import resonance_map_figure
 
-    oma = next(x["held_out_rows"] for x in splits if x["fit"] == "table5_oma")
+    oma = _oma_rows(splits)
     models = {"start": start, "leave one location out (held out)": _pooled_rows(splits),
               "fitted on Table 5 OMA": oma, "paper FE, shoulder motion": paper_table4("shoulder_motion")}
     return resonance_map_figure(table4_ranges(), models, path, title="Table 4's measured resonance ranges and the "
@@ -358,7 +363,7 @@ def _out_of_plane(structure: dict, p, splits: list[dict], pooled: dict, table5_i
     for axes in (("z",), ("z", "y")):
         added = [x | {"held_out_rows": oop.with_out_of_plane(x["held_out_rows"], res, axes)} for x in splits]
         pl = pooled_leave_one_out(added)
-        rows = next(x["held_out_rows"] for x in added if x["fit"] == "table5_oma")
+        rows = _oma_rows(added)
         bounds.append({"axes": list(axes), "table4_leave_one_out": {k: v for k, v in pl.items() if k not in (
             "unexplained", "table5_measured")}, "table5_by_location": pl["table5_measured"],
             "oma_table4": _held_out(rows, "table4").as_dict(), "oma_table5": _held_out(rows, "table5_measured")
