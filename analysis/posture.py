@@ -15,10 +15,7 @@ from __future__ import annotations
 
 from handarm.analysis.fidelity import model_resonances, table4_ranges
 from handarm.analysis.scoring import match_count
-from handarm.fem.model import ArmModel
-from handarm.fem.variant import Variant
-from handarm.geometry.anatomy import Anatomy
-from handarm.geometry.layout import build_layout
+from handarm.fem.variant import Variant, variant_subject_model
 from handarm.geometry.sensors import channel_name, channel_parts
 
 #: Elbow angles scanned (deg): the paper's extended arm first, down to about the road breaker's 155 deg.
@@ -30,8 +27,7 @@ def posture_rows(v: Variant, subject, mesh_size: float, angles=ANGLES_DEG) -> di
     damping and sensors; the subject's layout meshed at ``mesh_size`` per angle)."""
     out = {}
     for a in angles:
-        layout = build_layout(subject, elbow_angle_deg=a, anatomy=Anatomy(trunk_bands=v.trunk_bands))
-        model = ArmModel.of_layout(layout, mesh_size=mesh_size, support=v.support, contact=v.contact)
+        model = variant_subject_model(v, subject, mesh_size=mesh_size, elbow_angle_deg=a)
         rows = model_resonances(model, v.params, v.condition, grip=v.grip, masses=v.sensor_masses,
                                 mounts=v.sensor_mounts, damping=v.damping(), segment_mounts=v.segment_mounts)
         out[a] = {}

@@ -197,6 +197,13 @@ def _segment_mounts_of(rows, path: Path) -> tuple[tuple[str, float, Mount], ...]
     return tuple(out)
 
 
+def load_variant_instead_of(variant: str | Path, params) -> Variant:
+    """A step's ``--variant`` file, refused beside ``--params`` (a variant carries its parameters)."""
+    if params not in (None, ""):
+        raise ParameterError("params", "give --params or --variant, not both (a variant carries its parameters)")
+    return load_variant(variant)
+
+
 def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
     """What a step needs of ``--params`` or ``--variant`` (never both): ``(model, parameters, sensor masses,
     label)``; a variant builds its structure (support, contact) on the mesh and brings its own parameters."""
@@ -205,9 +212,7 @@ def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
 
     if variant is None:
         return ArmModel.from_file(mesh), resolve_parameters(params), {}, None
-    if params not in (None, ""):
-        raise ParameterError("params", "give --params or --variant, not both (a variant carries its parameters)")
-    v = load_variant(variant)
+    v = load_variant_instead_of(variant, params)
     if v.sensor_mounts:
         raise ParameterError("variant", f"{variant}: sensor mounts are a resonance of the measuring chain, not of the "
                              "arm; the fidelity step scores them (handarm fidelity --variants), this step does not")
@@ -224,12 +229,25 @@ def variant_model(mesh: str | Path, v: Variant):
     (every other anatomical dimension the default :class:`~handarm.geometry.anatomy.Anatomy`'s, as the
     pipeline's mesh)."""
     from handarm.fem.model import ArmModel, mesh_meta
-    from handarm.geometry.anatomy import Anatomy
-    from handarm.geometry.layout import TRUNK_BAND_REGIONS, build_layout
+    from handarm.geometry.layout import TRUNK_BAND_REGIONS
 
     layout, meta = mesh_meta(mesh)
     if not v.trunk_bands or set(TRUNK_BAND_REGIONS) <= set(layout.by_name):
         return ArmModel.from_file(mesh, support=v.support, contact=v.contact)
-    layout = build_layout(layout.subject, elbow_angle_deg=layout.elbow_angle_deg, anatomy=Anatomy(trunk_bands=True))
-    return ArmModel.of_layout(layout, mesh_size=float(meta["mesh_size"]),
-                              wall_elements=int(meta.get("wall_elements", 2)), support=v.support, contact=v.contact)
+    return variant_subject_model(v, layout.subject, mesh_size=float(meta["mesh_size"]),
+                                 elbow_angle_deg=layout.elbow_angle_deg,
+                                 wall_elements=int(meta.get("wall_elements", 2)))
+
+
+def variant_subject_model(v: Variant, subject, *, mesh_size: float, elbow_angle_deg: float = 180.0,
+                          wall_elements: int = 1):
+    """One subject's FE model with a variant's structure (support, contact, banded trunk), meshed for that
+    subject at ``elbow_angle_deg`` (every other anatomical dimension the default
+    :class:`~handarm.geometry.anatomy.Anatomy`'s): the virtual laboratory's subjects and the posture scan."""
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.anatomy import Anatomy
+    from handarm.geometry.layout import build_layout
+
+    layout = build_layout(subject, elbow_angle_deg=elbow_angle_deg, anatomy=Anatomy(trunk_bands=v.trunk_bands))
+    return ArmModel.of_layout(layout, mesh_size=mesh_size, wall_elements=wall_elements, support=v.support,
+                              contact=v.contact)

@@ -18,11 +18,9 @@ from handarm.errors import ParameterError
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced_basis import F_BASIS_HZ
-from handarm.fem.variant import Variant
-from handarm.geometry.anatomy import Anatomy
+from handarm.fem.variant import Variant, variant_subject_model
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.geometry.layout import build_layout
 from handarm.io import write_json
 from handarm.lab.effects import Effect
 from handarm.lab.experiment import measure
@@ -54,16 +52,10 @@ def check_lab_variant(v: Variant) -> Variant:
     return v
 
 
-def variant_subject_model(subj, v: Variant, mesh_size: float = STUDY_MESH_SIZE) -> ArmModel:
-    """One subject's FE arm with a variant's structure: its support and banded trunk, meshed for that subject."""
-    layout = build_layout(subj, anatomy=Anatomy(trunk_bands=v.trunk_bands))
-    return ArmModel.of_layout(layout, mesh_size=mesh_size, support=v.support)
-
-
 def variant_lab_arm(model: ArmModel, v: Variant, effects=(), f_modes: float = F_BASIS_HZ):
     """The laboratory's pole-residue model of a variant on ``model`` (built with its structure,
-    :func:`variant_subject_model`): its parameters, condition, grip, damping and strapped sensors, plus
-    ``effects``."""
+    :func:`handarm.fem.variant.variant_subject_model`): its parameters, condition, grip, damping and strapped
+    sensors, plus ``effects``."""
     return fe_base_model(model, v.params, v.condition, damping=v.damping(), grip=v.grip,
                          effects=variant_effects(v) + tuple(effects), f_modes=f_modes)
 
@@ -75,7 +67,8 @@ def _subject_arm(subj, conf: dict):
         model = ArmModel.of_subject(subj, mesh_size=conf["mesh_size"])
         return fe_base_model(model, conf["params"], conf["condition"], effects=conf["effects"],
                              f_modes=conf["f_modes"])
-    return variant_lab_arm(variant_subject_model(subj, v, conf["mesh_size"]), v, conf["effects"], conf["f_modes"])
+    model = variant_subject_model(v, subj, mesh_size=conf["mesh_size"])
+    return variant_lab_arm(model, v, conf["effects"], conf["f_modes"])
 
 
 def _simulate_subject(job: tuple[int, dict], conf: dict) -> list[Path]:

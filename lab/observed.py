@@ -19,9 +19,9 @@ import numpy as np
 from handarm.analysis.measurement.oma import OMASettings, identify
 from handarm.analysis.scoring import BAND_HZ
 from handarm.fem.reduced_basis import F_BASIS_HZ
-from handarm.fem.variant import Variant
+from handarm.fem.variant import Variant, variant_subject_model
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.lab.dataset import check_lab_variant, variant_lab_arm, variant_subject_model
+from handarm.lab.dataset import check_lab_variant, variant_lab_arm
 from handarm.lab.experiment import measure
 
 #: Records observed per variant (their seeds), their length (s) and the sensors' signal-to-noise ratio (dB).
@@ -37,7 +37,7 @@ def observed_modes(v: Variant, subj, *, mesh_size: float = STUDY_MESH_SIZE, seed
     ``subj``; ``settings``: the identification's (default: ARMA, the order rule, the band's top as ``fmax``)."""
     check_lab_variant(v)
     settings = settings or OMASettings(method="arma", fmax=BAND_HZ[1])
-    pr = variant_lab_arm(variant_subject_model(subj, v, mesh_size), v, f_modes=f_modes)
+    pr = variant_lab_arm(variant_subject_model(v, subj, mesh_size=mesh_size), v, f_modes=f_modes)
     out = []
     for seed in seeds:
         m = measure(pr, duration_s=duration_s, snr_db=snr_db, seed=seed, method="periodic")

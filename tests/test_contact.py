@@ -327,15 +327,15 @@ def test_the_virtual_lab_builds_a_variant_as_the_reduced_arm_does(tmp_path):
     from handarm.fem.mount import Mount
     from handarm.fem.reduced import Modification, ReducedArm
     from handarm.fem.reduced_basis import BasisData
-    from handarm.fem.variant import Variant
+    from handarm.fem.variant import Variant, variant_subject_model
     from handarm.geometry.anthropometry import subject
-    from handarm.lab.dataset import variant_lab_arm, variant_subject_model
+    from handarm.lab.dataset import variant_lab_arm
     from handarm.steps.lab import simulate_step
 
     p = default_parameters()
     v = Variant("loop_like", p, "shoulder_motion", "free_y", support=True, damping_floor_zeta=0.147,
                 sensor_masses={"wrist": 0.012}, sensor_mounts={"elbow": Mount(0.0095, 150.0, 0.2)})
-    model = variant_subject_model(subject("mean"), v, mesh_size=0.03)
+    model = variant_subject_model(v, subject("mean"), mesh_size=0.03)
     assert model.supported
     f = np.geomspace(2.0, 300.0, 600)
     lab = np.abs(variant_lab_arm(model, v, f_modes=600.0).frf(f))
@@ -366,16 +366,17 @@ def test_a_variant_observed_by_oma_shows_its_own_modes_and_is_scored_in_or_out_o
     that variant's arm: at least three within 2 % of its poles; the step's labels say which Table 5 column a
     variant's fit has seen, and each record is scored with its chance levels."""
     from handarm.fem.materials import default_parameters
-    from handarm.fem.variant import Variant
+    from handarm.fem.variant import Variant, variant_subject_model
     from handarm.geometry.anthropometry import subject
-    from handarm.lab.dataset import variant_lab_arm, variant_subject_model
+    from handarm.lab.dataset import variant_lab_arm
     from handarm.lab.observed import observed_modes
     from handarm.reference import table5_column
     from handarm.steps.fidelity_observed import in_sample, score_records
 
     v = Variant("v", default_parameters(), "shoulder_motion", "free_y", support=True, damping_floor_zeta=0.147)
     (found,) = observed_modes(v, subject("mean"), mesh_size=0.03, seeds=(1,), duration_s=20.0, f_modes=600.0)
-    poles = np.abs(variant_lab_arm(variant_subject_model(subject("mean"), v, 0.03), v, f_modes=600.0).mu) / (2 * np.pi)
+    model = variant_subject_model(v, subject("mean"), mesh_size=0.03)
+    poles = np.abs(variant_lab_arm(model, v, f_modes=600.0).mu) / (2 * np.pi)
     assert sum(np.min(np.abs(poles / f - 1)) < 0.02 for f in found) >= 3, found
     assert in_sample("table5_oma", "oma_arma_hz") and not in_sample("table5_oma", "measured_transmissibility_hz")
     assert in_sample("table4:wrist+elbow", "measured_transmissibility_hz")

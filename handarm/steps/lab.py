@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.errors import ParameterError
 from handarm.fem.materials import resolve_parameters
 from handarm.io import write_csv, write_json, write_text
 from handarm.lab.oma_check import F_TOL, VISIBLE_DB, ZETA_TOL, check_oma
@@ -18,14 +17,12 @@ def simulate_step(out_dir: str | Path, *, effects=(), params=None, variant: str 
     """``handarm simulate``: virtual subjects x repetitions on the FE arm
     (:func:`handarm.lab.dataset.simulate_dataset`); ``variant``: a variant file (:mod:`handarm.fem.variant`) whose
     model every subject gets, instead of ``params``."""
-    from handarm.fem.variant import load_variant
-    from handarm.lab.dataset import check_lab_variant, simulate_dataset
+    from handarm.fem.variant import load_variant_instead_of
+    from handarm.lab.dataset import simulate_dataset
 
     if variant is None:
         return simulate_dataset(out_dir, params=resolve_parameters(params), effects=effects, **kw)
-    if params not in (None, ""):
-        raise ParameterError("params", "give --params or --variant, not both (a variant carries its parameters)")
-    return simulate_dataset(out_dir, variant=check_lab_variant(load_variant(variant)), effects=effects, **kw)
+    return simulate_dataset(out_dir, variant=load_variant_instead_of(variant, params), effects=effects, **kw)
 
 
 def oma_check_step(out_dir: str | Path, *, params=None, **kw) -> dict:
