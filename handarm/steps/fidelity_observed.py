@@ -88,6 +88,21 @@ def _same_model_once(rows: list[dict]) -> list[dict]:
     return out
 
 
+def observed_table(out: dict) -> list[str]:
+    """The one table: per model and Table 5 column, the records' matched counts, modes, precision, chance and p
+    (``observed.md``; REPORT.md shows it too)."""
+    lines = ["| variant | fitted to | scored on | in sample | matched (mean +- sd, range) | modes | precision | "
+             "chance | p (median) | p shifted (median) |", "|---|---|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in _same_model_once(out["variants"]):
+        for col, label in TARGETS:
+            s = r["scores"][col]
+            lines.append(f"| {r['variant']} | {r['fitted_to']} | {label} | {'yes' if s['in_sample'] else 'no'} | "
+                         f"{s['matched_mean']:.1f} +- {s['matched_sd']:.1f} ({s['matched_min']}-{s['matched_max']}) "
+                         f"of {s['n_measured']} | {s['n_model_mean']:.1f} | {s['precision_mean']:.2f} | "
+                         f"{s['chance_mean']:.1f} | {format_p(s['p_median'])} | {format_p(s['p_shift_median'])} |")
+    return lines
+
+
 def observed_markdown(out: dict) -> str:
     """The table of every variant's observed modes scored on both Table 5 columns."""
     lines = ["# The loop's variants observed as the subjects were", "",
@@ -97,16 +112,8 @@ def observed_markdown(out: dict) -> str:
              "accelerations for Table 5's OMA column. Each record's modes in 2-500 Hz are scored one to one within "
              "5 %; chance: random lists of the same length; shifted: the record's own modes moved together at "
              "random (`handarm.analysis.scoring.shift_chance`). In sample: the variant was fitted to that list's "
-             "data (Table 5's measured values are Table 4 means).", "",
-             "| variant | fitted to | scored on | in sample | matched (mean +- sd, range) | modes | precision | "
-             "chance | p (median) | p shifted (median) |", "|---|---|---|---|---:|---:|---:|---:|---:|---:|"]
-    for r in _same_model_once(out["variants"]):
-        for col, label in TARGETS:
-            s = r["scores"][col]
-            lines.append(f"| {r['variant']} | {r['fitted_to']} | {label} | {'yes' if s['in_sample'] else 'no'} | "
-                         f"{s['matched_mean']:.1f} +- {s['matched_sd']:.1f} ({s['matched_min']}-{s['matched_max']}) "
-                         f"of {s['n_measured']} | {s['n_model_mean']:.1f} | {s['precision_mean']:.2f} | "
-                         f"{s['chance_mean']:.1f} | {format_p(s['p_median'])} | {format_p(s['p_shift_median'])} |")
+             "data (Table 5's measured values are Table 4 means).", ""]
+    lines += observed_table(out)
     lines += ["", "Each record, the out-of-sample scores:", ""]
     for r in _same_model_once(out["variants"]):
         for col, label in TARGETS:

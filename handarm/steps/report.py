@@ -76,11 +76,15 @@ def _fidelity_section(results: Path) -> list[str]:
                       f"\"Out-of-plane motion\"). {out_of_plane_verdict(s)}", ""]
         lines += ["Details, the in-sample support scan and a table of every hypothesis tested on the tables "
                   "(\"At a glance\"): [fidelity/loop.md](fidelity/loop.md).", ""]
-    observed = results / "fidelity" / "observed.md"
-    if observed.exists():  # the variants observed by OMA-ARMA: its table, without title and per-record list
-        text = observed.read_text().split("\n", 2)[2].split("\nEach record")[0]
-        lines += ["### The loop's variants observed as the subjects were", "", text.strip(),
-                  "", "Each record's scores: [fidelity/observed.md](fidelity/observed.md).", ""]
+    observed = results / "fidelity" / "observed.json"
+    if observed.exists():  # the variants observed by OMA-ARMA
+        from handarm.steps.fidelity_observed import observed_table
+
+        lines += ["### The loop's variants observed as the subjects were", "",
+                  "Each variant measured in the virtual laboratory and identified by OMA-ARMA, as the subjects were "
+                  "for Table 5's OMA column; method and each record's scores: "
+                  "[fidelity/observed.md](fidelity/observed.md).", "",
+                  *observed_table(json.loads(observed.read_text())), ""]
     return lines
 
 
