@@ -32,13 +32,21 @@ N_STATIONS, STATION_STRIDE = 41, 5
 def orthonormal(V: np.ndarray, n_first: int | None = None, tol: float = 1e-8) -> tuple[np.ndarray, int]:
     """Orthonormal basis of span(V) keeping the order of the columns (pivot-free QR; dependent columns dropped).
 
-    Returns the basis and how many of its columns span the first ``n_first`` columns of V.
+    Returns the basis and how many of its columns span the first ``n_first`` columns of V. A column whose QR
+    diagonal falls below ``tol`` lies in the span of the columns before it, but its ``Q`` column is then an
+    arbitrary direction on which the later columns may still have parts: dropping it from ``Q`` would lose them
+    (1e-4 of a contact arm's attachment vectors). So the QR is done again without the dependent columns until none
+    is left.
     """
     V = V / np.linalg.norm(V, axis=0)
-    Q, R = np.linalg.qr(V)
-    keep = np.abs(np.diag(R)) > tol
     n_first = V.shape[1] if n_first is None else n_first
-    return Q[:, keep], int(keep[:n_first].sum())
+    cols = np.arange(V.shape[1])
+    while True:
+        Q, R = np.linalg.qr(V[:, cols])
+        keep = np.abs(np.diag(R)) > tol
+        if keep.all():
+            return Q, int((cols < n_first).sum())
+        cols = cols[keep]
 
 
 def project_region(A: sp.csr_matrix, Q: np.ndarray, x: np.ndarray) -> np.ndarray:

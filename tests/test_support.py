@@ -164,18 +164,22 @@ def test_a_step_scored_again_where_it_landed_counts_with_that_score():
 
 
 def test_a_rebased_arm_is_exact_where_a_step_lands(loop_arm):
-    """Far from its basis a reduced arm is first-order: a wrist band 2.4x stiffer moves its natural frequencies
-    by more than 1e-4 from the arm rebased there, whose basis is that model's own modes (so exact)."""
+    """Near its basis a reduced arm is exact and far from it first-order: a wrist band 2.4x stiffer moves its
+    natural frequencies by less than 1e-4 from the arm rebased there (whose basis is that model's own modes),
+    10x stiffer by more, though within 5e-2."""
     from handarm.fem.reduced import Modification
 
     arm = loop_arm
     i = arm.regions.index("wrist_joint")
-    far = arm.rebased({"wrist_joint": 2.4})
-    assert far.E0[i] == pytest.approx(2.4 * arm.E0[i]) and far.data.grip == arm.data.grip
-    f_first, f_exact = arm.modes(Modification(E_factor={"wrist_joint": 2.4}))[0][:20], far.modes(Modification())[0][:20]
-    np.testing.assert_allclose(f_exact, far.data.blocks["shoulder_motion"].frequencies_hz[:20], rtol=1e-6)
-    err = np.max(np.abs(f_first / f_exact - 1))
-    assert 1e-4 < err < 5e-2
+    errors = []
+    for factor in (2.4, 10.0):
+        far = arm.rebased({"wrist_joint": factor})
+        assert far.E0[i] == pytest.approx(factor * arm.E0[i]) and far.data.grip == arm.data.grip
+        f_first = arm.modes(Modification(E_factor={"wrist_joint": factor}))[0][:20]
+        f_exact = far.modes(Modification())[0][:20]
+        np.testing.assert_allclose(f_exact, far.data.blocks["shoulder_motion"].frequencies_hz[:20], rtol=1e-6)
+        errors.append(np.max(np.abs(f_first / f_exact - 1)))
+    assert errors[0] < 1e-4 < errors[1] < 5e-2, errors
 
 
 def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
