@@ -40,19 +40,20 @@ F_BASIS_HZ = 1000.0
 
 def model_resonances(model, params, condition: str, *, grip: str = "held", damping=None, n: int = 4000,
                      data: BasisData | None = None, masses: dict[str, float] | None = None,
-                     mounts: dict | None = None, segment_mounts=()) -> list[dict]:
+                     mounts: dict | None = None, segment_mounts=(), fingers=()) -> list[dict]:
     """Resonances of the model's handle-to-sensor transmissibility, per measured channel (``location``, ``axis``,
     ``frequency_hz``, ``damping_ratio``), on ``n`` log-spaced frequencies over :data:`BAND_HZ`; ``grip``: how the
     handle holds the palm (:mod:`handarm.fem.base_excitation`); ``masses``: point masses (kg) at sensor locations
     (the basis holds each sensor's static attachment vectors, :mod:`handarm.fem.reduced`); ``mounts``: location ->
     :class:`~handarm.fem.mount.Mount`, sensors on a compliant mount; ``segment_mounts``: ``(segment, fraction,
-    Mount)``, sprung masses on the segments (the basis then holds those segments' station vectors)."""
+    Mount)``, sprung masses on the segments (the basis then holds those segments' station vectors); ``fingers``:
+    :class:`~handarm.fem.finger.Finger` s between the handle and the palm."""
     data = data or BasisData(model, params, condition, f_basis=F_BASIS_HZ, grip=grip)
     segments = tuple(sorted({seg for seg, _, _ in segment_mounts}))
-    arm = ReducedArm(data, damping or default_damping(), segments=segments)
+    arm = ReducedArm(data, damping or default_damping(), segments=segments, fingers=bool(fingers))
     f = np.geomspace(*BAND_HZ, n)
     T = arm.transmissibility(Modification(masses=dict(masses or {}), mounts=dict(mounts or {}),
-                                          segment_mounts=tuple(segment_mounts)), f)
+                                          segment_mounts=tuple(segment_mounts), fingers=tuple(fingers)), f)
     rows = []
     for i, ch in enumerate(CHANNEL_PROBES):
         location, axis = channel_parts(ch)
@@ -60,6 +61,14 @@ def model_resonances(model, params, condition: str, *, grip: str = "held", dampi
             rows.append({"location": location, "axis": axis, "frequency_hz": r["frequency_hz"],
                          "damping_ratio": r["damping_ratio"]})
     return rows
+
+
+def variant_resonances(model, v, **kw) -> list[dict]:
+    """:func:`model_resonances` of a :class:`~handarm.fem.variant.Variant` on ``model`` (built with its structure):
+    its parameters, condition, grip, damping, sensors, wobbling masses and fingers; ``kw``: ``n``, ``data``."""
+    return model_resonances(model, v.params, v.condition, grip=v.grip, masses=v.sensor_masses,
+                            mounts=v.sensor_mounts, damping=v.damping(), segment_mounts=v.segment_mounts,
+                            fingers=v.fingers, **kw)
 
 
 def _by_group(rows) -> dict[str, list[float]]:

@@ -43,7 +43,8 @@ from typing import NamedTuple
 import numpy as np
 
 from handarm.analysis.fidelity import BAND_HZ, table4_ranges
-from handarm.analysis.loop_candidates import LOCATIONS, MOUNTED, Candidate, candidates, muscle_kg
+from handarm.analysis.loop_candidates import LOCATIONS, MOUNTED, Candidate
+from handarm.analysis.loop_candidates import library as candidate_library
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
@@ -165,7 +166,7 @@ def closed_loop(arm: ReducedArm, fit, *, max_steps: int = 4, progress=None,
     steps: list[Step] = []
     used: set[str] = set()
     for _ in range(max_steps):
-        library = {c.name: c for c in candidates(cur.regions, cur.E0, muscle_kg(cur))}  # ranges: current moduli
+        library = {c.name: c for c in candidate_library(cur)}  # ranges: current moduli
         trials = []
         for c in library.values():
             if c.name in used:
@@ -200,17 +201,19 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
     relative shift at either end. Below ``slack`` (the 5 % matching slack of :mod:`handarm.analysis.scoring`) no
     resonance can leave or reach a measured partner, so no resonance table can identify the candidate. A sensor
     mount, the tissue under it or a wobbling mass adds a resonance of its own that moves over its whole range
-    (``high / low - 1``); a damping ratio moves no natural frequency but decides which slow modes show a peak
+    (``high / low - 1``; the fingers' resonances move as the square root of their springs' factor); a damping
+    ratio moves no natural frequency but decides which slow modes show a peak
     (``max_shift`` None; identifiable when the resonance lists at the two ends differ)."""
     f0 = arm.modes(Modification())[0][:n_modes]
     out = []
-    for c in candidates(arm.regions, arm.E0, muscle_kg(arm)):
+    for c in candidate_library(arm):
         if c.kind == "damping":
             lo, hi = (model_rows(arm, c.apply(Modification(), v)) for v in (c.low, c.high))
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
             continue
-        shift = c.high / c.low - 1 if c.kind in (*MOUNTED, "wobble") else max(
+        shift = c.high / c.low - 1 if c.kind in (*MOUNTED, "wobble") else np.sqrt(c.high / c.low) - 1 \
+            if c.kind == "fingers" else max(
             float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
                     "identifiable": shift > slack})

@@ -17,6 +17,9 @@ each, evaluated on the reduced arm (:class:`~handarm.fem.reduced.Modification`),
 - soft tissue wobbling along a whole segment (``wobble@<segment>``: :data:`WOBBLE_SHARE` of the segment's muscle
   mass taken from the muscle onto a sprung mass at mid-segment, its natural frequency in :data:`WOBBLE_HZ`;
   offered when the reduced arm holds the segment's station vectors);
+- the fingers around the handle (``fingers``: the second paper's index and middle fingers between the handle and
+  the palm's distal edge, :mod:`handarm.fem.finger`, their springs scaled by one factor over
+  :data:`FINGER_FACTOR`; offered when the reduced arm is built with ``fingers=True``);
 - the damping of the slow modes (``low_frequency_damping``: the modal damping ratio held constant below
   Rayleigh's lower pair instead of Rayleigh's ``alpha / (2 w)``, :class:`~handarm.fem.system.FlooredRayleigh`,
   over :data:`DAMPING_FLOOR`).
@@ -30,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handarm.fem.contact import CONTACT_REGIONS
+from handarm.fem.finger import second_paper_fingers
 from handarm.fem.harmonic import floored_damping
 from handarm.fem.materials import RANGES
 from handarm.fem.mount import Mount
@@ -48,9 +52,10 @@ class Candidate:
     (``kind="modulus"``, a region; the current value is 1) or a point mass in kg at a sensor location
     (``kind="mass"``) or the natural frequency in Hz of the sensor on the tissue at a location (``kind="mount"``)
     or of the tissue under the strap, with the sensor, on the bone (``kind="tissue"``) or of a share of a
-    segment's muscle wobbling at mid-segment (``kind="wobble"``, its mass ``kg``) or the damping ratio of
-    the modes below Rayleigh's lower pair (``kind="damping"``); for a mass, a mount, the tissue or a damping ratio
-    the prior centre is the range's geometric middle."""
+    segment's muscle wobbling at mid-segment (``kind="wobble"``, its mass ``kg``) or a factor on the fingers'
+    springs (``kind="fingers"``) or the damping ratio of the modes below Rayleigh's lower pair
+    (``kind="damping"``); for a mass, a mount, the tissue, the fingers or a damping ratio the prior centre is the
+    range's geometric middle."""
 
     name: str
     target: str  # a region (several joined by "+": one factor on each), a location, or "" for the damping
@@ -82,6 +87,8 @@ class Candidate:
             return dataclasses.replace(mod, mounts={**mod.mounts, self.target: Mount(kg, float(value), zeta)})
         if self.kind == "damping":
             return dataclasses.replace(mod, damping=floored_damping(float(value)))
+        if self.kind == "fingers":
+            return dataclasses.replace(mod, fingers=tuple(f.scaled(float(value)) for f in second_paper_fingers()))
         if self.kind == "wobble":  # the wobbling share leaves the muscle: the segment's mass is kept
             reg = f"{self.target}_muscle"
             return dataclasses.replace(
@@ -131,6 +138,11 @@ WOBBLE_SEGMENTS = ("forearm", "upper_arm")
 WOBBLE_SHARE, WOBBLE_AT = 0.25, 0.5
 WOBBLE_HZ = (5.0, 150.0)
 WOBBLE_ZETA = 0.3
+#: The fingers' springs, scaled together relative to the second paper's bare-hand values (its Table 3, identified
+#: by PSO for the bent arm; several of its finger and glove values sit at the search's bounds, 100-300 N/m, so the
+#: data constrain them loosely): a decade either way, the paper's values the prior centre. The finger resonances
+#: (280 and 369 Hz at the paper's values) then span 89-1170 Hz.
+FINGER_FACTOR = (0.1, 10.0)
 #: The candidate kinds that put a mass on a spring at a sensor location: kind -> (mass in kg, damping ratio).
 MOUNTED = {"mount": (float(np.sqrt(np.prod(SENSOR_MASS_KG))), SENSOR_MOUNT_ZETA),
            "tissue": (TISSUE_MASS_KG, TISSUE_ZETA)}
@@ -140,11 +152,12 @@ MOUNTED = {"mount": (float(np.sqrt(np.prod(SENSOR_MASS_KG))), SENSOR_MOUNT_ZETA)
 DAMPING_FLOOR = (0.05, 0.43)
 
 
-def candidates(regions, moduli, muscle_kg: dict[str, float] | None = None) -> list[Candidate]:
+def candidates(regions, moduli, muscle_kg: dict[str, float] | None = None, *,
+               fingers: bool = False) -> list[Candidate]:
     """The library for a model of these regions and their current moduli (module docstring; each range relative
     to the current value): ``arm.regions, arm.E0`` of a reduced arm, or ``model.region_names,
     model.weights(params)[0]`` before one is built; ``muscle_kg``: segment -> muscle mass of the segments whose
-    soft tissue may wobble (:func:`muscle_kg`)."""
+    soft tissue may wobble (:func:`muscle_kg`); ``fingers``: offer the fingers (the arm can carry them)."""
     out = []
     E = dict(zip(regions, moduli))
 
@@ -178,6 +191,9 @@ def candidates(regions, moduli, muscle_kg: dict[str, float] | None = None) -> li
     for seg, kg in (muscle_kg or {}).items():
         out.append(Candidate(f"wobble@{seg}", seg, *WOBBLE_HZ, f"{WOBBLE_SHARE:g} of the {seg}'s muscle wobbling "
                              "on the bone at mid-segment (Gruber et al. 1998)", kind="wobble", kg=WOBBLE_SHARE * kg))
+    if fingers:
+        out.append(Candidate("fingers", "", *FINGER_FACTOR, "the index and middle fingers between the handle and "
+                             "the palm (the second paper's Table 3; handarm.fem.finger)", kind="fingers"))
     out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
                          "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
     return out
@@ -195,6 +211,12 @@ def muscle_kg(arm: ReducedArm) -> dict[str, float]:
             i = arm.regions.index(f"{seg}_muscle")
             out[seg] = float(arm.rho0[i] * ex @ (arm.data.region_M[i] @ ex))
     return out
+
+
+def library(arm: ReducedArm) -> list[Candidate]:
+    """The library of a reduced arm at its current moduli: its regions, the wobbling segments it holds stations
+    of, the fingers where it was built for them."""
+    return candidates(arm.regions, arm.E0, muscle_kg(arm), fingers=arm.edge_Q is not None)
 
 
 def varied_regions(regions, moduli) -> tuple[str, ...]:

@@ -13,7 +13,7 @@ new mesh and a full transmissibility solve (:func:`handarm.analysis.fidelity.mod
 
 from __future__ import annotations
 
-from handarm.analysis.fidelity import model_resonances, table4_ranges
+from handarm.analysis.fidelity import table4_ranges, variant_resonances
 from handarm.analysis.scoring import match_count
 from handarm.fem.variant import Variant, variant_subject_model
 from handarm.geometry.sensors import channel_name, channel_parts
@@ -28,8 +28,7 @@ def posture_rows(v: Variant, subject, mesh_size: float, angles=ANGLES_DEG) -> di
     out = {}
     for a in angles:
         model = variant_subject_model(v, subject, mesh_size=mesh_size, elbow_angle_deg=a)
-        rows = model_resonances(model, v.params, v.condition, grip=v.grip, masses=v.sensor_masses,
-                                mounts=v.sensor_mounts, damping=v.damping(), segment_mounts=v.segment_mounts)
+        rows = variant_resonances(model, v)
         out[a] = {}
         for r in rows:
             out[a].setdefault(channel_name(r["location"], r["axis"]), []).append(float(r["frequency_hz"]))

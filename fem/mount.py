@@ -76,28 +76,35 @@ def augment(K, M, dofs, mount: Mount):
 
 
 def couple(T_out: np.ndarray, T_att: np.ndarray, H_aa: np.ndarray, H_oa: np.ndarray, f_hz,
-           dyn_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+           dyn_mass: np.ndarray, *, stiffness: np.ndarray | None = None,
+           force: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Responses of a structure carrying dynamic masses at its attachment DOFs ``a``.
 
     ``T_out`` (n_f, n_o) and ``T_att`` (n_f, n_a): the structure's responses without the masses;
     ``H_aa`` (n_f, n_a, n_a) and ``H_oa`` (n_f, n_o, n_a): its receptances (displacement per force);
-    ``dyn_mass`` (n_f, n_a): each attachment DOF's dynamic mass. With ``F_a = w^2 D u_a`` on the structure,
-    ``(I - w^2 H_aa D) u_a = T_att`` and ``u_o = T_out + w^2 H_oa D u_a``. Returns ``(u_o, u_a)``.
+    ``dyn_mass`` (n_f, n_a): each attachment DOF's dynamic mass. With ``F_a = G u_a + f``, ``G = w^2 D`` (plus a
+    dynamic ``stiffness`` of the attachments, force per displacement, where given) and ``f`` a ``force`` per unit
+    excitation that does not depend on ``u_a`` (a second load path from the excitation, :mod:`handarm.fem.finger`),
+    ``(I - H_aa G) u_a = T_att + H_aa f`` and ``u_o = T_out + H_oa (G u_a + f)``. Returns ``(u_o, u_a)``.
     """
     w2 = (2 * np.pi * np.asarray(f_hz, float)) ** 2
     G = w2[:, None] * dyn_mass  # force per unit displacement, with the sign of F = +w^2 m u (inertia opposes a)
+    if stiffness is not None:
+        G = G + stiffness
+    f = np.zeros(G.shape) if force is None else force
     A = np.eye(T_att.shape[1])[None] - H_aa * G[:, None, :]
-    u_a = np.linalg.solve(A, T_att[..., None])[..., 0]
-    return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a), u_a
+    u_a = np.linalg.solve(A, (T_att + np.einsum("fab,fb->fa", H_aa, f))[..., None])[..., 0]
+    return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a + f), u_a
 
 
 def couple_modal(T_out: np.ndarray, T_att: np.ndarray, P_att: np.ndarray, P_out: np.ndarray, inv: np.ndarray, f_hz,
-                 dyn_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 dyn_mass: np.ndarray, **kw) -> tuple[np.ndarray, np.ndarray]:
     """:func:`couple` with the receptances of a modal model, ``H[f, i, j] = sum_k P_i[k] P_j[k] inv[f, k]``: its
     mass-normalised shapes read at the attachment DOFs (``P_att``, (n_a, n_modes)) and at the outputs (``P_out``),
     ``inv`` (n_f, n_modes) the inverses of the modal denominators. One matrix product for every attachment DOF at
-    once, not an einsum over every frequency."""
+    once, not an einsum over every frequency; ``kw``: :func:`couple`'s ``stiffness`` and ``force``."""
     na = P_att.shape[0]
     B = np.vstack([P_att, P_out]).T  # (n_modes, n_a + n_out)
     H = (inv @ np.hstack([P_att[a][:, None] * B for a in range(na)])).reshape(len(inv), na, -1)
-    return couple(T_out, T_att, H[:, :, :na].transpose(0, 2, 1), H[:, :, na:].transpose(0, 2, 1), f_hz, dyn_mass)
+    return couple(T_out, T_att, H[:, :, :na].transpose(0, 2, 1), H[:, :, na:].transpose(0, 2, 1), f_hz, dyn_mass,
+                  **kw)

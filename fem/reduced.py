@@ -46,6 +46,7 @@ import scipy.linalg as sla
 
 from handarm.errors import ParameterError
 from handarm.fem.contact import CONTACT_REGIONS
+from handarm.fem.finger import Finger, edge_average, palm_forces
 from handarm.fem.materials import Parameters
 from handarm.fem.mount import Mount, couple_modal
 from handarm.fem.reduced_basis import F_DERIVATIVE_HZ, N_STATIONS, BasisData, orthonormal, project_region
@@ -68,7 +69,9 @@ class Modification:
     mount's mass; coupled by receptance, :func:`handarm.fem.mount.couple`); ``segment_masses``: ``(segment,
     fraction, kg)`` point masses on a segment's bone axis (:mod:`handarm.geometry.segments`; the arm must be built
     with that segment in ``segments``); ``segment_mounts``: ``(segment, fraction, Mount)``, a mass on a spring at a
-    point of a segment's bone axis (soft tissue wobbling on the bone; no sensor reads it).
+    point of a segment's bone axis (soft tissue wobbling on the bone; no sensor reads it); ``fingers``:
+    :class:`~handarm.fem.finger.Finger` s between the handle and the palm's distal edge (the arm must be built with
+    ``fingers=True``).
     """
 
     E_factor: dict[str, float] = field(default_factory=dict)
@@ -81,6 +84,7 @@ class Modification:
     mounts: dict[str, Mount] = field(default_factory=dict)
     segment_masses: tuple[tuple[str, float, float], ...] = ()
     segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
+    fingers: tuple[Finger, ...] = ()
 
     def key(self) -> tuple:
         """Every field in a hashable form (what a cache of evaluations keys on: two modifications with equal keys
@@ -101,12 +105,16 @@ class ReducedArm:
     regions
         Regions whose stiffness a modification may change a lot: their first-order mode-derivative vectors
         (modes below ``f_derivative``) join the basis.
+    segments
+        Segments a mass or a sprung mass may sit on: their station vectors join the basis.
+    fingers
+        Whether fingers may act on the palm's distal edge: the edge's static attachment vectors join the basis.
     """
 
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
-                 segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ):
+                 segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ, fingers: bool = False):
         self.data, self.damping, self.condition = data, damping, data.condition
-        self._built_with = (tuple(regions), tuple(segments), f_derivative)
+        self._built_with = (tuple(regions), tuple(segments), f_derivative, fingers)
         model = data.model
         for reg in regions:
             if reg not in model.regions:
@@ -117,12 +125,14 @@ class ReducedArm:
         first += [data.derivative_vectors(data.condition, reg, f_derivative) for reg in regions
                   if reg != "trunk" or data.condition == "shoulder_motion"]
         first += [data.station_vectors(data.condition, seg) for seg in segments]
+        first += [data.edge_vectors(data.condition)] if fingers else []
         if data.condition == "fixed_shoulder":
             mb = data.blocks["shoulder_motion"]
             second = [data.embed("shoulder_motion", np.column_stack([mb.shapes, mb.attachments, mb.psi]))]
             second[0][:, -1] -= self.psi  # the extra static motion when the shoulder moves
             second += [data.derivative_vectors("shoulder_motion", reg, f_derivative) for reg in regions]
             second += [data.station_vectors("shoulder_motion", seg) for seg in segments]
+            second += [data.edge_vectors("shoulder_motion")] if fingers else []
             Q, self.n_fixed = orthonormal(np.column_stack(first + second), n_first=sum(b.shape[1] for b in first))
         else:
             Q, self.n_fixed = orthonormal(np.column_stack(first))
@@ -152,6 +162,10 @@ class ReducedArm:
         # each segment's stations read from the basis and from the quasi-static motion: (2, N_STATIONS, nQ), (2, N)
         self.station_Q = {seg: np.asarray(data.stations(seg) @ Qfull).reshape(2, N_STATIONS, -1) for seg in segments}
         self.station_psi = {seg: np.asarray(data.stations(seg) @ psifull).reshape(2, N_STATIONS) for seg in segments}
+        # the palm's distal edge, where fingers act: its mean motion read from the basis and the quasi-static motion
+        W = edge_average(model) if fingers else None
+        self.edge_Q, self.edge_psi = (None, None) if W is None else (W.T @ Qfull, W.T @ psifull)
+        self.handle_axis = np.asarray(model.layout.hand_axes()["z"], float)
         self._eig_cache: dict = {}
 
     def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None,
@@ -173,8 +187,9 @@ class ReducedArm:
         (measured against full FE solves)."""
         d = self.data
         data = BasisData(d.model, self.scaled_parameters(E_factor), d.condition, d.f_basis, grip=d.grip)
-        regions, segments, f_derivative = self._built_with
-        return ReducedArm(data, self.damping, regions=regions, segments=segments, f_derivative=f_derivative)
+        regions, segments, f_derivative, fingers = self._built_with
+        return ReducedArm(data, self.damping, regions=regions, segments=segments, f_derivative=f_derivative,
+                          fingers=fingers)
 
     def _segment_rows(self, segment: str, fraction: float) -> tuple[np.ndarray, np.ndarray]:
         """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at ``fraction`` along ``segment``."""
@@ -226,7 +241,7 @@ class ReducedArm:
         Rayleigh parameters, a finite-difference Jacobian column of one) reuses the last few solutions."""
         key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.rho_factor.items())),
                tuple(sorted(mod.masses.items())), tuple(sorted(mod.springs.items())), mod.motion,
-               tuple(mod.segment_masses))
+               tuple(mod.segment_masses))  # mounts and fingers are coupled after the eigensolution
         hit = self._eig_cache.pop(key, None)
         if hit is None:
             K, M, kv, mv = self.pencil(mod)
@@ -269,31 +284,44 @@ class ReducedArm:
         n = phi.shape[0]
         phi_o = self.Qs[:, :n] @ phi
         T = self.psi_s[None] + modal(phi_o)
-        if not (mod.mounts or mod.segment_mounts):
+        if not (mod.mounts or mod.segment_mounts or mod.fingers):
             return T
-        return self._mounted(T, mod.mounts, mod.segment_mounts, phi, phi_o, inv, modal, f_hz)
+        return self._mounted(T, mod, phi, phi_o, inv, modal, f_hz)
 
-    def _attachments(self, mounts, segment_mounts) -> tuple[np.ndarray, np.ndarray, list]:
-        """Basis rows ``(n_a, nQ)``, quasi-static motion ``(n_a,)`` and the mount of each attachment DOF: a
-        sensor node's two DOFs, or a segment point's two (interpolated between its stations)."""
+    def _attachments(self, mounts, segment_mounts, fingers) -> tuple[np.ndarray, np.ndarray, list]:
+        """Basis rows ``(n_a, nQ)``, quasi-static motion ``(n_a,)`` and the mount of each attachment DOF (``None``
+        for the fingers' edge): a sensor node's two DOFs, a segment point's two (interpolated between its
+        stations), the palm edge's mean motion along x and y."""
         points = []
         for loc, m in mounts.items():
             if loc not in self.loc_rows:
                 raise ParameterError("mounts", f"unknown location {loc!r}; known: {list(self.loc_rows)}")
             points.append((self.Q[self.loc_rows[loc]], self.psi[self.loc_rows[loc]], m))
         points += [(*self._segment_rows(seg, float(frac)), m) for seg, frac, m in segment_mounts]
+        if fingers:
+            if self.edge_Q is None:
+                raise ParameterError("fingers", "this reduced arm was built without fingers=True")
+            points.append((self.edge_Q, self.edge_psi, None))
         return (np.vstack([q for q, _, _ in points]), np.concatenate([p for _, p, _ in points]),
                 [m for _, _, m in points for _ in (0, 1)])
 
-    def _mounted(self, T, mounts, segment_mounts, phi, phi_o, inv, modal, f_hz) -> np.ndarray:
-        """``T`` with the mounts' dynamic masses coupled by the reduced arm's modal receptances (the attachment
-        vectors at every sensor DOF, and the station vectors along a segment, make their static flexibility exact)."""
+    def _mounted(self, T, mod: Modification, phi, phi_o, inv, modal, f_hz) -> np.ndarray:
+        """``T`` with the mounts' dynamic masses and the fingers coupled by the reduced arm's modal receptances
+        (the attachment vectors at every sensor DOF, the station vectors along a segment and the edge's attachment
+        vectors make their static flexibility exact)."""
         n = phi.shape[0]
-        Q_a, psi_a, each = self._attachments(mounts, segment_mounts)
+        Q_a, psi_a, each = self._attachments(mod.mounts, mod.segment_mounts, mod.fingers)
         P_a = Q_a[:, :n] @ phi
-        D = np.column_stack([m.dynamic_mass(f_hz) for m in each])
-        T, _ = couple_modal(T, psi_a[None] + modal(P_a), P_a, phi_o, inv, f_hz, D)
-        for loc, m in mounts.items():  # the mounted sensor reads its own mass
+        f_hz = np.asarray(f_hz, float)
+        D = np.column_stack([np.zeros(f_hz.size) if m is None else m.dynamic_mass(f_hz) for m in each])
+        stiffness = force = None
+        if mod.fingers:  # the last two attachment DOFs: a dynamic stiffness and the handle's force through them
+            b, a = palm_forces(mod.fingers, f_hz)
+            stiffness, force = np.zeros(D.shape, complex), np.zeros(D.shape, complex)
+            stiffness[:, -2:] = b[:, None]
+            force[:, -2:] = a[:, None] * self.handle_axis[None]
+        T, _ = couple_modal(T, psi_a[None] + modal(P_a), P_a, phi_o, inv, f_hz, D, stiffness=stiffness, force=force)
+        for loc, m in mod.mounts.items():  # the mounted sensor reads its own mass
             cols = [i for i, ch in enumerate(self.outputs) if ch.startswith(loc + ".")]
             T[:, cols] *= m.transmissibility(f_hz)[:, None]
         return T

@@ -13,6 +13,7 @@ import scipy.sparse as sp
 from handarm.fem.base_excitation import enforced_motion, palm_partition
 from handarm.fem.conditions import check_condition
 from handarm.fem.contact import contact_stiffness
+from handarm.fem.finger import edge_average
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
@@ -121,6 +122,14 @@ class BasisData:
         P = self.stations(segment)
         rows = [k + N_STATIONS * c for c in (0, 1) for k in range(0, N_STATIONS, STATION_STRIDE)]
         return self.embed(cond, b.lu.solve(P[rows][:, b.free].T.toarray()))
+
+    def edge_vectors(self, cond: str) -> np.ndarray:
+        """Static responses to a uniform traction along x and along y on the palm's distal edge (where fingers act,
+        :mod:`handarm.fem.finger`); none along a direction the grip prescribes there."""
+        b = self.blocks[cond]
+        W = edge_average(self.model)[b.free]
+        W = W[:, np.linalg.norm(W, axis=0) > 0]
+        return self.embed(cond, b.lu.solve(W)) if W.shape[1] else np.zeros((self.free.size, 0))
 
     def derivative_vectors(self, cond: str, region: str, f_max: float) -> np.ndarray:
         """``K_FF^-1 K_r phi_k`` for the modes below ``f_max``: first-order mode changes when region r stiffens.

@@ -8,7 +8,9 @@ accelerometers), sensors on a compliant mount (``sensor_mounts``: location -> ma
 ratio, :mod:`handarm.fem.mount`; a resonance of the measuring chain, seen in the transmissibility, not a mode of
 the arm), masses on springs at points of a segment's bone axis (``segment_mounts``: segment, fraction from its
 distal joint, mass, natural frequency and damping ratio; soft tissue wobbling on the bone, read by no sensor;
-the mass it takes from the muscle is in the parameter set's density override), the damping ratio of the modes
+the mass it takes from the muscle is in the parameter set's density override), the fingers between the handle and
+the palm (``fingers_factor``: the second paper's index and middle fingers with their springs scaled by it,
+:mod:`handarm.fem.finger`; absent: no fingers), the damping ratio of the modes
 below Rayleigh's lower pair (``damping_floor_zeta``,
 :class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down), whether the trunk is banded
 (``trunk_bands``: a lumbar band and a shoulder-girdle band around the trunk's core,
@@ -29,6 +31,7 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     sensor_mounts = { elbow = { mass_kg = 0.0095, f_hz = 340.0, zeta = 0.2 } }
     segment_mounts = [ { segment = "forearm", fraction = 0.5, mass_kg = 0.19, f_hz = 40.0, zeta = 0.3 } ]
     damping_floor_zeta = 0.12
+    fingers_factor = 1.0
     trunk_bands = true
 """
 
@@ -63,6 +66,7 @@ class Variant:
     damping_floor_zeta: float | None = None
     trunk_bands: bool = False
     segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
+    fingers_factor: float | None = None
 
     def __post_init__(self) -> None:
         check_condition(self.condition)
@@ -87,6 +91,18 @@ class Variant:
                 raise ParameterError("segment_mounts", "need (segment, fraction in [0, 1], Mount) (segments: "
                                      f"{', '.join(SEGMENT_JOINTS)}), got {entry!r}")
 
+        f = self.fingers_factor
+        if f is not None and (isinstance(f, bool) or not isinstance(f, (int, float)) or not 0 < f < float("inf")):
+            raise ParameterError("fingers_factor", f"must be a positive factor on the fingers' springs, got {f!r}")
+
+    @property
+    def fingers(self) -> tuple:
+        """The fingers between the handle and the palm (none without ``fingers_factor``)."""
+        from handarm.fem.finger import second_paper_fingers
+
+        return () if self.fingers_factor is None else tuple(f.scaled(self.fingers_factor)
+                                                            for f in second_paper_fingers())
+
     def damping(self):
         """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair if set."""
         from handarm.fem.harmonic import default_damping, floored_damping
@@ -107,7 +123,7 @@ class Variant:
         """Equal for two variants that build the same model (their names and provenance aside)."""
         masses, mounts = sorted(self.sensor_masses.items()), sorted(self.sensor_mounts.items())
         return (f"{self.condition} {self.grip} {self.support} {self.trunk_bands} {masses} {mounts} "
-                f"{self.segment_mounts} {self.damping_floor_zeta} "
+                f"{self.segment_mounts} {self.damping_floor_zeta} {self.fingers_factor} "
                 f"{self.params.to_toml().split(chr(10), 1)[1]}")
 
     def to_toml(self) -> str:
@@ -127,6 +143,8 @@ class Variant:
                 f"zeta = {m.zeta:.6g} }}" for seg, x, m in self.segment_mounts) + " ]")
         if self.damping_floor_zeta is not None:
             head.append(f"damping_floor_zeta = {self.damping_floor_zeta:.6g}")
+        if self.fingers_factor is not None:
+            head.append(f"fingers_factor = {self.fingers_factor:.6g}")
         if self.trunk_bands:
             head.append("trunk_bands = true")
         head.append("")
@@ -140,7 +158,7 @@ def load_variant(path: str | Path) -> Variant:
     data = read_toml(path, "variant file")
     v = data.get("variant")
     keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts",
-            "segment_mounts", "damping_floor_zeta", "trunk_bands"}
+            "segment_mounts", "damping_floor_zeta", "fingers_factor", "trunk_bands"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
@@ -160,7 +178,7 @@ def load_variant(path: str | Path) -> Variant:
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
                        note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts,
                        damping_floor_zeta=v.get("damping_floor_zeta"), trunk_bands=v.get("trunk_bands", False),
-                       segment_mounts=segment_mounts)
+                       segment_mounts=segment_mounts, fingers_factor=v.get("fingers_factor"))
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None
 
@@ -220,6 +238,10 @@ def variant_inputs(mesh: str | Path, variant: str | Path | None, params=None):
         raise ParameterError("variant", f"{variant}: its wobbling soft-tissue masses are coupled by the reduced arm "
                              "only; the fidelity step scores them (handarm fidelity --variants), this step cannot "
                              "build them yet")
+    if v.fingers:
+        raise ParameterError("variant", f"{variant}: its fingers between the handle and the palm are coupled by the "
+                             "reduced arm only; the fidelity step scores them (handarm fidelity --variants), this "
+                             "step cannot build them yet")
     return variant_model(mesh, v), v.params, dict(v.sensor_masses), v.name
 
 

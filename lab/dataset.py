@@ -42,13 +42,18 @@ def variant_effects(v: Variant) -> tuple[Effect, ...]:
 
 def check_lab_variant(v: Variant) -> Variant:
     """Refuse, by name, what the laboratory cannot build of a variant: the contact grip (its forcing,
-    :func:`~handarm.lab.fe.fe_base_model`) and masses wobbling on a segment (coupled by the reduced arm only)."""
+    :func:`~handarm.lab.fe.fe_base_model`), masses wobbling on a segment and the fingers (both coupled by the
+    reduced arm only)."""
     if v.grip == "contact":
         raise ParameterError("variant", f"{v.name}: the virtual laboratory prescribes the palm (grip 'held' or "
                              "'free_y'); the contact grip is scored by the reduced arm only (handarm fidelity)")
     if v.segment_mounts:
         raise ParameterError("variant", f"{v.name}: its wobbling soft-tissue masses are coupled by the reduced arm "
                              "only (handarm fidelity --variants); the virtual laboratory cannot build them yet")
+    if v.fingers:
+        raise ParameterError("variant", f"{v.name}: its fingers between the handle and the palm are coupled by the "
+                             "reduced arm only (handarm fidelity --variants); the virtual laboratory cannot build "
+                             "them yet")
     return v
 
 

@@ -154,7 +154,7 @@ def test_a_pooled_pointer_sets_each_group_against_its_own_modes():
 def test_the_loop_report_tests_out_of_plane_motion_as_a_pointer_and_an_upper_bound():
     from handarm.analysis.diagnosis.next_step import next_step, next_step_by_group
     from handarm.analysis.scoring import score
-    from handarm.steps.fidelity_loop_report import _out_of_plane_markdown, out_of_plane_verdict
+    from handarm.steps.fidelity_hypotheses_report import out_of_plane_markdown, out_of_plane_verdict
 
     ranges = {"wrist.z": [(10.0, 11.0), (40.0, 44.0)]}
     before, after = score({"wrist.z": [10.5]}, ranges).as_dict(), score({"wrist.z": [10.5, 42.0]}, ranges).as_dict()
@@ -165,7 +165,7 @@ def test_the_loop_report_tests_out_of_plane_motion_as_a_pointer_and_an_upper_bou
                           "table4_leave_one_out": next_step_by_group({"wrist": [(40.0, 44.0)]}, res),
                           "table5_in_sample": next_step([42.0], res["wrist"]),
                           "upper_bound": [{"axes": ["z"], "table4_leave_one_out": after, "oma_table5": t5}]}}
-    text = "\n".join(_out_of_plane_markdown(s))
+    text = "\n".join(out_of_plane_markdown(s))
     assert "## Out-of-plane motion" in text and "wrist 42.0" in text
     assert "1 of 1 lie within 10 % of an out-of-plane resonance at their location" in text
     assert "| the z_h channels | 2 of 2 | 2 |" in text

@@ -16,12 +16,12 @@ from tqdm import tqdm
 from handarm.analysis.fidelity import (
     BAND_HZ,
     measured_as_model,
-    model_resonances,
     paper_table4,
     table4_score,
     table4_shift,
     table5_score,
     table5_shift,
+    variant_resonances,
 )
 from handarm.analysis.scoring import N_RANDOM, SLACK, chance_cells, shift_cells
 from handarm.fem.base_excitation import GRIPS
@@ -82,9 +82,7 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
             structure = (v.support, v.contact, v.trunk_bands)
             if structure not in models:
                 models[structure] = variant_model(mesh, v)
-            done[v.key] = model_resonances(models[structure], v.params, v.condition, grip=v.grip,
-                                           masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping(),
-                                           segment_mounts=v.segment_mounts)
+            done[v.key] = variant_resonances(models[structure], v)
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])

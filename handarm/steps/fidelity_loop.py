@@ -31,16 +31,17 @@ from handarm.analysis.fidelity import (
     IN_EXCITATION_HZ,
     measured_as_model,
     mode_character,
-    model_resonances,
     paper_table4,
     table4_in_excitation,
     table4_ranges,
     table5_in_excitation,
     table5_score,
+    variant_resonances,
 )
 from handarm.analysis.posture import ANGLES_DEG, leave_one_location_out, posture_rows
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score, shift_chance
+from handarm.fem.finger import second_paper_fingers
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
@@ -220,9 +221,11 @@ REBASE_CHOSEN = True
 
 def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
     floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
+    fingers = mod.fingers[0].k_handle / second_paper_fingers()[0].k_handle if mod.fingers else None
     return Variant(name, arm.scaled_parameters(mod.E_factor, name, mod.rho_factor), "shoulder_motion", grip, True,
                    fitted_to, note, sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts),
-                   damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS, segment_mounts=mod.segment_mounts)
+                   damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS, segment_mounts=mod.segment_mounts,
+                   fingers_factor=fingers)
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -237,7 +240,7 @@ def _structure(name: str, grip: str, p, subject: str, mesh_size: float):
     model = ArmModel.of_layout(layout, mesh_size=mesh_size, support=True, contact=grip == "contact")
     data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip=grip)
     regions = lc.varied_regions(model.region_names, model.weights(p)[0])
-    arm = ReducedArm(data, default_damping(), regions=regions, segments=lc.WOBBLE_SEGMENTS)
+    arm = ReducedArm(data, default_damping(), regions=regions, segments=lc.WOBBLE_SEGMENTS, fingers=True)
     return {"name": name, "grip": grip, "model": model, "arm": arm, "base": fl.model_rows(arm, Modification()),
             "cache": {}}
 
@@ -262,9 +265,7 @@ def _split(st: dict, p, name: str, fit: str, target: str, out_dir: Path) -> dict
     note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
     v = _variant(s["arm"], mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}")
     write_text(out_dir / "variants" / f"{name}.toml", v.to_toml())
-    full = _by_group(model_resonances(s["model"], v.params, "shoulder_motion", grip=s["grip"],
-                                      masses=v.sensor_masses, mounts=v.sensor_mounts, damping=v.damping(),
-                                      segment_mounts=v.segment_mounts))
+    full = _by_group(variant_resonances(s["model"], v))
     reduced = best["loop"].rows()
     confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
                                                "fit_full": fl.fit_score(full, fit)}
@@ -314,15 +315,27 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "table5_ceiling": table5_ceiling(), "in_excitation": in_excitation(splits), "posture": posture,
                "splits": splits, "pooled_leave_one_out": pooled, "next_step": _next_steps(pooled, table5_in_sample) | {
                    k: _best_scan(splits + [{"split": "in-sample table5_measured", "steps": [
-                       dataclasses.asdict(x) for x in steps]}], f"{k}@") for k in ("tissue", "wobble")},
+                       dataclasses.asdict(x) for x in steps]}], prefix) for k, prefix in LIBRARY_EFFECTS.items()},
                "identifiability": {x["name"]: fl.identifiability(x["arm"]) for x in st},
                "out_of_plane": _out_of_plane(clamped, p, splits, pooled, table5_in_sample),
-               "in_sample_support_scan": scan, "in_sample_contact_scan": grid,
+               "in_sample_support_scan": scan, "in_sample_contact_scan": grid, "in_sample_fingers_scan": [
+                   {"structure": x["name"], "factor": fac, **_held_out(fl.model_rows(x["arm"], Modification(
+                       fingers=_fingers(fac))), "table4").as_dict()} for x in st for fac in FINGER_SCAN],
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
     write_text(out_dir / "loop.md", loop_markdown(summary))
     return summary
+
+
+#: The library's effects beyond the first paper's model whose best gain the report gives: name -> candidate prefix.
+LIBRARY_EFFECTS = {"tissue": "tissue@", "wobble": "wobble@", "fingers": "fingers"}
+#: The fingers' spring factors of the in-sample scan (None: no fingers).
+FINGER_SCAN = (None, 0.1, 0.316, 1.0, 3.16, 10.0)
+
+
+def _fingers(factor: float | None) -> tuple:
+    return () if factor is None else tuple(f.scaled(factor) for f in second_paper_fingers())
 
 
 def _best_scan(splits: list[dict], prefix: str) -> dict:

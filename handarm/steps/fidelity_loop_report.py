@@ -9,13 +9,12 @@ from handarm.analysis.diagnosis.next_step import next_step_text
 from handarm.analysis.fidelity import BAND_HZ
 from handarm.analysis.fidelity_loop import EVIDENCE
 from handarm.analysis.scoring import chance_cells, format_p
-
-
-def _score_text(d: dict) -> str:
-    """A score in a sentence: matched of measured, model resonances, precision and the chance level."""
-    return (f"**{d['matched']} of {d['n_measured']}**, {d['n_model']} model resonances, precision "
-            f"{d['precision']:.2f}, chance {d['chance_mean']:.1f} +- {d['chance_std']:.1f}, "
-            f"p {format_p(d['p_chance'])}")
+from handarm.steps.fidelity_hypotheses_report import (
+    fingers_markdown,
+    out_of_plane_markdown,
+    posture_markdown,
+    score_text,
+)
 
 
 def _shift_text(d: dict) -> str:
@@ -66,7 +65,7 @@ def loop_markdown(s: dict) -> str:
     lines += _confirmation_markdown(s["splits"])
     pool = s["pooled_leave_one_out"]
     lines += ["", "Leave one location out, pooled (each location's resonances from the variant fitted to the other "
-              f"two, scored on all of Table 4): {_score_text(pool)}." + _shift_text(pool), "",
+              f"two, scored on all of Table 4): {score_text(pool)}." + _shift_text(pool), "",
               "![Where the models resonate against Table 4's ranges: the start, the leave-one-out variants pooled, "
               "the OMA fit and the paper's FE](resonance_map.png)"]
     lines += _table5_markdown(s) + _excitation_markdown(s)
@@ -97,7 +96,7 @@ def loop_markdown(s: dict) -> str:
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
     lines += _next_step_markdown(s["next_step"])
-    lines += _out_of_plane_markdown(s) + _posture_markdown(s) + _glance_markdown(s)
+    lines += out_of_plane_markdown(s) + posture_markdown(s) + fingers_markdown(s) + _glance_markdown(s)
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
@@ -116,16 +115,16 @@ def _table5_markdown(s: dict) -> list[str]:
               "`handarm.reference.table5_sources`), so a fit on either scored on the other would be in sample. "
               "Scored instead:"]
     lines += [f"- on `{x['split']}` (fitted on {x['fit']}), all channels merged within 1 % as Table 5 merges "
-              f"them: {_score_text(x['table5_measured'])};"
+              f"them: {score_text(x['table5_measured'])};"
               for x in t5]
     lines += ["- each value against the leave-one-out variant that did not see its location (that location's "
-              f"resonances, both axes merged within 1 %): {_score_text(pool['table5_measured'])}"
+              f"resonances, both axes merged within 1 %): {score_text(pool['table5_measured'])}"
               + (";" if s.get("table5_ceiling") else ".")]
     if s.get("table5_ceiling"):
         c = s["table5_ceiling"]
         lines += ["- the ceiling, the measurement itself (each Table 4 row's mean as a resonance, "
-                  f"`handarm.analysis.fidelity.measured_as_model`): merged, {_score_text(c['pooled'])}; by "
-                  f"location, {_score_text(c['by_location'])}. Table 5 lists {c['pooled']['n_measured']} of the "
+                  f"`handarm.analysis.fidelity.measured_as_model`): merged, {score_text(c['pooled'])}; by "
+                  f"location, {score_text(c['by_location'])}. Table 5 lists {c['pooled']['n_measured']} of the "
                   f"{c['pooled']['n_model']} distinct resonances Table 4 measured, so a model that resonates "
                   f"wherever the measurement does reaches a precision of {c['pooled']['precision']:.2f} there"
                   + (": a precision of 0.5 on Table 5 asks a model to leave out resonances the measurement shows."
@@ -145,8 +144,8 @@ def _excitation_markdown(s: dict) -> list[str]:
             f"it. Without them ({e['n_table4']} of Table 4's ranges and {e['n_table5']} of Table 5's values left), "
             f"model and random resonances counted from {lo:g} Hz "
             "(`handarm.analysis.fidelity.table4_in_excitation`): Table 4, leave one location out, pooled: "
-            f"{_score_text(e['table4_leave_one_out'])}; Table 5's measured column from the OMA fit: "
-            f"{_score_text(e['table5_oma_fit'])}."]
+            f"{score_text(e['table4_leave_one_out'])}; Table 5's measured column from the OMA fit: "
+            f"{score_text(e['table5_oma_fit'])}."]
 
 def _confirmation_markdown(splits: list[dict]) -> list[str]:
     """How each split's final variant, chosen on the reduced arm, fares in its full FE solve."""
@@ -220,78 +219,14 @@ def _tissue_markdown(ns: dict) -> list[str]:
             f"{EVIDENCE:g} a step needs: " + "; ".join(parts) + ". It is not what the measurements ask for."]
 
 
-def _pointer_text(ns: dict, where: str) -> str:
-    """A :func:`~handarm.analysis.diagnosis.next_step.next_step` result against the out-of-plane resonances."""
-    n = ns["n_near"] + len(ns["without_counterpart"])
-    verdict = "a pointer" if ns["p_chance"] < 0.05 else "no pointer"
-    near = "; ".join(f"{m['frequency_hz']:.1f} Hz, {m['label']}" for m in ns["by_mode"])
-    return (f"{ns['n_near']} of {n} lie within {100 * ns['tolerance']:.0f} % of an out-of-plane resonance "
-            f"{where}, against {ns['chance_mean']:.1f} for values placed at random, p {ns['p_chance']:.2g}: "
-            f"{verdict}" + (f" ({near})" if near else ""))
-
-
-def out_of_plane_verdict(s: dict) -> str:
-    """What the out-of-plane upper bound says, in words (loop.md and REPORT.md); ``s``: ``loop.json``."""
-    base, z = s["pooled_leave_one_out"], s["out_of_plane"]["upper_bound"][0]["table4_leave_one_out"]
-    oma = next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma")
-    z5 = s["out_of_plane"]["upper_bound"][0]["oma_table5"]
-    gain, chance = z["matched"] - base["matched"], z["chance_mean"] - base["chance_mean"]
-    text = (f"On the z_h channels the out-of-plane resonances add {z['n_model'] - base['n_model']} model "
-            f"resonances and {gain} matches of Table 4 (leave-one-out pooled), where random values of that number "
-            f"add {chance:.1f}; on Table 5 (the OMA fit) {z5['matched'] - oma['matched']} match, against "
-            f"{z5['chance_mean'] - oma['chance_mean']:.1f}: ")
-    if gain > chance:
-        return text + ("they explain more than values placed at random: a coupling of the out-of-plane motion "
-                       "into the measured channels is the loop's next candidate.")
-    return text + ("they explain no more than chance. Neither the out-of-plane slab nor soft tissue on the bone is "
-                   "what the measurements ask for; what is left lies outside a 2D slab and its bending (a 3D arm: "
-                   "round bones in muscle, the forearm's two bones, the fingers), untested here.")
-
-
-def _out_of_plane_markdown(s: dict) -> list[str]:
-    """The out-of-plane section: the x_h resonances, the pointer test and the upper bound."""
-    o = s.get("out_of_plane")
-    if not o:
-        return []
-    res = "; ".join(f"{loc} " + ", ".join(f"{r['frequency_hz']:.1f}" for r in rows) for loc, rows in
-                    o["resonances"].items())
-    lines = ["", "## Out-of-plane motion", "",
-             "The 2D arm moves in the z_h-y_h plane only. The same slab bending along x_h and twisting, a "
-             "Reissner-Mindlin plate on the plane-stress mesh with the same regions, moduli, densities and "
-             "thicknesses (`handarm.fem.plate`: the grip holds the palm along x_h, the pelvis rests on the "
-             "support's fore-aft spring), is the start arm's out-of-plane motion. Its resonances as the sensors "
-             "would see them (peaks of the transmissibility along x_h with the handle moving the grip, "
-             f"`handarm.analysis.out_of_plane`; {o['seconds']:.0f} s), in Hz: {res}. Each is named below by the "
-             "out-of-plane mode nearest it and that mode's segment with the most kinetic energy (with the start "
-             "arm's soft trunk, most modes move the trunk most, the arm with it).", "",
-             "- As a pointer, Table 4's ranges the leave-one-out loop leaves without a partner: "
-             f"{_pointer_text(o['table4_leave_one_out'], 'at their location')}.",
-             "- Table 5's values even the fit on Table 5 leaves: "
-             f"{_pointer_text(o['table5_in_sample'], 'at any location')}.", "",
-             "As an upper bound: every out-of-plane resonance added to the held-out model resonances at its "
-             "location, as if the coupling made each one a peak of the measured channels (a coupling of any size "
-             "adds at most these, up to small shifts where peaks of the two motions overlap):", "",
-             "| out-of-plane resonances added to | Table 4, leave-one-out pooled | model res. | precision | chance | p "
-             "| Table 5, OMA fit | model res. | precision | chance | p |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    rows = [("none (the loop's variants)", s["pooled_leave_one_out"],
-             next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma"))]
-    rows += [(" and ".join(f"the {a}_h channels" for a in b["axes"]), b["table4_leave_one_out"], b["oma_table5"])
-             for b in o["upper_bound"]]
-    lines += [f"| {name} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} | "
-              f"{b['matched']} of {b['n_measured']} | {b['n_model']} | {chance_cells(b)} |" for name, a, b in rows]
-    lines += ["", out_of_plane_verdict(s)]
-    return lines
-
-
 def _in_sample_markdown(s: dict) -> list[str]:
     """The in-sample section: what the measured tables would pick if they were fitted (never a claim)."""
     lines = ["", "## In-sample, for orientation only: fitted on the measured tables themselves", "",
              "This is what the measured tables would pick if they were fitted; the loop above never sees it.", ""]
     t5 = s["in_sample_table5"]
     lines += ["The loop fitted on Table 5's measured column itself (clamped palm, reduced arm; accepted: "
-              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {_score_text(t5['table5_measured'])}; on "
-              f"Table 4 {_score_text(t5['table4'])}. What the loop, one step at a time under its priors, reaches "
+              f"{'; '.join(t5['accepted']) or 'none'}): on Table 5 {score_text(t5['table5_measured'])}; on "
+              f"Table 4 {score_text(t5['table4'])}. What the loop, one step at a time under its priors, reaches "
               "on Table 5 when Table 5 chooses (the out-of-sample rows above are what the other lists choose); "
               "Table 5's values it leaves without "
               f"a partner (Hz): {', '.join(f'{v:g}' for v in t5['unexplained'])}.", "",
@@ -303,31 +238,6 @@ def _in_sample_markdown(s: dict) -> list[str]:
               "|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {r['contact_z_n_per_m']:.3g} | {r['contact_y_n_per_m']:.3g} | {r['matched']} | {r['n_model']} | "
               f"{chance_cells(r)} |" for r in s["in_sample_contact_scan"]]
-    return lines
-
-
-def _posture_markdown(s: dict) -> list[str]:
-    """The posture section: is the measured "extended" arm straight at the elbow?"""
-    x = s.get("posture")
-    if not x:
-        return []
-    lines = ["", "## Posture: is the extended arm straight?", "",
-             "The paper models and measures the extended arm at 180 deg and notes road-breaker operators at about "
-             "155 deg; a subject pushing on the handle may hold the elbow anywhere between, and a bent elbow turns "
-             "the arm's axial compliance into bending. Each angle is a new mesh, solved in full "
-             "(`handarm.analysis.posture`), with the leave-one-out variant's parameters and damping. In sample, "
-             "on all of Table 4:", "", "| elbow angle (deg) | matched | model res. | precision | chance | p |",
-             "|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {a} | {d['matched']} of {d['n_measured']} | {d['n_model']} | {chance_cells(d)} |"
-              for a, d in x["in_sample"].items()]
-    chosen = ", ".join(f"{loc} {c['angle_deg']:g} deg" for loc, c in x["chosen"].items())
-    lines += ["", f"Out of sample, the angle chosen on two locations' ranges (ties: 180 deg) and scored on the third "
-              f"({chosen}), pooled: {_score_text(x['leave_one_out'])}; the straight arm's: "
-              f"{_score_text(s['pooled_leave_one_out'])}."]
-    straight = all(c["angle_deg"] == x["angles_deg"][0] for c in x["chosen"].values())
-    gain = x["leave_one_out"]["matched"] - s["pooled_leave_one_out"]["matched"]
-    lines += ["", "Every fold keeps the straight arm: the posture is not what the measurements ask for." if straight
-              else f"The folds bend the arm, for {gain:+d} held-out matches against the straight arm's."]
     return lines
 
 
@@ -374,5 +284,5 @@ def _glance_markdown(s: dict) -> list[str]:
     if s.get("in_excitation"):
         e = s["in_excitation"]["table4_leave_one_out"]
         lines.append(f"| resonances at the excitation's edge (robustness, not a cause) | Table 4 without the "
-                     f"ranges below {s['in_excitation']['excitation_hz'][0]:g} Hz | {_score_text(e)} |")
+                     f"ranges below {s['in_excitation']['excitation_hz'][0]:g} Hz | {score_text(e)} |")
     return lines

@@ -70,7 +70,7 @@ def _fidelity_section(results: Path) -> list[str]:
         summary = results / "fidelity" / "loop.json"
         s = json.loads(summary.read_text()) if summary.exists() else {}
         if s.get("out_of_plane"):
-            from handarm.steps.fidelity_loop_report import out_of_plane_verdict
+            from handarm.steps.fidelity_hypotheses_report import out_of_plane_verdict
 
             lines += ["Out-of-plane motion, tested on what the loop leaves ([fidelity/loop.md](fidelity/loop.md), "
                       f"\"Out-of-plane motion\"). {out_of_plane_verdict(s)}", ""]
