@@ -17,9 +17,9 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
   score, and an alternative replaces the reference structure only when it is higher by :data:`EVIDENCE`.
 - **Rebased steps** (``rebase``, optional): after an accepted modulus step the loop goes on from the reduced
   arm solved again at the accepted moduli (:meth:`~handarm.fem.reduced.ReducedArm.rebased`) and scores the
-  accepted model there: a reduced arm is exact at its basis and first-order away from it (1.2e-2 at a joint
-  band 2.4x stiffer, measured against full FE). Each rebase is a basis solve, costly where a step softens the
-  model a lot (more modes below the basis cut-off).
+  accepted model there: a reduced arm is exact at its basis and first-order away from it (1.7e-5 at a joint
+  band 2.4x stiffer, 1e-3 at 11x, measured against the rebased arm). Each rebase is a basis solve, costly where
+  a step softens the model a lot (more modes below the basis cut-off).
 - **Evidence rule** (:data:`EVIDENCE`): a step is accepted only when its log posterior gain is at least 2 (a
   Bayes factor of e^2 = 7.4, "positive" to "strong" on Kass & Raftery's 1995 scale). The rule sees only the fit
   set; the held-out score is reported, never used.
@@ -212,7 +212,7 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
             continue
-        shift = c.high / c.low - 1 if c.kind in (*MOUNTED, "wobble") else np.sqrt(c.high / c.low) - 1 \
+        shift = c.high / c.low - 1 if c.kind in (*MOUNTED, "wobble") else float(np.sqrt(c.high / c.low)) - 1 \
             if c.kind == "fingers" else max(
             float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,

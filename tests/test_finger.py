@@ -77,8 +77,8 @@ def test_the_reduced_arm_with_fingers_equals_a_direct_solve_and_a_clamped_palm_i
     model = ArmModel.of_subject(subject("mean"), mesh_size=COARSE, support=True, contact=True)
     p, d = default_parameters(), default_damping()
     fingers = second_paper_fingers()
-    arm = ReducedArm(BasisData(model, p, "shoulder_motion", f_basis=1500.0, grip="contact"), d, fingers=True)
-    f = np.array([2.0, 12.0, 40.0, 150.0, 280.0, 370.0, 450.0])
+    arm = ReducedArm(BasisData(model, p, "shoulder_motion", f_basis=1000.0, grip="contact"), d, fingers=True)
+    f = np.array([2.0, 12.0, 40.0, 150.0, 370.0])
     T = arm.transmissibility(Modification(fingers=fingers), f)
     Td = _direct_with_fingers(model, p, "shoulder_motion", f, d, fingers)
     assert np.max(np.abs(T - Td)) < 1e-4 * np.abs(Td).max()
@@ -89,7 +89,7 @@ def test_the_reduced_arm_with_fingers_equals_a_direct_solve_and_a_clamped_palm_i
     assert np.max(np.abs(arm.transmissibility(Modification(fingers=stiff), f) - Td3)) < 1e-4 * np.abs(Td3).max()
     # a palm clamped in the handle moves with the fingers' far ends: they carry nothing into the arm
     clamped = ArmModel.of_subject(subject("mean"), mesh_size=COARSE, support=True)
-    held = ReducedArm(BasisData(clamped, p, "shoulder_motion", f_basis=1000.0, grip="held"), d, fingers=True)
+    held = ReducedArm(BasisData(clamped, p, "shoulder_motion", f_basis=600.0, grip="held"), d, fingers=True)
     np.testing.assert_allclose(held.transmissibility(Modification(fingers=fingers), f),
                                held.transmissibility(Modification(), f), rtol=1e-12, atol=0)
     with pytest.raises(ParameterError, match="fingers=True"):

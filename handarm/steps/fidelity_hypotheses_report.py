@@ -131,7 +131,7 @@ def fingers_markdown(s: dict) -> list[str]:
             best[r["structure"]] = r
     none = {r["structure"]: r for r in scan if r["factor"] is None}
     gains = ", ".join(f"{k} {best[k]['matched'] - none[k]['matched']:+d}" for k in best if k in none)
-    lines += ["", f"The best factor against no fingers, per structure, in held-in matches: {gains}."]
+    lines += ["", f"The best factor's matches against no fingers', per structure, in sample: {gains}."]
     if t.get("best_gain") is not None:
         lines.append("In the loop (`fingers`, a candidate of the library, offered in every split to both "
                      f"structures) its best log posterior gain in any scan of any split is {t['best_gain']:+.2f} "

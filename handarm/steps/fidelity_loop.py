@@ -215,7 +215,8 @@ REBASE = False
 #: Whether the structure a split chooses runs its loop again with rebasing (``closed_loop(rebase=True)``) when its
 #: first-order loop accepted a modulus step: only that structure pays the basis solves, and its accepted steps
 #: are then scored where the reduced arm is exact, so its variant's reduced resonances are the full solve's
-#: (within ``CONFIRM_TOL``; the OMA fit's wrist band 2.39x stiffer was 1.2e-2 off on the first-order arm).
+#: (within ``CONFIRM_TOL``; the first-order arm is 1.7e-5 off at the OMA fit's wrist band 2.39x stiffer, 1e-3 at
+#: a range's end: :meth:`~handarm.fem.reduced.ReducedArm.rebased`).
 REBASE_CHOSEN = True
 
 
