@@ -212,12 +212,21 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})
             continue
-        shift = c.high / c.low - 1 if c.kind in (*MOUNTED, "wobble") else float(np.sqrt(c.high / c.low)) - 1 \
-            if c.kind == "fingers" else max(
-            float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1))) for v in (c.low, c.high))
+        shift = _own_resonance_shift(c)
+        if shift is None:
+            shift = max(float(np.max(np.abs(arm.modes(c.apply(Modification(), v))[0][:n_modes] / f0 - 1)))
+                        for v in (c.low, c.high))
         out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": shift,
                     "identifiable": shift > slack})
     return out
+
+
+def _own_resonance_shift(c: Candidate) -> float | None:
+    """How far a candidate that adds a resonance of its own moves it over its range (``None`` for the others): a
+    mount's, tissue's or wobbling mass's frequency is the parameter; the fingers' goes as its square root."""
+    if c.kind in (*MOUNTED, "wobble"):
+        return c.high / c.low - 1
+    return float(np.sqrt(c.high / c.low)) - 1 if c.kind == "fingers" else None
 
 
 #: (name, fit set, score set): the out-of-sample protocols of the report.

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handarm.fem.contact import CONTACT_REGIONS
-from handarm.fem.finger import second_paper_fingers
+from handarm.fem.finger import scaled_fingers
 from handarm.fem.harmonic import floored_damping
 from handarm.fem.materials import RANGES
 from handarm.fem.mount import Mount
@@ -88,7 +88,7 @@ class Candidate:
         if self.kind == "damping":
             return dataclasses.replace(mod, damping=floored_damping(float(value)))
         if self.kind == "fingers":
-            return dataclasses.replace(mod, fingers=tuple(f.scaled(float(value)) for f in second_paper_fingers()))
+            return dataclasses.replace(mod, fingers=scaled_fingers(value))
         if self.kind == "wobble":  # the wobbling share leaves the muscle: the segment's mass is kept
             reg = f"{self.target}_muscle"
             return dataclasses.replace(
@@ -139,8 +139,9 @@ WOBBLE_SHARE, WOBBLE_AT = 0.25, 0.5
 WOBBLE_HZ = (5.0, 150.0)
 WOBBLE_ZETA = 0.3
 #: The fingers' springs, scaled together relative to the second paper's bare-hand values (its Table 3, identified
-#: by PSO for the bent arm; several of its finger and glove values sit at the search's bounds, 100-300 N/m, so the
-#: data constrain them loosely): a decade either way, the paper's values the prior centre. The finger resonances
+#: by PSO for the bent arm; the paper gives no uncertainty, and several of its stiffnesses are round values of
+#: 100-300 N/m, k4, k6, k12 and Kb, as a search's bounds would be): a decade either way (an assumption), the
+#: paper's values the prior centre. The finger resonances
 #: (280 and 369 Hz at the paper's values) then span 89-1170 Hz.
 FINGER_FACTOR = (0.1, 10.0)
 #: The candidate kinds that put a mass on a spring at a sensor location: kind -> (mass in kg, damping ratio).

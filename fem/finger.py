@@ -81,6 +81,17 @@ def second_paper_fingers() -> tuple[Finger, Finger]:
             Finger("middle", MASSES["m_f2"], p["k2"], p["c2"], p["k4"], p["c4"]))
 
 
+def scaled_fingers(factor: float | None) -> tuple[Finger, ...]:
+    """The second paper's fingers with their springs scaled by ``factor`` (``None``: no fingers): the one
+    parametrisation the closed loop fits and a variant file records (``fingers_factor``)."""
+    return () if factor is None else tuple(f.scaled(float(factor)) for f in second_paper_fingers())
+
+
+def fingers_factor(fingers: tuple[Finger, ...]) -> float | None:
+    """The factor :func:`scaled_fingers` made ``fingers`` with (``None`` for none)."""
+    return fingers[0].k_handle / second_paper_fingers()[0].k_handle if fingers else None
+
+
 def edge_average(model) -> np.ndarray:
     """``W`` (N, 2): ``W.T @ u`` is the mean displacement of the palm-contact edge along the model's x and y, and
     ``W @ F`` a force ``F`` spread over the edge as a uniform traction (its resultant ``F``)."""

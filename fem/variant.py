@@ -98,10 +98,9 @@ class Variant:
     @property
     def fingers(self) -> tuple:
         """The fingers between the handle and the palm (none without ``fingers_factor``)."""
-        from handarm.fem.finger import second_paper_fingers
+        from handarm.fem.finger import scaled_fingers
 
-        return () if self.fingers_factor is None else tuple(f.scaled(self.fingers_factor)
-                                                            for f in second_paper_fingers())
+        return scaled_fingers(self.fingers_factor)
 
     def damping(self):
         """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair if set."""

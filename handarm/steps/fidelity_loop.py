@@ -41,7 +41,7 @@ from handarm.analysis.fidelity import (
 from handarm.analysis.posture import ANGLES_DEG, leave_one_location_out, posture_rows
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score, shift_chance
-from handarm.fem.finger import second_paper_fingers
+from handarm.fem.finger import fingers_factor, scaled_fingers
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
@@ -222,11 +222,10 @@ REBASE_CHOSEN = True
 
 def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
     floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
-    fingers = mod.fingers[0].k_handle / second_paper_fingers()[0].k_handle if mod.fingers else None
     return Variant(name, arm.scaled_parameters(mod.E_factor, name, mod.rho_factor), "shoulder_motion", grip, True,
                    fitted_to, note, sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts),
                    damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS, segment_mounts=mod.segment_mounts,
-                   fingers_factor=fingers)
+                   fingers_factor=fingers_factor(mod.fingers))
 
 
 def _by_group(rows: list[dict]) -> dict[str, list[float]]:
@@ -321,7 +320,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "out_of_plane": _out_of_plane(clamped, p, splits, pooled, table5_in_sample),
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid, "in_sample_fingers_scan": [
                    {"structure": x["name"], "factor": fac, **_held_out(fl.model_rows(x["arm"], Modification(
-                       fingers=_fingers(fac))), "table4").as_dict()} for x in st for fac in FINGER_SCAN],
+                       fingers=scaled_fingers(fac))), "table4").as_dict()} for x in st for fac in FINGER_SCAN],
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
@@ -333,10 +332,6 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
 LIBRARY_EFFECTS = {"tissue": "tissue@", "wobble": "wobble@", "fingers": "fingers"}
 #: The fingers' spring factors of the in-sample scan (None: no fingers).
 FINGER_SCAN = (None, 0.1, 0.316, 1.0, 3.16, 10.0)
-
-
-def _fingers(factor: float | None) -> tuple:
-    return () if factor is None else tuple(f.scaled(factor) for f in second_paper_fingers())
 
 
 def _best_scan(splits: list[dict], prefix: str) -> dict:
