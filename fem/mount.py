@@ -91,10 +91,12 @@ def couple(T_out: np.ndarray, T_att: np.ndarray, H_aa: np.ndarray, H_oa: np.ndar
     G = w2[:, None] * dyn_mass  # force per unit displacement, with the sign of F = +w^2 m u (inertia opposes a)
     if stiffness is not None:
         G = G + stiffness
-    f = np.zeros(G.shape) if force is None else force
     A = np.eye(T_att.shape[1])[None] - H_aa * G[:, None, :]
-    u_a = np.linalg.solve(A, (T_att + np.einsum("fab,fb->fa", H_aa, f))[..., None])[..., 0]
-    return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a + f), u_a
+    if force is None:  # the masses' reactions only (the loop's sensor and tissue scans: no product with zeros)
+        u_a = np.linalg.solve(A, T_att[..., None])[..., 0]
+        return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a), u_a
+    u_a = np.linalg.solve(A, (T_att + np.einsum("fab,fb->fa", H_aa, force))[..., None])[..., 0]
+    return T_out + np.einsum("foa,fa->fo", H_oa, G * u_a + force), u_a
 
 
 def couple_modal(T_out: np.ndarray, T_att: np.ndarray, P_att: np.ndarray, P_out: np.ndarray, inv: np.ndarray, f_hz,
