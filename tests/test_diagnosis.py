@@ -207,7 +207,7 @@ def fe_case_study(tmp_path_factory):
     summary = diagnose_study_step(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
                                   fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder"),
                                   fe_kw={"f_modes": 800.0, "family": {"f_basis": 800.0}},
-                                  settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=2)
+                                  settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=1)
     return summary["fe"], out
 
 
