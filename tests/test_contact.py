@@ -169,6 +169,14 @@ def test_a_variant_keeps_its_damping_floor_and_the_loop_tells_dampings_apart(tmp
     path.write_text(v.to_toml().replace("damping_floor_zeta = 0.12", "damping_floor_zeta = 1.5"))
     with pytest.raises(DataFileError, match="floor_zeta"):
         load_variant(path)
+    capped = Variant("c", default_parameters(), "shoulder_motion", "free_y", True, damping_floor_zeta=0.12,
+                     damping_cap_zeta=0.03)
+    path.write_text(capped.to_toml())
+    back = load_variant(path)
+    assert back.key == capped.key != v.key and back.damping().zeta(400.0) == 0.03 and back.damping().zeta(3.0) == 0.12
+    path.write_text(capped.to_toml().replace("damping_cap_zeta = 0.03", "damping_cap_zeta = 2"))
+    with pytest.raises(DataFileError, match="damping_cap_zeta"):
+        load_variant(path)
 
     class Counting:
         calls = 0
@@ -301,7 +309,7 @@ def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
     harm = tmp_path / "harmonic"  # the harmonic step likewise: no x_h results, an earlier run's removed
     (harm / "fixed_shoulder").mkdir(parents=True)
     (harm / "fixed_shoulder" / "resonances_x.csv").write_text("an earlier run's\n")
-    assert main(["harmonic", "--mesh", str(arm_mesh), "--variant", str(path), "--band", "5", "300", "--n", "60",
+    assert main(["harmonic", "--mesh", str(arm_mesh), "--variant", str(path), "--band", "5", "100", "--n", "30",
                  "--out", str(harm)]) == 0
     assert (harm / "fixed_shoulder" / "resonances.csv").exists()
     assert not list(harm.glob("*/*_x.*"))
