@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 
 from handarm.analysis.fidelity import BAND_HZ, table4_ranges
-from handarm.analysis.loop_candidates import LOCATIONS, MOUNTED, Candidate
+from handarm.analysis.loop_candidates import DAMPING_KINDS, LOCATIONS, MOUNTED, Candidate
 from handarm.analysis.loop_candidates import library as candidate_library
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
@@ -207,7 +207,7 @@ def identifiability(arm: ReducedArm, n_modes: int = 20, slack: float = 0.05) -> 
     f0 = arm.modes(Modification())[0][:n_modes]
     out = []
     for c in candidate_library(arm):
-        if c.kind == "damping":
+        if c.kind in DAMPING_KINDS:
             lo, hi = (model_rows(arm, c.apply(Modification(), v)) for v in (c.low, c.high))
             out.append({"candidate": c.name, "low": c.low, "high": c.high, "kind": c.kind, "max_shift": None,
                         "identifiable": sum(map(len, lo.values())) != sum(map(len, hi.values()))})

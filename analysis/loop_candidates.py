@@ -22,7 +22,8 @@ each, evaluated on the reduced arm (:class:`~handarm.fem.reduced.Modification`),
   :data:`FINGER_FACTOR`; offered when the reduced arm is built with ``fingers=True``);
 - the damping of the slow modes (``low_frequency_damping``: the modal damping ratio held constant below
   Rayleigh's lower pair instead of Rayleigh's ``alpha / (2 w)``, :class:`~handarm.fem.system.FlooredRayleigh`,
-  over :data:`DAMPING_FLOOR`).
+  over :data:`DAMPING_FLOOR`), and of the fast ones (``high_frequency_damping``: the ratio above Rayleigh's upper
+  pair held at most at a value of :data:`DAMPING_CAP` instead of growing as ``beta w / 2``).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 
 from handarm.fem.contact import CONTACT_REGIONS
 from handarm.fem.finger import scaled_fingers
-from handarm.fem.harmonic import floored_damping
+from handarm.fem.harmonic import damping_floor_and_cap, floored_damping
 from handarm.fem.materials import RANGES
 from handarm.fem.mount import Mount
 from handarm.fem.reduced import Modification, ReducedArm
@@ -54,8 +55,9 @@ class Candidate:
     or of the tissue under the strap, with the sensor, on the bone (``kind="tissue"``) or of a share of a
     segment's muscle wobbling at mid-segment (``kind="wobble"``, its mass ``kg``) or a factor on the fingers'
     springs (``kind="fingers"``) or the damping ratio of the modes below Rayleigh's lower pair
-    (``kind="damping"``); for a mass, a mount, the tissue, the fingers or a damping ratio the prior centre is the
-    range's geometric middle."""
+    (``kind="damping"``) or the most that of the modes above its upper pair may be (``kind="damping_cap"``);
+    for a mass, a mount, the tissue, the fingers or a damping ratio the prior centre is the range's geometric
+    middle."""
 
     name: str
     target: str  # a region (several joined by "+": one factor on each), a location, or "" for the damping
@@ -85,8 +87,10 @@ class Candidate:
         if self.kind in MOUNTED:  # the sensor's support at a location: the sensor alone, or with the tissue
             kg, zeta = MOUNTED[self.kind]
             return dataclasses.replace(mod, mounts={**mod.mounts, self.target: Mount(kg, float(value), zeta)})
-        if self.kind == "damping":
-            return dataclasses.replace(mod, damping=floored_damping(float(value)))
+        if self.kind in DAMPING_KINDS:  # the floor and the cap: each keeps the other
+            floor, cap = damping_floor_and_cap(mod.damping)
+            floor, cap = (value, cap) if self.kind == "damping" else (floor, value)
+            return dataclasses.replace(mod, damping=floored_damping(floor, cap))
         if self.kind == "fingers":
             return dataclasses.replace(mod, fingers=scaled_fingers(value))
         if self.kind == "wobble":  # the wobbling share leaves the muscle: the segment's mass is kept
@@ -147,10 +151,18 @@ FINGER_FACTOR = (0.1, 10.0)
 #: The candidate kinds that put a mass on a spring at a sensor location: kind -> (mass in kg, damping ratio).
 MOUNTED = {"mount": (float(np.sqrt(np.prod(SENSOR_MASS_KG))), SENSOR_MOUNT_ZETA),
            "tissue": (TISSUE_MASS_KG, TISSUE_ZETA)}
+#: The candidate kinds that set a modal damping ratio (they move no natural frequency, only which peaks show).
+DAMPING_KINDS = ("damping", "damping_cap")
 #: The damping ratio of the modes below Rayleigh's lower pair (12 Hz): from lightly damped (0.05) to the 0.43 that
 #: Rayleigh's mass term gives the supported body's 3.2 Hz sway mode (the model as it starts); the geometric
 #: middle, 0.15, is the prior centre. No source in this project measures the hand-arm's damping below 10 Hz.
 DAMPING_FLOOR = (0.05, 0.43)
+#: The most the damping ratio of the modes above Rayleigh's upper pair (250 Hz) may be: from lightly damped (0.02)
+#: to the 0.08 Rayleigh gives at 250 Hz itself (no cap there); Rayleigh's stiffness term gives 0.11 at 350 Hz and
+#: 0.14 at 450 Hz. The geometric middle, 0.04, is the prior centre. An assumption: no source in this project
+#: measures the hand-arm's damping above 250 Hz (the first paper's Table 4 lists peaks there, so it is light
+#: enough for them to show).
+DAMPING_CAP = (0.02, 0.08)
 
 
 def candidates(regions, moduli, muscle_kg: dict[str, float] | None = None, *,
@@ -197,6 +209,8 @@ def candidates(regions, moduli, muscle_kg: dict[str, float] | None = None, *,
                              "the palm (the second paper's Table 3; handarm.fem.finger)", kind="fingers"))
     out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
                          "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
+    out.append(Candidate("high_frequency_damping", "", *DAMPING_CAP, "modal damping capped above Rayleigh's upper "
+                         "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping_cap"))
     return out
 
 

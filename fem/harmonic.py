@@ -86,11 +86,23 @@ def default_damping() -> Rayleigh:
     return rayleigh_from_pairs(f1, z1, f2, z2)
 
 
-def floored_damping(zeta: float) -> FlooredRayleigh:
-    """:func:`default_damping` with the modes below its lower pair frequency at damping ratio ``zeta``
+def floored_damping(zeta: float | None, cap_zeta: float | None = None) -> FlooredRayleigh:
+    """:func:`default_damping` with the modes below its lower pair frequency at damping ratio ``zeta`` (``None``:
+    Rayleigh's there) and, given ``cap_zeta``, those above its upper pair frequency at most at ``cap_zeta``
     (:class:`~handarm.fem.system.FlooredRayleigh`)."""
     d = default_damping()
-    return FlooredRayleigh(d.alpha, d.beta, floor_hz=DEFAULT_DAMPING_PAIRS[0][0], floor_zeta=float(zeta))
+    (f_low, _), (f_high, _) = DEFAULT_DAMPING_PAIRS
+    floor = {} if zeta is None else {"floor_hz": f_low, "floor_zeta": float(zeta)}
+    cap = {} if cap_zeta is None else {"cap_hz": f_high, "cap_zeta": float(cap_zeta)}
+    return FlooredRayleigh(d.alpha, d.beta, **floor, **cap)
+
+
+def damping_floor_and_cap(d) -> tuple[float | None, float | None]:
+    """The floor's and the cap's damping ratios of a damping (``None`` for each it lacks): what
+    :func:`floored_damping` was given."""
+    if not isinstance(d, FlooredRayleigh):
+        return None, None
+    return (d.floor_zeta if d.floor_hz > 0 else None), (d.cap_zeta if np.isfinite(d.cap_hz) else None)
 
 
 def frequency_grid(fmin: float = 1.0, fmax: float = 500.0, n: int = 1000) -> np.ndarray:

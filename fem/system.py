@@ -44,21 +44,30 @@ class Rayleigh:
 
 @dataclass(frozen=True)
 class FlooredRayleigh(Rayleigh):
-    """Rayleigh damping whose modal damping ratio is held at ``floor_zeta`` below ``floor_hz``.
+    """Rayleigh damping whose modal damping ratio is held at ``floor_zeta`` below ``floor_hz`` and, optionally, at
+    most ``cap_zeta`` above ``cap_hz``.
 
-    Why: Rayleigh's mass term ``alpha / (2 w)`` grows without bound below the lower frequency its coefficients were
-    set at, so it overdamps every slower mode (Hall 2006, "Problems encountered from the use (or misuse) of
-    Rayleigh damping", Earthquake Engng Struct. Dyn. 35, 525-545). With the project's pairs (12 Hz, 0.12) and
-    (250 Hz, 0.08) the supported body's sway modes at 3.2 and 5.7 Hz get 0.43 and 0.25 and vanish from every
+    Why the floor: Rayleigh's mass term ``alpha / (2 w)`` grows without bound below the lower frequency its
+    coefficients were set at, so it overdamps every slower mode (Hall 2006, "Problems encountered from the use (or
+    misuse) of Rayleigh damping", Earthquake Engng Struct. Dyn. 35, 525-545). With the project's pairs (12 Hz, 0.12)
+    and (250 Hz, 0.08) the supported body's sway modes at 3.2 and 5.7 Hz get 0.43 and 0.25 and vanish from every
     transmissibility, while the first paper's Table 4 lists resonances at 2.3-3.9 Hz and 5-9 Hz on its channels.
-    Below ``floor_hz`` the ratio is constant instead (a frequency-independent tissue loss); above it this is
-    Rayleigh. Modal solvers read it through :meth:`zeta_omega`; the damping forces of an enforced base motion keep
-    Rayleigh's ``alpha M + beta K`` (the reduced arm's forcing terms), and there is no damping matrix, so a direct
-    solve refuses it (:meth:`LinearSystem.damping_matrix`).
+    Below ``floor_hz`` the ratio is constant instead (a frequency-independent tissue loss).
+
+    Why the cap: the stiffness term ``beta w / 2`` grows without bound above the upper pair just as the mass term
+    does below the lower one (0.11 at 350 Hz, 0.14 at 450 Hz with the project's pairs), so it may hide the modes
+    near Table 4's 264-452 Hz resonances; Hall (2006) caps it for the same reason. Above ``cap_hz`` the ratio is
+    at most ``cap_zeta`` (``cap_hz`` infinite: no cap). Between the two this is Rayleigh.
+
+    Modal solvers read it through :meth:`zeta_omega`; the damping forces of an enforced base motion keep Rayleigh's
+    ``alpha M + beta K`` (the reduced arm's forcing terms), and there is no damping matrix, so a direct solve
+    refuses it (:meth:`LinearSystem.damping_matrix`).
     """
 
     floor_hz: float = 0.0
     floor_zeta: float = 0.0
+    cap_hz: float = float("inf")
+    cap_zeta: float = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -68,10 +77,20 @@ class FlooredRayleigh(Rayleigh):
                 raise ParameterError(name, f"must be finite and >= 0, got {v!r}")
         if self.floor_zeta >= 1:
             raise ParameterError("floor_zeta", f"a damping ratio below 1, got {self.floor_zeta!r}")
+        if not self.cap_hz > self.floor_hz:
+            raise ParameterError("cap_hz", f"must lie above floor_hz ({self.floor_hz!r}), got {self.cap_hz!r}")
+        if np.isfinite(self.cap_hz) and not 0 < self.cap_zeta < 1:
+            raise ParameterError("cap_zeta", f"a damping ratio in (0, 1), got {self.cap_zeta!r}")
+
+    @property
+    def is_rayleigh(self) -> bool:
+        """Whether neither the floor nor the cap changes Rayleigh's ratio (then a damping matrix exists)."""
+        return self.floor_hz == 0 and not np.isfinite(self.cap_hz)
 
     def zeta_omega(self, w: np.ndarray | float) -> np.ndarray:
         w = np.asarray(w, float)
-        return np.where(w < 2 * np.pi * self.floor_hz, self.floor_zeta, super().zeta_omega(w))
+        z = np.where(w < 2 * np.pi * self.floor_hz, self.floor_zeta, super().zeta_omega(w))
+        return np.where(w > 2 * np.pi * self.cap_hz, np.minimum(z, self.cap_zeta), z)
 
 
 @dataclass(frozen=True)
@@ -111,9 +130,9 @@ class LinearSystem:
         if self.C is not None:
             return self.C
         r = self.damping or Rayleigh()
-        if isinstance(r, FlooredRayleigh) and r.floor_hz > 0:
-            raise ParameterError("damping", "a Rayleigh damping with a low-frequency floor has no damping matrix; "
-                                            "use a modal solver")
+        if isinstance(r, FlooredRayleigh) and not r.is_rayleigh:
+            raise ParameterError("damping", "a Rayleigh damping with a low-frequency floor or a high-frequency cap "
+                                            "has no damping matrix; use a modal solver")
         return r.alpha * self.M + r.beta * self.K
 
     def with_damping(self, damping: Rayleigh | None = None, C=None) -> LinearSystem:

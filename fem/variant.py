@@ -12,7 +12,8 @@ the mass it takes from the muscle is in the parameter set's density override), t
 the palm (``fingers_factor``: the second paper's index and middle fingers with their springs scaled by it,
 :mod:`handarm.fem.finger`; absent: no fingers), the damping ratio of the modes
 below Rayleigh's lower pair (``damping_floor_zeta``,
-:class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down), whether the trunk is banded
+:class:`~handarm.fem.system.FlooredRayleigh`; absent: Rayleigh all the way down) and the most that of the modes
+above its upper pair may be (``damping_cap_zeta``; absent: Rayleigh all the way up), whether the trunk is banded
 (``trunk_bands``: a lumbar band and a shoulder-girdle band around the trunk's core,
 :class:`~handarm.geometry.anatomy.Anatomy`; :func:`variant_model` meshes it), and where it came from
 (``fitted_to``: what was fitted to which data; ``note``). The closed loop on the
@@ -31,6 +32,7 @@ File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[v
     sensor_mounts = { elbow = { mass_kg = 0.0095, f_hz = 340.0, zeta = 0.2 } }
     segment_mounts = [ { segment = "forearm", fraction = 0.5, mass_kg = 0.19, f_hz = 40.0, zeta = 0.3 } ]
     damping_floor_zeta = 0.12
+    damping_cap_zeta = 0.04
     fingers_factor = 1.0
     trunk_bands = true
 """
@@ -64,6 +66,7 @@ class Variant:
     sensor_masses: dict[str, float] = field(default_factory=dict)
     sensor_mounts: dict[str, Mount] = field(default_factory=dict)
     damping_floor_zeta: float | None = None
+    damping_cap_zeta: float | None = None
     trunk_bands: bool = False
     segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
     fingers_factor: float | None = None
@@ -72,7 +75,7 @@ class Variant:
         check_condition(self.condition)
         if not isinstance(self.trunk_bands, bool):
             raise ParameterError("trunk_bands", f"must be true or false, got {self.trunk_bands!r}")
-        self.damping()  # checks the floor
+        self.damping()  # checks the floor and the cap
         if self.grip not in GRIPS:
             raise ParameterError("grip", f"unknown grip {self.grip!r}; known: {', '.join(GRIPS)}")
         for loc, m in self.sensor_masses.items():
@@ -103,14 +106,21 @@ class Variant:
         return scaled_fingers(self.fingers_factor)
 
     def damping(self):
-        """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair if set."""
+        """The model's damping: the project's Rayleigh pairs, with the floor below the lower pair and the cap
+        above the upper pair where set."""
         from handarm.fem.harmonic import default_damping, floored_damping
 
-        if self.damping_floor_zeta is None:
+        floor, cap = self.damping_floor_zeta, self.damping_cap_zeta
+        for name, z in (("damping_floor_zeta", floor), ("damping_cap_zeta", cap)):
+            if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float))):
+                raise ParameterError(name, f"must be a damping ratio, got {z!r}")
+        if floor is None and cap is None:
             return default_damping()
-        if isinstance(self.damping_floor_zeta, bool) or not isinstance(self.damping_floor_zeta, (int, float)):
-            raise ParameterError("damping_floor_zeta", f"must be a damping ratio, got {self.damping_floor_zeta!r}")
-        return floored_damping(self.damping_floor_zeta)
+        try:
+            return floored_damping(floor, cap)
+        except ParameterError as exc:  # name the variant's entry, not the damping's field
+            raise ParameterError("damping_cap_zeta" if exc.name.startswith("cap") else "damping_floor_zeta",
+                                 str(exc).split(": ", 1)[1]) from None
 
     @property
     def contact(self) -> bool:
@@ -123,7 +133,8 @@ class Variant:
         masses, mounts = sorted(self.sensor_masses.items()), sorted(self.sensor_mounts.items())
         return (f"{self.condition} {self.grip} {self.support} {self.trunk_bands} {masses} {mounts} "
                 f"{self.segment_mounts} {self.damping_floor_zeta} {self.fingers_factor} "
-                f"{self.params.to_toml().split(chr(10), 1)[1]}")
+                + ("" if self.damping_cap_zeta is None else f"cap {self.damping_cap_zeta} ")
+                + f"{self.params.to_toml().split(chr(10), 1)[1]}")
 
     def to_toml(self) -> str:
         head = ["[variant]", f'condition = "{self.condition}"', f'grip = "{self.grip}"',
@@ -142,6 +153,8 @@ class Variant:
                 f"zeta = {m.zeta:.6g} }}" for seg, x, m in self.segment_mounts) + " ]")
         if self.damping_floor_zeta is not None:
             head.append(f"damping_floor_zeta = {self.damping_floor_zeta:.6g}")
+        if self.damping_cap_zeta is not None:
+            head.append(f"damping_cap_zeta = {self.damping_cap_zeta:.6g}")
         if self.fingers_factor is not None:
             head.append(f"fingers_factor = {self.fingers_factor:.6g}")
         if self.trunk_bands:
@@ -157,7 +170,7 @@ def load_variant(path: str | Path) -> Variant:
     data = read_toml(path, "variant file")
     v = data.get("variant")
     keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts",
-            "segment_mounts", "damping_floor_zeta", "fingers_factor", "trunk_bands"}
+            "segment_mounts", "damping_floor_zeta", "damping_cap_zeta", "fingers_factor", "trunk_bands"}
     if not isinstance(v, dict) or set(v) - keys:
         extra = sorted(set(v) - keys) if isinstance(v, dict) else []
         raise DataFileError(path, "needs a [variant] table" + (f"; unknown entry {extra[0]!r}" if extra else "")
@@ -176,7 +189,8 @@ def load_variant(path: str | Path) -> Variant:
                        condition=str(v.get("condition", "shoulder_motion")), grip=str(v.get("grip", "held")),
                        support=v.get("support", False), fitted_to=str(v.get("fitted_to", "nothing")),
                        note=str(v.get("note", "")), sensor_masses=dict(masses), sensor_mounts=mounts,
-                       damping_floor_zeta=v.get("damping_floor_zeta"), trunk_bands=v.get("trunk_bands", False),
+                       damping_floor_zeta=v.get("damping_floor_zeta"), damping_cap_zeta=v.get("damping_cap_zeta"),
+                       trunk_bands=v.get("trunk_bands", False),
                        segment_mounts=segment_mounts, fingers_factor=v.get("fingers_factor"))
     except ParameterError as exc:
         raise DataFileError(path, str(exc)) from None

@@ -163,3 +163,43 @@ def test_a_damping_floor_holds_the_slow_modes_ratio_and_refuses_a_matrix():
         direct_frf(system.with_damping(floored), f[:3], "f")
     with pytest.raises(ParameterError, match="floor_zeta"):
         FlooredRayleigh(1.0, 1e-4, floor_hz=10.0, floor_zeta=1.5)
+
+
+def test_a_damping_cap_lightens_the_fast_modes_and_keeps_the_floor():
+    """Above its cap frequency the modal damping ratio is at most the cap instead of Rayleigh's growing
+    beta w / 2 (Hall 2006): the 2-DOF chain's second mode, above the cap, shows the cap's half-power damping, the
+    first keeps Rayleigh's; the candidates of the closed loop that set the floor and the cap each keep the other,
+    and bad caps are refused by name."""
+    from handarm.analysis import loop_candidates as lc
+    from handarm.fem.harmonic import damping_floor_and_cap, floored_damping
+    from handarm.fem.reduced import Modification
+    from handarm.fem.system import FlooredRayleigh
+
+    system, f_n = two_dof()
+    r = Rayleigh(beta=2 * 0.08 / (2 * np.pi * f_n[1]))  # stiffness-proportional only: zeta 0.08 at the second mode
+    capped = FlooredRayleigh(r.alpha, r.beta, cap_hz=float(np.mean(f_n)), cap_zeta=0.02)
+    np.testing.assert_allclose(capped.zeta(f_n), [r.zeta(f_n[0]), 0.02], rtol=1e-12)
+    f = frequency_grid(1.0, 40.0, 4000)
+    zetas = []
+    for d in (r, capped):
+        frf = harmonic_response(system.with_damping(d), f, "f", ["x1"], solver="modal", n_modes=2, n_krylov=1)
+        res = find_resonances(f, frf.column("x1"))
+        assert len(res) == 2
+        zetas.append([x.damping_ratio for x in res])
+    assert zetas[1][1] == pytest.approx(0.02, rel=0.03) and zetas[0][1] > 3 * zetas[1][1]
+    assert zetas[1][0] == pytest.approx(zetas[0][0], rel=0.02)
+    with pytest.raises(ParameterError, match="damping"):
+        direct_frf(system.with_damping(capped), f[:3], "f")
+    for bad in ({"cap_zeta": 1.2}, {"cap_zeta": 0.0}, {"cap_hz": 5.0, "floor_hz": 10.0}):
+        with pytest.raises(ParameterError, match=next(iter(bad))):
+            FlooredRayleigh(1.0, 1e-4, **{"cap_hz": 100.0, "cap_zeta": 0.05, **bad})
+    # the project's pairs: floor below 12 Hz, cap above 250 Hz, Rayleigh between
+    d = floored_damping(0.15, 0.03)
+    assert d.zeta(5.0) == 0.15 and d.zeta(400.0) == 0.03 and d.zeta(100.0) == default_damping().zeta(100.0)
+    assert damping_floor_and_cap(d) == (0.15, 0.03) and damping_floor_and_cap(default_damping()) == (None, None)
+    floor = lc.Candidate("low_frequency_damping", "", *lc.DAMPING_FLOOR, "", kind="damping")
+    cap = lc.Candidate("high_frequency_damping", "", *lc.DAMPING_CAP, "", kind="damping_cap")
+    both = cap.apply(floor.apply(Modification(), 0.2), 0.03)
+    assert damping_floor_and_cap(both.damping) == (0.2, 0.03)
+    again = floor.apply(both, 0.1)
+    assert damping_floor_and_cap(again.damping) == (0.1, 0.03)

@@ -42,7 +42,7 @@ from handarm.analysis.posture import ANGLES_DEG, leave_one_location_out, posture
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score, shift_chance
 from handarm.fem.finger import fingers_factor, scaled_fingers
-from handarm.fem.harmonic import default_damping
+from handarm.fem.harmonic import damping_floor_and_cap, default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
 from handarm.fem.model import ArmModel
@@ -50,7 +50,6 @@ from handarm.fem.plate import PlateArm
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
-from handarm.fem.system import FlooredRayleigh
 from handarm.fem.variant import Variant, load_variant
 from handarm.geometry.anatomy import Anatomy
 from handarm.geometry.anthropometry import resolve_subject
@@ -221,10 +220,11 @@ REBASE_CHOSEN = True
 
 
 def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str) -> Variant:
-    floor = mod.damping.floor_zeta if isinstance(mod.damping, FlooredRayleigh) else None
+    floor, cap = damping_floor_and_cap(mod.damping)
     return Variant(name, arm.scaled_parameters(mod.E_factor, name, mod.rho_factor), "shoulder_motion", grip, True,
                    fitted_to, note, sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts),
-                   damping_floor_zeta=floor, trunk_bands=TRUNK_BANDS, segment_mounts=mod.segment_mounts,
+                   damping_floor_zeta=floor, damping_cap_zeta=cap, trunk_bands=TRUNK_BANDS,
+                   segment_mounts=mod.segment_mounts,
                    fingers_factor=fingers_factor(mod.fingers))
 
 

@@ -46,9 +46,12 @@ def loop_markdown(s: dict) -> str:
              f"under the strap wobbling on the bone with the sensor on it ({lc.TISSUE_MASS_KG:g} kg at "
              f"{lc.TISSUE_HZ[0]:g}-{lc.TISSUE_HZ[1]:g} Hz, zeta {lc.TISSUE_ZETA:g}) at each location, "
              f"{lc.WOBBLE_SHARE:g} of the forearm's or the upper arm's muscle wobbling on the bone at mid-segment "
-             f"({lc.WOBBLE_HZ[0]:g}-{lc.WOBBLE_HZ[1]:g} Hz, zeta {lc.WOBBLE_ZETA:g}), and the damping ratio of the "
-             "modes below 12 Hz held at 0.05-0.43 instead of "
-             "Rayleigh's alpha / (2 w), with log-normal priors (`handarm.analysis.loop_candidates`, "
+             f"({lc.WOBBLE_HZ[0]:g}-{lc.WOBBLE_HZ[1]:g} Hz, zeta {lc.WOBBLE_ZETA:g}), the index and middle fingers "
+             f"between the handle and the palm (their springs {lc.FINGER_FACTOR[0]:g}-{lc.FINGER_FACTOR[1]:g}x the "
+             "second paper's), the damping ratio of the modes below 12 Hz held at "
+             f"{lc.DAMPING_FLOOR[0]:g}-{lc.DAMPING_FLOOR[1]:g} instead of Rayleigh's alpha / (2 w), and that of the "
+             f"modes above 250 Hz capped at {lc.DAMPING_CAP[0]:g}-{lc.DAMPING_CAP[1]:g} instead of Rayleigh's "
+             "growing beta w / 2, with log-normal priors (`handarm.analysis.loop_candidates`, "
              "`handarm.analysis.fidelity_loop`). A step is accepted when its log posterior gain on the fit "
              f"set is >= {s['evidence']:g}; the contact replaces the clamped palm only when its fit-set log "
              "posterior is higher by that margin too. The held-out score is "
@@ -92,7 +95,7 @@ def loop_markdown(s: dict) -> str:
               "| structure | candidate | range | largest shift | identifiable |", "|---|---|---|---:|---|"]
     for name, rows in s["identifiability"].items():
         lines += [f"| {name} | {r['candidate']} | {r['low']:.3g}-{r['high']:.3g} | "
-                  + ("peaks, not frequencies" if r["kind"] == "damping" else f"{100 * r['max_shift']:.1f} %")
+                  + ("peaks, not frequencies" if r["kind"] in lc.DAMPING_KINDS else f"{100 * r['max_shift']:.1f} %")
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
     lines += _next_step_markdown(s["next_step"])

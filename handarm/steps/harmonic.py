@@ -21,7 +21,7 @@ from handarm.analysis.harmonic import (
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import chance_cells
 from handarm.fem.conditions import CONDITIONS
-from handarm.fem.harmonic import default_damping
+from handarm.fem.harmonic import damping_floor_and_cap, default_damping
 from handarm.fem.plate import PlateArm
 from handarm.fem.variant import load_variant, variant_inputs
 from handarm.geometry.sensors import AXES
@@ -123,5 +123,6 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
     write_json(out_dir / "summary.json", {"scores": scores, "timing": timing, "parameters": p.name,
                                           "rayleigh": {"alpha": d.alpha, "beta": d.beta,
                                                        "floor_hz": getattr(d, "floor_hz", None),
-                                                       "floor_zeta": getattr(d, "floor_zeta", None)}})
+                                                       "floor_zeta": getattr(d, "floor_zeta", None),
+                                                       "cap_zeta": damping_floor_and_cap(d)[1]}})
     return {"scores": scores, "timing": timing}
