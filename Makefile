@@ -91,7 +91,7 @@ results/fidelity/observed.json: results/fidelity/loop.json lab/*.py fem/*.py ana
 # 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
 # seed 7's cases, so the study scores them on draws they were not set on.
 diagnosis-table5: results/diagnosis/table5/report.md
-results/diagnosis/table5/report.md: $(M) fem/reduced.py fem/glove_arm.py fem/lumped.py analysis/diagnosis/*.py handarm/steps/diagnose.py
+results/diagnosis/table5/report.md: $(M) fem/*.py analysis/diagnosis/*.py handarm/steps/diagnose.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py

@@ -34,12 +34,17 @@ REFERENCE_NAME = "the second paper's bare-hand model"
 #: The next step when the reference is no pointer either: structure neither source paper's model has. The first
 #: paper's arm is a 2D plane-stress model in the z_h-y_h plane (its ANSYS x and y are z_h and y_h), so it has no
 #: x_h bending and no forearm torsion, motions a real arm couples into its y_h and z_h sensors (the out-of-plane
-#: slab, :mod:`handarm.fem.plate`); and soft tissue vibrates on the bone at 10-50 Hz (Wakeling & Nigg 2001, J Appl
-#: Physiol 90:412, the leg; the closed loop's ``tissue`` and ``wobble`` candidates). The closed loop's report on
-#: the measured tables tests both (``results/fidelity/loop.md``).
+#: slab, :mod:`handarm.fem.plate`); soft tissue vibrates on the bone at 10-50 Hz (Wakeling & Nigg 2001, J Appl
+#: Physiol 90:412, the leg; the closed loop's ``tissue`` and ``wobble`` candidates); the fingers close a second path
+#: from the handle to the palm (:mod:`handarm.fem.finger`). The closed loop's report on the measured tables tests
+#: each and says whether the evidence asks for it (``results/fidelity/loop.md``); a 3D arm (round bones in muscle,
+#: the radius and ulna side by side) is the one this project does not build.
 OUTSIDE_BOTH = ("structure neither paper's model has: out-of-plane motion, which a 2D arm in the z_h-y_h plane "
-                "lacks (x_h bending, forearm torsion: `handarm.fem.plate`), or soft tissue vibrating on the bone "
-                "(the closed loop's `tissue@` and `wobble@` candidates)")
+                "lacks (x_h bending, forearm torsion: `handarm.fem.plate`), soft tissue vibrating on the bone "
+                "(the closed loop's `tissue@` and `wobble@` candidates) or the fingers around the handle "
+                "(`fingers`), each tested on the measured tables in `results/fidelity/loop.md`, which says whether "
+                "the evidence asks for it; else a 3D arm (round bones in muscle, the radius and ulna side by side), "
+                "which this project does not build")
 
 
 def reference_modes() -> list[dict]:
