@@ -94,7 +94,7 @@ diagnosis-table5: results/diagnosis/table5/report.md
 results/diagnosis/table5/report.md: $(M) fem/*.py analysis/diagnosis/*.py handarm/steps/diagnose.py
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
-results/diagnosis/study.md: .venv/.installed fem/reduced.py analysis/diagnosis/*.py lab/*.py
+results/diagnosis/study.md: .venv/.installed fem/*.py analysis/diagnosis/*.py lab/*.py
 	$(HANDARM) diagnose-study --out results/diagnosis --workers 2 --seed 8
 
 # Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~5 min): the FE arm in
