@@ -138,6 +138,14 @@ def test_arm_modal_within_half_percent_of_direct(arm_model, params, condition):
         assert np.max(np.abs(np.abs(mod.H) / np.abs(ref.H) - 1)) < 0.005
 
 
+def _half_power_zetas(system, f) -> list[float]:
+    """The half-power damping ratios of the 2-DOF chain's two peaks at x1 (modal solver)."""
+    frf = harmonic_response(system, f, "f", ["x1"], solver="modal", n_modes=2, n_krylov=1)
+    res = find_resonances(f, frf.column("x1"))
+    assert len(res) == 2
+    return [x.damping_ratio for x in res]
+
+
 def test_a_damping_floor_holds_the_slow_modes_ratio_and_refuses_a_matrix():
     """Below its floor frequency the modal damping ratio is constant instead of Rayleigh's growing alpha / (2 w)
     (Hall 2006): the 2-DOF chain's first mode, below the floor, shows the floor's half-power damping, the second
@@ -150,12 +158,7 @@ def test_a_damping_floor_holds_the_slow_modes_ratio_and_refuses_a_matrix():
     floored = FlooredRayleigh(r.alpha, r.beta, floor_hz=float(np.mean(f_n)), floor_zeta=0.02)
     np.testing.assert_allclose(floored.zeta(f_n), [0.02, r.zeta(f_n[1])], rtol=1e-12)
     f = frequency_grid(1.0, 40.0, 4000)
-    zetas = []
-    for d in (r, floored):
-        frf = harmonic_response(system.with_damping(d), f, "f", ["x1"], solver="modal", n_modes=2, n_krylov=1)
-        res = find_resonances(f, frf.column("x1"))
-        assert len(res) == 2
-        zetas.append([x.damping_ratio for x in res])
+    zetas = [_half_power_zetas(system.with_damping(d), f) for d in (r, floored)]
     # half-power estimates: the first mode has the floor's ratio, the second the same as without the floor
     assert zetas[1][0] == pytest.approx(0.02, rel=0.03) and zetas[0][0] > 4 * zetas[1][0]
     assert zetas[1][1] == pytest.approx(zetas[0][1], rel=0.02)
@@ -180,12 +183,7 @@ def test_a_damping_cap_lightens_the_fast_modes_and_keeps_the_floor():
     capped = FlooredRayleigh(r.alpha, r.beta, cap_hz=float(np.mean(f_n)), cap_zeta=0.02)
     np.testing.assert_allclose(capped.zeta(f_n), [r.zeta(f_n[0]), 0.02], rtol=1e-12)
     f = frequency_grid(1.0, 40.0, 4000)
-    zetas = []
-    for d in (r, capped):
-        frf = harmonic_response(system.with_damping(d), f, "f", ["x1"], solver="modal", n_modes=2, n_krylov=1)
-        res = find_resonances(f, frf.column("x1"))
-        assert len(res) == 2
-        zetas.append([x.damping_ratio for x in res])
+    zetas = [_half_power_zetas(system.with_damping(d), f) for d in (r, capped)]
     assert zetas[1][1] == pytest.approx(0.02, rel=0.03) and zetas[0][1] > 3 * zetas[1][1]
     assert zetas[1][0] == pytest.approx(zetas[0][0], rel=0.02)
     with pytest.raises(ParameterError, match="damping"):

@@ -1,6 +1,6 @@
 """The hypotheses ``loop.md`` tests beside the closed loop's library (:mod:`handarm.steps.fidelity_loop`): the
-arm's out-of-plane motion, its posture and the fingers around the handle, each with its score, precision and
-chance level."""
+arm's out-of-plane motion, its posture, the fingers around the handle and the fast modes' damping, each with its
+score, precision and chance level."""
 
 from __future__ import annotations
 
@@ -143,3 +143,33 @@ def fingers_markdown(s: dict) -> list[str]:
 
 def _factor(f: float | None) -> str:
     return "none" if f is None else f"{f:.3g}"
+
+
+def _cap(z) -> str:
+    return "none" if z is None else f"{z:.3g}"
+
+
+def damping_cap_markdown(s: dict) -> list[str]:
+    """The fast modes' damping section: the cap above 250 Hz in sample on Table 4 and Table 5, and how near the
+    loop's scans came to accepting it."""
+    scan = s.get("in_sample_damping_cap_scan")
+    if not scan:
+        return []
+    lines = ["", "## The fast modes' damping", "",
+             "Rayleigh's stiffness term beta w / 2 grows above its upper pair (250 Hz, 0.08): 0.11 at 350 Hz and "
+             "0.14 at 450 Hz, where Table 4 lists ranges the model leaves without a partner and the model shows "
+             "almost no peak. Capped there (`handarm.fem.system.FlooredRayleigh`, Hall 2006), do its modes show "
+             f"as peaks where the measurement has them? In sample, the {scan[0]['structure']} start with the "
+             f"leave-one-out variants' damping floor ({_cap(scan[0]['floor_zeta'])}):", "",
+             "| cap above 250 Hz | Table 4: matched | model res. | precision | chance | p | Table 5: matched | "
+             "model res. | precision | chance | p |", "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {_cap(r['cap_zeta'])} | {r['matched']} of {r['n_measured']} | {r['n_model']} | {chance_cells(r)} "
+              f"| {r['table5']['matched']} of {r['table5']['n_measured']} | {r['table5']['n_model']} | "
+              f"{chance_cells(r['table5'])} |" for r in scan]
+    t = s["next_step"].get("damping_cap") or {}
+    if t.get("best_gain") is not None:
+        lines += ["", f"In the loop (`{t['candidate']}`, a candidate of the library) its best log posterior gain in "
+                  f"any scan of any split is {t['best_gain']:+.2f} ({t['split']}), against the {EVIDENCE:g} a step "
+                  "needs: " + ("the cap is" if t["best_gain"] >= EVIDENCE else "the cap is not")
+                  + " what the measurements ask for."]
+    return lines

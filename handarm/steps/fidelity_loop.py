@@ -42,7 +42,7 @@ from handarm.analysis.posture import ANGLES_DEG, leave_one_location_out, posture
 from handarm.analysis.resonances import agreement, merge_close
 from handarm.analysis.scoring import Score, assign, score, shift_chance
 from handarm.fem.finger import fingers_factor, scaled_fingers
-from handarm.fem.harmonic import damping_floor_and_cap, default_damping
+from handarm.fem.harmonic import damping_floor_and_cap, default_damping, floored_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.modal import describe_modes, modal_analysis
 from handarm.fem.model import ArmModel
@@ -321,6 +321,7 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
                "in_sample_support_scan": scan, "in_sample_contact_scan": grid, "in_sample_fingers_scan": [
                    {"structure": x["name"], "factor": fac, **_held_out(fl.model_rows(x["arm"], Modification(
                        fingers=scaled_fingers(fac))), "table4").as_dict()} for x in st for fac in FINGER_SCAN],
+               "in_sample_damping_cap_scan": _cap_scan(clamped, out_dir),
                "in_sample_table5": table5_in_sample, "start_modes": _characters(clamped, p),
                "seconds": time.perf_counter() - t0}
     write_json(out_dir / "loop.json", summary)
@@ -329,9 +330,21 @@ def fidelity_loop_step(out_dir: str | Path = "results/fidelity", *, params=None,
 
 
 #: The library's effects beyond the first paper's model whose best gain the report gives: name -> candidate prefix.
-LIBRARY_EFFECTS = {"tissue": "tissue@", "wobble": "wobble@", "fingers": "fingers"}
+LIBRARY_EFFECTS = {"tissue": "tissue@", "wobble": "wobble@", "fingers": "fingers",
+                   "damping_cap": "high_frequency_damping"}
 #: The fingers' spring factors of the in-sample scan (None: no fingers).
 FINGER_SCAN = (None, 0.1, 0.316, 1.0, 3.16, 10.0)
+#: The damping caps above 250 Hz of the in-sample scan (None: Rayleigh's there).
+CAP_SCAN = (None, 0.08, 0.06, 0.04, 0.03, 0.02)
+
+
+def _cap_scan(structure: dict, out_dir: Path) -> list[dict]:
+    """The fast modes' damping cap in sample: ``structure``'s start with the first leave-one-out variant's damping
+    floor and each cap of :data:`CAP_SCAN`, scored on all of Table 4 and on Table 5's measured column."""
+    floor = damping_floor_and_cap(load_variant(out_dir / "variants" / f"{fl.SPLITS[1][0]}.toml").damping())[0]
+    rows = {z: fl.model_rows(structure["arm"], Modification(damping=floored_damping(floor, z))) for z in CAP_SCAN}
+    return [{"structure": structure["name"], "floor_zeta": floor, "cap_zeta": z, **_held_out(r, "table4").as_dict(),
+             "table5": _held_out(r, "table5_measured").as_dict()} for z, r in rows.items()]
 
 
 def _best_scan(splits: list[dict], prefix: str) -> dict:

@@ -10,6 +10,7 @@ from handarm.analysis.fidelity import BAND_HZ
 from handarm.analysis.fidelity_loop import EVIDENCE
 from handarm.analysis.scoring import chance_cells, format_p
 from handarm.steps.fidelity_hypotheses_report import (
+    damping_cap_markdown,
     fingers_markdown,
     out_of_plane_markdown,
     posture_markdown,
@@ -99,7 +100,8 @@ def loop_markdown(s: dict) -> str:
                   + f" | {'yes' if r['identifiable'] else 'no'} |" for r in rows]
     lines += _in_sample_markdown(s)
     lines += _next_step_markdown(s["next_step"])
-    lines += out_of_plane_markdown(s) + posture_markdown(s) + fingers_markdown(s) + _glance_markdown(s)
+    lines += out_of_plane_markdown(s) + posture_markdown(s) + fingers_markdown(s) + damping_cap_markdown(s)
+    lines += _glance_markdown(s)
     lines += ["", f"{s['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
 
