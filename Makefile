@@ -115,7 +115,7 @@ results/biodynamics/%/power.json: results/biodynamics/%/impedance.json
 # resonances at the sensors scored against Table 4) and the Air1 glove over hands (glove-hand-arm model).
 STUDIES := $(wildcard studies/*.toml)
 studies: $(foreach s,$(STUDIES),results/studies/$(basename $(notdir $(s)))/report.md)
-results/studies/%/report.md: studies/%.toml .venv/.installed analysis/study/*.py handarm/steps/study.py
+results/studies/%/report.md: studies/%.toml .venv/.installed fem/*.py analysis/study/*.py handarm/steps/study.py
 	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
