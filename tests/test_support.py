@@ -99,40 +99,17 @@ def test_a_variant_file_reads_back_and_names_its_errors(tmp_path):
         load_variant(path)
 
 
-def test_the_loop_recovers_a_known_variant_from_its_resonance_table(loop_arm):
-    """The measured table is made by a known variant (the support's fore-aft spring 5x stiffer than its vertical
-    one), as a noise-free lab's peaks would be (resonances within +-3 % per location and axis, the peak rule of the
-    fidelity path); the loop, started from the base model, names the fore-aft spring first, within one grid step
-    of the truth, and stops there; rebased at its first step, it scans the second on the arm solved there."""
-    from handarm.analysis import fidelity_loop as fl
-    from handarm.analysis import loop_candidates as lc
-    from handarm.fem.reduced import Modification
-
-    arm = loop_arm
-    truth = fl.model_rows(arm, Modification(E_factor={"pelvis_support_h": 5.0}))
-    table = {g: [(0.97 * f, 1.03 * f) for f in fs] for g, fs in truth.items()}
-    mod, steps, end, _ = fl.closed_loop(arm, table, max_steps=2, rebase=True)
-    assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
-    support = next(c for c in lc.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
-    step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
-    assert 5.0 / step < steps[0].value < 5.0 * step
-    assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
-    # rebased: the second step was scanned on the arm solved at the accepted spring, which scored it there
-    j = arm.regions.index("pelvis_support_h")
-    assert end is not arm and end.E0[j] == pytest.approx(steps[0].value * arm.E0[j])
-    assert mod.E_factor == {"pelvis_support_h": steps[0].value}
-    assert steps[0].fit_confirmed == fl.fit_score(fl.model_rows(end, Modification()), table)
-
-
 def test_the_loop_recovers_a_known_variant_from_a_noisy_virtual_lab_set(supported, loop_arm):
     """End to end: a virtual laboratory records the known variant (the support's fore-aft spring 5x stiffer, as a
     variant file's per-region override; 30 s of random handle motion, sensor noise at 40 dB); its resonances are
     picked from H1 by the measured peak rule, as the experiment's were, and widened by +-3 % to subject ranges.
     The loop, started from the base model, names the fore-aft spring first, within one grid step of the truth,
-    and stops there, although noise adds peaks the model has not."""
+    and stops there, although noise adds peaks the model has not; rebased at its first step, it scans the second
+    on the arm solved there, which scores the first step's fit set as the step recorded."""
     from handarm.analysis import fidelity_loop as fl
     from handarm.analysis import loop_candidates as lc
     from handarm.analysis.measurement.transmissibility import h1, resonances
+    from handarm.fem.reduced import Modification
     from handarm.fem.variant import Variant
     from handarm.geometry.sensors import CHANNEL_PROBES
     from handarm.lab.dataset import variant_lab_arm
@@ -145,11 +122,18 @@ def test_the_loop_recovers_a_known_variant_from_a_noisy_virtual_lab_set(supporte
     m = measure(variant_lab_arm(supported, truth, f_modes=1000.0), duration_s=30.0, snr_db=40.0, seed=3)
     table = {ch: [(0.97 * r["frequency_hz"], 1.03 * r["frequency_hz"]) for r in resonances(h1(m, ch, fmin=2.5))]
              for ch in CHANNEL_PROBES}
-    _, steps, _, _ = fl.closed_loop(loop_arm, table, max_steps=2)
+    arm = loop_arm
+    mod, steps, end, _ = fl.closed_loop(arm, table, max_steps=2, rebase=True)
     assert steps[0].candidate == "support_fore_aft" and steps[0].accepted and not steps[1].accepted
-    support = next(c for c in lc.candidates(loop_arm.regions, loop_arm.E0) if c.name == "support_fore_aft")
+    support = next(c for c in lc.candidates(arm.regions, arm.E0) if c.name == "support_fore_aft")
     step = (support.high / support.low) ** (1 / (fl.N_GRID - 1))
     assert 5.0 / step < steps[0].value < 5.0 * step
+    assert fl.fit_score(fl.model_rows(arm, mod), table) > fl.fit_score(fl.model_rows(arm, Modification()), table)
+    # rebased: the second step was scanned on the arm solved at the accepted spring, which scored it there
+    j = arm.regions.index("pelvis_support_h")
+    assert end is not arm and end.E0[j] == pytest.approx(steps[0].value * arm.E0[j])
+    assert mod.E_factor == {"pelvis_support_h": steps[0].value}
+    assert steps[0].fit_confirmed == fl.fit_score(fl.model_rows(end, Modification()), table)
 
 
 def test_a_step_scored_again_where_it_landed_counts_with_that_score():
