@@ -210,7 +210,7 @@ def candidates(regions, moduli, muscle_kg: dict[str, float] | None = None, *,
     out.append(Candidate("low_frequency_damping", "", *DAMPING_FLOOR, "modal damping held below Rayleigh's lower "
                          "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping"))
     out.append(Candidate("high_frequency_damping", "", *DAMPING_CAP, "modal damping capped above Rayleigh's upper "
-                         "pair (Hall 2006; handarm.fem.system.FlooredRayleigh)", kind="damping_cap"))
+                         "pair (handarm.fem.system.FlooredRayleigh)", kind="damping_cap"))
     return out
 
 

@@ -55,9 +55,11 @@ class FlooredRayleigh(Rayleigh):
     Below ``floor_hz`` the ratio is constant instead (a frequency-independent tissue loss).
 
     Why the cap: the stiffness term ``beta w / 2`` grows without bound above the upper pair just as the mass term
-    does below the lower one (0.11 at 350 Hz, 0.14 at 450 Hz with the project's pairs), so it may hide the modes
-    near Table 4's 264-452 Hz resonances; Hall (2006) caps it for the same reason. Above ``cap_hz`` the ratio is
-    at most ``cap_zeta`` (``cap_hz`` infinite: no cap). Between the two this is Rayleigh.
+    does below the lower one (0.11 at 350 Hz, 0.14 at 450 Hz with the project's pairs: the textbook caveat of
+    Rayleigh damping, e.g. Chopra, *Dynamics of Structures*, on Rayleigh damping; Hall 2006 bounds the stiffness
+    term's damping forces, "capped" damping, for related reasons), so it may hide the modes near Table 4's
+    264-452 Hz resonances. Above ``cap_hz`` the ratio is at most ``cap_zeta`` (``cap_hz`` infinite: no cap).
+    Between the two this is Rayleigh.
 
     Modal solvers read it through :meth:`zeta_omega`; the damping forces of an enforced base motion keep Rayleigh's
     ``alpha M + beta K`` (the reduced arm's forcing terms), and there is no damping matrix, so a direct solve

@@ -158,7 +158,7 @@ def damping_cap_markdown(s: dict) -> list[str]:
     lines = ["", "## The fast modes' damping", "",
              "Rayleigh's stiffness term beta w / 2 grows above its upper pair (250 Hz, 0.08): 0.11 at 350 Hz and "
              "0.14 at 450 Hz, where Table 4 lists ranges the model leaves without a partner and the model shows "
-             "almost no peak. Capped there (`handarm.fem.system.FlooredRayleigh`, Hall 2006), do its modes show "
+             "almost no peak. Capped there (`handarm.fem.system.FlooredRayleigh`), do its modes show "
              f"as peaks where the measurement has them? In sample, the {scan[0]['structure']} start with the "
              f"leave-one-out variants' damping floor ({_cap(scan[0]['floor_zeta'])}):", "",
              "| cap above 250 Hz | Table 4: matched | model res. | precision | chance | p | Table 5: matched | "
