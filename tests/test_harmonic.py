@@ -170,9 +170,9 @@ def test_a_damping_floor_holds_the_slow_modes_ratio_and_refuses_a_matrix():
 
 def test_a_damping_cap_lightens_the_fast_modes_and_keeps_the_floor():
     """Above its cap frequency the modal damping ratio is at most the cap instead of Rayleigh's growing
-    beta w / 2 (Hall 2006): the 2-DOF chain's second mode, above the cap, shows the cap's half-power damping, the
-    first keeps Rayleigh's; the candidates of the closed loop that set the floor and the cap each keep the other,
-    and bad caps are refused by name."""
+    beta w / 2 (Rayleigh's textbook caveat): the 2-DOF chain's second mode, above the cap, shows the cap's
+    half-power damping, the first keeps Rayleigh's; the candidates of the closed loop that set the floor and the
+    cap each keep the other, and bad caps are refused by name."""
     from handarm.analysis import loop_candidates as lc
     from handarm.fem.harmonic import damping_floor_and_cap, floored_damping
     from handarm.fem.reduced import Modification
