@@ -15,6 +15,22 @@ def score_text(d: dict) -> str:
             f"p {format_p(d['p_chance'])}")
 
 
+def score_cells(d: dict) -> str:
+    """A score as table cells: matched of measured, model resonances, precision, chance and p."""
+    return f"{d['matched']} of {d['n_measured']} | {d['n_model']} | {chance_cells(d)}"
+
+
+def loop_gain_text(t: dict, what: str, verdicts: tuple[str, str]) -> str:
+    """How near the loop's scans came to accepting a library candidate (``t``: the step's best-scan entry of
+    ``next_step``), in a sentence: ``what`` says which candidate, ``verdicts`` (accepted, not accepted) the
+    conclusion; empty when no scan offered it."""
+    if t.get("best_gain") is None:
+        return ""
+    return (f"In the loop ({what}) its best log posterior gain in any scan of any split is {t['best_gain']:+.2f} "
+            f"({t['split']}), against the {EVIDENCE:g} a step needs: "
+            f"{verdicts[0] if t['best_gain'] >= EVIDENCE else verdicts[1]} what the measurements ask for.")
+
+
 def pointer_text(ns: dict, where: str) -> str:
     """A :func:`~handarm.analysis.diagnosis.next_step.next_step` result against the out-of-plane resonances."""
     n = ns["n_near"] + len(ns["without_counterpart"])
@@ -74,8 +90,7 @@ def out_of_plane_markdown(s: dict) -> list[str]:
              next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma"))]
     rows += [(" and ".join(f"the {a}_h channels" for a in b["axes"]), b["table4_leave_one_out"], b["oma_table5"])
              for b in o["upper_bound"]]
-    lines += [f"| {name} | {a['matched']} of {a['n_measured']} | {a['n_model']} | {chance_cells(a)} | "
-              f"{b['matched']} of {b['n_measured']} | {b['n_model']} | {chance_cells(b)} |" for name, a, b in rows]
+    lines += [f"| {name} | {score_cells(a)} | {score_cells(b)} |" for name, a, b in rows]
     lines += ["", out_of_plane_verdict(s)]
     return lines
 
@@ -92,8 +107,7 @@ def posture_markdown(s: dict) -> list[str]:
              "(`handarm.analysis.posture`), with the leave-one-out variant's parameters and damping. In sample, "
              "on all of Table 4:", "", "| elbow angle (deg) | matched | model res. | precision | chance | p |",
              "|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {a} | {d['matched']} of {d['n_measured']} | {d['n_model']} | {chance_cells(d)} |"
-              for a, d in x["in_sample"].items()]
+    lines += [f"| {a} | {score_cells(d)} |" for a, d in x["in_sample"].items()]
     chosen = ", ".join(f"{loc} {c['angle_deg']:g} deg" for loc, c in x["chosen"].items())
     lines += ["", f"Out of sample, the angle chosen on two locations' ranges (ties: 180 deg) and scored on the third "
               f"({chosen}), pooled: {score_text(x['leave_one_out'])}; the straight arm's: "
@@ -122,9 +136,7 @@ def fingers_markdown(s: dict) -> list[str]:
              "Table 4, each structure's start (reduced arm):", "",
              "| structure | fingers' springs (x the paper's) | matched | model res. | precision | chance | p |",
              "|---|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {r['structure']} | {_factor(r['factor'])} | {r['matched']} of {r['n_measured']} | {r['n_model']} | "
-              f"{chance_cells(r)} |" for r in scan]
-    t = s["next_step"].get("fingers") or {}
+    lines += [f"| {r['structure']} | {_or_none(r['factor'])} | {score_cells(r)} |" for r in scan]
     best = {}
     for r in scan:
         if r["structure"] not in best or r["matched"] > best[r["structure"]]["matched"]:
@@ -132,21 +144,13 @@ def fingers_markdown(s: dict) -> list[str]:
     none = {r["structure"]: r for r in scan if r["factor"] is None}
     gains = ", ".join(f"{k} {best[k]['matched'] - none[k]['matched']:+d}" for k in best if k in none)
     lines += ["", f"The best factor's matches against no fingers', per structure, in sample: {gains}."]
-    if t.get("best_gain") is not None:
-        lines.append("In the loop (`fingers`, a candidate of the library, offered in every split to both "
-                     f"structures) its best log posterior gain in any scan of any split is {t['best_gain']:+.2f} "
-                     f"({t['split']}), against the {EVIDENCE:g} a step needs: "
-                     + ("the fingers are what the measurements ask for." if t["best_gain"] >= EVIDENCE else
-                        "the fingers are not what the measurements ask for."))
-    return lines
+    gain = loop_gain_text(s["next_step"].get("fingers") or {}, "`fingers`, a candidate of the library, offered in "
+                          "every split to both structures", ("the fingers are", "the fingers are not"))
+    return lines + ([gain] if gain else [])
 
 
-def _factor(f: float | None) -> str:
-    return "none" if f is None else f"{f:.3g}"
-
-
-def _cap(z) -> str:
-    return "none" if z is None else f"{z:.3g}"
+def _or_none(v: float | None) -> str:
+    return "none" if v is None else f"{v:.3g}"
 
 
 def damping_cap_markdown(s: dict) -> list[str]:
@@ -160,16 +164,10 @@ def damping_cap_markdown(s: dict) -> list[str]:
              "0.14 at 450 Hz, where Table 4 lists ranges the model leaves without a partner and the model shows "
              "almost no peak. Capped there (`handarm.fem.system.FlooredRayleigh`), do its modes show "
              f"as peaks where the measurement has them? In sample, the {scan[0]['structure']} start with the "
-             f"leave-one-out variants' damping floor ({_cap(scan[0]['floor_zeta'])}):", "",
+             f"leave-one-out variants' damping floor ({_or_none(scan[0]['floor_zeta'])}):", "",
              "| cap above 250 Hz | Table 4: matched | model res. | precision | chance | p | Table 5: matched | "
              "model res. | precision | chance | p |", "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    lines += [f"| {_cap(r['cap_zeta'])} | {r['matched']} of {r['n_measured']} | {r['n_model']} | {chance_cells(r)} "
-              f"| {r['table5']['matched']} of {r['table5']['n_measured']} | {r['table5']['n_model']} | "
-              f"{chance_cells(r['table5'])} |" for r in scan]
+    lines += [f"| {_or_none(r['cap_zeta'])} | {score_cells(r)} | {score_cells(r['table5'])} |" for r in scan]
     t = s["next_step"].get("damping_cap") or {}
-    if t.get("best_gain") is not None:
-        lines += ["", f"In the loop (`{t['candidate']}`, a candidate of the library) its best log posterior gain in "
-                  f"any scan of any split is {t['best_gain']:+.2f} ({t['split']}), against the {EVIDENCE:g} a step "
-                  "needs: " + ("the cap is" if t["best_gain"] >= EVIDENCE else "the cap is not")
-                  + " what the measurements ask for."]
-    return lines
+    gain = loop_gain_text(t, f"`{t.get('candidate')}`, a candidate of the library", ("the cap is", "the cap is not"))
+    return lines + (["", gain] if gain else [])
