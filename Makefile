@@ -5,8 +5,16 @@ PY      ?= .venv/bin/python
 HANDARM ?= .venv/bin/handarm
 SUBJECT ?= mean
 MESH_SIZE ?= 0.006
-SRC := $(wildcard handarm/*.py handarm/steps/*.py geometry/*.py fem/*.py analysis/*.py analysis/*/*.py lab/*.py)
+# Every package source file: what `.deps.mk` is derived from.
+SRC := $(wildcard core/*.py handarm/*.py handarm/steps/*.py geometry/*.py fem/*.py analysis/*.py analysis/*/*.py lab/*.py)
 M := results/mesh/arm.msh
+
+# Each step's prerequisites are derived, never hand-kept: `handarm deps` writes STEP_<command> (every source file
+# the command's step module imports, transitively) into .deps.mk, remade whenever a source file changes
+# (tests/test_architecture.py fails when a rule that runs a command does not list its STEP_ variable).
+-include .deps.mk
+.deps.mk: .venv/.installed $(SRC)
+	$(HANDARM) deps --out $@
 
 .PHONY: all results install test lint bench studies mesh convergence fidelity biodynamics calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
@@ -21,35 +29,35 @@ install: .venv/.installed
 	touch $@
 
 mesh: $(M)
-$(M): .venv/.installed geometry/*.py handarm/data/table1_anthropometry_six_subjects.csv
+$(M): .venv/.installed $(STEP_mesh) core/data/table1_anthropometry_six_subjects.csv
 	$(HANDARM) mesh --subject $(SUBJECT) --mesh-size $(MESH_SIZE) --out $@
 
 # Calibration comes first: the modal, harmonic, OMA-check and lab steps use its parameter set (the Table 5
 # diagnosis starts from the uncalibrated Table 2 set, as the paper did; the blind study's lab uses it too).
 P := results/calibration/parameters.toml
 calibrate: $(P)
-$(P): $(M) fem/*.py analysis/inverse/calibration.py analysis/resonances.py handarm/steps/calibrate.py
+$(P): $(M) $(STEP_calibrate)
 	$(HANDARM) calibrate --mesh $(M) --out results/calibration
 
 # Mesh convergence of the first ten frequencies (the README's claim; ~2 min).
 convergence: results/verification/mesh_convergence.json
-results/verification/mesh_convergence.json: $(P) geometry/*.py fem/model.py handarm/steps/mesh.py
+results/verification/mesh_convergence.json: $(P) $(STEP_convergence)
 	$(HANDARM) convergence --params $(P) --out results/verification
 
 modal: results/modal/table3_comparison.md
-results/modal/table3_comparison.md: $(M) $(P) fem/*.py handarm/steps/modal.py analysis/render.py
+results/modal/table3_comparison.md: $(M) $(P) $(STEP_modal)
 	$(HANDARM) modal --mesh $(M) --params $(P) --out results/modal
 
 images: results/modal/shoulder_motion/mode_08.png
-results/modal/shoulder_motion/mode_08.png: results/modal/table3_comparison.md analysis/render.py
+results/modal/shoulder_motion/mode_08.png: results/modal/table3_comparison.md $(STEP_images)
 	$(HANDARM) images --modal results/modal --n-images 8
 
 harmonic: results/harmonic/table5_comparison.md
-results/harmonic/table5_comparison.md: $(M) $(P) fem/*.py analysis/harmonic.py analysis/resonances.py analysis/weighting.py handarm/steps/harmonic.py
+results/harmonic/table5_comparison.md: $(M) $(P) $(STEP_harmonic)
 	$(HANDARM) harmonic --mesh $(M) --params $(P) --out results/harmonic
 
 glove: results/glove/assessment.md
-results/glove/assessment.md: .venv/.installed fem/lumped.py fem/glove_arm.py analysis/inverse/glove_fit.py handarm/steps/glove.py
+results/glove/assessment.md: .venv/.installed $(STEP_glove)
 	$(HANDARM) glove model --out results/glove
 	$(HANDARM) glove fit --out results/glove
 	$(HANDARM) glove assess --out results/glove
@@ -64,26 +72,26 @@ lab: results/oma/default/modes.csv
 
 # OMA-ARMA scored against the FE modes that made the data (~1 min, part of `results`).
 oma-check: results/oma/verification/summary.json
-results/oma/verification/summary.json: $(P) analysis/measurement/oma.py lab/*.py handarm/steps/lab.py
+results/oma/verification/summary.json: $(P) $(STEP_oma_check)
 	$(HANDARM) oma-check --params $(P) --out results/oma/verification
-$(LAB)/truth.json: $(P) lab/*.py analysis/measurement/format.py
+$(LAB)/truth.json: $(P) $(STEP_simulate)
 	$(HANDARM) simulate --out $(LAB) --params $(P)
-results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json analysis/measurement/transmissibility.py
+results/transmissibility/default/resonances_summary.csv: $(LAB)/truth.json $(STEP_transmissibility)
 	$(HANDARM) transmissibility $(LAB)/measurements --out results/transmissibility/default
-results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/default/resonances_summary.csv analysis/measurement/oma.py
+results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/default/resonances_summary.csv $(STEP_oma)
 	$(HANDARM) oma $(LAB)/measurements --order $(LAB_ORDER) --out results/oma/default
 
 # Fidelity: every variant and the paper's FE columns scored against Tables 4 and 5, with chance levels.
 fidelity: results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json
 # The built-in variants and the loop's variant files, on the pipeline mesh (~8 min).
-results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json fem/*.py analysis/fidelity.py analysis/scoring.py handarm/steps/fidelity.py
+results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json $(STEP_fidelity)
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --variants results/fidelity/variants --out results/fidelity
 # The closed loop on the measured tables, scored out of sample (~4 min; 12 mm mesh, reduced arm, full-FE check, the
 # out-of-plane test).
-results/fidelity/loop.json: $(P) fem/*.py analysis/fidelity.py analysis/fidelity_loop.py analysis/posture.py analysis/scoring.py analysis/plots.py analysis/loop_candidates.py analysis/out_of_plane.py handarm/steps/fidelity_loop.py handarm/steps/fidelity_loop_report.py analysis/diagnosis/next_step.py
+results/fidelity/loop.json: $(P) $(STEP_fidelity_loop)
 	$(HANDARM) fidelity-loop --params $(P) --out results/fidelity
 # The loop's variants observed as the subjects were: OMA-ARMA on five virtual-lab records each (~2 min).
-results/fidelity/observed.json: results/fidelity/loop.json lab/*.py fem/*.py analysis/measurement/*.py analysis/scoring.py handarm/steps/fidelity_observed.py
+results/fidelity/observed.json: results/fidelity/loop.json $(STEP_fidelity_observed)
 	$(HANDARM) fidelity-observed --variants results/fidelity/variants --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
@@ -91,23 +99,22 @@ results/fidelity/observed.json: results/fidelity/loop.json lab/*.py fem/*.py ana
 # 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
 # seed 7's cases, so the study scores them on draws they were not set on.
 diagnosis-table5: results/diagnosis/table5/report.md
-results/diagnosis/table5/report.md: $(M) fem/*.py analysis/diagnosis/*.py handarm/steps/diagnose.py
+results/diagnosis/table5/report.md: $(M) $(STEP_diagnose_table5)
 	$(HANDARM) diagnose-table5 --mesh $(M) --out results/diagnosis/table5
 diagnosis: results/diagnosis/study.md
-results/diagnosis/study.md: .venv/.installed fem/*.py analysis/diagnosis/*.py lab/*.py
+results/diagnosis/study.md: .venv/.installed $(STEP_diagnose_study)
 	$(HANDARM) diagnose-study --out results/diagnosis --workers 2 --seed 8
 
 # Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~5 min): the FE arm in
 # both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the
 # pipeline's mesh), and the glove-hand-arm model bare and with the Air1 glove.
 BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 glove_bare glove_air1
-GOST := handarm/data/gost_12_4_094_table23_impedance_yh.csv
-BIO_SRC := fem/driving_point.py fem/plate.py fem/lumped.py fem/glove_arm.py analysis/biodynamics.py handarm/steps/biodynamics.py
+GOST := core/data/gost_12_4_094_table23_impedance_yh.csv
 biodynamics: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json)
-results/biodynamics/%/impedance.json: $(M) $(P) $(BIO_SRC) $(GOST)
+results/biodynamics/%/impedance.json: $(M) $(P) $(STEP_impedance) $(GOST)
 	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE) --reference $(GOST)) --out results/biodynamics
 .PRECIOUS: results/biodynamics/%/impedance.json
-results/biodynamics/%/power.json: results/biodynamics/%/impedance.json
+results/biodynamics/%/power.json: results/biodynamics/%/impedance.json $(STEP_power)
 	$(HANDARM) power --model $* --out results/biodynamics
 
 # Studies on dask.distributed (not part of `results`; about 3 min on 2 cores): the Table 2 material sensitivity of
@@ -115,11 +122,11 @@ results/biodynamics/%/power.json: results/biodynamics/%/impedance.json
 # resonances at the sensors scored against Table 4) and the Air1 glove over hands (glove-hand-arm model).
 STUDIES := $(wildcard studies/*.toml)
 studies: $(foreach s,$(STUDIES),results/studies/$(basename $(notdir $(s)))/report.md)
-results/studies/%/report.md: studies/%.toml .venv/.installed fem/*.py analysis/study/*.py handarm/steps/study.py
+results/studies/%/report.md: studies/%.toml .venv/.installed $(STEP_study)
 	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
-results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json handarm/steps/report.py handarm/steps/report_sections.py
+results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json $(STEP_report)
 	$(HANDARM) report --results results
 
 test: .venv/.installed

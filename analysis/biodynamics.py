@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from handarm.analysis.weighting import wh
-from handarm.errors import DataFileError, ParameterError
-from handarm.io import read_csv
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import read_csv
 
 #: Preferred numbers of the one-third-octave series (IEC 61260-1, base 10), one decade.
 _NOMINAL = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)

@@ -20,11 +20,11 @@ import numpy as np
 from handarm.analysis.resonances import Match, find_resonances, match_frequencies, merge_close, refine_grid
 from handarm.analysis.scoring import Score, score
 from handarm.analysis.weighting import wh
+from handarm.core.reference import table5_column
 from handarm.fem.harmonic import FRF, default_damping, frequency_grid, modal_basis, modal_frf
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
 from handarm.geometry.sensors import AXES, LOCATIONS, TISSUE_NAME, TISSUES, output_name
-from handarm.reference import table5_column
 
 #: The experiment's push force on the handle (first paper, section 2.2).
 FORCE_N = 50.0

@@ -1,6 +1,6 @@
 """Figures, kept apart from the algorithms and imported lazily by the pipeline steps.
 
-Every figure is drawn here and saved through :func:`handarm.io.save_figure` (off-screen, atomic). Mode-shape images
+Every figure is drawn here and saved through :func:`handarm.core.io.save_figure` (off-screen, atomic). Mode-shape images
 (pyvista) are :mod:`handarm.analysis.render`.
 """
 
@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from handarm.core.io import pyplot, save_figure
 from handarm.fem.lumped import GROUND, HANDLE
 from handarm.geometry.sensors import LOCATIONS, TISSUES, probe_name
-from handarm.io import pyplot, save_figure
 
 plt = pyplot()
 

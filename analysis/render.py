@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.io import atomic_path
+from handarm.core.io import atomic_path
 
 
 def p2_grid(model) -> tuple[np.ndarray, np.ndarray]:
@@ -65,7 +65,7 @@ def read_modes_vtu(path: str | Path) -> tuple[np.ndarray, np.ndarray, dict[str, 
     """Points, triangle6 cells and ``mode name -> (N, 3) displacement`` of a file from :func:`write_modes_vtu`."""
     import meshio
 
-    from handarm.errors import DataFileError
+    from handarm.core.errors import DataFileError
 
     try:
         m = meshio.read(str(path))

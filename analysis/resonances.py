@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal as ss
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 
 @dataclass(frozen=True)

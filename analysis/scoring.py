@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 SLACK = 0.05
 #: The measured band of the paper's resonances (Table 4 and 5 list 2.3-450 Hz): chance lists are drawn in it.
@@ -196,3 +196,10 @@ def shift_chance(model: Mapping[str, Sequence[float]] | Sequence[float], measure
         shifted += [match_count(np.exp(np.mod(x + d, hi - lo) + lo), iv, slack) for d in u]
     return {"matched": int(total), "shift_mean": float(shifted.mean()), "shift_std": float(shifted.std()),
             "p_shift": float((1 + np.sum(shifted >= total)) / (n_random + 1))}
+
+
+def score_line(name: str, v: dict) -> str:
+    """A score (:meth:`Score.as_dict`) in one line: matched, precision, chance level and RMS error."""
+    return (f"{name}: {v['matched']} of {v['n_measured']} matched (precision {v['precision']:.2f}; chance "
+            f"{v['chance_mean']:.1f} +- {v['chance_std']:.1f}, p {format_p(v['p_chance'])}), RMS "
+            f"{100 * v['rms_relative_error']:.2f} %")

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from handarm.analysis.inverse.calibration import FREE, CalibrationSettings, calibrate
+from handarm.core.io import write_json
+from handarm.core.reference import table5_column
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.geometry.anthropometry import subject
-from handarm.io import write_json
-from handarm.reference import table5_column
 
 
 def run(out: str | Path = "results/bench/calibration.json", mesh: str | Path = "results/mesh/arm.msh") -> dict:

@@ -26,15 +26,15 @@ import numpy as np
 from handarm.analysis.diagnosis import DiagnosisSettings
 from handarm.analysis.diagnosis.fe_family import FEFamily
 from handarm.analysis.diagnosis.session import diagnose_set
+from handarm.core.io import write_json
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced import Modification
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.io import write_json
+from handarm.lab.blind_study import Lab, plan_cases
 from handarm.lab.effects import Effect
 from handarm.lab.fe import fe_base_model
-from handarm.lab.study import Lab, plan_cases
 
 CASES = [([Effect("point_mass", "wrist", 0.05)], {"masses": {"wrist": 0.05}}, ()),
          ([Effect("point_mass", "elbow", 0.08)], {"masses": {"elbow": 0.08}}, ()),

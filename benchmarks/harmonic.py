@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from handarm.core.io import write_json
 from handarm.fem.harmonic import default_damping, direct_frf, frequency_grid, modal_basis, modal_frf
 from handarm.fem.materials import default_parameters
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
-from handarm.io import write_json
 
 
 def run(mesh: str | Path = "results/mesh/arm.msh", out: str | Path = "results/bench/harmonic.json",

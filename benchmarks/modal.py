@@ -12,13 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
+from handarm.core.io import write_json
 from handarm.fem import modal
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import MESH_SIZE
-from handarm.io import write_json
 
 
 def _solve(systems, method: str) -> tuple[float, list[np.ndarray]]:

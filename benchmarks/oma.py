@@ -19,7 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from handarm.analysis.measurement.arma import ar_r_factor, coefficients, companion_poles, poles_all_orders
 from handarm.analysis.measurement.oma import OMASettings, oma_arma
-from handarm.io import write_json
+from handarm.core.io import write_json
 
 
 def _signals(duration: float, fs: float = 1600.0, seed: int = 0) -> np.ndarray:

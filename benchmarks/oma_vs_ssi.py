@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from handarm.analysis.measurement.oma import OMASettings, identify
-from handarm.io import write_json
+from handarm.core.io import write_json
 from handarm.lab.ambient import ambient_record, chain
 
 

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from handarm.analysis.inverse.glove_fit import fit, synthetic_targets
-from handarm.io import write_json
+from handarm.core.io import write_json
 
 
 def run(out: str | Path = "results/bench/pso.json") -> dict:

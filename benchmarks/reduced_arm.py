@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from handarm.core.io import write_json
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
@@ -17,7 +18,6 @@ from handarm.fem.reduced import ReducedArm
 from handarm.fem.reduced_basis import BasisData, project_region
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.io import write_json
 
 
 def run(out: str | Path = "results/bench/reduced_arm.json", repeat: int = 3) -> dict:

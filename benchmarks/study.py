@@ -23,8 +23,8 @@ import pyarrow.parquet as pq
 from handarm.analysis.study.evaluators import FEGeometry
 from handarm.analysis.study.run import run_study
 from handarm.analysis.study.spec import load_study, study_of
+from handarm.core.io import write_json
 from handarm.geometry.arm import MESH_SIZE
-from handarm.io import write_json
 
 GEOMETRY = {"name": "bench_geometry", "model": {"kind": "fe", "condition": "shoulder_motion", "mesh_size": 0.012},
             "design": {"kind": "lhs", "n": 24, "seed": 5},

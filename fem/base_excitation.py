@@ -4,8 +4,8 @@ The palm-contact DOFs ``b`` move with the handle along z_h; along y_h they are e
 hand clamped in the handle, the virtual laboratory's assumption) or free (``grip="free_y"``: the handle drives z_h
 only and restrains nothing laterally): ``u_b = r z_h``. A real grip (30 N on a cylindrical handle in the first
 paper's experiment) restrains the palm laterally through compliant soft tissue, between the two bounds; which bound
-the measured resonances favour is measured by :mod:`handarm.analysis.fidelity`. With ``grip="contact"`` nothing is
-prescribed: the handle moves the far ends ``h`` of the contact springs ``K_c`` (:mod:`handarm.fem.contact`), the
+the measured resonances favour is measured by :mod:`handarm.analysis.fidelity.tables`. With ``grip="contact"`` nothing
+is prescribed: the handle moves the far ends ``h`` of the contact springs ``K_c`` (:mod:`handarm.fem.contact`), the
 load on the arm is ``K_c h z_h`` and the constraint mode becomes the static response ``psi = K_FF^-1 K_c h`` (the
 springs' stiffness is part of ``K``). The remaining unclamped DOFs ``F``
 of a boundary condition respond. With the static constraint mode ``psi = -K_FF^-1 K_Fb r`` the absolute motion is
@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.contact import handle_motion
 
 

@@ -8,7 +8,7 @@ What each clamps is :meth:`handarm.fem.model.ArmModel.clamped_dofs`.
 
 from __future__ import annotations
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 CONDITIONS = ("fixed_shoulder", "shoulder_motion")
 

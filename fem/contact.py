@@ -3,7 +3,7 @@
 Why: the first paper drives the hand through a handle gripped with 30 N and pushed with 50 N (section 2.2). Between
 the handle and the palm's bones lies the palm's soft tissue, which every lumped hand-arm model of the field puts
 in as a spring: the second paper's bare-hand parameters (after Dong) link the palm skin to the palm with
-``k8 = 5.7e4 N/m`` along z_h (Table 3; ``handarm/data/glove_arm_table3_identified_parameters.csv``), and ISO
+``k8 = 5.7e4 N/m`` along z_h (Table 3; ``core/data/glove_arm_table3_identified_parameters.csv``), and ISO
 10068:2012 Model 2 (Annex C) has its contact springs at 4.4e4-1.7e5 N/m along z_h and 4.9e3-1.8e4 N/m along y_h
 (``k3``, ``k4``). A clamped palm (:mod:`handarm.fem.base_excitation`, grips ``held`` and ``free_y``) hides every
 mode in which the body moves against the hand: with a compliant contact they show in the transmissibility.

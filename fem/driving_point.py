@@ -44,7 +44,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion, palm_partition
 from handarm.fem.harmonic import default_damping
 from handarm.fem.modal import modes_up_to

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 
 @dataclass(frozen=True)
@@ -73,8 +73,8 @@ class Finger:
 def second_paper_fingers() -> tuple[Finger, Finger]:
     """The index and middle fingers of the second paper's bare hand (its Table 3; masses of
     :data:`handarm.fem.glove_arm.MASSES`)."""
+    from handarm.core.reference import glove_table3
     from handarm.fem.glove_arm import MASSES
-    from handarm.reference import glove_table3
 
     p = dict(glove_table3())
     return (Finger("index", MASSES["m_f1"], p["k1"], p["c1"], p["k3"], p["c3"]),

@@ -52,10 +52,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
+from handarm.core.reference import glove_table2, glove_table3
 from handarm.fem.lumped import GROUND, HANDLE, Connection, Dof, Topology, check_values, normal_modes
 from handarm.fem.lumped import driving_point as lumped_driving_point
-from handarm.reference import glove_table2, glove_table3
 
 H_S = 0.50  # shoulder height above the pelvic joint (m)
 L_UA = 0.285  # upper arm length (m)

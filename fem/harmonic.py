@@ -29,7 +29,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm import tqdm
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.modal import Modes, modal_analysis, modes_up_to
 from handarm.fem.system import FlooredRayleigh, LinearSystem, Rayleigh
 

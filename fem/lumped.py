@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 HANDLE = "handle"
 GROUND = "ground"

@@ -21,9 +21,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from handarm.errors import DataFileError, ParameterError
-from handarm.io import read_toml
-from handarm.reference import table2
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import read_toml
+from handarm.core.reference import table2
 
 
 @dataclass(frozen=True)
@@ -208,8 +208,8 @@ def load_parameters(path: str | Path, *, allow_out_of_range: bool = False) -> Pa
     """Read a parameter set written by :meth:`Parameters.to_toml` (E in MPa, rho in kg/m^3).
 
     Materials not in the file keep the default set's values. Every malformed or unknown entry raises
-    :class:`~handarm.errors.DataFileError` naming the file and the entry; an out-of-range value raises
-    :class:`~handarm.errors.ParameterError` naming the property.
+    :class:`~handarm.core.errors.DataFileError` naming the file and the entry; an out-of-range value raises
+    :class:`~handarm.core.errors.ParameterError` naming the property.
     """
     path = Path(path)
     return parameters_of(read_toml(path, "parameter file"), path, allow_out_of_range=allow_out_of_range)

@@ -23,7 +23,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.system import LinearSystem
 
 

@@ -27,7 +27,7 @@ from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, FacetBasis, 
 from skfem.helpers import dot
 from skfem.models.elasticity import linear_elasticity
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.conditions import check_condition
 from handarm.fem.contact import contact_direction, contact_regions
 from handarm.fem.materials import Material, Parameters, check_range

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.lumped import mount_transmissibility
 
 

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion
 from handarm.fem.conditions import check_condition
 from handarm.fem.harmonic import modal_basis, modal_frf

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.geometry.layout import Layout
 from handarm.geometry.segments import bone_axis
 from handarm.geometry.sensors import LOCATIONS, probe_name

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.contact import CONTACT_REGIONS
 from handarm.fem.finger import Finger, edge_average, palm_forces
 from handarm.fem.materials import Parameters
@@ -184,8 +184,8 @@ class ReducedArm:
         """The same reduced arm with its basis solved again at these modulus factors. Near its basis a reduced arm
         is exact (5e-5 of the resonances on the closed loop's mesh); its first-order derivative vectors carry it
         far, not all the way: the first 500 Hz of resonances are 1.7e-5 from the rebased arm's at a wrist band
-        2.4x stiffer and 1e-3 at 11x, the end of the joint range (the closed loop's 12 mm mesh, measured after
-        :func:`~handarm.fem.reduced_basis.orthonormal` stopped losing parts of vectors; before, 1.2e-2 at 2.4x)."""
+        2.4x stiffer and 1e-3 at 11x, the end of the joint range (the closed loop's 12 mm mesh;
+        ``tests/test_support.py`` asks for < 1e-4 at 2.4x)."""
         d = self.data
         data = BasisData(d.model, self.scaled_parameters(E_factor), d.condition, d.f_basis, grip=d.grip)
         regions, segments, f_derivative, fingers = self._built_with

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.materials import Parameters
 from handarm.fem.modal import Modes, modal_analysis, shifted_factor
 from handarm.fem.model import ArmModel

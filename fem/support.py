@@ -15,7 +15,7 @@ seated body's vertical apparent mass peaks near 4-6 Hz (Griffin, *Handbook of Hu
 the ISO 5982:2001 reference curves), its fore-aft apparent mass near 0.7 and 2.5 Hz (Fairley & Griffin, J.
 Biomech. 23, 1990), and a standing body sways fore-aft at well below 1 Hz. Both springs start at the same value,
 which is exactly the isotropic layer ``int u . v ds / L`` (``u . v = u_x v_x + u_y v_y``); the closed loop
-(:mod:`handarm.analysis.fidelity_loop`) varies them together and apart.
+(:mod:`handarm.analysis.fidelity.loop`) varies them together and apart.
 
 In the FE model each spring is one more unit region (:data:`SUPPORT_REGIONS`, material :data:`SUPPORT_MATERIAL`):
 its unit stiffness is the edge matrix ``int_pelvis (u . d)(v . d) ds / L`` and its unit mass is zero, so

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 
 @dataclass(frozen=True)

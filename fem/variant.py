@@ -17,7 +17,7 @@ above its upper pair may be (``damping_cap_zeta``; absent: Rayleigh all the way 
 (``trunk_bands``: a lumbar band and a shoulder-girdle band around the trunk's core,
 :class:`~handarm.geometry.anatomy.Anatomy`; :func:`variant_model` meshes it), and where it came from
 (``fitted_to``: what was fitted to which data; ``note``). The closed loop on the
-measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity_loop`); ``handarm fidelity
+measured tables writes one per accepted step (:mod:`handarm.analysis.fidelity.loop`); ``handarm fidelity
 --variants DIR`` scores every file in a folder.
 
 File format (TOML): the parameter file of :meth:`Parameters.to_toml` with a ``[variant]`` table::
@@ -42,14 +42,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import parse_toml, read_toml
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import Parameters, parameters_of
 from handarm.fem.mount import Mount
 from handarm.geometry.segments import SEGMENT_JOINTS
 from handarm.geometry.sensors import LOCATION_PROBES
-from handarm.io import read_toml
 
 
 @dataclass(frozen=True)
@@ -167,7 +167,16 @@ class Variant:
 def load_variant(path: str | Path) -> Variant:
     """Read a variant file; a bad ``[variant]`` entry names the file and the entry."""
     path = Path(path)
-    data = read_toml(path, "variant file")
+    return variant_of(read_toml(path, "variant file"), path)
+
+
+def reloaded(v: Variant) -> Variant:
+    """``v`` as its file reads back: the values its TOML text holds (what every later reader of the file gets)."""
+    return variant_of(parse_toml(v.to_toml()), Path(f"{v.name}.toml"))
+
+
+def variant_of(data: dict, path: Path) -> Variant:
+    """A variant from the tables of its file (``path`` names the file in errors)."""
     v = data.get("variant")
     keys = {"condition", "grip", "support", "fitted_to", "note", "sensor_masses", "sensor_mounts",
             "segment_mounts", "damping_floor_zeta", "damping_cap_zeta", "fingers_factor", "trunk_bands"}

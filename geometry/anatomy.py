@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from handarm.errors import ParameterError, require_positive
+from handarm.core.errors import ParameterError, require_positive
 
 #: Dempster's segment mass fractions of body mass and segment densities (kg/m^3), as tabulated by
 #: D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed., Wiley 2009, Table 4.1.

@@ -13,9 +13,9 @@ import dataclasses
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from handarm.errors import DataFileError, ParameterError, require_positive
-from handarm.io import read_toml
-from handarm.reference import table1
+from handarm.core.errors import DataFileError, ParameterError, require_positive
+from handarm.core.io import read_toml
+from handarm.core.reference import table1
 
 #: Table 1 keys used by the model, with the unit conversion to SI (cm -> m).
 _TABLE1_KEYS = {

@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.errors import ParameterError, require_positive
+from handarm.core.errors import ParameterError, require_positive
+from handarm.core.io import atomic_path, write_text
 from handarm.geometry.layout import Layout
-from handarm.io import atomic_path, write_text
 
 #: Element size in the limb (m) of the pipeline's model (``make results``): the first ten frequencies are
 #: converged to well inside the measurement scatter (``results/verification/mesh_convergence.md``).

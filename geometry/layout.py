@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from handarm.errors import DataFileError, ParameterError, require_positive
+from handarm.core.errors import DataFileError, ParameterError, require_positive
 from handarm.geometry.anatomy import (
     REFERENCE_FOREARM_LENGTH,
     REFERENCE_UPPER_ARM_LENGTH,
@@ -152,7 +152,7 @@ class Layout:
     @classmethod
     def from_dict(cls, d: dict, source: str = "layout") -> Layout:
         """The layout written by :meth:`to_dict`; a missing or malformed field raises
-        :class:`~handarm.errors.DataFileError` naming ``source`` and the field."""
+        :class:`~handarm.core.errors.DataFileError` naming ``source`` and the field."""
         def point(v, key):
             a = np.asarray(v, float)
             if a.shape != (2,):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.geometry.layout import Layout
 from handarm.geometry.sensors import probe_name
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.geometry.anatomy import REFERENCE_STATURE, SEGMENT_DENSITY, SEGMENT_MASS_FRACTION, Anatomy
 from handarm.geometry.anthropometry import Subject
 from handarm.geometry.polygons import area, rect

@@ -13,8 +13,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from handarm.analysis.scoring import format_p
-from handarm.errors import HandarmError, ParameterError
+from handarm.analysis.scoring import score_line
+from handarm.core.errors import HandarmError, ParameterError
 from handarm.fem.conditions import CONDITIONS
 from handarm.geometry.arm import CONVERGENCE_SIZES, MESH_SIZE, STUDY_MESH_SIZE
 
@@ -39,20 +39,14 @@ def _name(path: str) -> str:
     return (p.parent.name if p.name == "measurements" else p.name) or "data"
 
 
-def _score_line(name: str, v: dict) -> str:
-    return (f"{name}: {v['matched']} of {v['n_measured']} matched (precision {v['precision']:.2f}; chance "
-            f"{v['chance_mean']:.1f} +- {v['chance_std']:.1f}, p {format_p(v['p_chance'])}), RMS "
-            f"{100 * v['rms_relative_error']:.2f} %")
-
-
 def _mesh(a):
-    from handarm.steps.modal import mesh_step
+    from handarm.steps.mesh import mesh_step
 
     print(mesh_step(a.out, subject=a.subject, elbow_angle_deg=a.elbow_angle, mesh_size=a.mesh_size))
 
 
 def _convergence(a):
-    from handarm.steps.mesh import convergence_step
+    from handarm.steps.convergence import convergence_step
 
     s = convergence_step(a.out, sizes=a.sizes, params=a.params)
     print(f"first 10 frequencies, largest change from the finest mesh: {s['largest_change_percent']} % -> {a.out}")
@@ -63,15 +57,15 @@ def _fidelity(a):
 
     out = fidelity_step(a.mesh, a.out, params=a.params, variants_dir=a.variants)
     for v, d in out["variants"].items():
-        print(_score_line(f"{v}, Table 4", d["table4"]))
+        print(score_line(f"{v}, Table 4", d["table4"]))
 
 
 def _fidelity_loop(a):
     from handarm.steps.fidelity_loop import fidelity_loop_step
 
-    s = fidelity_loop_step(a.out, params=a.params)
-    for x in s["splits"]:
-        print(_score_line(f"{x['split']} (fit {x['fit']}, held out {x['score_on']})", x["held_out_after"]))
+    result = fidelity_loop_step(a.out, params=a.params)
+    for x in result.splits:
+        print(score_line(f"{x.split} (fit {x.fit}, held out {x.score_on})", x.held_out_after))
 
 
 def _fidelity_observed(a):
@@ -99,7 +93,7 @@ def _calibrate(a):
 
     s = calibration_step(a.mesh, a.out, targets=a.targets)
     for k, v in s["scores"].items():
-        print(_score_line(k, v))
+        print(score_line(k, v))
 
 
 def _modal(a):
@@ -121,7 +115,7 @@ def _harmonic(a):
 
     r = harmonic_step(a.mesh, a.out, params=a.params, fmin=a.band[0], fmax=a.band[1], n=a.n, variant=a.variant)
     for k, v in r["scores"].items():
-        print(_score_line(k, v))
+        print(score_line(k, v))
 
 
 def _glove(a):
@@ -182,6 +176,7 @@ def _oma_check(a):
 
 
 def _diagnose(a):
+    from handarm.analysis.diagnosis import DiagnosisSettings
     from handarm.steps.diagnose import diagnose_parameters_arg, diagnose_step
 
     if a.model == "glove" and a.params:
@@ -189,8 +184,6 @@ def _diagnose(a):
     out = a.out or str(Path("results/diagnosis") / _name(a.data))
     kw = {} if a.model == "glove" else {"mesh_size": a.mesh_size, "condition": a.condition,
                                          **diagnose_parameters_arg(a.params)}
-    from handarm.analysis.diagnosis import DiagnosisSettings
-
     workers = a.workers if a.workers is not None else min(2, os.cpu_count() or 1)
     js = diagnose_step(a.data, out, model=a.model, settings=DiagnosisSettings(workers=workers), **kw)
     if "parameter_set" in js:
@@ -248,6 +241,12 @@ def _report(a):
     from handarm.steps.report import write_report
 
     print(write_report(a.results))
+
+
+def _deps(a):
+    from handarm.steps.deps import deps_step
+
+    print(deps_step(a.out))
 
 
 _mesh_arg, _params_arg = arg("--mesh", default=MESH), arg("--params", default=None, help=PARAMS_HELP)
@@ -367,7 +366,10 @@ COMMANDS = (
                      help="daily exposure time (h)"), arg("--out", default="results/biodynamics"))),
     Command("report", "write results/REPORT.md from the tables the other steps wrote", _report,
             (arg("--results", default="results"),)),
+    Command("deps", "write each command's make prerequisites, derived from its step's imports", _deps,
+            (arg("--out", default=".deps.mk"),)),
 )
+
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,14 +14,14 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis.measurement.format import write
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
+from handarm.core.io import write_json
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced_basis import F_BASIS_HZ
 from handarm.fem.variant import Variant, variant_subject_model
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.io import write_json
 from handarm.lab.effects import Effect
 from handarm.lab.experiment import measure
 from handarm.lab.fe import fe_base_model

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.geometry.sensors import LOCATION_PROBES
 
 EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove",

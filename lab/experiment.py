@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from handarm.analysis.measurement.format import Measurement
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.geometry.sensors import HANDLE_CHANNEL, channel_name
 from handarm.lab.pole_residue import PoleResidue, chain, oscillator, simulate, simulate_periodic
 

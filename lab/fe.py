@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 import scipy.sparse as sp
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.base_excitation import enforced_motion, palm_partition
 from handarm.fem.harmonic import default_damping
 from handarm.fem.modal import Modes, modes_up_to

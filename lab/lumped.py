@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.glove_arm import values as glove_values
 from handarm.fem.lumped import GROUND, Connection, Dof, state_space_modes
 from handarm.lab.effects import SIGNAL_EFFECTS

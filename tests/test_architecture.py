@@ -1,7 +1,7 @@
 """The architecture, enforced from the package structure: layers import only downwards, the blind side never
 reaches the laboratory, and each concept has one owner.
 
-Layers, bottom to top: the shared base (``handarm.errors``, ``io``, ``reference``, ``settings``) -> ``geometry``
+Layers, bottom to top: the shared base (``handarm.core``: errors, io, reference tables, settings) -> ``geometry``
 -> ``fem`` -> ``analysis`` (the blind side) -> ``lab`` (knows a ground truth) -> ``steps`` and ``cli``. The
 measurement side (``analysis.measurement``) sees no model at all: only the base, the sensor names and the peak
 finder.
@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-FOLDERS = {"handarm": "handarm", "geometry": "handarm.geometry", "fem": "handarm.fem", "analysis": "handarm.analysis",
-           "lab": "handarm.lab"}
-BASE = ("handarm.errors", "handarm.io", "handarm.reference", "handarm.settings")
+FOLDERS = {"handarm": "handarm", "core": "handarm.core", "geometry": "handarm.geometry", "fem": "handarm.fem",
+           "analysis": "handarm.analysis", "lab": "handarm.lab"}
+BASE = ("handarm.core",)
 ALLOWED = {
     "handarm.geometry": BASE + ("handarm.geometry",),
     "handarm.fem": BASE + ("handarm.geometry", "handarm.fem"),
@@ -66,7 +66,7 @@ MODULES = modules()
 
 
 def test_every_package_module_is_in_a_layer_or_the_base():
-    stray = [m for m in MODULES if layer(m) is None and m not in BASE and m != "handarm"]
+    stray = [m for m in MODULES if layer(m) is None and not within(m, BASE) and m != "handarm"]
     assert not stray, stray
 
 
@@ -88,7 +88,7 @@ def test_the_blind_side_never_names_a_truth_file():
 
 def test_one_place_selects_the_matplotlib_backend():
     hits = [(m, line) for m, p in MODULES.items() for line in p.read_text().splitlines() if "matplotlib.use(" in line]
-    assert [m for m, _ in hits] == ["handarm.io"], hits
+    assert [m for m, _ in hits] == ["handarm.core.io"], hits
 
 
 def test_rooms_stay_small():
@@ -111,3 +111,54 @@ def test_file_errors_name_files():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "DataFileError" and node.args:
                 assert not isinstance(node.args[0], ast.Constant), (module, node.lineno)
+
+
+def test_the_pipeline_folder_holds_only_the_cli_and_the_steps():
+    """``handarm/`` is the top of the pipeline: the base every layer uses lives in ``core/``."""
+    top = sorted(m for m in MODULES if m.startswith("handarm.") and not within(m, ("handarm.core", "handarm.geometry",
+                 "handarm.fem", "handarm.analysis", "handarm.lab", "handarm.steps")))
+    assert top == ["handarm.cli"], top
+
+
+def private_imports(path: Path, prefix: str) -> list[str]:
+    """``from <prefix>... import _name`` in ``path``: a private name of a module under ``prefix``."""
+    tree = ast.parse(path.read_text())
+    return [f"{n.module}.{a.name}" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
+            and within(n.module, (prefix,)) for a in n.names if a.name.startswith("_")]
+
+
+def test_steps_import_no_private_name():
+    """A step calls the library's public API; private helpers stay with their module."""
+    bad = [x for m, p in MODULES.items() if within(m, ("handarm.steps", "handarm.cli"))
+           for x in private_imports(p, "handarm")]
+    assert not bad, bad
+
+
+def test_tests_import_no_private_name_of_a_step():
+    """Tests call the library's API, not a step's private functions (a step only reads, calls and writes)."""
+    bad = [f"{p.name}: {x}" for p in (ROOT / "tests").rglob("*.py") for x in private_imports(p, "handarm.steps")]
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("package", sorted(m for m, p in MODULES.items() if p.name == "__init__.py"))
+def test_package_docstrings_name_every_module(package):
+    """A package's docstring is its map: it names each of its modules and sub-packages."""
+    folder = MODULES[package].parent
+    doc = ast.get_docstring(ast.parse(MODULES[package].read_text())) or ""
+    names = [p.stem for p in folder.glob("*.py") if p.stem != "__init__"]
+    names += [p.name for p in folder.iterdir() if (p / "__init__.py").exists()]
+    missing = [n for n in names if not re.search(rf"\b{n}\b", doc)]
+    assert not missing, f"{package}'s docstring does not name {missing}"
+
+
+def test_no_docstring_carries_a_dated_measurement():
+    """Measured history lives in commit messages and closing notes, not in the code's documentation."""
+    dated = re.compile(r"\b20\d\d-[01]\d-[0-3]\d\b|; before, |\(was [0-9]")
+    bad = []
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+                doc = ast.get_docstring(node) or ""
+                if dated.search(doc):
+                    bad.append(f"{module}.{getattr(node, 'name', '')}")
+    assert not bad, bad

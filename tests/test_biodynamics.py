@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.lumped import GROUND, HANDLE, Connection, Dof, Topology
 from handarm.fem.lumped import driving_point as lumped_driving_point
 
@@ -175,9 +175,9 @@ def test_third_octave_weighting_and_daily_exposure_of_a_sine():
 
 def test_impedance_and_power_steps_write_the_documented_tables(tmp_path, arm_mesh, capsys):
     from handarm.cli import main
+    from handarm.core.io import read_csv
+    from handarm.core.reference import GOST_IMPEDANCE_YH, reference_path
     from handarm.geometry.layout import SEGMENTS
-    from handarm.io import read_csv
-    from handarm.reference import GOST_IMPEDANCE_YH, reference_path
 
     out, ref = tmp_path / "bio", str(reference_path(GOST_IMPEDANCE_YH))
     assert main(["power", "--model", "glove_bare", "--out", str(out)]) == 2  # impedance has not run

@@ -16,7 +16,7 @@ from handarm.analysis.inverse.calibration import (
     check_targets,
     load_targets,
 )
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.modal import modal_analysis
 
 
@@ -104,7 +104,7 @@ def test_ritz_frequencies_are_exact_at_the_base_and_close_far_from_it(arm_model,
 def test_reduced_calibration_agrees_with_the_full_one(arm_model, params):
     """Both solvers reach the same optimum (frequencies within 1e-4); the reduced one is confirmed by a full
     solve within its tolerance and needs far fewer full eigensolutions."""
-    from handarm.reference import table5_column
+    from handarm.core.reference import table5_column
 
     targets = table5_column("oma_arma_hz")
     red = calibrate(arm_model, params, targets, CalibrationSettings(n_modes=24))
@@ -118,7 +118,7 @@ def test_reduced_calibration_agrees_with_the_full_one(arm_model, params):
 
 
 def test_table5_targets():
-    from handarm.reference import table5_column
+    from handarm.core.reference import table5_column
 
     assert table5_column("oma_arma_hz").size == 17
     assert table5_column("measured_transmissibility_hz").size == 21

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.contact import CONTACT_REGIONS, contact_stiffness, handle_motion
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import Parameters, default_parameters
@@ -153,8 +153,8 @@ def test_a_variant_keeps_its_damping_floor_and_the_loop_tells_dampings_apart(tmp
     """The slow modes' damping ratio goes to the file and back into the model's damping; a bad one names the entry;
     the loop's cache of resonance lists keys on the damping (two modifications that differ only there are two
     evaluations)."""
-    from handarm.analysis import fidelity_loop as fl
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
+    from handarm.analysis.fidelity import loop as fl
     from handarm.fem.reduced import Modification
     from handarm.fem.system import FlooredRayleigh
     from handarm.fem.variant import Variant, load_variant
@@ -248,8 +248,8 @@ def test_the_loop_recovers_a_known_contact_and_reports_a_sensor_mass_unidentifia
     axis): the loop, started from the base contact model, names the contact first, within one grid step. A
     strapped sensor (3-30 g on a limb of kilograms) moves no natural frequency by the 5 % slack: unidentifiable
     from resonance tables, and reported so."""
-    from handarm.analysis import fidelity_loop as fl
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
+    from handarm.analysis.fidelity import loop as fl
 
     p = default_parameters()
     lib = lc.candidates(contact_model.region_names, contact_model.weights(p)[0])
@@ -291,9 +291,9 @@ def test_the_modal_step_reads_a_variant_file(tmp_path, arm_mesh, capsys):
     library gives for them; ``--params`` with ``--variant`` is refused. A contact variant has no out-of-plane
     results in the modal and harmonic steps, and an earlier run's are removed."""
     from handarm.cli import main
+    from handarm.core.io import read_csv
     from handarm.fem.modal import modal_analysis
     from handarm.fem.variant import Variant
-    from handarm.io import read_csv
 
     v = Variant("v", default_parameters(), "shoulder_motion", "contact", True, "nothing",
                 sensor_masses={"elbow": 0.02})
@@ -330,7 +330,7 @@ def test_the_virtual_lab_builds_a_variant_as_the_reduced_arm_does(tmp_path):
     truth apart from the injected effects, and refuses what the lab cannot build by name."""
     import json
 
-    from handarm.errors import ParameterError
+    from handarm.core.errors import ParameterError
     from handarm.fem.materials import default_parameters
     from handarm.fem.mount import Mount
     from handarm.fem.reduced import Modification, ReducedArm
@@ -373,12 +373,12 @@ def test_a_variant_observed_by_oma_shows_its_own_modes_and_is_scored_in_or_out_o
     """OMA-ARMA on a variant's virtual-lab record (the subjects' method for Table 5's OMA column) finds modes of
     that variant's arm: at least three within 2 % of its poles; the step's labels say which Table 5 column a
     variant's fit has seen, and each record is scored with its chance levels."""
+    from handarm.core.reference import table5_column
     from handarm.fem.materials import default_parameters
     from handarm.fem.variant import Variant, variant_subject_model
     from handarm.geometry.anthropometry import subject
     from handarm.lab.dataset import variant_lab_arm
     from handarm.lab.observed import observed_modes
-    from handarm.reference import table5_column
     from handarm.steps.fidelity_observed import in_sample, score_records
 
     v = Variant("v", default_parameters(), "shoulder_motion", "free_y", support=True, damping_floor_zeta=0.147)

@@ -15,7 +15,7 @@ import pytest
 from handarm.analysis.diagnosis import DiagnosisSettings, diagnose, observe
 from handarm.analysis.diagnosis.glove_family import GloveFamily
 from handarm.analysis.diagnosis.observation import as_estimated, fine_grid, residual, window_kernel
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.lab.effects import Effect
 from handarm.lab.experiment import measure
 from handarm.lab.pole_residue import oscillator
@@ -131,7 +131,7 @@ def test_diagnosis_code_never_reads_ground_truth(tmp_path, monkeypatch):
     """Runtime: a diagnosis with ``open`` patched to fail on any truth file works (the structure, that the blind
     side never imports the lab, is ``tests/test_architecture.py``)."""
     from handarm.analysis.diagnosis.session import diagnose_set
-    from handarm.lab.study import Lab
+    from handarm.lab.blind_study import Lab
 
     lab = Lab("glove", duration_s=8.0)
     data = lab.simulate_case(tmp_path / "case", [Effect("point_mass", "wrist", 0.04)], seed=3)
@@ -264,7 +264,7 @@ def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
     """The paper's own conclusion, by evidence: from the fixed-shoulder model, shoulder mobility is the
     candidate the measured frequencies ask for first, by a wide margin."""
     from handarm.analysis.diagnosis import diagnose_frequencies
-    from handarm.reference import table5_column
+    from handarm.core.reference import table5_column
 
     d = diagnose_frequencies(table5_column("oma_arma_hz"), fixed_family, sigma=0.022, max_effects=1)
     first = d.ranking[0]
@@ -276,7 +276,7 @@ def test_table5_residual_is_traced_to_shoulder_motion(fixed_family):
 def test_a_resumed_study_reuses_a_case_only_from_the_same_plan_and_code(tmp_path):
     """An interrupted study scores its finished cases again without recomputing them; a case finished by other
     code (or for another plan) is recomputed, never silently reused."""
-    from handarm.lab.study import plan_cases, run_case
+    from handarm.lab.blind_study import plan_cases, run_case
 
     case = plan_cases(n_fe=0, n_glove=1, seed=3, glove_kinds=("none",))[0]
     conf = {"out_dir": str(tmp_path), "mesh_size": 0.02, "fe_kw": None, "lab_kw": {"duration_s": 15.0},
@@ -352,7 +352,7 @@ def test_candidate_fits_in_two_processes_give_the_serial_diagnosis(tmp_path):
     """``DiagnosisSettings(workers=2)`` fits each step's candidates in forked processes: the same steps, the same
     numbers, the same verdict as in this process (a glove set with two effects, so that the stepping goes on)."""
     from handarm.analysis.diagnosis.session import diagnose_set
-    from handarm.lab.study import Lab
+    from handarm.lab.blind_study import Lab
 
     effects = [Effect("point_mass", "wrist", 0.04), Effect("strap", "elbow", f_hz=140.0, zeta=0.06)]
     data = Lab("glove", duration_s=8.0).simulate_case(tmp_path / "case", effects, seed=5)

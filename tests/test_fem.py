@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import Material, Parameters, default_parameters, load_parameters
 from handarm.fem.model import ArmModel

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ def test_model_resonances_are_the_peaks_a_noise_free_laboratory_measures(arm_mod
     as H1 of noise-free virtual-lab records of the same arm (the lab's pole-residue model, exact periodic
     simulation): every lab peak in 20-400 Hz has a model peak within 2 %, on the same channel, and vice versa
     (both models keep the modes below 1 kHz here, to keep the test short)."""
-    from handarm.analysis.fidelity import model_resonances
+    from handarm.analysis.fidelity.tables import model_resonances
     from handarm.analysis.measurement.transmissibility import h1, resonances
     from handarm.fem.reduced_basis import BasisData
     from handarm.lab.experiment import measure
@@ -32,7 +34,7 @@ def test_model_resonances_are_the_peaks_a_noise_free_laboratory_measures(arm_mod
 
 
 def test_scores_of_a_model_list_by_location_and_axis():
-    from handarm.analysis.fidelity import table4_ranges, table4_score
+    from handarm.analysis.fidelity.tables import table4_ranges, table4_score
 
     ranges = table4_ranges()
     assert sum(len(v) for v in ranges.values()) == 54
@@ -47,8 +49,8 @@ def test_a_laterally_free_palm_shows_the_low_arm_modes_a_held_palm_suppresses(ar
     (the hand cannot move sideways, so the rigid rotation about the shoulder is blocked); with the palm free along
     y_h the rotation about the shoulder appears (5-10 Hz, the paper's Table 3 mode 1), as in Table 4's 5-9 Hz
     measured ranges. The free partition prescribes only the z_h DOFs."""
-    from handarm.analysis.fidelity import model_resonances
-    from handarm.errors import ParameterError
+    from handarm.analysis.fidelity.tables import model_resonances
+    from handarm.core.errors import ParameterError
     from handarm.fem.base_excitation import palm_partition
     from handarm.fem.reduced_basis import BasisData
 
@@ -69,17 +71,54 @@ def test_a_reduced_variant_is_confirmed_by_its_full_solve_or_flagged():
     """The agreement of two resonance lists per channel (a reduced arm's against its full solve), and the loop
     report flagging a variant whose reduced resonances are off by more than the tolerance."""
     from handarm.analysis.resonances import agreement
-    from handarm.steps.fidelity_loop_report import CONFIRM_TOL, _confirmation_markdown
+    from handarm.steps.fidelity_loop_report import CONFIRM_TOL, confirmation_markdown
 
     full = {"wrist.z": [10.0, 100.0], "elbow.y": [50.0]}
     a = agreement(full, {"wrist.z": [10.0, 101.0], "elbow.y": [50.0, 300.0]})
     assert a == {"max_relative_difference": pytest.approx(0.01), "pairs": 3, "unpaired": 1}
     assert agreement(full, full) == {"max_relative_difference": 0.0, "pairs": 3, "unpaired": 0}
-    good = {"split": "a", "confirmation": {**agreement(full, full), "fit_reduced": 5, "fit_full": 5}}
-    bad = {"split": "b", "confirmation": {**a, "fit_reduced": 5, "fit_full": 4}}
-    text = "\n".join(_confirmation_markdown([good, bad]))
+    good = SimpleNamespace(split="a", rebased=False, confirmation={**agreement(full, full), "fit_reduced": 5,
+                                                                   "fit_full": 5})
+    bad = SimpleNamespace(split="b", rebased=False, confirmation={**a, "fit_reduced": 5, "fit_full": 4})
+    text = "\n".join(confirmation_markdown([good, bad]))
     assert "`a`: 0.0e+00 over 3 pairs, 0 unpaired; fit set 5 -> 5 matched;" in text
     assert "`b`: 1.0e-02" in text and text.count("not within the tolerance") == 1 and CONFIRM_TOL < 0.01
     assert "does not reproduce the fit-set score" in text
-    rebased = "\n".join(_confirmation_markdown([good | {"rebased": True}]))
+    rebased = "\n".join(confirmation_markdown([SimpleNamespace(**(vars(good) | {"rebased": True}))]))
     assert "`a` (the chosen structure's loop run again, rebased where its modulus steps land): 0.0e+00" in rebased
+
+
+def test_the_loop_settings_refuse_an_unknown_or_bad_switch_by_name():
+    from handarm.analysis.fidelity.result import LoopSettings
+    from handarm.core.errors import ParameterError
+
+    assert LoopSettings().structures[0] == ("clamped_palm", "free_y")
+    with pytest.raises(ParameterError, match="mesh_sise"):
+        LoopSettings.of({"mesh_sise": 0.01})
+    with pytest.raises(ParameterError, match="structures"):
+        LoopSettings(structures=(("palm", "glued"),))
+    with pytest.raises(ParameterError, match="rebase"):
+        LoopSettings(rebase="yes")
+    assert LoopSettings().replace(trunk_bands=True).trunk_bands is True
+
+
+def test_the_loop_report_is_read_from_the_typed_result_of_loop_json():
+    """``loop.json`` reads back into :class:`LoopResult` (every field, the splits typed), writes back the same
+    JSON, and its report is the committed ``loop.md``: the report reads the result by attribute, nothing else."""
+    import json
+    from pathlib import Path
+
+    from handarm.analysis.fidelity.result import LoopResult, SplitResult
+    from handarm.core.errors import ParameterError
+    from handarm.steps.fidelity_loop_report import loop_markdown
+
+    folder = Path(__file__).resolve().parents[1] / "results" / "fidelity"
+    raw = json.loads((folder / "loop.json").read_text())
+    result = LoopResult.from_dict(raw)
+    assert all(isinstance(x, SplitResult) for x in result.splits) and len(result.splits) == 4
+    assert json.dumps(result.as_dict(), sort_keys=True) == json.dumps(raw, sort_keys=True)
+    assert loop_markdown(result) == (folder / "loop.md").read_text()
+    pooled = result.pooled_leave_one_out
+    assert pooled["matched"] <= pooled["n_measured"] == 54 and 0 < pooled["precision"] <= 1
+    with pytest.raises(ParameterError, match="lacks"):
+        LoopResult.from_dict({k: v for k, v in raw.items() if k != "posture"})

@@ -9,7 +9,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.contact import contact_stiffness, handle_motion
 from handarm.fem.finger import Finger, edge_average, second_paper_fingers
 from handarm.fem.harmonic import default_damping
@@ -100,8 +100,8 @@ def test_a_variant_keeps_its_fingers_and_a_step_that_cannot_build_them_says_so(t
     """``fingers_factor`` goes to the file and back into the variant's fingers; a bad one names the entry; the
     modal and harmonic steps and the virtual laboratory, which cannot build fingers, refuse the variant by name;
     the loop's library offers the fingers only on an arm built for them, each candidate value scaling both."""
-    from handarm.analysis import loop_candidates as lc
-    from handarm.errors import DataFileError
+    from handarm.analysis.fidelity import candidates as lc
+    from handarm.core.errors import DataFileError
     from handarm.fem.variant import Variant, load_variant, variant_inputs
     from handarm.lab.dataset import check_lab_variant
 

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.geometry.anthropometry import load_subject, resolve_subject, subject
 from handarm.geometry.arm import build_mesh
 from handarm.geometry.layout import Anatomy, build_layout

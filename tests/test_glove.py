@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from handarm.analysis.inverse.glove_fit import Targets, fit, iso10819_ratios, load_targets_csv, synthetic_targets
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.glove_arm import H_E, H_S, H_UA, IDENTIFIED, paper_parameters, topology, values
 from handarm.fem.glove_arm import OUTPUT_LOCATIONS as LOCATIONS
 from handarm.fem.lumped import transmissibility_direct, transmissibility_modal

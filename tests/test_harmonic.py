@@ -8,7 +8,8 @@ import scipy.sparse as sp
 
 from handarm.analysis.resonances import find_resonances, match_frequencies
 from handarm.analysis.weighting import wh
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
+from handarm.core.reference import iso8041_wh, table5_column
 from handarm.fem.harmonic import (
     default_damping,
     direct_frf,
@@ -21,7 +22,6 @@ from handarm.fem.harmonic import (
     rayleigh_from_pairs,
 )
 from handarm.fem.system import LinearSystem, Rayleigh
-from handarm.reference import iso8041_wh, table5_column
 
 
 def two_dof(zeta_pairs=((5.0, 0.01), (20.0, 0.01))):
@@ -173,7 +173,7 @@ def test_a_damping_cap_lightens_the_fast_modes_and_keeps_the_floor():
     beta w / 2 (Rayleigh's textbook caveat): the 2-DOF chain's second mode, above the cap, shows the cap's
     half-power damping, the first keeps Rayleigh's; the candidates of the closed loop that set the floor and the
     cap each keep the other, and bad caps are refused by name."""
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
     from handarm.fem.harmonic import damping_floor_and_cap, floored_damping
     from handarm.fem.reduced import Modification
     from handarm.fem.system import FlooredRayleigh

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from handarm.analysis.measurement import format as mio
-from handarm.errors import DataFileError, HandarmError, ParameterError
+from handarm.core.errors import DataFileError, HandarmError, ParameterError
 from handarm.fem.materials import load_parameters
 from handarm.geometry.anthropometry import load_subject
 
@@ -184,7 +184,7 @@ def test_errors_are_the_projects_own():
 def test_prune_removes_only_an_earlier_runs_leftovers(tmp_path):
     """A step's folder keeps what this run wrote and loses the entries of an earlier run (files or folders), and
     nothing outside the pattern."""
-    from handarm.io import prune, write_text
+    from handarm.core.io import prune, write_text
 
     for name in ("a.toml", "old.toml", "notes.txt"):
         write_text(tmp_path / "v" / name, "x")

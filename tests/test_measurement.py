@@ -9,7 +9,7 @@ import scipy.signal as ss
 
 from handarm.analysis.measurement import format as mio
 from handarm.analysis.measurement.oma import OMASettings, oma_arma
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES, REQUIRED_CHANNELS
 from handarm.lab.effects import Effect
 from handarm.lab.experiment import handle_signal, measure

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.modal import modal_analysis
 
 
@@ -84,7 +84,7 @@ def test_cholesky_and_superlu_give_the_same_modes(arm_model, params):
     import pytest
     import scipy.sparse as sp
 
-    from handarm.errors import ParameterError
+    from handarm.core.errors import ParameterError
     from handarm.fem import modal
     from handarm.fem.modal import factorise, modal_analysis
 
@@ -129,7 +129,7 @@ def test_the_papers_three_characteristic_modes_are_checked(arm_modes):
     support is skipped."""
     import dataclasses
 
-    from handarm.analysis.fidelity import mode_character
+    from handarm.analysis.fidelity.tables import mode_character
 
     for condition, (modes, desc) in arm_modes.items():
         c = mode_character(modes.frequencies_hz, desc, condition)

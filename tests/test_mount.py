@@ -62,7 +62,7 @@ def test_a_massless_mount_is_the_strap_filter_and_a_rigid_one_a_point_mass(arm):
 
 
 def test_mount_rejects_unphysical_values_by_name():
-    from handarm.errors import ParameterError
+    from handarm.core.errors import ParameterError
 
     with pytest.raises(ParameterError, match="mount.f_hz"):
         Mount(0.01, 0.0, 0.1)
@@ -143,7 +143,7 @@ def test_a_wobbling_share_of_a_segments_muscle_keeps_the_arms_mass(arm, arm_mode
     """``wobble@forearm``: a quarter of the forearm's muscle leaves the muscle for a sprung mass at mid-segment, so
     the arm's mass (a rigid translation's, full FE matrices of the variant's parameters, plus the sprung mass) is
     the base model's; an arm without the forearm's station vectors has no such candidate."""
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
     from handarm.fem.reduced import Modification, ReducedArm
 
     seg = ReducedArm(arm.data, arm.damping, segments=("forearm",))
@@ -181,8 +181,8 @@ def test_the_loops_sensor_mount_adds_the_measuring_chains_resonance_at_its_locat
     """``sensor_mount@wrist`` at 180 Hz: the sensor's mass (the prior centre of the strapped-sensor range) on the
     tissue; the wrist channels gain a resonance near 180 Hz that the bare arm does not have; elsewhere the
     curves barely move."""
-    from handarm.analysis import fidelity_loop as fl
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
+    from handarm.analysis.fidelity import loop as fl
     from handarm.fem.reduced import Modification
 
     c = next(c for c in lc.candidates(arm.regions, arm.E0) if c.name == "sensor_mount@wrist")
@@ -202,8 +202,8 @@ def test_the_tissue_under_the_strap_loads_the_arm_where_the_sensor_alone_does_no
     channels read the tissue; unlike the 9.5 g sensor mount at the same frequency, the tissue's reaction moves the
     other locations' curves by more than a few % of their peak; a sensor mount and the tissue at one location share
     its one support (the later replaces the earlier), and the loop's cache tells them apart."""
-    from handarm.analysis import fidelity_loop as fl
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
+    from handarm.analysis.fidelity import loop as fl
     from handarm.fem.reduced import Modification
 
     lib = {c.name: c for c in lc.candidates(arm.regions, arm.E0)}

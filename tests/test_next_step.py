@@ -3,11 +3,13 @@ measured resonances left without a partner set against them, and the chance leve
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from handarm.analysis.diagnosis.next_step import chance_near, next_step, next_step_text
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.lumped import HANDLE, Connection, Dof, Topology, normal_modes
 
 
@@ -93,45 +95,44 @@ def test_a_coincidence_no_better_than_chance_is_no_pointer():
 
 
 def test_the_loop_report_says_what_the_evidence_asks_for_next():
-    from handarm.steps.fidelity_loop import _best_scan, _next_steps
-    from handarm.steps.fidelity_loop_report import _next_step_markdown
+    from handarm.analysis.fidelity.hypotheses import best_scan, next_steps
+    from handarm.steps.fidelity_loop_report import next_step_markdown
 
     pooled = {"unexplained": {"wrist.z": ["93.8-127.3", "2.3-3.1"], "elbow.y": []}}
-    ns = _next_steps(pooled, {"unexplained": [100.1, 437.5]})
+    ns = next_steps(pooled, {"unexplained": [100.1, 437.5]})
     assert ns["table4_leave_one_out"]["by_mode"][0]["label"] == "palm"
     assert ns["table5_in_sample"]["n_near"] == 1
-    text = "\n".join(_next_step_markdown(ns))
+    text = "\n".join(next_step_markdown(ns))
     assert "## What the evidence asks for next" in text and "palm" in text and "p " in text
     assert "(`tissue@<location>`)" not in text
     # how near the evidence came to the tissue under the straps: the best gain of any scan of any split
-    splits = [{"split": "a", "steps": [{"scans": {"tissue@wrist": -0.5, "trunk": 3.0}},
-                                       {"scans": {"tissue@elbow": 1.25}}]},
-              {"split": "b", "steps": [{"scans": {"tissue@wrist": 0.5}}]}]
-    best = _best_scan(splits, "tissue@")
+    runs = [("a", [{"scans": {"tissue@wrist": -0.5, "trunk": 3.0}}, {"scans": {"tissue@elbow": 1.25}}]),
+            ("b", [{"scans": {"tissue@wrist": 0.5}}])]
+    best = best_scan(runs, "tissue@")
     assert (best["best_gain"], best["candidate"], best["split"]) == (1.25, "tissue@elbow", "a")
-    assert _best_scan(splits, "absent@")["best_gain"] is None
-    text = "\n".join(_next_step_markdown(ns | {"tissue": best}))
+    assert best_scan(runs, "absent@")["best_gain"] is None
+    text = "\n".join(next_step_markdown(ns | {"tissue": best}))
     assert "the in-sample fit on Table 5 included, against the 2 a step needs: the soft tissue under each strap" \
         in text and "(`tissue@<location>`): +1.25 (`tissue@elbow`, a)" in text
     assert "It is not what the measurements ask for." in text
     wob = {"prefix": "wobble@", "best_gain": 0.5, "candidate": "wobble@forearm", "split": "b"}
-    text = "\n".join(_next_step_markdown(ns | {"tissue": best, "wobble": wob}))
+    text = "\n".join(next_step_markdown(ns | {"tissue": best, "wobble": wob}))
     assert "+0.50 (`wobble@forearm`, b)" in text
 
 
 def test_a_partly_explained_table5_diagnosis_names_its_next_step():
     from types import SimpleNamespace
 
-    from handarm.steps.diagnose import _next_step
+    from handarm.analysis.diagnosis.next_step import frequency_next_step
 
     d = SimpleNamespace(unpartnered=[2.6, 100.1], verdict="partly explained: x", steps=[
         {"candidate": "shoulder_mobility", "delta_bic": 210.0, "accepted": True},
         {"candidate": "joint_stiffness@shoulder_joint", "delta_bic": 8.2, "accepted": False}])
-    ns = _next_step(d)
+    ns = frequency_next_step(d)
     assert ns["text"].startswith("2 targets have no model partner within 10 % (2.6, 100.1 Hz)")
     assert "`joint_stiffness@shoulder_joint`, lowers BIC by 8.2 only" in ns["text"]
     assert ns["by_mode"][0]["label"] == "palm" and ns["without_counterpart"] == [2.6]
-    assert _next_step(SimpleNamespace(unpartnered=[], verdict="explained: y", steps=[])) is None
+    assert frequency_next_step(SimpleNamespace(unpartnered=[], verdict="explained: y", steps=[])) is None
 
 
 def test_a_pooled_pointer_sets_each_group_against_its_own_modes():
@@ -160,11 +161,12 @@ def test_the_loop_report_tests_out_of_plane_motion_as_a_pointer_and_an_upper_bou
     before, after = score({"wrist.z": [10.5]}, ranges).as_dict(), score({"wrist.z": [10.5, 42.0]}, ranges).as_dict()
     t5 = score([10.5], [10.6, 42.0]).as_dict()
     res = {"wrist": [{"frequency_hz": 42.0, "damping_ratio": 0.1, "label": "out-of-plane forearm torsion (wrist)"}]}
-    s = {"pooled_leave_one_out": before, "splits": [{"fit": "table5_oma", "table5_measured": t5}],
-         "out_of_plane": {"resonances": res, "seconds": 1.0,
-                          "table4_leave_one_out": next_step_by_group({"wrist": [(40.0, 44.0)]}, res),
-                          "table5_in_sample": next_step([42.0], res["wrist"]),
-                          "upper_bound": [{"axes": ["z"], "table4_leave_one_out": after, "oma_table5": t5}]}}
+    s = SimpleNamespace(pooled_leave_one_out=before, splits=[SimpleNamespace(fit="table5_oma", table5_measured=t5)],
+                        out_of_plane={"resonances": res, "seconds": 1.0,
+                                      "table4_leave_one_out": next_step_by_group({"wrist": [(40.0, 44.0)]}, res),
+                                      "table5_in_sample": next_step([42.0], res["wrist"]),
+                                      "upper_bound": [{"axes": ["z"], "table4_leave_one_out": after,
+                                                       "oma_table5": t5}]})
     text = "\n".join(out_of_plane_markdown(s))
     assert "## Out-of-plane motion" in text and "wrist 42.0" in text
     assert "1 of 1 lie within 10 % of an out-of-plane resonance at their location" in text
@@ -172,5 +174,5 @@ def test_the_loop_report_tests_out_of_plane_motion_as_a_pointer_and_an_upper_bou
     verdict = out_of_plane_verdict(s)
     assert "add 1 model resonances and 1 matches of Table 4" in verdict and "next candidate" in verdict
     # the same resonance where nothing was left to explain: no gain, so no more than chance
-    s["out_of_plane"]["upper_bound"][0]["table4_leave_one_out"] = score({"wrist.z": [10.5, 80.0]}, ranges).as_dict()
+    s.out_of_plane["upper_bound"][0]["table4_leave_one_out"] = score({"wrist.z": [10.5, 80.0]}, ranges).as_dict()
     assert "no more than chance" in out_of_plane_verdict(s)

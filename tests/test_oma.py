@@ -13,8 +13,8 @@ from handarm.analysis.measurement.arma import ar_r_factor, coefficients, compani
 from handarm.analysis.measurement.oma import OMASettings, decimate, identify, oma_arma
 from handarm.analysis.measurement.stability import mpc
 from handarm.cli import main
-from handarm.errors import DataFileError, ParameterError
-from handarm.io import read_csv
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import read_csv
 from handarm.lab.ambient import ambient_record, chain
 
 # Damping 0.5-5 % mixed over the modes; 600-1200 s of displacement at 2 % sensor noise. The records are long

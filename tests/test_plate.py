@@ -9,7 +9,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 
 def _strip_frequencies(nu: float, t: float, n_modes: int = 8) -> np.ndarray:
@@ -121,7 +121,7 @@ def test_on_the_support_the_body_slides_sideways_on_the_fore_aft_spring(arm_mesh
 
 
 def test_the_out_of_plane_hypothesis_adds_resonances_at_their_location_only():
-    from handarm.analysis.out_of_plane import by_location, with_out_of_plane
+    from handarm.analysis.fidelity.out_of_plane import by_location, with_out_of_plane
 
     oop = {"wrist": [{"frequency_hz": 50.0, "label": "x"}], "elbow": [{"frequency_hz": 20.0, "label": "y"}]}
     rows = {"wrist.z": [10.0], "wrist.y": [11.0], "elbow.z": [], "shoulder.z": [5.0]}
@@ -135,10 +135,10 @@ def test_the_modal_step_writes_the_out_of_plane_modes(tmp_path, arm_mesh, plate,
     """``handarm modal`` writes each condition's out-of-plane modes beside its in-plane ones, the plate's, and
     adds them to the Table 3 comparison; a sensor mass can only lower them; the contact grip is refused by name."""
     from handarm.cli import main
-    from handarm.errors import ParameterError
+    from handarm.core.errors import ParameterError
+    from handarm.core.io import read_csv
     from handarm.fem.model import ArmModel
     from handarm.fem.plate import PlateArm
-    from handarm.io import read_csv
 
     out = tmp_path / "modal"
     assert main(["modal", "--mesh", str(arm_mesh), "--params", "default", "--n-modes", "6", "--out", str(out)]) == 0
@@ -199,8 +199,8 @@ def test_the_x_h_harmonic_response_is_the_direct_solve_and_the_step_writes_it(tm
     apart from the scored tables."""
     from handarm.analysis.harmonic import FORCE_N, sweep_out_of_plane
     from handarm.cli import main
+    from handarm.core.io import read_csv
     from handarm.fem.harmonic import default_damping, harmonic_response
-    from handarm.io import read_csv
 
     grip = plate.grip_dofs()
     assert plate.palm_load()[grip].sum() == pytest.approx(1.0, rel=1e-12)

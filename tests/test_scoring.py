@@ -3,11 +3,13 @@ recall and loses precision), ranges, groups, and the paper's FE columns."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from handarm.analysis.scoring import format_p, match_count, score
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 MEASURED = [3.0, 7.4, 12.0, 22.0, 40.0, 75.0, 130.0, 210.0, 320.0]
 
@@ -61,8 +63,8 @@ def test_groups_are_matched_separately_and_add_up():
 def test_the_papers_columns_by_the_same_function():
     """Table 5: the paper's printed FE values match 7 (shoulder motion) and 4 (fixed) of 21, as with the one-to-one
     5 % rule; Table 4 per location and axis: 8 (shoulder motion) and 4 (fixed) of 54 in range."""
-    from handarm.analysis.fidelity import paper_table4, table4_score, table5_score
-    from handarm.reference import table5_column
+    from handarm.analysis.fidelity.tables import paper_table4, table4_score, table5_score
+    from handarm.core.reference import table5_column
 
     assert table5_score(table5_column("paper_fe_shoulder_motion_hz")).matched == 7
     assert table5_score(table5_column("paper_fe_fixed_shoulder_hz")).matched == 4
@@ -76,8 +78,8 @@ def test_table5_measured_values_are_table4_means_and_score_by_their_location():
     """Each of Table 5's 21 measured values is the mean of exactly one Table 4 row (11 wrist, 4 elbow, 6 shoulder),
     so Table 5 is scored out of sample per location: a value at the wrist counts only against wrist resonances,
     both axes merged within 1 %, and a list at the wrong location matches nothing."""
-    from handarm.reference import table4_measured, table5_column, table5_sources
-    from handarm.steps.fidelity_loop import table5_by_location
+    from handarm.analysis.fidelity.protocol import table5_by_location
+    from handarm.core.reference import table4_measured, table5_column, table5_sources
 
     src = table5_sources()
     assert len(src) == 21 and all(r in table4_measured() for r in src)
@@ -96,9 +98,9 @@ def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precis
     """Table 4's own means, scored as a model's resonances, match every range at precision 1; on Table 5 they match
     all 21 values at a precision below 0.5, because Table 5 lists 21 of the 51 distinct measured resonances. A model
     that resonates wherever the measurement does cannot reach precision 0.5 on Table 5."""
-    from handarm.analysis.fidelity import measured_as_model, table4_score, table5_score
+    from handarm.analysis.fidelity.tables import measured_as_model, scores, table4_score, table5_score
     from handarm.analysis.resonances import merge_close
-    from handarm.steps.fidelity import MEASUREMENT, _scores, markdown
+    from handarm.steps.fidelity import MEASUREMENT, markdown
 
     model = measured_as_model()
     t4 = table4_score(model, n_random=200)
@@ -107,12 +109,12 @@ def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precis
     t5 = table5_score(flat, n_random=200)
     assert (t5.matched, t5.n_measured) == (21, 21) and t5.n_model == len(merge_close(flat)) == 51
     assert t5.precision == pytest.approx(21 / 51) and t5.precision < 0.5
-    d = _scores(model, "nothing")
+    d = scores(model, "nothing")
     text = markdown({"parameters": "x", "slack": 0.05, "band_hz": [2, 500], "n_random": 2000,
                      "variants": {MEASUREMENT: {k: (v.as_dict() if hasattr(v, "as_dict") else v)
                                                 for k, v in d.items()}}})
     assert "precision 0.41 only" in text and "21 of the 51 distinct" in text
-    from handarm.steps.fidelity_loop import table5_ceiling
+    from handarm.analysis.fidelity.protocol import table5_ceiling
 
     c = table5_ceiling()  # as loop.md scores Table 5: merged, and each value against its own location
     assert c["pooled"]["matched"] == c["by_location"]["matched"] == 21
@@ -122,17 +124,22 @@ def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precis
 def test_scores_without_the_excitations_edge_leave_out_the_ranges_below_it():
     """The experiment excited 2.5-2500 Hz: the five Table 4 ranges starting at 2.3 Hz (and Table 5's 2.6 Hz, the
     wrist's z_h mean) are left out, and a model resonance below 2.5 Hz no longer counts."""
-    from handarm.analysis.fidelity import EXCITATION_HZ, table4_in_excitation, table4_ranges, table5_in_excitation
-    from handarm.steps.fidelity_loop import in_excitation
+    from handarm.analysis.fidelity.protocol import in_excitation
+    from handarm.analysis.fidelity.tables import (
+        EXCITATION_HZ,
+        table4_in_excitation,
+        table4_ranges,
+        table5_in_excitation,
+    )
 
     kept = table4_in_excitation()
     assert sum(map(len, kept.values())) == 49 and all(lo >= EXCITATION_HZ[0] for v in kept.values() for lo, _ in v)
     assert len(table5_in_excitation()) == 20 and 2.6 not in table5_in_excitation()
     rows = {g: [np.sqrt(lo * hi) for lo, hi in v] for g, v in table4_ranges().items()}  # every range's centre
     rows["wrist.z"][0] = 2.4  # inside 2.3-3.1, below the excitation
-    splits = [{"split": f"loo_{loc}", "score_on": f"table4:{loc}", "fit": "table4:x", "held_out_rows": rows}
+    splits = [SimpleNamespace(split=f"loo_{loc}", score_on=f"table4:{loc}", fit="table4:x", held_out_rows=rows)
               for loc in ("wrist", "elbow", "shoulder")]
-    splits.append({"split": "oma", "score_on": "table4", "fit": "table5_oma", "held_out_rows": {"wrist.z": [2.4]}})
+    splits.append(SimpleNamespace(split="oma", score_on="table4", fit="table5_oma", held_out_rows={"wrist.z": [2.4]}))
     e = in_excitation(splits)
     t4 = e["table4_leave_one_out"]
     assert (t4["matched"], t4["n_measured"], t4["n_model"]) == (49, 49, 53)  # the 2.4 Hz resonance is not counted
@@ -175,8 +182,8 @@ def test_the_shift_null_keeps_the_models_pattern_and_only_moves_it():
 def test_the_posture_is_chosen_on_two_locations_and_scored_on_the_third():
     """Each location's angle is the one the other two locations' Table 4 ranges favour (the first, the paper's
     180 deg, on ties), and only that angle's resonances at the held-out location are pooled."""
-    from handarm.analysis.fidelity import table4_ranges
-    from handarm.analysis.posture import leave_one_location_out
+    from handarm.analysis.fidelity.posture import leave_one_location_out
+    from handarm.analysis.fidelity.tables import table4_ranges
 
     ranges = table4_ranges()
     centre = {g: [float(np.sqrt(lo * hi)) for lo, hi in v] for g, v in ranges.items()}
@@ -194,7 +201,7 @@ def test_the_posture_is_chosen_on_two_locations_and_scored_on_the_third():
 
 def test_the_loops_glance_table_names_each_familys_best_scan_and_its_accepted_steps():
     """One row per candidate family: its best gain over every scan of every split, and where it was accepted."""
-    from handarm.steps.fidelity_loop_report import _glance_markdown
+    from handarm.steps.fidelity_loop_report import glance_markdown
 
     def step(cand, value, gain, accepted, scans):
         return {"candidate": cand, "value": value, "gain": gain, "accepted": accepted, "scans": scans}
@@ -204,8 +211,9 @@ def test_the_loops_glance_table_names_each_familys_best_scan_and_its_accepted_st
                                        step("trunk", 1.0, 0.5, False, {"trunk": 0.5})]},
               {"split": "b", "steps": [step("trunk", 1.0, 1.2, False, {"trunk": 1.2, "joint_band@elbow": 0.1})]}]
     near = {"n_near": 3, "chance_each": [0.1] * 10, "chance_mean": 1.0, "p_chance": 0.02}
-    text = "\n".join(_glance_markdown({"splits": splits, "evidence": 2.0, "next_step": {"table4_leave_one_out": near},
-                                       "pooled_leave_one_out": {}}))
+    splits = [SimpleNamespace(split=x["split"], steps=x["steps"]) for x in splits]
+    text = "\n".join(glance_markdown(SimpleNamespace(splits=splits, evidence=2.0, next_step={
+        "table4_leave_one_out": near}, pooled_leave_one_out={}, out_of_plane=None, posture=None, in_excitation=None)))
     assert "| `joint_band` (library) | best gain in any scan: +2.70 (`joint_band@wrist`, a) | accepted: " \
            "joint_band@wrist 2.4 (a) |" in text
     assert "+1.20 (`trunk`, b) | accepted: never" in text and "+0.30 (`tissue@wrist`, a)" in text

@@ -22,7 +22,7 @@ from handarm.analysis.study.run import run_study
 from handarm.analysis.study.spec import Input, load_study, study_of
 from handarm.analysis.study.store import SampleStore
 from handarm.analysis.study.tracking import track
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 
 GLOVE = {"name": "glove", "model": {"kind": "glove"}, "chunk": 10,
          "inputs": [{"name": "k10", "scale": [0.5, 2.0]}, {"name": "k11", "scale": [0.5, 2.0]}],
@@ -58,7 +58,7 @@ def test_a_frequency_that_depends_on_one_input_gives_it_the_whole_total_index(tm
                   {"k1": 1e4, "c1": 1.0})
     s = study_step(st, tmp_path, workers=2, progress=False)
     assert s["samples"] == 256 * 4 and s["failed"] == 0
-    rows = {(r["output"], r["input"]): r for r in __import__("handarm.io", fromlist=["x"]).read_csv(
+    rows = {(r["output"], r["input"]): r for r in __import__("handarm.core.io", fromlist=["x"]).read_csv(
         tmp_path / "chain" / "sobol.csv")}
     for mode in ("mode_01_hz", "mode_02_hz"):
         assert float(rows[(mode, "k1")]["ST"]) > 0.99
@@ -251,3 +251,17 @@ def test_the_virtual_lab_writes_the_same_files_on_two_workers(tmp_path):
     assert list(ma.channels) == list(mb.channels)
     for ch in ma.channels:
         np.testing.assert_allclose(ma.channels[ch], mb.channels[ch], rtol=1e-9, atol=1e-12)
+
+
+def test_a_rejected_study_leaves_nothing_behind(tmp_path):
+    """A model setting is validated before the study's store writes anything: a typo'd key under ``[model]`` is an
+    error naming it, and ``<out>/<name>/`` (``study.json``, ``parts/``) is never created."""
+    from handarm.analysis.study.run import run_study
+
+    path = tmp_path / "typo.toml"
+    path.write_text(_toml({"name": "typo", "model": {"kind": "fe", "mesh_sise": 0.02},
+                           "inputs": [{"name": "trunk.E"}]}))
+    st = load_study(path)
+    with pytest.raises(ParameterError, match="mesh_sise"):
+        run_study(st, tmp_path / "out" / st.name, workers=1, progress=False)
+    assert not (tmp_path / "out").exists()

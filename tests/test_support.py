@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from handarm.errors import DataFileError
+from handarm.core.errors import DataFileError
 from handarm.fem.materials import Parameters, default_parameters
 from handarm.fem.modal import modal_analysis
 from handarm.fem.model import ArmModel
@@ -25,7 +25,7 @@ def supported():
 @pytest.fixture(scope="module")
 def loop_arm(supported):
     """The loop's reduced arm of the supported model (palm free along y_h, Table 2 set, every modulus candidate)."""
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
     from handarm.fem.harmonic import default_damping
     from handarm.fem.reduced import ReducedArm
     from handarm.fem.reduced_basis import BasisData
@@ -106,8 +106,8 @@ def test_the_loop_recovers_a_known_variant_from_a_noisy_virtual_lab_set(supporte
     The loop, started from the base model, names the fore-aft spring first, within one grid step of the truth,
     and stops there, although noise adds peaks the model has not; rebased at its first step, it scans the second
     on the arm solved there, which scores the first step's fit set as the step recorded."""
-    from handarm.analysis import fidelity_loop as fl
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
+    from handarm.analysis.fidelity import loop as fl
     from handarm.analysis.measurement.transmissibility import h1, resonances
     from handarm.fem.reduced import Modification
     from handarm.fem.variant import Variant
@@ -139,7 +139,7 @@ def test_the_loop_recovers_a_known_variant_from_a_noisy_virtual_lab_set(supporte
 def test_a_step_scored_again_where_it_landed_counts_with_that_score():
     """The log posterior that compares structures adds each accepted step's gain, corrected by the difference of
     its rebased (exact) and first-order fit-set scores; rejected steps never count."""
-    from handarm.analysis.fidelity_loop import Step, log_posterior
+    from handarm.analysis.fidelity.loop import Step, log_posterior
 
     steps = [Step("a", "", 2.0, 11, 2.7, True, fit_confirmed=10), Step("b", "", 1.0, 12, 3.0, True),
              Step("c", "", 1.0, 14, 1.5, False)]
@@ -171,7 +171,7 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
     y_h channels, which Rayleigh's alpha / (2 w) damps away): the loop, started from Rayleigh, names the damping
     floor first, at a value that shows those peaks (a resonance table tells a lightly from a heavily damped slow
     mode, not 0.10 from 0.14)."""
-    from handarm.analysis import fidelity_loop as fl
+    from handarm.analysis.fidelity import loop as fl
     from handarm.fem.harmonic import floored_damping
     from handarm.fem.reduced import Modification
 
@@ -188,7 +188,7 @@ def test_the_loop_finds_the_slow_modes_damping_from_their_peaks(loop_arm):
 def test_the_library_offers_the_supports_springs_and_a_banded_trunks_bands():
     """The support's two springs together and apart, each over the support's range relative to its value; a
     banded trunk's bands when the model has them (none for the block); a candidate on two regions scales both."""
-    from handarm.analysis import loop_candidates as lc
+    from handarm.analysis.fidelity import candidates as lc
     from handarm.fem.materials import RANGES
     from handarm.fem.reduced import Modification
 

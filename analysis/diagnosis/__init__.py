@@ -51,7 +51,9 @@ Where each part lives
   process or in forked workers;
 - :mod:`~handarm.analysis.diagnosis.verdict`: the graded verdict and the rule that ends the stepping;
 - :mod:`~handarm.analysis.diagnosis.frequencies`: the same loop on published frequency lists;
-- :mod:`~handarm.analysis.diagnosis.summary`: the result as a JSON-ready summary.
+- :mod:`~handarm.analysis.diagnosis.summary`: the result as a JSON-ready summary;
+- :mod:`~handarm.analysis.diagnosis.next_step`: what a diagnosis that stops short asks for next;
+- :mod:`~handarm.analysis.diagnosis.session`: a measured set diagnosed end to end (files -> family -> loop).
 """
 
 from handarm.analysis.diagnosis.family import Candidate, Family

@@ -25,8 +25,8 @@ from handarm.analysis.diagnosis.observation import (
     residual_map,
 )
 from handarm.analysis.diagnosis.verdict import MOSTLY, excess, settled, verdict
-from handarm.errors import ParameterError
-from handarm.settings import Settings, require_in, require_int
+from handarm.core.errors import ParameterError
+from handarm.core.settings import Settings, require_in, require_int
 
 #: An effect is added when it lowers BIC by more than this ("very strong" evidence, Kass & Raftery 1995).
 DELTA_BIC = 10.0

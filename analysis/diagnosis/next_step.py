@@ -25,7 +25,7 @@ import numpy as np
 
 from handarm.analysis.diagnosis.frequencies import PAIRING_TOL
 from handarm.analysis.scoring import BAND_HZ
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 #: Relative slack between a measured resonance and a reference mode: the frequency diagnosis's pairing slack.
 TOLERANCE = PAIRING_TOL
@@ -166,3 +166,23 @@ def next_step_text(ns: dict, reference_name: str = REFERENCE_NAME, alpha: float 
     alone = ns["without_counterpart"]
     return (f"add the structure behind {reference_name}'s {modes} ({odds})"
             + (f"; {', '.join(_hz(v) for v in alone)} Hz have no counterpart in it" if alone else ""))
+
+
+def frequency_next_step(d, max_effects: int | None = None) -> dict | None:
+    """The next step of a frequency diagnosis that leaves targets without a partner (None when it explains
+    them): its unpartnered targets against the second paper's bare-hand modes, in a sentence (``text``).
+
+    ``d``: a :class:`~handarm.analysis.diagnosis.loop.Diagnosis` of frequencies (``unpartnered``, ``verdict``,
+    ``steps``); ``max_effects``: the loop's step limit (default :data:`~handarm.analysis.diagnosis.loop.MAX_EFFECTS`).
+    """
+    if max_effects is None:
+        from handarm.analysis.diagnosis.loop import MAX_EFFECTS as max_effects
+    if not d.unpartnered or d.verdict.startswith("explained"):
+        return None
+    ns = next_step(d.unpartnered)
+    last = d.steps[-1] if d.steps else None
+    why = (f"the library's best further step, `{last['candidate']}`, lowers BIC by {last['delta_bic']:.1f} only"
+           if last and not last["accepted"] else f"the loop stopped at its limit of {max_effects} effects")
+    return ns | {"text": f"{len(d.unpartnered)} targets have no model partner within {100 * ns['tolerance']:.0f} % "
+                         f"({', '.join(f'{v:g}' for v in d.unpartnered)} Hz) and {why}; "
+                         f"{next_step_text(ns)}"}

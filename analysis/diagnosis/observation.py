@@ -13,7 +13,7 @@ from scipy.stats import f as f_dist
 
 from handarm.analysis.measurement.format import Measurement
 from handarm.analysis.measurement.transmissibility import h1
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.geometry.sensors import HANDLE_CHANNEL, RESPONSE_CHANNELS
 
 #: Significance level of the residual test.

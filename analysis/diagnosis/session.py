@@ -10,7 +10,7 @@ from pathlib import Path
 from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings, diagnose
 from handarm.analysis.diagnosis.observation import observe
 from handarm.analysis.measurement.format import Measurement, measurement_files, read
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.geometry.arm import STUDY_MESH_SIZE
 
 MODELS = ("fe", "glove")

@@ -33,14 +33,14 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares, linear_sum_assignment
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import read_csv
+from handarm.core.settings import Settings, require_in, require_int
 from handarm.fem.conditions import check_condition
 from handarm.fem.materials import RANGES, Parameters
 from handarm.fem.modal import Modes, modal_analysis, refine_modes, shifted_factor
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced_modal import ModalRitz
-from handarm.io import read_csv
-from handarm.settings import Settings, require_in, require_int
 
 #: The parameters the paper varied: (material, property).
 FREE = (("trunk", "E"), ("trunk", "rho"), ("muscle_tissue", "E"), ("muscle_tissue", "rho"))

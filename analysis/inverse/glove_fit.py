@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import read_csv
 from handarm.fem.glove_arm import IDENTIFIED, OUTPUT_LOCATIONS, paper_parameters, topology, values
 from handarm.fem.lumped import transmissibility_direct, transmissibility_modal
-from handarm.io import read_csv
 
 #: Default search bounds (N/m, N m/rad, N s/m, N m s/rad): every Table 3 value lies inside.
 BOUNDS = {**{f"k{i}": (50.0, 3e5) for i in range(1, 13)}, "Ka": (50.0, 2e5), "Ks": (50.0, 2e5), "Kb": (50.0, 2e5),

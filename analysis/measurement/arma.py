@@ -29,7 +29,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from handarm.analysis.measurement.stability import Poles
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 
 def ar_r_factor(y: np.ndarray, p_max: int, block: int = 8192, workers: int | None = None) -> np.ndarray:

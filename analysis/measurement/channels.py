@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from fnmatch import fnmatchcase
 
-from handarm.errors import DataFileError
+from handarm.core.errors import DataFileError
 
 INPUT_PATTERNS = ("handle.*",)
 

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.errors import DataFileError
+from handarm.core.errors import DataFileError
+from handarm.core.io import atomic_path
 from handarm.geometry.sensors import REQUIRED_CHANNELS
-from handarm.io import atomic_path
 
 SUFFIXES = (".npz", ".csv", ".uff", ".unv")
 # unit -> (quantity, SI unit, factor to SI)

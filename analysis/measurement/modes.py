@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from handarm.analysis.resonances import group_by_first
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 MODE_COLUMNS = ["frequency_hz", "frequency_std_hz", "damping_ratio", "damping_std", "n_poles", "order_min",
                 "order_max", "mpc", "mac_mean"]

@@ -62,8 +62,8 @@ import numpy as np
 import scipy.signal as ss
 
 from handarm.analysis.measurement.stability import Poles, cluster, stable_poles
-from handarm.errors import ParameterError
-from handarm.settings import Settings, require_in, require_int
+from handarm.core.errors import ParameterError
+from handarm.core.settings import Settings, require_in, require_int
 
 METHODS = ("arma", "ssi-cov")
 ORDER_CAP, ORDER_FLOOR, ORDER_MARGIN = 120, 20, 1.25

@@ -16,7 +16,7 @@ import scipy.signal as ss
 
 from handarm.analysis.measurement.format import Measurement
 from handarm.analysis.resonances import find_resonances
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 from handarm.geometry.sensors import HANDLE_CHANNEL
 
 

@@ -22,8 +22,8 @@ from scipy import stats
 from scipy.stats import qmc
 
 from handarm.analysis.study.spec import Input, Study
+from handarm.core.reference import table1
 from handarm.geometry.anthropometry import MEASUREMENT_SCALE, subject
-from handarm.reference import table1
 
 
 def quantile(inp: Input, u: np.ndarray) -> np.ndarray:

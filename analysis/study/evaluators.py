@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 from handarm.fem.materials import MATERIALS, Parameters, resolve_parameters
 
 
@@ -195,7 +195,7 @@ class FEGeometry(Evaluator):
         modes = modal_analysis(arm.system(params, cond), int(s.get("n_modes", 20)))
         values = {"dofs": float(arm.basis.N)}
         if "table4" in s.get("outputs", ()):
-            from handarm.analysis.fidelity import model_resonances, table4_score
+            from handarm.analysis.fidelity.tables import model_resonances, table4_score
 
             rows = model_resonances(arm, params, cond, grip=s.get("grip", "held"))
             sc = table4_score(rows, n_random=500)
@@ -284,7 +284,7 @@ def evaluator_for(study):
     if extra:
         raise ParameterError(f"model.{extra[0]}", f"not a setting of the {kind} model; known: "
                              f"{', '.join(MODEL_KEYS[kind])}")
-    from handarm.settings import require_int
+    from handarm.core.settings import require_int
 
     for key in ("n_modes", "checks", "n_dof"):
         if key in study.model:

@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 
 @contextmanager

@@ -1,4 +1,4 @@
-"""Figures of a study (matplotlib through :func:`handarm.io.pyplot`, imported only when a figure is drawn)."""
+"""Figures of a study (matplotlib through :func:`handarm.core.io.pyplot`, imported only when a figure is drawn)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.io import pyplot, save_figure
+from handarm.core.io import pyplot, save_figure
 
 
 def bands(cols: dict[str, np.ndarray], rows: list[dict], path: Path) -> Path:

@@ -22,8 +22,8 @@ from handarm.analysis.study.executor import client, map_unordered
 from handarm.analysis.study.spec import Study
 from handarm.analysis.study.store import SampleStore
 from handarm.analysis.study.tracking import track, tracked_values
-from handarm.errors import HandarmError
-from handarm.io import write_json
+from handarm.core.errors import HandarmError
+from handarm.core.io import write_json
 
 
 def centre(study: Study, xs: list[dict[str, float]]) -> dict[str, float]:
@@ -78,10 +78,10 @@ def run_study(study: Study, out_dir: str | Path, *, scheduler: str | None = None
     """
     t0 = time.perf_counter()
     xs = samples(study)
+    ev = evaluator_for(study)  # every model setting validated before the store's first write
     store = SampleStore(out_dir, study.as_dict(), flush_s=flush_s)
     done = store.done()
     todo = [(i, x) for i, x in enumerate(xs) if i not in done]
-    ev = evaluator_for(study)
     mid = centre(study, xs)
     need_ref = bool(todo) or not (store.root / "reference.json").exists()
     state = ev.prepare(xs, mid) if need_ref else {}

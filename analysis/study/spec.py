@@ -32,12 +32,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import read_toml
+from handarm.core.reference import table1
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import MATERIALS, RANGES
 from handarm.geometry.anthropometry import MEASUREMENT_SCALE
-from handarm.io import read_toml
-from handarm.reference import table1
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal")
 DESIGNS = ("saltelli", "sobol", "lhs", "grid", "subjects")

@@ -21,8 +21,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from handarm.errors import DataFileError
-from handarm.io import atomic_path, write_json
+from handarm.core.errors import DataFileError
+from handarm.core.io import atomic_path, write_json
 
 
 class SampleStore:

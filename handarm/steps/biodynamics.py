@@ -32,11 +32,11 @@ from handarm.analysis.biodynamics import (
 )
 from handarm.analysis.resonances import find_resonances
 from handarm.analysis.weighting import wh
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.core.io import atomic_path, write_csv, write_json
 from handarm.fem.conditions import CONDITIONS
 from handarm.geometry.arm import MESH_SIZE
 from handarm.geometry.layout import SEGMENTS, TISSUE_CLASSES, tissue_class
-from handarm.io import atomic_path, write_csv, write_json
 
 #: The pipeline's models (``make biodynamics``): both conditions in the standard's posture (elbow 90 deg) and the
 #: paper's (180 deg), and the glove-hand-arm model bare and with the Air1 glove.

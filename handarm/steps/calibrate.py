@@ -15,12 +15,12 @@ import numpy as np
 from handarm.analysis.inverse.calibration import FREE, before_after_rows, calibrate, default_bounds, load_targets
 from handarm.analysis.resonances import match_frequencies
 from handarm.analysis.scoring import chance_cells, score
+from handarm.core.io import write_csv, write_json, write_text
+from handarm.core.reference import table5_column
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.materials import default_parameters
 from handarm.fem.modal import modal_analysis
 from handarm.fem.model import ArmModel
-from handarm.io import write_csv, write_json, write_text
-from handarm.reference import table5_column
 
 #: Natural frequencies scored against the measured resonances (the measured band, 2-450 Hz, and a margin).
 F_MAX_SCORE = 520.0

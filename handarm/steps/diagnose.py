@@ -9,17 +9,17 @@ from pathlib import Path
 
 from handarm.analysis.diagnosis.fe_family import FEFamily
 from handarm.analysis.diagnosis.frequencies import diagnose_frequencies, paired_scatter
-from handarm.analysis.diagnosis.loop import MAX_EFFECTS, Diagnosis, DiagnosisSettings
-from handarm.analysis.diagnosis.next_step import next_step, next_step_text
+from handarm.analysis.diagnosis.loop import Diagnosis, DiagnosisSettings
+from handarm.analysis.diagnosis.next_step import frequency_next_step
 from handarm.analysis.diagnosis.session import diagnose_set
 from handarm.analysis.diagnosis.summary import at_bounds, family_base, summarise, unmatched_resonances
 from handarm.analysis.diagnosis.verdict import CLAIM_SHARE
 from handarm.analysis.scoring import chance_cells, score
+from handarm.core.io import write_json, write_text
+from handarm.core.reference import table5, table5_column
 from handarm.fem.materials import Parameters, default_parameters, resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.reduced_basis import BasisData
-from handarm.io import write_json, write_text
-from handarm.reference import table5, table5_column
 
 #: Where the pipeline writes the calibrated parameter set (``handarm calibrate``).
 CALIBRATED = Path("results/calibration/parameters.toml")
@@ -140,20 +140,6 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict
     return "\n".join(lines) + "\n"
 
 
-def _next_step(d) -> dict | None:
-    """The next step of a frequency diagnosis that leaves targets without a partner (None when it explains
-    them): its unpartnered targets against the second paper's bare-hand modes."""
-    if not d.unpartnered or d.verdict.startswith("explained"):
-        return None
-    ns = next_step(d.unpartnered)
-    last = d.steps[-1] if d.steps else None
-    why = (f"the library's best further step, `{last['candidate']}`, lowers BIC by {last['delta_bic']:.1f} only"
-           if last and not last["accepted"] else f"the loop stopped at its limit of {MAX_EFFECTS} effects")
-    return ns | {"text": f"{len(d.unpartnered)} targets have no model partner within {100 * ns['tolerance']:.0f} % "
-                         f"({', '.join(f'{v:g}' for v in d.unpartnered)} Hz) and {why}; "
-                         f"{next_step_text(ns)}"}
-
-
 def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/diagnosis/table5", *,
                 params=None, f_basis: float = 800.0) -> dict:
     """Frequency-only diagnosis of the paper's measured resonances (Table 5) from the fixed-shoulder model.
@@ -192,7 +178,7 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
                                "final_frequencies_hz": d.final_frequencies.tolist()}
         sb, sa = d.score_before, d.score_after
         hb, ha = (score(f, targets).as_dict() for f in (d.base_frequencies, d.final_frequencies))
-        ns = _next_step(d)
+        ns = frequency_next_step(d)
         out["runs"][column] |= {"honest_score_before": hb, "honest_score_after": ha, "unpartnered_hz": d.unpartnered,
                                 "next_step": ns}
         lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", ""]

@@ -3,7 +3,7 @@ resonances (Table 4 per location and axis, Table 5's measured and OMA columns), 
 
 Writes ``results/transmissibility/model/<variant>/resonances.csv`` (the model's resonances counted the way the
 experiment counted them) and ``results/fidelity/score.json`` and ``report.md`` (one table; REPORT.md shows it
-first). Library: :mod:`handarm.analysis.fidelity`, :mod:`handarm.analysis.scoring`.
+first). Library: :mod:`handarm.analysis.fidelity.tables`, :mod:`handarm.analysis.scoring`.
 """
 
 from __future__ import annotations
@@ -13,25 +13,22 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from handarm.analysis.fidelity import (
+from handarm.analysis.fidelity.tables import (
     BAND_HZ,
     measured_as_model,
     paper_table4,
-    table4_score,
-    table4_shift,
-    table5_score,
-    table5_shift,
+    scores,
     variant_resonances,
 )
 from handarm.analysis.scoring import N_RANDOM, SLACK, chance_cells, shift_cells
+from handarm.core.io import prune, write_csv, write_json, write_text
+from handarm.core.reference import table5_column
 from handarm.fem.base_excitation import GRIPS
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import DEFAULT_DAMPING_PAIRS
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
 from handarm.fem.variant import Variant, load_variant, variant_model
-from handarm.io import prune, write_csv, write_json, write_text
-from handarm.reference import table5_column
 
 TARGETS = (("table4", "Table 4 ranges, per location and axis"),
            ("table5_measured", "Table 5 measured transmissibility"), ("table5_oma", "Table 5 OMA-ARMA"))
@@ -86,14 +83,14 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
         rows = done[v.key]
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
-        variants[f"handarm {v.name}"] = _scores(rows, v.fitted_to + (f" ({v.note})" if v.note else ""))
+        variants[f"handarm {v.name}"] = scores(rows, v.fitted_to + (f" ({v.note})" if v.note else ""))
     prune(model_dir, {v.name for v in todo}, "*/")  # an earlier run's variants, no longer scored
     for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
                               ("fixed_shoulder", "paper_fe_fixed_shoulder_hz")):
-        variants[f"paper FE {condition}"] = _scores(
+        variants[f"paper FE {condition}"] = scores(
             paper_table4(condition), "by hand to OMA-ARMA (paper 2.1.3); Table 5 values chosen for the comparison",
             table5_column(column))
-    variants[MEASUREMENT] = _scores(measured_as_model(), "nothing: it is the measurement (the ceiling of a score)")
+    variants[MEASUREMENT] = scores(measured_as_model(), "nothing: it is the measurement (the ceiling of a score)")
     out = {"parameters": p.name, "slack": SLACK, "band_hz": list(BAND_HZ), "n_random": N_RANDOM,
            "variants": variants}
     write_json(Path(out_dir) / "score.json", out)
@@ -103,18 +100,6 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
 
 #: The score table's row of the measurement itself (:func:`handarm.analysis.fidelity.measured_as_model`).
 MEASUREMENT = "measurement: Table 4's means as resonances"
-
-
-def _scores(table4: list[dict] | dict[str, list[float]], fitted_to: str, table5=None) -> dict:
-    """The three scores of resonances given as rows (``location``, ``axis``, ``frequency_hz``) or per
-    ``location.axis``; Table 5 scores them pooled, or the ``table5`` list where one is printed for it."""
-    if table5 is None:
-        table5 = ([f for v in table4.values() for f in v] if isinstance(table4, dict)
-                  else [r["frequency_hz"] for r in table4])
-    oma = "oma_arma_hz"
-    return {"fitted_to": fitted_to, "table4": table4_score(table4).as_dict() | {"shift": table4_shift(table4)},
-            "table5_measured": table5_score(table5).as_dict() | {"shift": table5_shift(table5)},
-            "table5_oma": table5_score(table5, oma).as_dict() | {"shift": table5_shift(table5, oma)}}
 
 
 def score_table(out: dict) -> list[str]:
@@ -166,7 +151,7 @@ def markdown(out: dict) -> str:
                   f"matches {t4['matched']} of {t4['n_measured']} at precision {t4['precision']:.2f}; on Table 5 it "
                   f"matches {t5['matched']} of {t5['n_measured']} at precision {t5['precision']:.2f} only, because "
                   f"Table 5 lists {t5['n_measured']} of the {t5['n_model']} distinct resonances Table 4 measured "
-                  "(`handarm.reference.table5_sources`). On Table 5 a precision of 0.5 thus asks a model to leave "
+                  "(`handarm.core.reference.table5_sources`). On Table 5 a precision of 0.5 thus asks a model to leave "
                   "out resonances the measurement shows; how many of a model's resonances the measurement does not "
                   "show is read on Table 4, where every channel lists all of its own."]
     return "\n".join(lines) + "\n"

@@ -4,7 +4,8 @@ score, precision and chance level."""
 
 from __future__ import annotations
 
-from handarm.analysis.fidelity_loop import EVIDENCE
+from handarm.analysis.fidelity.loop import EVIDENCE
+from handarm.analysis.fidelity.result import LoopResult
 from handarm.analysis.scoring import chance_cells, format_p
 
 
@@ -41,11 +42,11 @@ def pointer_text(ns: dict, where: str) -> str:
             f"{verdict}" + (f" ({near})" if near else ""))
 
 
-def out_of_plane_verdict(s: dict) -> str:
+def out_of_plane_verdict(s: LoopResult) -> str:
     """What the out-of-plane upper bound says, in words (loop.md and REPORT.md); ``s``: ``loop.json``."""
-    base, z = s["pooled_leave_one_out"], s["out_of_plane"]["upper_bound"][0]["table4_leave_one_out"]
-    oma = next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma")
-    z5 = s["out_of_plane"]["upper_bound"][0]["oma_table5"]
+    base, z = s.pooled_leave_one_out, s.out_of_plane["upper_bound"][0]["table4_leave_one_out"]
+    oma = next(x.table5_measured for x in s.splits if x.fit == "table5_oma")
+    z5 = s.out_of_plane["upper_bound"][0]["oma_table5"]
     gain, chance = z["matched"] - base["matched"], z["chance_mean"] - base["chance_mean"]
     text = (f"On the z_h channels the out-of-plane resonances add {z['n_model'] - base['n_model']} model "
             f"resonances and {gain} matches of Table 4 (leave-one-out pooled), where random values of that number "
@@ -60,9 +61,9 @@ def out_of_plane_verdict(s: dict) -> str:
                    "\"The fingers around the handle\").")
 
 
-def out_of_plane_markdown(s: dict) -> list[str]:
+def out_of_plane_markdown(s: LoopResult) -> list[str]:
     """The out-of-plane section: the x_h resonances, the pointer test and the upper bound."""
-    o = s.get("out_of_plane")
+    o = s.out_of_plane
     if not o:
         return []
     res = "; ".join(f"{loc} " + ", ".join(f"{r['frequency_hz']:.1f}" for r in rows) for loc, rows in
@@ -73,8 +74,8 @@ def out_of_plane_markdown(s: dict) -> list[str]:
              "thicknesses (`handarm.fem.plate`: the grip holds the palm along x_h, the pelvis rests on the "
              "support's fore-aft spring), is the start arm's out-of-plane motion. Its resonances as the sensors "
              "would see them (peaks of the transmissibility along x_h with the handle moving the grip, "
-             f"`handarm.analysis.out_of_plane`; {o['seconds']:.0f} s), in Hz: {res}. Each is named below by the "
-             "out-of-plane mode nearest it and that mode's segment with the most kinetic energy (with the start "
+             f"`handarm.analysis.fidelity.out_of_plane`; {o['seconds']:.0f} s), in Hz: {res}. Each is named below "
+             "by the out-of-plane mode nearest it and that mode's segment with the most kinetic energy (with the start "
              "arm's soft trunk, most modes move the trunk most, the arm with it).", "",
              "- As a pointer, Table 4's ranges the leave-one-out loop leaves without a partner: "
              f"{pointer_text(o['table4_leave_one_out'], 'at their location')}.",
@@ -86,8 +87,8 @@ def out_of_plane_markdown(s: dict) -> list[str]:
              "| out-of-plane resonances added to | Table 4, leave-one-out pooled | model res. | precision | chance | p "
              "| Table 5, OMA fit | model res. | precision | chance | p |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    rows = [("none (the loop's variants)", s["pooled_leave_one_out"],
-             next(x["table5_measured"] for x in s["splits"] if x["fit"] == "table5_oma"))]
+    rows = [("none (the loop's variants)", s.pooled_leave_one_out,
+             next(x.table5_measured for x in s.splits if x.fit == "table5_oma"))]
     rows += [(" and ".join(f"the {a}_h channels" for a in b["axes"]), b["table4_leave_one_out"], b["oma_table5"])
              for b in o["upper_bound"]]
     lines += [f"| {name} | {score_cells(a)} | {score_cells(b)} |" for name, a, b in rows]
@@ -95,34 +96,35 @@ def out_of_plane_markdown(s: dict) -> list[str]:
     return lines
 
 
-def posture_markdown(s: dict) -> list[str]:
+def posture_markdown(s: LoopResult) -> list[str]:
     """The posture section: is the measured "extended" arm straight at the elbow?"""
-    x = s.get("posture")
+    x = s.posture
     if not x:
         return []
     lines = ["", "## Posture: is the extended arm straight?", "",
              "The paper models and measures the extended arm at 180 deg and notes road-breaker operators at about "
              "155 deg; a subject pushing on the handle may hold the elbow anywhere between, and a bent elbow turns "
              "the arm's axial compliance into bending. Each angle is a new mesh, solved in full "
-             "(`handarm.analysis.posture`), with the leave-one-out variant's parameters and damping. In sample, "
-             "on all of Table 4:", "", "| elbow angle (deg) | matched | model res. | precision | chance | p |",
+             "(`handarm.analysis.fidelity.posture`), with the leave-one-out variant's parameters and damping. "
+             "In sample, on all of Table 4:", "",
+             "| elbow angle (deg) | matched | model res. | precision | chance | p |",
              "|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {a} | {score_cells(d)} |" for a, d in x["in_sample"].items()]
     chosen = ", ".join(f"{loc} {c['angle_deg']:g} deg" for loc, c in x["chosen"].items())
     lines += ["", f"Out of sample, the angle chosen on two locations' ranges (ties: 180 deg) and scored on the third "
               f"({chosen}), pooled: {score_text(x['leave_one_out'])}; the straight arm's: "
-              f"{score_text(s['pooled_leave_one_out'])}."]
+              f"{score_text(s.pooled_leave_one_out)}."]
     straight = all(c["angle_deg"] == x["angles_deg"][0] for c in x["chosen"].values())
-    gain = x["leave_one_out"]["matched"] - s["pooled_leave_one_out"]["matched"]
+    gain = x["leave_one_out"]["matched"] - s.pooled_leave_one_out["matched"]
     lines += ["", "Every fold keeps the straight arm: the posture is not what the measurements ask for." if straight
               else f"The folds bend the arm, for {gain:+d} held-out matches against the straight arm's."]
     return lines
 
 
-def fingers_markdown(s: dict) -> list[str]:
+def fingers_markdown(s: LoopResult) -> list[str]:
     """The fingers section: the second paper's index and middle fingers between the handle and the palm, in
     sample on Table 4 for both structures, and how near the loop's scans came to accepting them."""
-    scan = s.get("in_sample_fingers_scan")
+    scan = s.in_sample_fingers_scan
     if not scan:
         return []
     lines = ["", "## The fingers around the handle", "",
@@ -144,7 +146,7 @@ def fingers_markdown(s: dict) -> list[str]:
     none = {r["structure"]: r for r in scan if r["factor"] is None}
     gains = ", ".join(f"{k} {best[k]['matched'] - none[k]['matched']:+d}" for k in best if k in none)
     lines += ["", f"The best factor's matches against no fingers', per structure, in sample: {gains}."]
-    gain = loop_gain_text(s["next_step"].get("fingers") or {}, "`fingers`, a candidate of the library, offered in "
+    gain = loop_gain_text(s.next_step.get("fingers") or {}, "`fingers`, a candidate of the library, offered in "
                           "every split to both structures", ("the fingers are", "the fingers are not"))
     return lines + ([gain] if gain else [])
 
@@ -153,10 +155,10 @@ def _or_none(v: float | None) -> str:
     return "none" if v is None else f"{v:.3g}"
 
 
-def damping_cap_markdown(s: dict) -> list[str]:
+def damping_cap_markdown(s: LoopResult) -> list[str]:
     """The fast modes' damping section: the cap above 250 Hz in sample on Table 4 and Table 5, and how near the
     loop's scans came to accepting it."""
-    scan = s.get("in_sample_damping_cap_scan")
+    scan = s.in_sample_damping_cap_scan
     if not scan:
         return []
     lines = ["", "## The fast modes' damping", "",
@@ -168,6 +170,6 @@ def damping_cap_markdown(s: dict) -> list[str]:
              "| cap above 250 Hz | Table 4: matched | model res. | precision | chance | p | Table 5: matched | "
              "model res. | precision | chance | p |", "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {_or_none(r['cap_zeta'])} | {score_cells(r)} | {score_cells(r['table5'])} |" for r in scan]
-    t = s["next_step"].get("damping_cap") or {}
+    t = s.next_step.get("damping_cap") or {}
     gain = loop_gain_text(t, f"`{t.get('candidate')}`, a candidate of the library", ("the cap is", "the cap is not"))
     return lines + (["", gain] if gain else [])

@@ -15,21 +15,21 @@ import numpy as np
 from tqdm import tqdm
 
 from handarm.analysis.scoring import chance_cells, format_p, score, shift_chance
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
+from handarm.core.io import write_json, write_text
+from handarm.core.reference import table5_column
 from handarm.fem.variant import load_variant
 from handarm.geometry.anthropometry import resolve_subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.io import write_json, write_text
 from handarm.lab.observed import DURATION_S, SEEDS, SNR_DB, observed_modes
-from handarm.reference import table5_column
 
 TARGETS = (("oma_arma_hz", "Table 5 OMA-ARMA"), ("measured_transmissibility_hz", "Table 5 measured transmissibility"))
 
 
 def in_sample(fitted_to: str, column: str) -> bool:
-    """Whether a variant fitted to ``fitted_to`` (a list name of :mod:`handarm.analysis.fidelity_loop`) has seen
+    """Whether a variant fitted to ``fitted_to`` (a list name of :mod:`handarm.analysis.fidelity.loop`) has seen
     the data of a Table 5 column: the OMA column itself; for the measured column, Table 5's measured values or any
-    Table 4 list (each measured value is a Table 4 mean, :func:`handarm.reference.table5_sources`)."""
+    Table 4 list (each measured value is a Table 4 mean, :func:`handarm.core.reference.table5_sources`)."""
     fit = fitted_to.split()[0] if fitted_to.split() else ""
     if column == "oma_arma_hz":
         return fit == "table5_oma"

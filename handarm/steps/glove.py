@@ -19,9 +19,9 @@ from handarm.analysis.inverse.glove_fit import (
     paper_table3_rows,
     synthetic_targets,
 )
+from handarm.core.io import write_csv, write_json, write_text
 from handarm.fem.glove_arm import OUTPUT_LOCATIONS, paper_parameters, topology, values
 from handarm.fem.lumped import transmissibility_modal
-from handarm.io import write_csv, write_json, write_text
 
 
 def model_figure(path: str | Path = "results/glove/model.png") -> Path:

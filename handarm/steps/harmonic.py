@@ -20,13 +20,13 @@ from handarm.analysis.harmonic import (
 )
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import chance_cells
+from handarm.core.io import atomic_path, prune, write_csv, write_json, write_text
+from handarm.core.reference import table4_measured, table4_paper_fe, table5
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.harmonic import damping_floor_and_cap, default_damping
 from handarm.fem.plate import PlateArm
 from handarm.fem.variant import load_variant, variant_inputs
 from handarm.geometry.sensors import AXES
-from handarm.io import atomic_path, prune, write_csv, write_json, write_text
-from handarm.reference import table4_measured, table4_paper_fe, table5
 
 
 def table4_markdown(res: dict[str, list[dict]]) -> str:

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from handarm.core.io import write_csv, write_json, write_text
 from handarm.fem.materials import resolve_parameters
-from handarm.io import write_csv, write_json, write_text
 from handarm.lab.oma_check import F_TOL, VISIBLE_DB, ZETA_TOL, check_oma
 
 
@@ -42,7 +42,7 @@ def oma_check_step(out_dir: str | Path, *, params=None, **kw) -> dict:
 
 def diagnose_study_step(out_dir: str | Path, **kw) -> dict:
     """``handarm diagnose-study``: the blind diagnosis study; ``study.json`` and ``study.md`` in ``out_dir``."""
-    from handarm.lab.study import run_study
+    from handarm.lab.blind_study import run_study
 
     summary, rows = run_study(out_dir, **kw)
     write_json(Path(out_dir) / "study.json", {"seed": kw.get("seed"), "summary": summary, "cases": rows})

@@ -17,8 +17,8 @@ from handarm.analysis.measurement.format import measurement_files, read
 from handarm.analysis.measurement.modes import GROUP_COLUMNS, MODE_COLUMNS, aggregate_modes
 from handarm.analysis.measurement.oma import OMASettings, identify
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, h1, resonances, summarise_subjects
+from handarm.core.io import write_csv, write_json
 from handarm.geometry.sensors import RESPONSE_CHANNELS
-from handarm.io import write_csv, write_json
 
 
 def transmissibility_step(data: str | Path, out_dir: str | Path, *, fmin: float = 2.5, fmax: float = 500.0) -> dict:

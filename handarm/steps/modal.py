@@ -1,4 +1,4 @@
-"""Pipeline steps of the modal analysis: ``handarm mesh``, ``handarm modal``, ``handarm images``.
+"""Pipeline steps of the modal analysis: ``handarm modal`` and ``handarm images``.
 
 Each reads its inputs, calls the library (:mod:`handarm.geometry`, :mod:`handarm.fem`), and writes its outputs
 atomically, so an interrupted run never leaves a file that a later step trusts, and ``make`` re-runs exactly the
@@ -12,22 +12,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from handarm.core.io import prune, read_csv, write_csv, write_json, write_text
+from handarm.core.reference import table3
 from handarm.fem.conditions import CONDITIONS
 from handarm.fem.modal import describe_modes, modal_analysis
 from handarm.fem.plate import PlateArm
 from handarm.fem.variant import variant_inputs
-from handarm.geometry.anthropometry import resolve_subject
-from handarm.geometry.arm import MESH_SIZE, build_mesh
-from handarm.geometry.layout import build_layout
-from handarm.io import prune, read_csv, write_csv, write_json, write_text
-from handarm.reference import table3
-
-
-def mesh_step(out: str | Path = "results/mesh/arm.msh", *, subject: str = "mean", elbow_angle_deg: float = 180.0,
-              mesh_size: float = MESH_SIZE) -> Path:
-    """Anthropometry -> layout -> gmsh mesh (``.msh`` + layout ``.json``)."""
-    layout = build_layout(resolve_subject(subject), elbow_angle_deg=elbow_angle_deg)
-    return build_mesh(layout, out, mesh_size=mesh_size)
 
 
 def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = "results/modal", *,

@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 from handarm.analysis.scoring import chance_cells, format_p
+from handarm.core.io import read_csv
 from handarm.fem.conditions import CONDITIONS
-from handarm.io import read_csv
 
 
 def _harmonic(results: Path) -> list[str]:

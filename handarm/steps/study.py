@@ -15,7 +15,7 @@ import numpy as np
 from handarm.analysis.study.analyse import columns_of, outputs_of, sobol_table, tracked_modes
 from handarm.analysis.study.run import run_study
 from handarm.analysis.study.spec import Study, load_study
-from handarm.io import write_csv, write_json, write_text
+from handarm.core.io import write_csv, write_json, write_text
 
 TRACKED_COLUMNS = ["mode", "reference_hz", "tracked", "lost", "mean_hz", "sd_hz", "p05_hz", "p50_hz", "p95_hz",
                    "min_hz", "max_hz", "mac_min", "mac_median"]

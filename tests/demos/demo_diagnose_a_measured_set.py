@@ -23,8 +23,8 @@ from pathlib import Path
 
 from handarm.analysis.diagnosis import DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set
+from handarm.lab.blind_study import Lab
 from handarm.lab.effects import Effect
-from handarm.lab.study import Lab
 
 folder = Path(tempfile.mkdtemp(prefix="handarm_demo_"))
 measurements = Lab("glove", duration_s=15.0).simulate_case(folder / "subject", [Effect("point_mass", "wrist", 0.04)],

@@ -10,7 +10,7 @@
 #
 # The measurements are those of Adewusi, Rakheja, Marcotte and Boutin, *Vibration transmissibility
 # characteristics of the human hand-arm system under different postures, hand forces and excitation levels*
-# (Table 4), copied into the package (``handarm.reference``).
+# (Table 4), copied into the package (``handarm.core.reference``).
 #
 # ## Problem
 #
@@ -20,7 +20,7 @@
 
 import numpy as np
 
-from handarm.analysis.fidelity import paper_table4, table4_ranges, table4_score
+from handarm.analysis.fidelity.tables import paper_table4, table4_ranges, table4_score
 from handarm.analysis.scoring import format_p
 
 ranges = table4_ranges()  # "location.axis" -> [(low, high), ...]

@@ -1,6 +1,6 @@
-"""The papers' tables, parsed once: the single owner of every packaged reference table (``handarm/data``).
+"""The papers' tables, parsed once: the single owner of every packaged reference table (``core/data``).
 
-Sources (``handarm/data/SOURCES.md``): the first paper, *Modal parameters of the human hand-arm using finite
+Sources (``core/data/SOURCES.md``): the first paper, *Modal parameters of the human hand-arm using finite
 element and operational modal analysis* (Adewusi, Thomas, Vu & Li), Tables 1-5; the second paper, *Biodynamic
 modelling of the glove-arm system* (Ji), Tables 2 and 3; ISO 8041-1 Annex B (the Wh weighting factors); GOST
 12.4.094-88 Table 23 (hand-arm driving-point impedance).
@@ -18,9 +18,9 @@ from importlib import resources
 
 import numpy as np
 
-from handarm.errors import DataFileError, ParameterError
+from handarm.core.errors import DataFileError, ParameterError
 
-DATA = resources.files("handarm") / "data"
+DATA = resources.files("handarm.core") / "data"
 
 
 def _rows(name: str) -> list[dict[str, str]]:

@@ -4,8 +4,8 @@ on data it was not fitted to -> repeat while the evidence supports a further ste
 The first paper's measurements reach this project only as resonance lists (Table 4's ranges per location and
 axis, Table 5's measured and OMA columns), so the loop works on those:
 
-- **Candidates** (:func:`~handarm.analysis.loop_candidates.candidates`): one parameter each, the library of
-  :mod:`handarm.analysis.loop_candidates` (each effect, its range and its source).
+- **Candidates** (:func:`~handarm.analysis.fidelity.candidates.candidates`): one parameter each, the library of
+  :mod:`handarm.analysis.fidelity.candidates` (each effect, its range and its source).
 - **Fit** (:func:`fit_candidate`): a scan of the parameter over a log grid spanning the range, scored by a maximum
   a posteriori rule: ``matched(fit set) + ln prior``. The prior is log-normal about the current value (a
   modulus) or the range's geometric middle (a mass), with a standard deviation of a quarter of the documented
@@ -28,7 +28,7 @@ axis, Table 5's measured and OMA columns), so the loop works on those:
   one location out: fit on two sensor locations' Table 4 ranges, score on the third's (the three held-out scores
   pooled are a cross-validated score of the loop on all of Table 4). Table 5's measured column is no fit or score
   set of its own against Table 4: each of its values is one Table 4 row's mean
-  (:func:`handarm.reference.table5_sources`), so it is scored out of sample by the same two protocols: the OMA
+  (:func:`handarm.core.reference.table5_sources`), so it is scored out of sample by the same two protocols: the OMA
   fit, and each value against the leave-one-out variant that did not see its location.
 
 Each accepted step is a :class:`~handarm.fem.variant.Variant`, a file the fidelity step reads back.
@@ -42,15 +42,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from handarm.analysis.fidelity import BAND_HZ, table4_ranges
-from handarm.analysis.loop_candidates import DAMPING_KINDS, LOCATIONS, MOUNTED, Candidate
-from handarm.analysis.loop_candidates import library as candidate_library
+from handarm.analysis.fidelity.candidates import DAMPING_KINDS, LOCATIONS, MOUNTED, Candidate
+from handarm.analysis.fidelity.candidates import library as candidate_library
+from handarm.analysis.fidelity.tables import BAND_HZ, table4_ranges
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import match_count
+from handarm.core.reference import table5_column
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
-from handarm.reference import table5_column
 
 #: The smallest log posterior gain that accepts a step (module docstring).
 EVIDENCE = 2.0

@@ -1,7 +1,7 @@
 """Typed run parameters for the solvers with many options (OMA, diagnosis, calibration).
 
 In the style of pyOMA-2's run parameters (``SSIRunParams``, pydantic with ``extra="forbid"``): each algorithm owns
-a frozen dataclass of its settings; an unknown key or a bad value raises :class:`~handarm.errors.ParameterError`
+a frozen dataclass of its settings; an unknown key or a bad value raises :class:`~handarm.core.errors.ParameterError`
 naming it, and a result object records the settings it ran with (``asdict``).
 """
 
@@ -12,7 +12,7 @@ import numbers
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
 
 S = TypeVar("S", bound="Settings")
 

@@ -1,4 +1,4 @@
-"""The closed loop's candidate library (:mod:`handarm.analysis.fidelity_loop`): physical effects with one parameter
+"""The closed loop's candidate library (:mod:`handarm.analysis.fidelity.loop`): physical effects with one parameter
 each, evaluated on the reduced arm (:class:`~handarm.fem.reduced.Modification`), each with its range and source:
 
 - a region's modulus factor: the body's support below the pelvis (:mod:`handarm.fem.support`, when the model has

@@ -25,12 +25,12 @@ import numpy as np
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.resonances import merge_close
 from handarm.analysis.scoring import BAND_HZ, Score, score, shift_chance
+from handarm.core.reference import table4_measured, table4_paper_fe, table5_column, table5_sources
 from handarm.fem.harmonic import default_damping
 from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
 from handarm.fem.support import SUPPORT_REGIONS
 from handarm.geometry.sensors import CHANNEL_PROBES, channel_name, channel_parts
-from handarm.reference import table4_measured, table4_paper_fe, table5_column, table5_sources
 
 #: Modes kept for the transmissibility: twice the band (the reduced arm's static vectors carry the rest). On the
 #: pipeline's mesh the peaks agree with a 1500 Hz basis to 4e-5 (measured) in half the time, and with the
@@ -125,8 +125,8 @@ def measured_as_model() -> dict[str, list[float]]:
     can do that resonates wherever the measured transmissibility does. On Table 4 it matches every range at
     precision 1. On Table 5 it matches all 21 values, but its precision is only the share of the measured
     resonances that Table 5 lists: the first paper's Table 5 prints 21 of Table 4's rows
-    (:func:`handarm.reference.table5_sources`), and a model resonance at any of the others (366 Hz at the wrist, 278
-    Hz at the elbow, ...) has no Table 5 partner although the measurement shows it. Precision on Table 5 is
+    (:func:`handarm.core.reference.table5_sources`), and a model resonance at any of the others (366 Hz at the wrist,
+    278 Hz at the elbow, ...) has no Table 5 partner although the measurement shows it. Precision on Table 5 is
     therefore capped below 1 for a faithful model, and the unpartnered count it measures is read on Table 4, where
     each channel's resonances are all listed.
     """
@@ -152,7 +152,7 @@ def table4_in_excitation() -> dict[str, list[tuple[float, float]]]:
 
 
 def table5_in_excitation() -> list[float]:
-    """Table 5's measured values whose Table 4 row (:func:`handarm.reference.table5_sources`) starts at or above
+    """Table 5's measured values whose Table 4 row (:func:`handarm.core.reference.table5_sources`) starts at or above
     the excitation's lower limit."""
     return [r.mean_hz for r in table5_sources() if r.low_hz >= EXCITATION_HZ[0]]
 
@@ -182,3 +182,15 @@ def mode_character(frequencies_hz, descriptions, condition: str) -> dict:
     return {"condition": condition, "modes": [{"frequency_hz": f, "remark": d.remark} for f, d in first],
             "rigid_rotation": bool(rigid), "sway": bool(sway), "elbow": bool(elbow),
             "kept": bool(rigid and sway and elbow)}
+
+
+def scores(table4: list[dict] | dict[str, list[float]], fitted_to: str, table5=None) -> dict:
+    """The three scores of resonances given as rows (``location``, ``axis``, ``frequency_hz``) or per
+    ``location.axis``; Table 5 scores them pooled, or the ``table5`` list where one is printed for it."""
+    if table5 is None:
+        table5 = ([f for v in table4.values() for f in v] if isinstance(table4, dict)
+                  else [r["frequency_hz"] for r in table4])
+    oma = "oma_arma_hz"
+    return {"fitted_to": fitted_to, "table4": table4_score(table4).as_dict() | {"shift": table4_shift(table4)},
+            "table5_measured": table5_score(table5).as_dict() | {"shift": table5_shift(table5)},
+            "table5_oma": table5_score(table5, oma).as_dict() | {"shift": table5_shift(table5, oma)}}

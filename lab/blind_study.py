@@ -47,7 +47,8 @@ from handarm.analysis.diagnosis.loop import DiagnosisSettings
 from handarm.analysis.diagnosis.session import diagnose_set, fe_family_for, read_set
 from handarm.analysis.diagnosis.summary import summarise
 from handarm.analysis.measurement.format import write
-from handarm.errors import ParameterError
+from handarm.core.errors import ParameterError
+from handarm.core.io import write_json
 from handarm.fem.glove_arm import SEGMENT_DOF, topology, values
 from handarm.fem.materials import default_parameters
 from handarm.fem.model import ArmModel
@@ -56,7 +57,6 @@ from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.sensors import LOCATIONS, channel_name
-from handarm.io import write_json
 from handarm.lab.effects import SIGNAL_EFFECTS, Effect
 from handarm.lab.experiment import measure
 from handarm.lab.fe import fe_base_model

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from handarm.errors import DataFileError
+from handarm.core.errors import DataFileError
 
 
 @contextmanager
@@ -61,20 +61,28 @@ def read_csv(path: str | os.PathLike) -> list[dict[str, str]]:
         raise DataFileError(path, f"not a CSV file ({exc})") from None
 
 
-def read_toml(path: str | os.PathLike, what: str = "file") -> dict:
-    """The tables of a TOML file; a missing file or bad TOML raises :class:`DataFileError` naming it (``what``:
-    the kind of file, for the message)."""
+def _tomllib():
     if sys.version_info >= (3, 11):
         import tomllib
     else:  # pragma: no cover
         import tomli as tomllib
+    return tomllib
 
+
+def parse_toml(text: str) -> dict:
+    """The tables of a TOML text."""
+    return _tomllib().loads(text)
+
+
+def read_toml(path: str | os.PathLike, what: str = "file") -> dict:
+    """The tables of a TOML file; a missing file or bad TOML raises :class:`DataFileError` naming it (``what``:
+    the kind of file, for the message)."""
     path = Path(path)
     if not path.is_file():
         raise DataFileError(path, f"{what} not found")
     try:
-        return tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        return parse_toml(path.read_text())
+    except (_tomllib().TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DataFileError(path, f"not valid TOML ({exc})") from None
 
 

@@ -13,7 +13,7 @@ new mesh and a full transmissibility solve (:func:`handarm.analysis.fidelity.mod
 
 from __future__ import annotations
 
-from handarm.analysis.fidelity import table4_ranges, variant_resonances
+from handarm.analysis.fidelity.tables import table4_ranges, variant_resonances
 from handarm.analysis.scoring import match_count
 from handarm.fem.variant import Variant, variant_subject_model
 from handarm.geometry.sensors import channel_name, channel_parts

@@ -1,6 +1,6 @@
 """The out-of-plane hypothesis, tested: does the arm's x_h motion explain the resonances the in-plane loop leaves?
 
-The closed loop (:mod:`handarm.analysis.fidelity_loop`) runs on the 2D arm, which moves in the z_h-y_h plane only.
+The closed loop (:mod:`handarm.analysis.fidelity.loop`) runs on the 2D arm, which moves in the z_h-y_h plane only.
 Its reports named out-of-plane motion (x_h bending, forearm torsion) as the one hypothesis left. A real arm couples
 that motion into its z_h and y_h sensors (the limbs are no plane body, the straps do not align the accelerometers
 with it), so a resonance of the out-of-plane arm could show in a measured z_h or y_h channel at that location.

@@ -1,0 +1,292 @@
+"""The closed loop's protocol on the measured tables, scored out of sample: :func:`run_loop`.
+
+For each split of :data:`handarm.analysis.fidelity.loop.SPLITS` (fit on Table 5's OMA column and score on Table 4
+and on Table 5's measured column; leave one sensor location out of Table 4, pooled on Table 4 and on the Table 5
+values of each held-out location) the loop starts from each of the settings' structures
+(:class:`~handarm.analysis.fidelity.result.LoopSettings`: the supported shoulder-motion model with the palm clamped
+in the handle, or on the compliant contact) and steps while the evidence rule accepts; another structure replaces
+the first only when its fit-set log posterior is higher by the evidence rule's margin. Every split's chosen model
+is a variant (:mod:`handarm.fem.variant`) confirmed by a full FE solve (its resonances rebuilt from a new basis).
+Also run, and labelled as what they are: the support stiffness, the contact springs, the fingers and the damping
+cap scanned **on Table 4 itself** (in-sample upper bounds, never a claim), and the hypotheses of
+:mod:`~handarm.analysis.fidelity.hypotheses` on what the loop leaves.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from tqdm import tqdm
+
+from handarm.analysis.fidelity import candidates as lc
+from handarm.analysis.fidelity import loop as fl
+from handarm.analysis.fidelity.result import LoopResult, LoopSettings, SplitResult
+from handarm.analysis.fidelity.tables import (
+    EXCITATION_HZ,
+    F_BASIS_HZ,
+    IN_EXCITATION_HZ,
+    measured_as_model,
+    mode_character,
+    table4_in_excitation,
+    table5_in_excitation,
+    table5_score,
+    variant_resonances,
+)
+from handarm.analysis.resonances import agreement, merge_close
+from handarm.analysis.scoring import Score, assign, score, shift_chance
+from handarm.core.reference import table5_column, table5_sources
+from handarm.fem.finger import fingers_factor, scaled_fingers
+from handarm.fem.harmonic import damping_floor_and_cap, default_damping
+from handarm.fem.modal import describe_modes, modal_analysis
+from handarm.fem.model import ArmModel
+from handarm.fem.reduced import Modification, ReducedArm
+from handarm.fem.reduced_basis import BasisData
+from handarm.fem.support import SUPPORT_REGIONS
+from handarm.fem.variant import Variant, reloaded
+from handarm.geometry.anatomy import Anatomy
+from handarm.geometry.anthropometry import resolve_subject
+from handarm.geometry.layout import build_layout
+from handarm.geometry.sensors import channel_parts
+
+
+def variant_file(split: str) -> str:
+    """Where a split's variant is written, relative to the loop's output folder."""
+    return f"variants/{split}.toml"
+
+
+def held_out(rows: dict[str, list[float]], target: str) -> Score:
+    if target.startswith("table5"):
+        return table5_score([f for v in rows.values() for f in v], fl.table5_of(target))
+    ranges = fl.table4_of(target)
+    return score({g: rows.get(g, []) for g in ranges}, ranges)
+
+
+def unexplained(rows: dict[str, list[float]], target: str) -> dict[str, list]:
+    """The measured resonances of ``target`` that no model resonance partners (the one-to-one assignment of the
+    score): Table 5 values, or Table 4 ranges per location and axis."""
+    if target.startswith("table5"):
+        meas = table5_column(fl.table5_of(target))
+        got = {i for i, _, _ in assign(merge_close([f for v in rows.values() for f in v]), meas)}
+        return {"all channels": [round(float(m), 1) for i, m in enumerate(meas) if i not in got]}
+    ranges = fl.table4_of(target)
+    out = {}
+    for g, r in ranges.items():
+        got = {i for i, _, _ in assign(rows.get(g, []), r)}
+        out[g] = [f"{lo:g}-{hi:g}" for i, (lo, hi) in enumerate(r) if i not in got]
+    return out
+
+
+def table5_by_location(rows: dict[str, list[float]], locations) -> Score:
+    """Table 5's measured values that are the means of ``locations``' Table 4 rows
+    (:func:`handarm.core.reference.table5_sources`), each location's scored against the model resonances at that
+    location (both axes merged within 1 %, as Table 5 merges channels): the Table 5 score of a variant that saw
+    no data of those locations."""
+    src = table5_sources()
+    meas = {loc: [r.mean_hz for r in src if r.location == loc] for loc in locations}
+    meas = {loc: v for loc, v in meas.items() if v}
+    model = {loc: merge_close([f for g, v in rows.items() if channel_parts(g)[0] == loc for f in v]) for loc in meas}
+    return score(model, meas)
+
+
+def pooled_rows(splits: list[SplitResult]) -> dict[str, list[float]]:
+    """Each held-out location's resonances from the leave-one-out variant that did not see it."""
+    rows: dict[str, list[float]] = {}
+    for x in splits:
+        if x.split.startswith("loo_"):
+            loc = x.score_on.split(":")[1]
+            rows.update({g: f for g, f in x.held_out_rows.items() if g.startswith(loc + ".")})
+    return rows
+
+
+def oma_rows(splits: list[SplitResult]) -> dict[str, list[float]]:
+    """The resonances of the variant fitted on Table 5's OMA column (its full FE solve)."""
+    return next(x.held_out_rows for x in splits if x.fit == "table5_oma")
+
+
+def in_excitation(splits: list[SplitResult]) -> dict:
+    """The out-of-sample scores again without the measured resonances at the excitation's lower edge
+    (:data:`handarm.analysis.fidelity.EXCITATION_HZ`), model and random resonances counted from 2.5 Hz: Table 4
+    pooled over the leave-one-out variants, and Table 5's measured column from the OMA fit."""
+    ranges, t5, band = table4_in_excitation(), table5_in_excitation(), IN_EXCITATION_HZ
+    pooled = pooled_rows(splits)
+    oma = oma_rows(splits)
+    return {"band_hz": list(band), "excitation_hz": list(EXCITATION_HZ),
+            "n_table4": sum(map(len, ranges.values())), "n_table5": len(t5),
+            "table4_leave_one_out": score({g: pooled.get(g, []) for g in ranges}, ranges, band_hz=band).as_dict(),
+            "table5_oma_fit": score(merge_close([f for v in oma.values() for f in v]), t5, band_hz=band).as_dict()}
+
+
+def pooled_leave_one_out(splits: list[SplitResult]) -> dict:
+    """The leave-one-location-out splits' held-out model resonances together: scored on all of Table 4 (each
+    location's resonances come from the variant fitted to the other two; a cross-validated score of the loop, with
+    its chance level on the pooled lists), and on Table 5's measured column (:func:`table5_by_location`)."""
+    rows = pooled_rows(splits)
+    ranges = fl.table4_of("table4")
+    shift = shift_chance({g: rows.get(g, []) for g in ranges}, ranges)
+    return held_out(rows, "table4").as_dict() | {"unexplained": unexplained(rows, "table4"), "shift": shift,
+                                                  "table5_measured": table5_by_location(rows, lc.LOCATIONS).as_dict()}
+
+
+def table5_ceiling() -> dict:
+    """Table 5 scored on the measurement itself (:func:`handarm.analysis.fidelity.measured_as_model`), all channels
+    merged and by location as the held-out scores are: what a model that resonates wherever the measured
+    transmissibility does would score there."""
+    m = measured_as_model()
+    return {"pooled": held_out(m, "table5_measured").as_dict(),
+            "by_location": table5_by_location(m, lc.LOCATIONS).as_dict()}
+
+
+#: Modes computed for :func:`characters`: the paper's three characteristic modes and the supported body's two
+#: modes on its support below them.
+N_CHARACTER_MODES = 6
+
+
+def characters(structure: dict, params) -> list[dict]:
+    """The first paper's three characteristic modes of a structure's model in both conditions
+    (:func:`mode_character`), full FE, free palm as in the modal step (sensor masses, mounts and the damping
+    floor left out: modes of the arm; a wobbling share's sprung mass is left out too, so its segment is lighter
+    by it here). Kept per parameter set: the start and the leave-one-out variants differ only in their damping."""
+    key = params.to_toml().split("\n", 1)[1]  # the name aside
+    cache = structure.setdefault("characters", {})
+    if key not in cache:
+        model, out = structure["model"], []
+        for cond in ("shoulder_motion", "fixed_shoulder"):
+            modes = modal_analysis(model.system(params, cond), N_CHARACTER_MODES)
+            out.append(mode_character(modes.frequencies_hz, describe_modes(model, params, cond, modes), cond))
+        cache[key] = out
+    return cache[key]
+
+
+def _variant(arm: ReducedArm, mod: Modification, name: str, grip: str, fitted_to: str, note: str,
+             trunk_bands: bool) -> Variant:
+    floor, cap = damping_floor_and_cap(mod.damping)
+    return Variant(name, arm.scaled_parameters(mod.E_factor, name, mod.rho_factor), "shoulder_motion", grip, True,
+                   fitted_to, note, sensor_masses=dict(mod.masses), sensor_mounts=dict(mod.mounts),
+                   damping_floor_zeta=floor, damping_cap_zeta=cap, trunk_bands=trunk_bands,
+                   segment_mounts=mod.segment_mounts,
+                   fingers_factor=fingers_factor(mod.fingers))
+
+
+def _by_group(rows: list[dict]) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for r in rows:
+        out.setdefault(f"{r['location']}.{r['axis']}", []).append(r["frequency_hz"])
+    return out
+
+
+def _structure(name: str, grip: str, p, settings: LoopSettings) -> dict:
+    """A starting structure's model, solved basis and reduced arm, and its start's resonances."""
+    layout = build_layout(resolve_subject(settings.subject), anatomy=Anatomy(trunk_bands=settings.trunk_bands))
+    model = ArmModel.of_layout(layout, mesh_size=settings.mesh_size, support=True, contact=grip == "contact")
+    data = BasisData(model, p, "shoulder_motion", f_basis=F_BASIS_HZ, grip=grip)
+    regions = lc.varied_regions(model.region_names, model.weights(p)[0])
+    arm = ReducedArm(data, default_damping(), regions=regions, segments=lc.WOBBLE_SEGMENTS, fingers=True)
+    return {"name": name, "grip": grip, "model": model, "arm": arm, "base": fl.model_rows(arm, Modification()),
+            "cache": {}}
+
+
+def _split(st: list[dict], name: str, fit: str, target: str, settings: LoopSettings) -> SplitResult:
+    """Every structure's loop on one split; the fit set's log posterior chooses (module docstring)."""
+    runs = []
+    for s in st:
+        loop = fl.closed_loop(s["arm"], fit, cache=s["cache"], rebase=settings.rebase)
+        start = fl.fit_score(s["base"], fit)
+        runs.append({"structure": s, "loop": loop, "steps": loop.steps, "start": start,
+                     "log_posterior": fl.log_posterior(loop.steps, start)})
+    # another structure replaces the first (the reference) only by the evidence rule's margin
+    best = max(runs[1:], key=lambda r: r["log_posterior"], default=runs[0])
+    if best["log_posterior"] < runs[0]["log_posterior"] + fl.EVIDENCE:
+        best = runs[0]
+    rebased = settings.rebase_chosen and not settings.rebase and bool(best["loop"].mod.E_factor)
+    if rebased:  # the chosen structure only: the first-order loop's steps cached, the rebased arm's scans not
+        loop = fl.closed_loop(best["structure"]["arm"], fit, cache=best["structure"]["cache"], rebase=True)
+        best |= {"loop": loop, "steps": loop.steps, "log_posterior": fl.log_posterior(loop.steps, best["start"])}
+    s, mod = best["structure"], best["loop"].mod
+    note = "; ".join(f"{x.candidate} {x.value:.3g}" for x in best["steps"] if x.accepted) or "no step accepted"
+    v = _variant(s["arm"], mod, f"loop_{name}", s["grip"], fit, f"{s['name']}: {note}", settings.trunk_bands)
+    full = _by_group(variant_resonances(s["model"], v))
+    reduced = best["loop"].rows()
+    confirmation = agreement(full, reduced) | {"fit_reduced": fl.fit_score(reduced, fit),
+                                               "fit_full": fl.fit_score(full, fit)}
+    return SplitResult(**{"split": name, "fit": fit, "score_on": target, "structure": s["name"], "rebased": rebased,
+            "steps": [dataclasses.asdict(x) for x in best["steps"]],
+            "held_out_before": held_out(s["base"], target).as_dict(),
+            "held_out_after": held_out(full, target).as_dict(), "held_out_rows": full,
+            # Table 5's measured values are Table 4 means: out of sample only for a fit on neither (the OMA column)
+            "table5_measured": held_out(full, "table5_measured").as_dict() if fit == "table5_oma" else None,
+            "unexplained": unexplained(full, target), "modes": characters(s, v.params), "confirmation": confirmation,
+            "fit_before": best["start"], "variant": variant_file(name),
+            "structures": [{"structure": r["structure"]["name"], "fit_start": r["start"],
+                            "log_posterior": round(r["log_posterior"], 2),
+                            "accepted": [f"{x.candidate} {x.value:.3g}" for x in r["steps"] if x.accepted],
+                            "held_out_reduced": held_out(r["loop"].rows(), target).as_dict()} for r in runs]},
+                       variant_model=reloaded(v))
+
+
+#: The library's effects beyond the first paper's model whose best gain the report gives: name -> candidate prefix.
+LIBRARY_EFFECTS = {"tissue": "tissue@", "wobble": "wobble@", "fingers": "fingers",
+                   "damping_cap": "high_frequency_damping"}
+
+
+def run_loop(params, settings: LoopSettings | None = None, *, progress: bool = True) -> LoopResult:
+    """Every split from every structure, their pooling, the in-sample scans and the hypotheses' runs.
+
+    Parameters
+    ----------
+    params
+        The start's parameter set (:class:`~handarm.fem.materials.Parameters`).
+    settings
+        The protocol's switches (:class:`~handarm.analysis.fidelity.result.LoopSettings`; defaults if None).
+    progress
+        Show a progress bar over the splits.
+    """
+    from handarm.analysis.fidelity import hypotheses as hy
+
+    t0 = time.perf_counter()
+    settings = settings or LoopSettings()
+    st = [_structure(n, g, params, settings) for n, g in settings.structures]
+    bar = tqdm(fl.SPLITS, desc="closed loop", unit="split", disable=not progress)
+    splits = [_split(st, name, fit, target, settings) for name, fit, target in bar]
+    clamped, contact = st[0], next((s for s in st if s["grip"] == "contact"), None)
+    run = fl.closed_loop(clamped["arm"], "table5_measured", cache=clamped["cache"], rebase=settings.rebase)
+    steps, rows = run.steps, run.rows()  # in sample
+    table5_in_sample = {"accepted": [f"{x.candidate} {x.value:.3g}" for x in steps if x.accepted],
+                        "table5_measured": held_out(rows, "table5_measured").as_dict(),
+                        "table4": held_out(rows, "table4").as_dict(),
+                        "unexplained": unexplained(rows, "table5_measured")["all channels"]}
+    pooled = pooled_leave_one_out(splits)
+    runs = [(x.split, x.steps) for x in splits] + [("in-sample table5_measured", [dataclasses.asdict(x)
+                                                                                  for x in steps])]
+    return LoopResult(
+        parameters=params.name, mesh_size=settings.mesh_size, subject=settings.subject, evidence=fl.EVIDENCE,
+        trunk_bands=settings.trunk_bands, table5_ceiling=table5_ceiling(), in_excitation=in_excitation(splits),
+        posture=hy.posture(splits, settings.subject, settings.mesh_size), splits=splits,
+        pooled_leave_one_out=pooled, next_step=hy.next_steps(pooled, table5_in_sample) | {
+            k: hy.best_scan(runs, prefix) for k, prefix in LIBRARY_EFFECTS.items()},
+        identifiability={x["name"]: fl.identifiability(x["arm"]) for x in st},
+        out_of_plane=hy.out_of_plane(clamped, params, splits, pooled, table5_in_sample),
+        in_sample_support_scan=support_scan(clamped, params),
+        in_sample_contact_scan=contact_scan(contact, params) if contact else [],
+        in_sample_fingers_scan=[{"structure": x["name"], "factor": fac, **held_out(fl.model_rows(
+            x["arm"], Modification(fingers=scaled_fingers(fac))), "table4").as_dict()}
+            for x in st for fac in settings.finger_scan],
+        in_sample_damping_cap_scan=hy.cap_scan(clamped, splits, settings.cap_scan),
+        in_sample_table5=table5_in_sample, start_modes=characters(clamped, params),
+        seconds=time.perf_counter() - t0, start_rows=clamped["base"])
+
+
+def support_scan(structure: dict, params) -> list[dict]:
+    """The pelvis support's stiffness scanned on all of Table 4 (in sample: an upper bound, never a claim)."""
+    k0 = params.materials["support"].E
+    return [{"support_n_per_m": float(k), **held_out(fl.model_rows(structure["arm"], Modification(
+        E_factor={r: k / k0 for r in SUPPORT_REGIONS})), "table4").as_dict()} for k in np.geomspace(1e3, 2e5, 9)]
+
+
+def contact_scan(structure: dict, params) -> list[dict]:
+    """The hand-handle contact's springs scanned on all of Table 4 (in sample)."""
+    kz0, ky0 = params.materials["contact_z"].E, params.materials["contact_y"].E
+    return [{"contact_z_n_per_m": float(kz), "contact_y_n_per_m": float(ky), **held_out(fl.model_rows(
+        structure["arm"], Modification(E_factor={"handle_contact_z": kz / kz0, "handle_contact_y": ky / ky0})),
+        "table4").as_dict()} for kz in np.geomspace(4.4e3, 5e5, 5) for ky in np.geomspace(4.9e2, 5e4, 3)]
