@@ -162,3 +162,12 @@ def test_no_docstring_carries_a_dated_measurement():
                 if dated.search(doc):
                     bad.append(f"{module}.{getattr(node, 'name', '')}")
     assert not bad, bad
+
+
+def test_a_step_function_reads_calls_and_writes_in_forty_lines():
+    """Each pipeline step (``handarm.steps.*_step``) stays a short read -> call the library -> write: protocol
+    belongs to the library, report prose to the step's markdown helpers."""
+    long = [f"{m}.{f.name}: {f.end_lineno - f.lineno + 1} lines" for m, p in MODULES.items()
+            if within(m, ("handarm.steps",)) for f in ast.walk(ast.parse(p.read_text()))
+            if isinstance(f, ast.FunctionDef) and f.name.endswith("_step") and f.end_lineno - f.lineno + 1 > 40]
+    assert not long, long

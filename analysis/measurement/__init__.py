@@ -5,5 +5,6 @@
 (:mod:`~handarm.analysis.measurement.oma`: band, decimation, order; estimators
 :mod:`~handarm.analysis.measurement.arma` and :mod:`~handarm.analysis.measurement.ssi`; the shared
 :mod:`~handarm.analysis.measurement.stability` rule) and modes over repetitions and subjects
-(:mod:`~handarm.analysis.measurement.modes`). Nothing here imports the FE code or the laboratory.
+(:mod:`~handarm.analysis.measurement.modes`), a set of files identified by every estimator
+(:mod:`~handarm.analysis.measurement.batch`). Nothing here imports the FE code or the laboratory.
 """

@@ -131,24 +131,11 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
     from handarm.analysis.plots import impedance_figure
 
     out = Path(out_root) / model
-    f, exact, nominal = _grid(n)
+    f, _, _ = _grid(n)
     t0 = time.perf_counter()
     forces, power, energy, meta = _solve(model, f, mesh=mesh, params=params, subject=subject, mesh_size=mesh_size)
     seconds = time.perf_counter() - t0
-    write_csv(out / "impedance.csv", _curve_rows(f, forces, "impedance"),
-              ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
-    write_csv(out / "apparent_mass.csv", _curve_rows(f, forces, "apparent_mass"),
-              ["frequency_hz", "axis", "modulus_kg", "phase_deg"])
-    w = 2 * np.pi * f
-    Z = {a: F / (1j * w) for a, F in forces.items()}
-    third = [{"nominal_hz": float(fn), "axis": a, "modulus_ns_per_m": float(abs(z)),
-              "phase_deg": float(np.degrees(np.angle(z))), "apparent_mass_kg": float(abs(z) / (2 * np.pi * fe))}
-             for a in Z for fn, fe, z in zip(nominal, exact, interpolate(f, Z[a], exact))]
-    write_csv(out / "impedance_third_octave.csv", third)
-    with atomic_path(out / "driving_point.npz") as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, frequency_hz=f, **{f"force_{a}": v for a, v in forces.items()},
-                            **{f"power:{k}": v for k, v in power.items()},
-                            **{f"energy:{k}": v for k, v in energy.items()}, meta=json.dumps(meta))
+    Z, third = write_curves(out, f, forces, power, energy, meta)
     summary = {"model": model, **{k: meta[k] for k in ("source", "parameters") if k in meta},
                "band_hz": list(ISO10068_BAND_HZ), "seconds": round(seconds, 2), "third_octave": third,
                # where |Z| peaks per axis (the rule that picks a model curve's resonances): what studies report
@@ -166,6 +153,47 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
                      reference_axis=reference_axis)
     write_json(out / "impedance.json", summary)
     return summary
+
+
+def write_curves(out: Path, f: np.ndarray, forces: dict, power: dict, energy: dict, meta: dict):
+    """The impedance and apparent-mass curves, their one-third-octave values and the solved powers
+    (``driving_point.npz``, for :func:`power_step`); returns the impedance per axis and the band rows."""
+    write_csv(out / "impedance.csv", _curve_rows(f, forces, "impedance"),
+              ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
+    write_csv(out / "apparent_mass.csv", _curve_rows(f, forces, "apparent_mass"),
+              ["frequency_hz", "axis", "modulus_kg", "phase_deg"])
+    w = 2 * np.pi * f
+    exact, nominal = third_octave_centres(*ISO10068_BAND_HZ)
+    Z = {a: F / (1j * w) for a, F in forces.items()}
+    third = [{"nominal_hz": float(fn), "axis": a, "modulus_ns_per_m": float(abs(z)),
+              "phase_deg": float(np.degrees(np.angle(z))), "apparent_mass_kg": float(abs(z) / (2 * np.pi * fe))}
+             for a in Z for fn, fe, z in zip(nominal, exact, interpolate(f, Z[a], exact))]
+    write_csv(out / "impedance_third_octave.csv", third)
+    with atomic_path(out / "driving_point.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, frequency_hz=f, **{f"force_{a}": v for a, v in forces.items()},
+                            **{f"power:{k}": v for k, v in power.items()},
+                            **{f"energy:{k}": v for k, v in energy.items()}, meta=json.dumps(meta))
+    return Z, third
+
+
+def segment_weightings(seg_p: dict, seg_e: dict, share: dict) -> dict[str, np.ndarray]:
+    """Each segment's weightings derived from its absorbed power and its strain energy; a segment that absorbs
+    (next to) nothing (a clamped trunk, the bare hand's rigid contact) gets none."""
+    weights = {f"{s}_power": derived_weighting(v) for s, v in seg_p.items() if share[s] > MIN_SHARE}
+    return weights | {f"{s}_strain_energy": derived_weighting(v) for s, v in seg_e.items()
+                      if share.get(s, 1) > MIN_SHARE and np.max(v) > 0}
+
+
+def exposures(f: np.ndarray, weights: dict, signal, channel: str, hours: float) -> tuple[list[dict], str]:
+    """The handle signal's weighted rms and A(8) under Wh and each derived weighting."""
+    exact, _ = third_octave_centres(*ISO10068_BAND_HZ)
+    bands, label = _handle_bands(signal, channel, exact)
+    exposure = [{"weighting": "wh", "a_w_ms2": weighted_rms(bands, wh(exact))}]
+    exposure += [{"weighting": k, "a_w_ms2": weighted_rms(bands, np.interp(np.log(exact), np.log(f), v))}
+                 for k, v in weights.items()]
+    for r in exposure:
+        r["a8_ms2"] = daily_exposure(r["a_w_ms2"], hours)
+    return exposure, label
 
 
 def _load(out: Path) -> tuple[np.ndarray, dict, dict, dict, dict]:
@@ -220,21 +248,12 @@ def power_step(out_root="results/biodynamics", *, model: str, signal=None, chann
                                                        **{f"{t}_w": float(v[i]) for t, v in tis.items()}}
                                                       for i, fi in enumerate(f)])
     share = {s: float(np.trapezoid(v, np.log(f)) / np.trapezoid(input_w, np.log(f))) for s, v in seg_p.items()}
-    # a segment that absorbs (next to) nothing (a clamped trunk, the bare hand's rigid contact) gets no weighting
-    weights = {f"{s}_power": derived_weighting(v) for s, v in seg_p.items() if share[s] > MIN_SHARE}
-    weights |= {f"{s}_strain_energy": derived_weighting(v) for s, v in seg_e.items() if share.get(s, 1) > MIN_SHARE
-                and np.max(v) > 0}
+    weights = segment_weightings(seg_p, seg_e, share)
     wh_abs = np.abs(wh(f))
     write_csv(out / "weightings.csv", [{"frequency_hz": float(fi), "wh": float(wh_abs[i]),
                                         **{k: float(v[i]) for k, v in weights.items()}} for i, fi in enumerate(f)])
     maxima = {"wh": float(f[np.argmax(wh_abs)]), **{k: float(f[np.argmax(v)]) for k, v in weights.items()}}
-    exact, nominal = third_octave_centres(*ISO10068_BAND_HZ)
-    bands, label = _handle_bands(signal, channel, exact)
-    exposure = [{"weighting": "wh", "a_w_ms2": weighted_rms(bands, wh(exact))}]
-    exposure += [{"weighting": k, "a_w_ms2": weighted_rms(bands, np.interp(np.log(exact), np.log(f), v))}
-                 for k, v in weights.items()]
-    for r in exposure:
-        r["a8_ms2"] = daily_exposure(r["a_w_ms2"], hours)
+    exposure, label = exposures(f, weights, signal, channel, hours)
     write_csv(out / "exposure.csv", exposure, ["weighting", "a_w_ms2", "a8_ms2"])
     absorbed_power_figure(f, seg_p, input_w, out / "absorbed_power.png", title=f"absorbed power: {model} (z_h)")
     weightings_figure(f, {k: v for k, v in weights.items() if k.endswith("_power")}, wh_abs,

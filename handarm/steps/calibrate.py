@@ -64,8 +64,17 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
     result = calibrate(model, base, tgt)
     rows = before_after_rows(result)
     write_csv(out_dir / "before_after.csv", rows)
-    # Both conditions, before and after, on the independent column with the shared metric; the calibrated
-    # condition's frequencies come with the result (40 modes each), the other condition needs its own solutions.
+    summary = summarise(result, base, tgt, independent_scores(model, base, result, measured), score_column)
+    write_json(out_dir / "summary.json", dataclasses.asdict(summary))
+    write_text(out_dir / "parameters.toml", result.parameters.to_toml())
+    write_text(out_dir / "before_after.md", before_after_markdown(rows, summary))
+    return dataclasses.asdict(summary)
+
+
+def independent_scores(model, base, result, measured) -> dict[str, dict]:
+    """Both conditions, before and after, on the independent column with the shared metric; the calibrated
+    condition's frequencies come with the result (40 modes each), the other condition needs its own solutions;
+    the paper's FE columns beside them."""
     known = {("shoulder_motion", "before"): result.frequencies_before,
              ("shoulder_motion", "after"): result.frequencies_after}
     scores = {}
@@ -78,9 +87,14 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
     for col, label in (("paper_fe_shoulder_motion_hz", "paper FE shoulder_motion"),
                        ("paper_fe_fixed_shoulder_hz", "paper FE fixed_shoulder")):
         scores[label] = score(table5_column(col), measured, band_hz=BAND).as_dict()
+    return scores
+
+
+def summarise(result, base, tgt, scores: dict, score_column: str) -> CalibrationSummary:
+    """The calibration's record: fitted values, bounds reached, identifiability, fit and independent scores."""
     bounds = default_bounds()
     value = lambda p, m, q: getattr(p.materials[m], q)  # noqa: E731
-    summary = CalibrationSummary(
+    return CalibrationSummary(
         condition="shoulder_motion", n_parameters_fitted=len(FREE),
         parameters={f"{m}.{q}": value(result.parameters, m, q) for m, q in FREE},
         initial={f"{m}.{q}": value(base, m, q) for m, q in FREE},
@@ -93,10 +107,6 @@ def calibration_step(mesh="results/mesh/arm.msh", out_dir="results/calibration",
                         for tag, f in (("before", result.frequencies_before), ("after", result.frequencies_after))},
         score_column=score_column, scores=scores, n_eigensolutions=result.n_eigensolutions, seconds=result.seconds,
         n_reduced=result.n_reduced, reduced_vs_full=result.reduced_vs_full)
-    write_json(out_dir / "summary.json", dataclasses.asdict(summary))
-    write_text(out_dir / "parameters.toml", result.parameters.to_toml())
-    write_text(out_dir / "before_after.md", before_after_markdown(rows, summary))
-    return dataclasses.asdict(summary)
 
 
 def before_after_markdown(rows: list[dict], summary: CalibrationSummary) -> str:

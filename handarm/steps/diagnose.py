@@ -154,6 +154,25 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
     rows = table5()
     sigma, n_pairs = paired_scatter([r["measured_transmissibility_hz"] for r in rows], [r["oma_arma_hz"] for r in rows])
     out = {"sigma": sigma, "sigma_from_pairs": n_pairs, "runs": {}}
+    for column in ("measured_transmissibility_hz", "oma_arma_hz"):
+        targets = table5_column(column)
+        d = diagnose_frequencies(targets, family, sigma=sigma)
+        out["runs"][column] = {"verdict": d.verdict, "claimed": d.claimed, "steps": d.steps,
+                               "score_before": d.score_before, "score_after": d.score_after,
+                               "ranking": d.ranking, "base_frequencies_hz": d.base_frequencies.tolist(),
+                               "final_frequencies_hz": d.final_frequencies.tolist(),
+                               "honest_score_before": score(d.base_frequencies, targets).as_dict(),
+                               "honest_score_after": score(d.final_frequencies, targets).as_dict(),
+                               "unpartnered_hz": d.unpartnered, "next_step": frequency_next_step(d)}
+    lines = table5_markdown(out)
+    write_json(Path(out_dir) / "report.json", out)
+    write_text(Path(out_dir) / "report.md", "\n".join(lines) + "\n")
+    return out
+
+def table5_markdown(out: dict) -> list[str]:
+    """The Table 5 diagnosis's report: the method, the caveat, and per column the verdict, the scores before and
+    after with their chance levels, and each step's candidate ranking."""
+    sigma, n_pairs = out["sigma"], out["sigma_from_pairs"]
     lines = ["# Diagnosis of the paper's measured resonances (Table 5), from the fixed-shoulder model", "",
              f"Targets: a measured column of Table 5; model: this project's FE arm with the default (Table 2) "
              f"parameters, shoulder fixed. Frequency scatter sigma = {100 * sigma:.1f} % (robust spread of the "
@@ -169,19 +188,12 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
              "measured resonances the fixed-shoulder model misses are ones only a moving shoulder provides, "
              "as the paper concluded; the curve-based diagnosis (transmissibility per channel, where extra "
              "modes do cost) is the stronger test.", ""]
-    for column in ("measured_transmissibility_hz", "oma_arma_hz"):
+    for column, run in out["runs"].items():
         targets = table5_column(column)
-        d = diagnose_frequencies(targets, family, sigma=sigma)
-        out["runs"][column] = {"verdict": d.verdict, "claimed": d.claimed, "steps": d.steps,
-                               "score_before": d.score_before, "score_after": d.score_after,
-                               "ranking": d.ranking, "base_frequencies_hz": d.base_frequencies.tolist(),
-                               "final_frequencies_hz": d.final_frequencies.tolist()}
-        sb, sa = d.score_before, d.score_after
-        hb, ha = (score(f, targets).as_dict() for f in (d.base_frequencies, d.final_frequencies))
-        ns = frequency_next_step(d)
-        out["runs"][column] |= {"honest_score_before": hb, "honest_score_after": ha, "unpartnered_hz": d.unpartnered,
-                                "next_step": ns}
-        lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{d.verdict}.**", ""]
+        sb, sa, hb, ha = (run[k] for k in ("score_before", "score_after", "honest_score_before",
+                                           "honest_score_after"))
+        ns = run["next_step"]
+        lines += [f"## Targets `{column}` ({targets.size} frequencies)", "", f"**{run['verdict']}.**", ""]
         if ns:
             lines += [f"Next step: {ns['text']}.", ""]
         lines += ["| | matched within 5 % | within 10 % | RMS rel. error (unmatched = 10 %) | model modes | "
@@ -191,12 +203,11 @@ def table5_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path =
                   f"| after | {sa['matched_5pct']} | {sa['matched_within_tolerance']} | "
                   f"{100 * sa['rms_relative_error']:.1f} % | {ha['n_model']} | {chance_cells(ha)} |", "",
                   "| step | candidate ranking (delta BIC, parameter) |", "|---|---|"]
-        for i, table in enumerate(d.ranking, 1):
+        for i, table in enumerate(run["ranking"], 1):
             cells = "; ".join(f"`{r['candidate']}` {r['delta_bic']:.1f} ("
                               + ", ".join(f"{k} {v:.3g}" for k, v in r["parameters"].items()
                                           if isinstance(v, float)) + ")" for r in table[:6])
             lines.append(f"| {i} | {cells} |")
         lines.append("")
-    write_json(Path(out_dir) / "report.json", out)
-    write_text(Path(out_dir) / "report.md", "\n".join(lines) + "\n")
-    return out
+    return lines
+

@@ -100,12 +100,8 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
         timing[f"{condition}_s"] = time.perf_counter() - t0
         cdir = out_dir / condition
         res[condition] = resonance_rows(frfs)
-        write_csv(cdir / "resonances.csv", res[condition], RESONANCE_COLUMNS)
         weighted += [r | {"condition": condition} for r in weighted_peaks(frfs)]
-        with atomic_path(cdir / "frf.npz") as tmp, open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **{f"f_{a}": frfs[a].frequencies_hz for a in AXES},
-                                **{f"H_{a}": frfs[a].H for a in AXES}, outputs=np.array(frfs["z"].outputs))
-        response_figures(frfs, condition, cdir, FORCE_N)
+        _write_in_plane(cdir, frfs, res[condition], condition)
         if plate is None:
             prune(cdir, (), "*_x.*")  # an earlier run's out-of-plane results are not this model's
             continue
@@ -121,8 +117,22 @@ def harmonic_step(mesh="results/mesh/arm.msh", out_dir="results/harmonic", *, pa
     write_csv(out_dir / "weighted_peaks.csv", weighted,
               ["condition", "location", "axis", "frequency_hz", "weighted_acceleration_ms2"])
     write_json(out_dir / "summary.json", {"scores": scores, "timing": timing, "parameters": p.name,
-                                          "rayleigh": {"alpha": d.alpha, "beta": d.beta,
-                                                       "floor_hz": getattr(d, "floor_hz", None),
-                                                       "floor_zeta": getattr(d, "floor_zeta", None),
-                                                       "cap_zeta": damping_floor_and_cap(d)[1]}})
+                                          "rayleigh": _damping_record(d)})
     return {"scores": scores, "timing": timing}
+
+
+def _write_in_plane(cdir: Path, frfs: dict, rows: list[dict], condition: str) -> None:
+    """One condition's in-plane resonances, FRFs (``frf.npz``, not in git) and response figures."""
+    from handarm.analysis.plots import response_figures
+
+    write_csv(cdir / "resonances.csv", rows, RESONANCE_COLUMNS)
+    with atomic_path(cdir / "frf.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **{f"f_{a}": frfs[a].frequencies_hz for a in AXES},
+                            **{f"H_{a}": frfs[a].H for a in AXES}, outputs=np.array(frfs["z"].outputs))
+    response_figures(frfs, condition, cdir, FORCE_N)
+
+
+def _damping_record(d) -> dict:
+    """The damping a run used, as ``summary.json`` records it."""
+    return {"alpha": d.alpha, "beta": d.beta, "floor_hz": getattr(d, "floor_hz", None),
+            "floor_zeta": getattr(d, "floor_zeta", None), "cap_zeta": damping_floor_and_cap(d)[1]}

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from handarm.analysis.measurement.channels import require_same_channels, select_channels
+from handarm.analysis.measurement.batch import identify_files
 from handarm.analysis.measurement.format import measurement_files, read
 from handarm.analysis.measurement.modes import GROUP_COLUMNS, MODE_COLUMNS, aggregate_modes
-from handarm.analysis.measurement.oma import OMASettings, identify
+from handarm.analysis.measurement.oma import OMASettings
 from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, h1, resonances, summarise_subjects
 from handarm.core.io import write_csv, write_json
 from handarm.geometry.sensors import RESPONSE_CHANNELS
@@ -50,7 +50,6 @@ def transmissibility_step(data: str | Path, out_dir: str | Path, *, fmin: float 
     return {"subjects": len(curves), "resonances": len(rows)}
 
 
-HAND_ARM_FMAX_HZ = 600.0  # the first paper's OMA band (its Fig. 3); the default for hand-arm channels
 
 
 def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | None = None,
@@ -64,54 +63,44 @@ def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | N
     ``stability.png`` (of the last file) and ``summary.json``; with two methods ``comparison.csv`` pairs their
     modes of each file.
     """
-    from handarm.analysis.plots import stability_figure
-
     settings = settings or OMASettings()
     methods = tuple(methods or (settings.method,))
     out_dir = Path(out_dir)
     files = measurement_files(data)
-    first = read(files[0])
-    names = select_channels(first, channels)
-    if settings.fmax is None and set(names) <= set(RESPONSE_CHANNELS):
-        settings = settings.replace(fmax=HAND_ARM_FMAX_HZ)
-    quantities = {c: first.quantity(c) for c in names}
-    rows: dict[str, list[dict]] = {m: [] for m in methods}
-    last, seconds, t0 = {}, dict.fromkeys(methods, 0.0), time.perf_counter()
-    for path in tqdm(files, desc="OMA", unit="file", disable=len(files) == 1):
-        m = first if path == files[0] else read(path)
-        require_same_channels(m, names, files[0].name)
-        y, subj = m.data(names), str(m.meta.get("subject", path.stem))
-        for method in methods:
-            t1 = time.perf_counter()
-            r = identify(y, m.fs_hz, settings.replace(method=method), progress=len(files) == 1)
-            seconds[method] += time.perf_counter() - t1
-            rows[method] += [{k: v for k, v in md.items() if k != "shape"} | {"file": path.name, "subject": subj}
-                             for md in r.modes]
-            last[method] = (r, path.stem)
+    t0 = time.perf_counter()
+    batch = identify_files(files, settings, methods, channels)
+    names, quantities, rows = batch.channels, batch.quantities, batch.rows
     result = {"files": len(files), "channels": names, "quantities": quantities, "methods": {}}
     for method in methods:
         folder = out_dir if len(methods) == 1 else out_dir / method
-        for path in files:
-            write_csv(folder / "per_file" / f"{path.stem}.csv", [r for r in rows[method] if r["file"] == path.name],
-                      MODE_COLUMNS)
-        write_csv(folder / "modes_per_measurement.csv", rows[method], ["file", "subject", *MODE_COLUMNS])
-        overall, per_subject = aggregate_modes(rows[method], rep_tol=rep_tol, subject_tol=subject_tol)
-        write_csv(folder / "modes.csv", overall, GROUP_COLUMNS if len(files) > 1 else MODE_COLUMNS + ["n_files"])
-        if len(files) > 1:
-            write_csv(folder / "modes_per_subject.csv", per_subject, ["subject", *GROUP_COLUMNS])
-        r, stem = last[method]
-        stability_figure(r, folder / "stability.png", title=f"({stem})")
-        per_file = {p.name: sum(x["file"] == p.name for x in rows[method]) for p in files}
-        summary = {"method": method, "files": len(files), "modes": len(overall), "modes_per_file": per_file,
-                   "channels": names, "quantities": quantities, "seconds": seconds[method],
-                   "settings_last_file": r.settings, "rep_tol": rep_tol, "subject_tol": subject_tol}
-        write_json(folder / "summary.json", summary)
-        result["methods"][method] = summary
+        result["methods"][method] = _write_method(folder, method, batch, files, rep_tol, subject_tol)
     if len(methods) == 2:
         write_csv(out_dir / "comparison.csv", compare_methods(rows[methods[0]], rows[methods[1]], methods),
                   COMPARISON_COLUMNS)
     result["seconds"] = time.perf_counter() - t0
     return result
+
+
+def _write_method(folder: Path, method: str, batch, files: list[Path], rep_tol: float, subject_tol: float) -> dict:
+    """One estimator's tables (per file, per measurement, grouped, per subject), stability figure and summary."""
+    from handarm.analysis.plots import stability_figure
+
+    rows = batch.rows[method]
+    for path in files:
+        write_csv(folder / "per_file" / f"{path.stem}.csv", [r for r in rows if r["file"] == path.name], MODE_COLUMNS)
+    write_csv(folder / "modes_per_measurement.csv", rows, ["file", "subject", *MODE_COLUMNS])
+    overall, per_subject = aggregate_modes(rows, rep_tol=rep_tol, subject_tol=subject_tol)
+    write_csv(folder / "modes.csv", overall, GROUP_COLUMNS if len(files) > 1 else MODE_COLUMNS + ["n_files"])
+    if len(files) > 1:
+        write_csv(folder / "modes_per_subject.csv", per_subject, ["subject", *GROUP_COLUMNS])
+    r, stem = batch.last[method]
+    stability_figure(r, folder / "stability.png", title=f"({stem})")
+    per_file = {p.name: sum(x["file"] == p.name for x in rows) for p in files}
+    summary = {"method": method, "files": len(files), "modes": len(overall), "modes_per_file": per_file,
+               "channels": batch.channels, "quantities": batch.quantities, "seconds": batch.seconds[method],
+               "settings_last_file": r.settings, "rep_tol": rep_tol, "subject_tol": subject_tol}
+    write_json(folder / "summary.json", summary)
+    return summary
 
 
 COMPARISON_COLUMNS = ["file", "frequency_a_hz", "frequency_b_hz", "frequency_rel_diff", "damping_a",

@@ -28,7 +28,7 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
     masses) instead of ``params``; with the contact, the modes are those of the hand on a still handle.
     Returns a dict of wall times (s) for assembly and each condition's eigensolution.
     """
-    from handarm.analysis.render import write_modes_vtu, write_out_of_plane_vtu
+    from handarm.analysis.render import write_modes_vtu
 
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
@@ -50,17 +50,25 @@ def modal_step(mesh: str | Path = "results/mesh/arm.msh", out_dir: str | Path = 
                         out_dir / condition / "modes.vtu")
         if plate is not None:
             t0 = time.perf_counter()
-            pm = plate.modes(p, condition, n_modes, masses=masses)
+            oop[condition] = _out_of_plane(plate, p, condition, n_modes, masses, out_dir / condition)
             timing[f"{condition}_out_of_plane_s"] = time.perf_counter() - t0
-            oop[condition] = out_of_plane_rows(pm)
-            write_csv(out_dir / condition / "out_of_plane_modes.csv", oop[condition], OUT_OF_PLANE_COLUMNS)
-            write_out_of_plane_vtu(plate, plate.expand(pm.modes.shapes, condition), pm.frequencies_hz,
-                                   out_dir / condition / "out_of_plane_modes.vtu")
         else:  # an earlier run's out-of-plane modes are not this model's
             prune(out_dir / condition, (), "out_of_plane*")
     write_table3(out_dir / "table3_comparison.md", rows, p.name, oop)
     write_json(out_dir / "timing.json", timing | {"parameters": p.name})
     return timing
+
+
+def _out_of_plane(plate, p, condition: str, n_modes: int, masses, folder: Path) -> list[dict]:
+    """One condition's out-of-plane modes: ``out_of_plane_modes.csv`` and ``.vtu``."""
+    from handarm.analysis.render import write_out_of_plane_vtu
+
+    pm = plate.modes(p, condition, n_modes, masses=masses)
+    rows = out_of_plane_rows(pm)
+    write_csv(folder / "out_of_plane_modes.csv", rows, OUT_OF_PLANE_COLUMNS)
+    write_out_of_plane_vtu(plate, plate.expand(pm.modes.shapes, condition), pm.frequencies_hz,
+                           folder / "out_of_plane_modes.vtu")
+    return rows
 
 
 def images_step(modal_dir: str | Path = "results/modal", *, n_images: int = 8) -> list[Path]:
