@@ -2,8 +2,9 @@
 frequency weightings derived from absorbed power, and daily exposures with them.
 
 - ISO 10068 gives the hand-arm driving-point impedance as modulus and phase at one-third-octave centres, 10-500
-  Hz; a reference file (:func:`read_reference`) carries such values with an optional band (``lower``, ``upper``),
-  and :func:`reference_score` counts the model values inside the band and the rms errors in dB and degrees.
+  Hz (:func:`iso10068_reference`: Annex A, each with its range); a reference file (:func:`read_reference`) carries
+  such values with an optional band (``lower``, ``upper``), and :func:`reference_score` counts the model values
+  inside the band (and the phases inside theirs, where given) and the rms errors in dB and degrees.
 - Energy-based exposure (the vibration power absorbed in the hand-arm as a predictor of injury; Dong et al.,
   the first paper's closing remark on "appropriate frequency weightings for ... different components"):
   :func:`derived_weighting` is the weighting under which a unit weighted acceleration dissipates the same power
@@ -54,6 +55,21 @@ class Reference:
     phase_deg: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    phase_lower: np.ndarray | None = None
+    phase_upper: np.ndarray | None = None
+
+
+def iso10068_reference(axis: str) -> Reference:
+    """ISO 10068:2012 Annex A's reference along hand axis ``axis`` (``x``, ``y``, ``z``): modulus and phase, each
+    with its range (:func:`handarm.core.reference.iso10068`)."""
+    from handarm.core.reference import ISO10068, iso10068
+
+    refs = iso10068()
+    if axis not in refs:
+        raise ParameterError("axis", f"ISO 10068 gives x, y and z, not {axis!r}")
+    r = refs[axis]
+    return Reference(f"{ISO10068} ({axis}_h)", r.frequency_hz, r.modulus, r.phase_deg, r.modulus_lower,
+                     r.modulus_upper, r.phase_lower, r.phase_upper)
 
 
 def _column(rows, name, path, *, required=True) -> np.ndarray:
@@ -123,7 +139,11 @@ def reference_score(f_hz, values, ref: Reference) -> dict:
     err_db = 20 * np.log10(np.abs(m) / ref.modulus[keep])
     err_deg = (np.degrees(np.angle(m)) - ref.phase_deg[keep] + 180) % 360 - 180
     ref_db, ref_deg = 20 * np.log10(ref.modulus[keep]), ref.phase_deg[keep]
-    return {"n_compared": int(keep.sum()), "n_with_band": int(banded.sum()), "inside_band": int(inside.sum()),
+    phase = {}
+    if ref.phase_lower is not None and ref.phase_upper is not None:
+        deg = np.degrees(np.angle(m))
+        phase = {"phase_inside_band": int(np.sum((deg >= ref.phase_lower[keep]) & (deg <= ref.phase_upper[keep])))}
+    return phase | {"n_compared": int(keep.sum()), "n_with_band": int(banded.sum()), "inside_band": int(inside.sum()),
             "rms_error_db": float(np.sqrt(np.mean(err_db**2))), "rms_error_deg": float(np.sqrt(np.mean(err_deg**2))),
             "mean_error_db": float(np.mean(err_db)), "constant_rms_error_db": float(np.std(ref_db)),
             "constant_rms_error_deg": float(np.std(ref_deg))}

@@ -177,6 +177,40 @@ def iso8041_wh() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 GOST_IMPEDANCE_YH = "gost_12_4_094_table23_impedance_yh.csv"
 
 
+#: ISO 10068:2012 Annex A: the reference driving-point impedance of the male hand-arm along x_h, y_h and z_h
+#: (modulus and phase, mean and range, at the 18 one-third-octave centres 10-500 Hz; source in ``SOURCES.md``).
+ISO10068 = "iso10068_2012_annexA_reference_impedance.csv"
+
+
+@dataclass(frozen=True)
+class ImpedanceReference:
+    """A reference impedance on one axis: modulus (N s/m) and phase (deg), each a mean and a range."""
+
+    axis: str
+    frequency_hz: np.ndarray
+    modulus: np.ndarray
+    modulus_lower: np.ndarray
+    modulus_upper: np.ndarray
+    phase_deg: np.ndarray
+    phase_lower: np.ndarray
+    phase_upper: np.ndarray
+
+
+@cache
+def iso10068() -> dict[str, ImpedanceReference]:
+    """ISO 10068:2012 Annex A per hand axis (``x``, ``y``, ``z``), frequencies increasing."""
+    rows = _rows(ISO10068)
+    cols = ("freq_Hz", "modulus_mean_Ns_per_m", "modulus_lower_Ns_per_m", "modulus_upper_Ns_per_m",
+            "phase_mean_deg", "phase_lower_deg", "phase_upper_deg")
+    out = {}
+    for axis in ("x", "y", "z"):
+        sel = sorted((r for r in rows if r["direction"] == f"{axis}h"), key=lambda r: float(r["freq_Hz"]))
+        if len(sel) != 18:
+            raise DataFileError(reference_path(ISO10068), f"{axis}h has {len(sel)} rows, expected 18")
+        out[axis] = ImpedanceReference(axis, *(np.array([float(r[c]) for r in sel]) for c in cols))
+    return out
+
+
 def reference_path(name: str):
     """The file system path of a packaged reference table (for readers that take a path)."""
     with resources.as_file(DATA / name) as path:

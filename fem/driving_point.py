@@ -94,30 +94,41 @@ class DrivingPoint:
 
 @dataclass(frozen=True)
 class _Terms:
-    """The damping model: Rayleigh, added loss factor, named discrete dashpots (full ``N x N`` matrices)."""
+    """The damping model: Rayleigh, a hysteretic loss factor per region (a complex modulus ``E (1 + i eta_r)``),
+    named discrete dashpots (full ``N x N`` matrices)."""
 
     rayleigh: Rayleigh
-    eta: float
+    eta: Mapping[str, float]
     dashpots: Mapping[str, sp.spmatrix]
 
-    def dynamic(self, w: float, K, M, C_d):
-        """``D(w)`` from total ``K``, ``M`` and the summed dashpot matrix."""
-        a, b = self.rayleigh.alpha, self.rayleigh.beta
-        return (1 + 1j * (self.eta + w * b)) * K + (-(w**2) + 1j * w * a) * M + 1j * w * C_d
+    def loss(self, region: str) -> float:
+        return self.eta.get(region, self.eta.get("*", 0.0))
 
-    def region_power(self, w, uKu, uMu) -> np.ndarray:
+    def dynamic(self, w: float, K, M, C_d, K_eta):
+        """``D(w)`` from total ``K``, ``M``, the summed dashpot matrix and ``K_eta = sum_r eta_r K_r``."""
+        a, b = self.rayleigh.alpha, self.rayleigh.beta
+        return (1 + 1j * w * b) * K + 1j * K_eta + (-(w**2) + 1j * w * a) * M + 1j * w * C_d
+
+    def region_power(self, w, uKu, uMu, region: str) -> np.ndarray:
         """Power (peak amplitude) dissipated by the Rayleigh and loss-factor terms of a region."""
-        return 0.5 * w * ((self.eta + w * self.rayleigh.beta) * uKu + w * self.rayleigh.alpha * uMu)
+        return 0.5 * w * ((self.loss(region) + w * self.rayleigh.beta) * uKu + w * self.rayleigh.alpha * uMu)
+
+    def lossy(self, parts: Mapping):
+        """``K_eta`` from the region stiffness matrices ``parts`` (region -> K) and the loss factors."""
+        return sum((self.loss(r) * K for r, K in parts.items() if self.loss(r)), 0 * next(iter(parts.values())))
 
 
 def _terms(damping, eta, dashpots, n) -> _Terms:
-    if not np.isfinite(eta) or eta < 0:
-        raise ParameterError("eta", f"loss factor must be finite and >= 0, got {eta!r}")
+    loss = dict(eta) if isinstance(eta, Mapping) else {"*": eta}
+    for region, v in loss.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
+            raise ParameterError("eta", f"loss factor of {region!r} must be finite and >= 0, got {v!r}")
     dashpots = dict(dashpots or {})
     for name, C in dashpots.items():
         if C.shape != (n, n):
             raise ParameterError("dashpots", f"dashpot {name!r} has shape {C.shape}, the model has {n} DOFs")
-    return _Terms(damping or default_damping(), float(eta), {k: sp.csr_matrix(v) for k, v in dashpots.items()})
+    return _Terms(damping or default_damping(), {k: float(v) for k, v in loss.items()},
+                  {k: sp.csr_matrix(v) for k, v in dashpots.items()})
 
 
 def _quad(c: np.ndarray, A) -> np.ndarray:
@@ -128,12 +139,13 @@ def _quad(c: np.ndarray, A) -> np.ndarray:
 def _direct(model, K, M, parts, part: PalmPartition, t: _Terms, f: np.ndarray):
     N = model.basis.N
     C_d = sum(t.dashpots.values(), sp.csr_matrix((N, N)))
+    K_eta = t.lossy({r: Kj for r, (Kj, _) in parts.items()})
     Fi, b = part.free, part.palm
     ub = np.zeros(N)
     ub[b] = part.r
     force, rows = np.empty(f.size, complex), []
     for i, w in enumerate(2 * np.pi * f):
-        D = t.dynamic(w, K, M, C_d).tocsr()
+        D = t.dynamic(w, K, M, C_d, K_eta).tocsr()
         u = ub.astype(complex)
         u[Fi] = spla.splu(D[Fi][:, Fi].tocsc()).solve(-(D[Fi][:, b] @ part.r))
         force[i] = part.r @ (D[b] @ u)
@@ -142,9 +154,12 @@ def _direct(model, K, M, parts, part: PalmPartition, t: _Terms, f: np.ndarray):
 
 
 def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor: float, n_krylov: int,
-                cache: dict) -> np.ndarray:
+                cache: dict, K_loss=None) -> np.ndarray:
     """``W = [psi, V]`` on all DOFs (module docstring); the factor of ``K_FF`` and the normal modes are shared
-    through ``cache`` by drives with the same free DOFs (a held palm: z_h and y_h)."""
+    through ``cache`` by drives with the same free DOFs (a held palm: z_h and y_h). ``K_loss``: the stiffness
+    whose loss factor is set (``sum_r eta_r K_r``): a local complex modulus couples the real modes, and each basis
+    vector ``v`` gets its first-order correction ``K_FF^-1 (K_loss v)_F`` (``psi`` included: the constraint mode
+    of ``K + i K_loss`` is not ``psi``)."""
     Fi, b, N = part.free, part.palm, K.shape[0]
     key = (Fi.tobytes(), cutoff_factor * fmax)
     em = enforced_motion(K, M, part, lu=cache[key][0] if key in cache else None)
@@ -155,6 +170,15 @@ def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor
     for _ in range(int(n_krylov)):
         cols.append(v[:, None])
         v = em.lu.solve(em.MFF @ v)
+    if K_loss is not None:  # the loss's load on every vector so far: the first-order correction of each
+        psi_full = np.zeros(N)
+        psi_full[Fi], psi_full[b] = em.psi, part.r
+        Kl = sp.csr_matrix(K_loss)
+        V0 = np.hstack(cols)
+        load = np.asarray(Kl[Fi][:, Fi] @ V0)
+        cols.append(em.lu.solve(np.asarray(Kl @ psi_full)[Fi])[:, None])
+        first = em.lu.solve(load)
+        cols += [first, em.lu.solve(np.asarray(Kl[Fi][:, Fi] @ first))]  # and its second order
     for C in t.dashpots.values():  # static attachment vectors of every DOF a dashpot touches
         C = sp.csr_matrix(C)
         touched = np.unique(C.nonzero()[0])
@@ -172,25 +196,61 @@ def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor
     return W
 
 
-def _modal(W: np.ndarray, parts, t: _Terms, f: np.ndarray):
-    """Force and reduced coordinates ``c = [1, q]`` per frequency on the projection ``W``."""
-    Kw = {k: project(K, W) for k, (K, _) in parts.items()}
-    Mw = {k: project(M, W) for k, (_, M) in parts.items()}
-    Cw = {k: project(C, W) for k, C in t.dashpots.items()}
-    K, M = sum(Kw.values()), sum(Mw.values())
-    C_d = sum(Cw.values(), np.zeros_like(K))
-    c = np.zeros((f.size, W.shape[1]), complex)
-    force = np.empty(f.size, complex)
-    for i, w in enumerate(2 * np.pi * f):
-        D = t.dynamic(w, K, M, C_d)
-        c[i, 0] = 1.0
-        c[i, 1:] = np.linalg.solve(D[1:, 1:], -D[1:, 0])
-        force[i] = D[0] @ c[i]
-    return force, c, {k: (Kw[k], Mw[k]) for k in parts}, Cw
+@dataclass(frozen=True)
+class ProjectedDrive:
+    """One drive's arm on its Ritz basis ``W = [psi, V]``: the region and dashpot matrices projected once, so that a
+    new damping model (Rayleigh, loss factors, dashpots' sizes) costs dense solves of a few dozen unknowns.
+
+    ``regions``: region -> (K_w, M_w); ``dashpots``: name -> C_w (dense, on the basis); ``outputs``: the basis's
+    rows at named DOFs (:meth:`response`)."""
+
+    axis: str
+    frequency_max_hz: float
+    regions: Mapping[str, tuple[np.ndarray, np.ndarray]]
+    dashpots: Mapping[str, np.ndarray]
+    outputs: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def solve(self, f_hz, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
+        """Force per unit handle displacement and the reduced coordinates ``c = [1, q]`` on ``f_hz``."""
+        f = np.asarray(f_hz, float)
+        if f.size and f.max() > self.frequency_max_hz * (1 + 1e-9):
+            raise ParameterError("frequencies", f"{f.max():g} Hz lies above the basis's {self.frequency_max_hz:g}")
+        t = _terms(damping, eta, {}, 0)
+        K = sum(k for k, _ in self.regions.values())
+        M = sum(m for _, m in self.regions.values())
+        K_eta = t.lossy({r: k for r, (k, _) in self.regions.items()})
+        C_d = sum(self.dashpots.values(), np.zeros_like(K))
+        c = np.zeros((f.size, K.shape[0]), complex)
+        force = np.empty(f.size, complex)
+        for i, w in enumerate(2 * np.pi * f):
+            D = t.dynamic(w, K, M, C_d, K_eta)
+            c[i, 0] = 1.0
+            c[i, 1:] = np.linalg.solve(D[1:, 1:], -D[1:, 0])
+            force[i] = D[0] @ c[i]
+        return force, c
+
+    def impedance(self, f_hz, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
+        """``Z = F / v`` (N s/m) on ``f_hz``."""
+        f = np.asarray(f_hz, float)
+        return self.solve(f, damping, eta)[0] / (2j * np.pi * f)
+
+    def response(self, f_hz, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
+        """Impedance ``Z`` (N s/m) and the displacement of each output DOF per unit palm displacement
+        (``(n_f, n_outputs)``, in :attr:`outputs`' order)."""
+        f = np.asarray(f_hz, float)
+        force, c = self.solve(f, damping, eta)
+        rows = np.array(list(self.outputs.values())) if self.outputs else np.zeros((0, c.shape[1]))
+        return force / (2j * np.pi * f), c @ rows.T
+
+
+def _project(W: np.ndarray, parts, t: _Terms, axis: str, fmax: float, outputs=None) -> ProjectedDrive:
+    return ProjectedDrive(axis, fmax, {k: (project(K, W), project(M, W)) for k, (K, M) in parts.items()},
+                          {k: project(C, W) for k, C in t.dashpots.items()},
+                          {name: W[dof].copy() for name, dof in (outputs or {}).items()})
 
 
 def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip: str = "held",
-                   damping: Rayleigh | None = None, eta: float = 0.0,
+                   damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0,
                    dashpots: Mapping[str, sp.spmatrix] | None = None, solver: str = "modal",
                    cutoff_factor: float = 1.5, n_krylov: int = 6) -> dict[str, DrivingPoint]:
     """Driving-point force, impedance and per-region absorbed power of ``model`` under ``params`` and
@@ -205,8 +265,9 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
     axes
         Drive axes (:data:`DRIVE_AXES`); with a held palm they share one set of normal modes.
     damping, eta, dashpots
-        Rayleigh coefficients (default :func:`~handarm.fem.harmonic.default_damping`), an added constant loss
-        factor, and named discrete dashpot matrices (``N x N``, on free DOFs).
+        Rayleigh coefficients (default :func:`~handarm.fem.harmonic.default_damping`), a hysteretic loss factor
+        (one for every region, or region -> loss factor, ``"*"`` for the rest), and named discrete dashpot
+        matrices (``N x N``, on free DOFs).
     solver
         ``"modal"`` (default) or ``"direct"``.
     """
@@ -235,13 +296,42 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
             force, c, proj = _direct(model, K, M, parts, part, t, f)
             Cw = t.dashpots
         else:
-            W = _ritz_basis(K, M, part, t, float(f.max()), cutoff_factor, n_krylov, cache)
-            force, c, proj, Cw = _modal(W, parts, t, f)
+            proportional = len({t.loss(r) for r in parts}) == 1  # one loss factor everywhere: real modes exact
+            W = _ritz_basis(K, M, part, t, float(f.max()), cutoff_factor, n_krylov, cache,
+                            None if proportional else t.lossy({r: Kj for r, (Kj, _) in parts.items()}))
+            pd = _project(W, parts, t, axis, float(f.max()))
+            force, c = pd.solve(f, t.rayleigh, t.eta)
+            proj, Cw = pd.regions, pd.dashpots
         scale = 2 / w**4  # peak displacement amplitude 1 -> unit rms acceleration
-        power = {r: scale * t.region_power(w, _quad(c, Kj), _quad(c, Mj)) for r, (Kj, Mj) in proj.items()}
+        power = {r: scale * t.region_power(w, _quad(c, Kj), _quad(c, Mj), r) for r, (Kj, Mj) in proj.items()}
         power.update({f"dashpot:{k}": scale * 0.5 * w**2 * _quad(c, C) for k, C in Cw.items()})
         energy = {r: scale * 0.25 * _quad(c, Kj) for r, (Kj, _) in proj.items()}
         out[axis] = DrivingPoint(f, axis, force, power, energy)
+    return out
+
+
+def drive_projections(model, params, condition: str, fmax_hz: float, *, axes=DRIVE_AXES, grip: str = "held",
+                      cutoff_factor: float = 1.5, n_krylov: int = 6,
+                      outputs: Mapping[str, int] | None = None, lossy=()) -> dict[str, ProjectedDrive]:
+    """Each drive's arm projected on its Ritz basis for frequencies up to ``fmax_hz`` (:class:`ProjectedDrive`):
+    solved once, evaluated under any damping model. ``model``: an :class:`~handarm.fem.model.ArmModel` (z_h, y_h)
+    or a :class:`~handarm.fem.plate.PlateArm` (x_h); ``outputs``: name -> DOF whose motion :meth:`ProjectedDrive.
+    response` gives (e.g. the sensor channels); ``lossy``: the regions that will share one loss factor (the basis
+    holds the first-order corrections of their complex modulus, so any common loss factor of theirs is evaluated
+    accurately; another split of losses is first-order only)."""
+    if grip == "contact":
+        raise ParameterError("grip", "the driving point is the palm clamped in the handle (held or free_y)")
+    unit = model.unit_matrices(params)
+    E, rho = model.weights(params)
+    parts = {r: (E[i] * unit.K_region(i), rho[i] * unit.M_region(i)) for i, r in enumerate(model.region_names)}
+    K, M = unit.combine(E, rho)
+    t, cache, out = _terms(None, 0.0, {}, model.basis.N), {}, {}
+    for axis in axes:
+        part = (model.grip_partition(condition) if axis not in DRIVE_AXES else
+                palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis]))
+        K_loss = sum((parts[r][0] for r in lossy), sp.csr_matrix(K.shape)) if lossy else None
+        W = _ritz_basis(K, M, part, t, float(fmax_hz), cutoff_factor, n_krylov, cache, K_loss)
+        out[axis] = _project(W, parts, t, axis, float(fmax_hz), outputs)
     return out
 
 

@@ -1,0 +1,270 @@
+"""The FE arm as a biodynamic model of a person: one parameter set scored on ISO 10068's driving-point impedance
+and on the first paper's measured transmissibility (Table 4), fitted on one and scored on the other.
+
+Structure
+---------
+The loop's structure (the mean subject's shoulder-motion arm, the pelvis on its compliant support, the calibrated
+parameters) with two additions that a bonded palm lacks:
+
+- **the hand-handle interface** (:mod:`handarm.fem.hand_interface`): the skin under the handle, the palm tissue
+  (spring and dashpot) in series with the arm, the fingers' tissue on its own path; one interface per direction
+  of the grip. ISO 10068 treats the three directions as independent, and its Model 2 has its own parameters per
+  axis; here ``radial`` serves z_h and, unless fitted on its own (``normal``), x_h: both directions are radial to
+  the cylindrical handle, whose axis is y_h (``axial``) — an assumption the cross-validation tests;
+- **a hysteretic loss factor of the soft tissue** (muscle, joints, trunk; a complex modulus ``E (1 + i eta)``):
+  a loss that does not grow with frequency as Rayleigh's stiffness term does, nor explode at low frequency as its
+  mass term does. Soft tissue's loss factor is about 0.1-0.3 (``docs/assumptions.md``); the fit's range is 0-0.6.
+
+The impedance is the standard's posture (elbow 90 deg, palm held along z_h and y_h; x_h through the out-of-plane
+slab, :mod:`handarm.fem.plate`); the transmissibility is the first paper's (elbow 180 deg, the handle driving along
+z_h, palm free along y_h as the loop's best structure), through the same z_h interface: the palm moves at
+``v_p / v = Z_c / (Z_c + Z_a)`` of the handle, so each sensor's transmissibility is the bonded palm's times it.
+
+Residuals
+---------
+Per axis and one-third-octave band: the log-modulus error over its sd, and the phase error over its sd. ISO
+10068 gives a range per band, not an sd: the range is read as +-2 sd (``sd = ln(upper / lower) / 4`` for the
+modulus, ``(upper - lower) / 4`` for the phase), an assumption.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from handarm.analysis.biodynamics import Reference, iso10068_reference, reference_score
+from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
+from handarm.analysis.scoring import BAND_HZ
+from handarm.core.errors import ParameterError
+from handarm.fem.driving_point import DrivingPoint, ProjectedDrive, drive_projections
+from handarm.fem.hand_interface import RANGES, HandInterface
+from handarm.fem.harmonic import default_damping
+from handarm.geometry.layout import tissue_class
+from handarm.geometry.sensors import CHANNEL_PROBES, channel_parts
+
+#: The tissue classes the soft-tissue loss factor acts on.
+SOFT_TISSUE = ("muscle", "joint", "trunk")
+#: The soft tissue's loss factor range of the fit.
+ETA_RANGE = (0.0, 0.6)
+#: Hand axes of ISO 10068.
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class BiodynamicSet:
+    """The parameters the fit adds to the FE arm: the soft tissue's loss factor and the interfaces."""
+
+    eta_soft: float = 0.0
+    radial: HandInterface = HandInterface()
+    axial: HandInterface = HandInterface()
+    normal: HandInterface | None = None
+
+    def __post_init__(self) -> None:
+        if not ETA_RANGE[0] <= self.eta_soft <= ETA_RANGE[1]:
+            raise ParameterError("eta_soft", f"must be in [{ETA_RANGE[0]:g}, {ETA_RANGE[1]:g}], got "
+                                             f"{self.eta_soft!r}")
+
+    def interface(self, axis: str) -> HandInterface:
+        """The interface of a hand axis: ``axial`` for y_h, ``radial`` for z_h (and x_h without ``normal``)."""
+        if axis not in AXES:
+            raise ParameterError("axis", f"unknown hand axis {axis!r}; known: {', '.join(AXES)}")
+        return self.axial if axis == "y" else (self.normal or self.radial) if axis == "x" else self.radial
+
+    def as_dict(self) -> dict:
+        out = {"eta_soft": self.eta_soft, "radial": self.radial.as_dict(), "axial": self.axial.as_dict()}
+        return out | ({"normal": self.normal.as_dict()} if self.normal else {})
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> BiodynamicSet:
+        known = {"eta_soft", "radial", "axial", "normal"}
+        extra = sorted(set(d) - known)
+        if extra:
+            raise ParameterError(extra[0], f"not a field of the biodynamic set; known: {', '.join(sorted(known))}")
+        try:
+            ifaces = {k: HandInterface(**d[k]) for k in ("radial", "axial", "normal") if d.get(k)}
+        except TypeError as exc:
+            raise ParameterError("interface", str(exc)) from None
+        return cls(float(d.get("eta_soft", 0.0)), **ifaces)
+
+
+def soft_loss(model, eta: float) -> dict[str, float]:
+    """Region -> loss factor: ``eta`` on the soft tissue's regions of ``model``, none elsewhere."""
+    regions = model.layout.by_name if hasattr(model, "layout") else model.model.layout.by_name
+    return {r: eta for r in model.region_names if tissue_class(regions[r]) in SOFT_TISSUE}
+
+
+@dataclass
+class Arms:
+    """The solved arms: the standard's posture projected per axis, the paper's posture with the sensor channels."""
+
+    posture_90: Mapping[str, ProjectedDrive]
+    posture_180: ProjectedDrive
+    loss_90: Mapping[str, dict[str, float]]
+    loss_180: dict[str, float]
+
+    @classmethod
+    def build(cls, params, *, subject="mean", mesh_size: float, condition: str = "shoulder_motion") -> Arms:
+        """Mesh both postures of ``subject`` and project their drives (the only costly part)."""
+        from handarm.fem.model import ArmModel
+        from handarm.fem.plate import PlateArm
+        from handarm.geometry.anthropometry import resolve_subject
+
+        s = resolve_subject(subject)
+        m90 = ArmModel.of_subject(s, elbow_angle_deg=90.0, mesh_size=mesh_size, support=True)
+        fmax = max(BAND_HZ[1], 500.0)
+        p90 = dict(drive_projections(m90, params, condition, fmax))
+        plate = PlateArm(m90)
+        p90 |= drive_projections(plate, params, condition, fmax, axes=("x",))
+        m180 = ArmModel.of_subject(s, elbow_angle_deg=180.0, mesh_size=mesh_size, support=True)
+        outputs = {ch: int(m180.sensor_dofs[probe][comp]) for ch, (probe, comp) in CHANNEL_PROBES.items()}
+        p180 = drive_projections(m180, params, condition, fmax, axes=("z",), grip="free_y", outputs=outputs)["z"]
+        loss = {"x": soft_loss(plate, 1.0), "y": soft_loss(m90, 1.0), "z": soft_loss(m90, 1.0)}
+        return cls(p90, p180, loss, soft_loss(m180, 1.0))
+
+    def arm_impedance(self, axis: str, f_hz, eta: float) -> np.ndarray:
+        """The bonded palm's impedance along ``axis`` at elbow 90 deg with the soft tissue's loss ``eta``."""
+        return self.posture_90[axis].impedance(f_hz, default_damping(), {r: eta * v for r, v in
+                                                                         self.loss_90[axis].items()})
+
+    def impedance(self, axis: str, f_hz, bset: BiodynamicSet) -> np.ndarray:
+        """The handle's impedance along ``axis`` (elbow 90 deg) through the interface."""
+        f = np.asarray(f_hz, float)
+        return bset.interface(axis).impedance(2 * np.pi * f, self.arm_impedance(axis, f, bset.eta_soft))[0]
+
+    def transmissibility(self, f_hz, bset: BiodynamicSet | None) -> np.ndarray:
+        """``(n_f, 6)`` handle-to-sensor transmissibility at elbow 180 deg (z_h drive; ``None``: bonded palm)."""
+        f = np.asarray(f_hz, float)
+        eta = bset.eta_soft if bset else 0.0
+        za, t = self.posture_180.response(f, default_damping(), {r: eta * v for r, v in self.loss_180.items()})
+        if bset is None:
+            return t
+        return t * bset.radial.impedance(2 * np.pi * f, za)[1][:, None]
+
+
+def transmissibility_rows(arms: Arms, bset: BiodynamicSet | None, n: int = 2000) -> list[dict]:
+    """The resonances of the transmissibility per channel, picked as measured peaks are
+    (:func:`handarm.analysis.measurement.transmissibility.resonances`): rows ``location, axis, frequency_hz,
+    damping_ratio``."""
+    f = np.geomspace(*BAND_HZ, n)
+    T = arms.transmissibility(f, bset)
+    rows = []
+    for i, ch in enumerate(CHANNEL_PROBES):
+        location, axis = channel_parts(ch)
+        for r in resonances(TransmissibilityCurve(f, T[:, i], np.ones(f.size), ch)):
+            rows.append({"location": location, "axis": axis, "frequency_hz": r["frequency_hz"],
+                         "damping_ratio": r["damping_ratio"]})
+    return rows
+
+
+def band_residuals(Z: np.ndarray, ref: Reference) -> np.ndarray:
+    """Log-modulus and phase residuals over their sds (module docstring), the modulus's first."""
+    sd_m = np.log(ref.upper / ref.lower) / 4
+    sd_p = (ref.phase_upper - ref.phase_lower) / 4
+    dm = np.log(np.abs(Z) / ref.modulus) / sd_m
+    dp = ((np.degrees(np.angle(Z)) - ref.phase_deg + 180) % 360 - 180) / sd_p
+    return np.r_[dm, dp]
+
+
+# --- the fit: each interface's six parameters, and the loss factor, on bounded coordinates ------------------
+_LOG = ("stiffness", "damping", "finger_stiffness", "finger_damping")
+_FIELDS = tuple(f.name for f in dataclasses.fields(HandInterface))
+
+
+def _bounds(name: str) -> tuple[float, float]:
+    lo, hi = RANGES[name]
+    return (np.log(lo), np.log(hi)) if name in _LOG else (lo, hi)
+
+
+def _encode(bset: BiodynamicSet, slots: tuple[str, ...]) -> np.ndarray:
+    x = [bset.eta_soft]
+    for slot in slots:
+        iface = getattr(bset, slot) or bset.radial
+        x += [np.log(getattr(iface, k)) if k in _LOG else getattr(iface, k) for k in _FIELDS]
+    return np.array(x)
+
+
+def _decode(x: np.ndarray, slots: tuple[str, ...], start: BiodynamicSet) -> BiodynamicSet:
+    """``start`` with the loss factor and the ``slots``' interfaces of ``x``."""
+    kw, i = {"eta_soft": float(np.clip(x[0], *ETA_RANGE))}, 1
+    for slot in slots:
+        vals = {}
+        for k in _FIELDS:
+            lo, hi = RANGES[k]
+            vals[k] = float(np.clip(np.exp(x[i]) if k in _LOG else x[i], lo, hi))
+            i += 1
+        kw[slot] = HandInterface(**vals)
+    return dataclasses.replace(start, **kw)
+
+
+@dataclass(frozen=True)
+class ImpedanceFit:
+    """A fitted set, what it was fitted on, and its residual's chi-square."""
+
+    bset: BiodynamicSet
+    fitted_on: tuple[str, ...]
+    chi2: float
+    n_residuals: int
+    n_parameters: int
+
+
+def fit_impedance(arms: Arms, axes: tuple[str, ...], *, own_normal: bool = False,
+                  start: BiodynamicSet | None = None, eta_fixed: float | None = None) -> ImpedanceFit:
+    """Least squares of :func:`band_residuals` on ISO 10068's ``axes``; the interfaces those axes use (and, with
+    ``own_normal``, x_h's own) and the soft tissue's loss factor (held at ``eta_fixed`` when given)."""
+    if not axes or set(axes) - set(AXES):
+        raise ParameterError("axes", f"fit on a non-empty subset of {AXES}, got {axes!r}")
+    free = {"radial": "z" in axes or ("x" in axes and not own_normal), "axial": "y" in axes,
+            "normal": own_normal and "x" in axes}
+    slots = tuple(k for k, used in free.items() if used)
+    refs = {a: iso10068_reference(a) for a in axes}
+    start = start or BiodynamicSet(eta_soft=0.2)
+    x0 = _encode(start, slots)
+    lo = np.array([ETA_RANGE[0]] + [_bounds(k)[0] for _ in slots for k in _FIELDS])
+    hi = np.array([ETA_RANGE[1]] + [_bounds(k)[1] for _ in slots for k in _FIELDS])
+    if eta_fixed is not None:
+        x0[0], lo[0], hi[0] = eta_fixed, eta_fixed - 1e-12, eta_fixed + 1e-12
+    x0 = np.clip(x0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+    arm = {a: {} for a in axes}  # the bonded arm's impedance depends on the loss factor only: cached by it
+
+    def res(x):
+        bset = _decode(x, slots, start)
+        out = []
+        for a in axes:
+            f = refs[a].frequency_hz
+            key = round(bset.eta_soft, 12)
+            if key not in arm[a]:
+                arm[a][key] = arms.arm_impedance(a, f, bset.eta_soft)
+            Z = bset.interface(a).impedance(2 * np.pi * f, arm[a][key])[0]
+            out.append(band_residuals(Z, refs[a]))
+        return np.concatenate(out)
+
+    sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
+    best = _decode(sol.x, slots, start)
+    r = res(sol.x)
+    return ImpedanceFit(best, tuple(axes), float(r @ r), int(r.size), int(sol.x.size - (eta_fixed is not None)))
+
+
+def impedance_scores(arms: Arms, bset: BiodynamicSet) -> dict[str, dict]:
+    """Per ISO axis: modulus and phase bands in range, rms dB and deg errors, the best constant's (the floor)."""
+    out = {}
+    for a in AXES:
+        ref = iso10068_reference(a)
+        out[a] = reference_score(ref.frequency_hz, arms.impedance(a, ref.frequency_hz, bset), ref)
+    return out
+
+
+def passive(arms: Arms, bset: BiodynamicSet, f_hz) -> bool:
+    """``Re Z >= 0`` and ``|phase| <= 90 deg`` on every axis (a passive driving point)."""
+    return all(np.all(arms.impedance(a, f_hz, bset).real >= -1e-9) for a in AXES)
+
+
+def driving_point_through(dp: DrivingPoint, bset: BiodynamicSet) -> DrivingPoint:
+    """An FE driving point (the bonded palm, :func:`handarm.fem.driving_point.driving_point`) through the set's
+    interface of its axis (:func:`handarm.fem.hand_interface.with_interface`)."""
+    from handarm.fem.hand_interface import with_interface
+
+    return with_interface(dp, bset.interface(dp.axis))
