@@ -16,7 +16,7 @@ M := results/mesh/arm.msh
 .deps.mk: .venv/.installed $(SRC)
 	$(HANDARM) deps --out $@
 
-.PHONY: all results install test lint bench studies mesh convergence fidelity biodynamics calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
+.PHONY: all results install test lint bench studies mesh convergence fidelity biodynamics impedance-fit calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
@@ -108,11 +108,19 @@ results/diagnosis/study.md: .venv/.installed $(STEP_diagnose_study)
 # Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~5 min): the FE arm in
 # both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the
 # pipeline's mesh), and the glove-hand-arm model bare and with the Air1 glove.
-BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 glove_bare glove_air1
+BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 fe_biodynamic_elbow90 glove_bare glove_air1
 GOST := core/data/gost_12_4_094_table23_impedance_yh.csv
 biodynamics: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json)
 results/biodynamics/%/impedance.json: $(M) $(P) $(STEP_impedance) $(GOST)
-	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE) --reference $(GOST)) --out results/biodynamics
+	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,$(if $(findstring biodynamic,$*),--params $(BIO),--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE)) --reference $(GOST)) --out results/biodynamics
+# The FE arm through the hand-handle interface, fitted on ISO 10068 and Table 4 and scored on the other (~5 min):
+# results/fidelity/impedance.md, the shipped set biodynamic.toml (its impedance and power: fe_biodynamic_elbow90).
+BIO := results/fidelity/biodynamic.toml
+impedance-fit: results/fidelity/impedance.json
+results/fidelity/impedance.json: $(P) $(STEP_impedance_fit)
+	$(HANDARM) impedance-fit --params $(P) --results results
+$(BIO): results/fidelity/impedance.json
+results/biodynamics/fe_biodynamic_elbow90/impedance.json: $(BIO)
 .PRECIOUS: results/biodynamics/%/impedance.json
 results/biodynamics/%/power.json: results/biodynamics/%/impedance.json $(STEP_power)
 	$(HANDARM) power --model $* --out results/biodynamics
@@ -126,7 +134,7 @@ results/studies/%/report.md: studies/%.toml .venv/.installed $(STEP_study)
 	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
-results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json $(STEP_report)
+results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/fidelity/impedance.json results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json $(STEP_report)
 	$(HANDARM) report --results results
 
 test: .venv/.installed

@@ -187,6 +187,31 @@ def impedance_figure(f_hz, impedance: dict[str, np.ndarray], path, *, title: str
     return save_figure(fig, path)
 
 
+def impedance_overlay_figure(f_hz, curves: dict[str, np.ndarray], reference, path, *, title: str = "") -> Path:
+    """One axis's impedance of several variants (``name -> complex Z`` on ``f_hz``) over a reference's mean and
+    range (modulus and phase, shaded)."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    r = reference
+    a1.fill_between(r.frequency_hz, r.lower, r.upper, color="0.85", label="reference range")
+    a1.plot(r.frequency_hz, r.modulus, "ks", mfc="none", label="reference mean")
+    if r.phase_lower is not None:
+        a2.fill_between(r.frequency_hz, r.phase_lower, r.phase_upper, color="0.85")
+    a2.plot(r.frequency_hz, r.phase_deg, "ks", mfc="none")
+    for i, (name, z) in enumerate(curves.items()):
+        a1.loglog(f_hz, np.abs(z), color=f"C{i}", label=name)
+        a2.semilogx(f_hz, np.degrees(np.angle(z)), color=f"C{i}")
+    a1.set_ylabel("|Z| (N s/m)")
+    a2.set_ylabel("phase (deg)")
+    a2.set_xlabel("frequency (Hz)")
+    a2.set_ylim(-100, 100)
+    a1.legend(fontsize=8)
+    a1.set_title(title)
+    for a in (a1, a2):
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def absorbed_power_figure(f_hz, power: dict[str, np.ndarray], input_w, path, *, title: str = "") -> Path:
     """Absorbed power per segment, stacked, with the driving-point input power (which their sum equals); below,
     each segment's share of the input."""

@@ -149,20 +149,14 @@ def _transmissibility(a):
 
 def _oma(a):
     from handarm.analysis.measurement.oma import OMASettings
-    from handarm.steps.measurement import oma_step
+    from handarm.steps.measurement import oma_lines, oma_step
 
     methods = ("arma", "ssi-cov") if a.method == "both" else (a.method,)
     settings = OMASettings(fmin=a.fmin, fmax=a.fmax, decimate=a.decimate, fs_target=a.fs_target, p_max=a.order)
     out = a.out or f"results/oma/{_name(a.data)}"
     s = oma_step(a.data, out, settings=settings, channels=a.channels, methods=methods, rep_tol=a.rep_tol,
                  subject_tol=a.subject_tol)
-    for method, m in s["methods"].items():
-        used = m["settings_last_file"]
-        per_file = ", ".join(f"{k}: {v}" for k, v in list(m["modes_per_file"].items())[:6])
-        print(f"{method}: {m['modes']} modes{' over ' + str(m['files']) + ' files' if m['files'] > 1 else ''} "
-              f"({per_file}{', ...' if m['files'] > 6 else ''}) in {used['fmin']:.3g}-{used['fmax']:.3g} Hz, "
-              f"{len(m['channels'])} channels, decimation {used['decimate']}, orders 1..{used['p_max']} "
-              f"(BIC order {used['p_bic']}), {m['seconds']:.1f} s")
+    print(oma_lines(s))
     print(f"-> {out}")
 
 
@@ -243,6 +237,12 @@ def _report(a):
     print(write_report(a.results))
 
 
+def _impedance_fit(a):
+    from handarm.steps.impedance_fit import impedance_fit_step
+
+    print(impedance_fit_step(a.results, params=a.params, mesh_size=a.mesh_size)["summary"])
+
+
 def _deps(a):
     from handarm.steps.deps import deps_step
 
@@ -250,6 +250,7 @@ def _deps(a):
 
 
 _mesh_arg, _params_arg = arg("--mesh", default=MESH), arg("--params", default=None, help=PARAMS_HELP)
+_study_mesh_arg = arg("--mesh-size", type=float, default=STUDY_MESH_SIZE)
 _variant_arg = arg("--variant", default=None, help="a model variant file (e.g. results/fidelity/variants/*.toml) "
                    "instead of --params: its support, hand-handle contact, parameters and sensor masses")
 _workers_arg = arg("--workers", type=int, default=None, help="local dask worker processes (default: the CPU count; "
@@ -339,7 +340,7 @@ COMMANDS = (
         arg("--condition", choices=CONDITIONS, default="shoulder_motion", help="FE base model's condition"),
         arg("--params", default=None, help="material parameter TOML, or `default` for the Table 2 set (default: "
             "results/calibration/parameters.toml when it exists, else the Table 2 set)"),
-        arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
+        _study_mesh_arg,
         arg("--workers", type=int, default=None, help="processes fitting a step's candidates (default: 2, or 1 "
             "on a one-core machine)"),
         arg("--out", default=None, help="default results/diagnosis/<data folder name>"))),
@@ -348,8 +349,7 @@ COMMANDS = (
     Command("diagnose-study", "blind diagnosis of virtual-lab sets with random undeclared effects",
             _diagnose_study, (arg("--out", default="results/diagnosis"), arg("--fe-cases", type=int, default=30),
                               arg("--glove-cases", type=int, default=30), arg("--seed", type=int, default=7),
-                              arg("--mesh-size", type=float, default=STUDY_MESH_SIZE),
-                              _workers_arg, _scheduler_arg)),
+                              _study_mesh_arg, _workers_arg, _scheduler_arg)),
     Command("impedance", "driving-point impedance and apparent mass (ISO 10068 quantities) of one model",
             _impedance, (arg("--model", required=True, help="fe_<condition>_elbow<angle> | glove_bare | glove_air1"),
                          _mesh_arg, _params_arg, arg("--subject", default="mean", help="FE models: mean | low | "
@@ -366,6 +366,8 @@ COMMANDS = (
                      help="daily exposure time (h)"), arg("--out", default="results/biodynamics"))),
     Command("report", "write results/REPORT.md from the tables the other steps wrote", _report,
             (arg("--results", default="results"),)),
+    Command("impedance-fit", "the FE arm through the hand-handle interface, fitted on ISO 10068 and Table 4, "
+            "scored on the other", _impedance_fit, (_params_arg, _study_mesh_arg, arg("--results", default="results"))),
     Command("deps", "write each command's make prerequisites, derived from its step's imports", _deps,
             (arg("--out", default=".deps.mk"),)),
 )

@@ -13,5 +13,7 @@
   scored on the third);
 - :mod:`~handarm.analysis.fidelity.out_of_plane`: the out-of-plane (x_h) hypothesis, as an upper bound;
 - :mod:`~handarm.analysis.fidelity.hypotheses`: the hypotheses and in-sample scans run around the loop;
-- :mod:`~handarm.analysis.fidelity.result`: the protocol's typed settings and result.
+- :mod:`~handarm.analysis.fidelity.result`: the protocol's typed settings and result;
+- :mod:`~handarm.analysis.fidelity.impedance`: the FE arm through the hand-handle interface, scored on ISO 10068's
+  impedance and on Table 4; :mod:`~handarm.analysis.fidelity.biodynamic`: its cross-validation and the set it ships.
 """

@@ -52,6 +52,9 @@ SOFT_TISSUE = ("muscle", "joint", "trunk")
 ETA_RANGE = (0.0, 0.6)
 #: Hand axes of ISO 10068.
 AXES = ("x", "y", "z")
+#: The drives' normal modes up to this many times 500 Hz (with the loss corrections in the basis: within 1e-2 of a
+#: direct complex solve at the soft tissue's loss factors, ``tests/test_biodynamic.py``).
+CUTOFF_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
@@ -92,9 +95,10 @@ class BiodynamicSet:
 
 
 def soft_loss(model, eta: float) -> dict[str, float]:
-    """Region -> loss factor: ``eta`` on the soft tissue's regions of ``model``, none elsewhere."""
+    """Region -> loss factor: ``eta`` on the soft tissue's regions of ``model``, none elsewhere (the bones, and the
+    support's and contact's springs, which are no layout regions)."""
     regions = model.layout.by_name if hasattr(model, "layout") else model.model.layout.by_name
-    return {r: eta for r in model.region_names if tissue_class(regions[r]) in SOFT_TISSUE}
+    return {r: eta for r in model.region_names if r in regions and tissue_class(regions[r]) in SOFT_TISSUE}
 
 
 @dataclass
@@ -115,14 +119,16 @@ class Arms:
 
         s = resolve_subject(subject)
         m90 = ArmModel.of_subject(s, elbow_angle_deg=90.0, mesh_size=mesh_size, support=True)
-        fmax = max(BAND_HZ[1], 500.0)
-        p90 = dict(drive_projections(m90, params, condition, fmax))
         plate = PlateArm(m90)
-        p90 |= drive_projections(plate, params, condition, fmax, axes=("x",))
         m180 = ArmModel.of_subject(s, elbow_angle_deg=180.0, mesh_size=mesh_size, support=True)
-        outputs = {ch: int(m180.sensor_dofs[probe][comp]) for ch, (probe, comp) in CHANNEL_PROBES.items()}
-        p180 = drive_projections(m180, params, condition, fmax, axes=("z",), grip="free_y", outputs=outputs)["z"]
         loss = {"x": soft_loss(plate, 1.0), "y": soft_loss(m90, 1.0), "z": soft_loss(m90, 1.0)}
+        kw = {"cutoff_factor": CUTOFF_FACTOR, "lossy": tuple(loss["z"])}
+        fmax = max(BAND_HZ[1], 500.0)
+        p90 = dict(drive_projections(m90, params, condition, fmax, **kw))
+        p90 |= drive_projections(plate, params, condition, fmax, axes=("x",), **kw)
+        outputs = {ch: int(m180.sensor_dofs[probe][comp]) for ch, (probe, comp) in CHANNEL_PROBES.items()}
+        p180 = drive_projections(m180, params, condition, fmax, axes=("z",), grip="free_y", outputs=outputs,
+                                 **kw)["z"]
         return cls(p90, p180, loss, soft_loss(m180, 1.0))
 
     def arm_impedance(self, axis: str, f_hz, eta: float) -> np.ndarray:
@@ -212,21 +218,31 @@ class ImpedanceFit:
 
 
 def fit_impedance(arms: Arms, axes: tuple[str, ...], *, own_normal: bool = False,
-                  start: BiodynamicSet | None = None, eta_fixed: float | None = None) -> ImpedanceFit:
+                  start: BiodynamicSet | None = None, eta_fixed: float | None = None,
+                  fixed: Mapping[str, float] | None = None,
+                  references: Mapping[str, Reference] | None = None) -> ImpedanceFit:
     """Least squares of :func:`band_residuals` on ISO 10068's ``axes``; the interfaces those axes use (and, with
-    ``own_normal``, x_h's own) and the soft tissue's loss factor (held at ``eta_fixed`` when given)."""
+    ``own_normal``, x_h's own) and the soft tissue's loss factor (held at ``eta_fixed`` when given); ``fixed``:
+    ``"<slot>.<field>" -> value`` held too (e.g. ``{"radial.stiffness": 1e4}``); ``references``: axis ->
+    reference other than ISO 10068's (a test's synthetic target, another standard's table)."""
     if not axes or set(axes) - set(AXES):
         raise ParameterError("axes", f"fit on a non-empty subset of {AXES}, got {axes!r}")
     free = {"radial": "z" in axes or ("x" in axes and not own_normal), "axial": "y" in axes,
             "normal": own_normal and "x" in axes}
     slots = tuple(k for k, used in free.items() if used)
-    refs = {a: iso10068_reference(a) for a in axes}
+    refs = {a: (references or {}).get(a) or iso10068_reference(a) for a in axes}
     start = start or BiodynamicSet(eta_soft=0.2)
     x0 = _encode(start, slots)
     lo = np.array([ETA_RANGE[0]] + [_bounds(k)[0] for _ in slots for k in _FIELDS])
     hi = np.array([ETA_RANGE[1]] + [_bounds(k)[1] for _ in slots for k in _FIELDS])
-    if eta_fixed is not None:
-        x0[0], lo[0], hi[0] = eta_fixed, eta_fixed - 1e-12, eta_fixed + 1e-12
+    held = {0: eta_fixed} if eta_fixed is not None else {}
+    for key, value in (fixed or {}).items():
+        slot, name = key.split(".", 1)
+        if slot not in slots or name not in _FIELDS:
+            raise ParameterError("fixed", f"{key!r} is not a fitted field; fitted: {', '.join(slots)} x {_FIELDS}")
+        held[1 + slots.index(slot) * len(_FIELDS) + _FIELDS.index(name)] = np.log(value) if name in _LOG else value
+    for i, v in held.items():
+        x0[i], lo[i], hi[i] = v, v - 1e-12 * max(1.0, abs(v)), v + 1e-12 * max(1.0, abs(v))
     x0 = np.clip(x0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     arm = {a: {} for a in axes}  # the bonded arm's impedance depends on the loss factor only: cached by it
 
@@ -245,7 +261,7 @@ def fit_impedance(arms: Arms, axes: tuple[str, ...], *, own_normal: bool = False
     sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
     best = _decode(sol.x, slots, start)
     r = res(sol.x)
-    return ImpedanceFit(best, tuple(axes), float(r @ r), int(r.size), int(sol.x.size - (eta_fixed is not None)))
+    return ImpedanceFit(best, tuple(axes), float(r @ r), int(r.size), int(sol.x.size - len(held)))
 
 
 def impedance_scores(arms: Arms, bset: BiodynamicSet) -> dict[str, dict]:

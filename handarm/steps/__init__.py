@@ -16,6 +16,8 @@ target:
 - :mod:`~handarm.steps.fidelity_loop`: ``fidelity-loop`` (the closed loop's protocol, written out), its report in
   :mod:`~handarm.steps.fidelity_loop_report` and :mod:`~handarm.steps.fidelity_hypotheses_report`;
 - :mod:`~handarm.steps.fidelity_observed`: ``fidelity-observed`` (variants observed through OMA-ARMA);
+- :mod:`~handarm.steps.impedance_fit`: ``impedance-fit`` (the FE arm through the hand-handle interface on ISO 10068
+  and Table 4, cross-validated; the ``biodynamic`` set);
 - :mod:`~handarm.steps.lab`: ``simulate``, ``oma-check``, ``diagnose-study`` (the side that knows a truth);
 - :mod:`~handarm.steps.study`: ``study`` (studies on dask);
 - :mod:`~handarm.steps.deps`: ``deps`` (the make prerequisites of every command, from its imports);

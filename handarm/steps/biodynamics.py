@@ -49,9 +49,13 @@ FLAT_BAND_RMS = 1.0
 
 
 def parse_model(name: str) -> tuple[str, str | None, float | None]:
-    """``("fe", condition, elbow angle)`` or ``("glove", glove, None)`` of a model name."""
+    """``("fe", condition, elbow angle)``, ``("biodynamic", "shoulder_motion", elbow angle)`` or ``("glove", glove,
+    None)`` of a model name."""
     if name in GLOVES:
         return "glove", GLOVES[name], None
+    m = re.fullmatch(r"fe_biodynamic_elbow(\d+(?:\.\d+)?)", name)
+    if m:
+        return "biodynamic", "shoulder_motion", float(m.group(1))
     m = re.fullmatch(r"fe_(\w+?)_elbow(\d+(?:\.\d+)?)", name)
     if not m or m.group(1) not in CONDITIONS:
         raise ParameterError("model", f"unknown model {name!r}; use fe_<{'|'.join(CONDITIONS)}>_elbow<angle> "
@@ -101,16 +105,44 @@ def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tup
     from handarm.fem.materials import resolve_parameters
     from handarm.fem.plate import PlateArm
 
-    model, source = _arm(mesh, elbow, subject, mesh_size)
-    p = resolve_parameters(params)
-    dps = driving_points(model, p, what, f)
-    dps["x"] = driving_point(PlateArm(model), p, what, f, axis="x")  # the same slab out of plane
+    if kind == "biodynamic":
+        dps, model, source, p = _biodynamic(params, f, elbow, subject)
+    else:
+        model, source = _arm(mesh, elbow, subject, mesh_size)
+        p = resolve_parameters(params)
+        dps = driving_points(model, p, what, f)
+        dps["x"] = driving_point(PlateArm(model), p, what, f, axis="x")  # the same slab out of plane
     regions = model.layout.by_name
+    parts = {r: (regions[r].segment, tissue_class(regions[r])) if r in regions else (r, r) for r in dps["z"].power}
+    parts |= {k: (k.split(":")[1], "interface") for k in parts if k.startswith("interface:")}
     meta = {"source": source, "parameters": p.name, "n_dofs": int(model.basis.N),
-            "segment": {r: regions[r].segment for r in model.region_names},
-            "tissue": {r: tissue_class(regions[r]) for r in model.region_names},
-            "order": [*SEGMENTS, *TISSUE_CLASSES]}
+            "segment": {r: s for r, (s, _) in parts.items()}, "tissue": {r: t for r, (_, t) in parts.items()},
+            "order": ["palm_tissue", "fingers", *SEGMENTS, *TISSUE_CLASSES, "interface"]}
     return {a: d.force for a, d in dps.items()}, dict(dps["z"].power), dict(dps["z"].strain_energy), meta
+
+
+def _biodynamic(params, f, elbow: float, subject: str):
+    """The ``biodynamic`` set's driving points (its file is ``params``): the arm on its support with the soft
+    tissue's loss, through the hand-handle interface of each axis (:mod:`handarm.analysis.fidelity.impedance`)."""
+    from handarm.analysis.fidelity.biodynamic import load_biodynamic
+    from handarm.analysis.fidelity.impedance import CUTOFF_FACTOR, soft_loss
+    from handarm.fem.driving_point import driving_point, driving_points
+    from handarm.fem.hand_interface import with_interface
+    from handarm.fem.model import ArmModel
+    from handarm.fem.plate import PlateArm
+    from handarm.geometry.anthropometry import resolve_subject
+
+    if params is None:
+        raise ParameterError("params", "the biodynamic model needs its set's file (results/fidelity/biodynamic.toml,"
+                             " written by handarm impedance-fit)")
+    p, bset, size = load_biodynamic(params)
+    model = ArmModel.of_subject(resolve_subject(subject), elbow_angle_deg=elbow, mesh_size=size, support=True)
+    plate = PlateArm(model)
+    kw = {"cutoff_factor": CUTOFF_FACTOR}
+    dps = driving_points(model, p, "shoulder_motion", f, eta=soft_loss(model, bset.eta_soft), **kw)
+    dps["x"] = driving_point(plate, p, "shoulder_motion", f, axis="x", eta=soft_loss(plate, bset.eta_soft), **kw)
+    source = f"{subject} subject, elbow {elbow:g} deg, {1000 * size:g} mm, on the support, through the interface"
+    return {a: with_interface(d, bset.interface(a)) for a, d in dps.items()}, model, source, p
 
 
 def _curve_rows(f, forces, quantity) -> list[dict]:

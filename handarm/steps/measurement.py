@@ -81,6 +81,19 @@ def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | N
     return result
 
 
+def oma_lines(s: dict) -> str:
+    """What ``handarm oma`` prints: per method, the modes found, the band, channels, decimation and orders."""
+    out = []
+    for method, m in s["methods"].items():
+        used = m["settings_last_file"]
+        per_file = ", ".join(f"{k}: {v}" for k, v in list(m["modes_per_file"].items())[:6])
+        out.append(f"{method}: {m['modes']} modes{' over ' + str(m['files']) + ' files' if m['files'] > 1 else ''} "
+                   f"({per_file}{', ...' if m['files'] > 6 else ''}) in {used['fmin']:.3g}-{used['fmax']:.3g} Hz, "
+                   f"{len(m['channels'])} channels, decimation {used['decimate']}, orders 1..{used['p_max']} "
+                   f"(BIC order {used['p_bic']}), {m['seconds']:.1f} s")
+    return "\n".join(out)
+
+
 def _write_method(folder: Path, method: str, batch, files: list[Path], rep_tol: float, subject_tol: float) -> dict:
     """One estimator's tables (per file, per measurement, grouped, per subject), stability figure and summary."""
     from handarm.analysis.plots import stability_figure

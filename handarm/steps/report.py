@@ -122,11 +122,30 @@ def _glance_section(results: Path) -> list[str]:
                   f"{chance_cells(oma['held_out_after'])} |", "",
                   "Where the models resonate against Table 4's measured ranges (transmissibility from the handle to "
                   "the wrist, elbow and shoulder):", "", "![resonance map](fidelity/resonance_map.png)", ""]
-    imp = results / "biodynamics" / "fe_shoulder_motion_elbow90" / "impedance.png"
-    if imp.exists():
-        lines += ["Its driving-point impedance at elbow 90 deg, ISO 10068's posture (details under \"Driving-point "
-                  "impedance\" below):", "", "![impedance](biodynamics/fe_shoulder_motion_elbow90/impedance.png)", ""]
-    return lines
+    return lines + _impedance_glance(results)
+
+
+def _impedance_glance(results: Path) -> list[str]:
+    """The driving-point impedance against ISO 10068: each variant's bands in range per axis and its Table 4."""
+    from handarm.analysis.scoring import chance_cells
+
+    f = results / "fidelity" / "impedance.json"
+    if not f.exists():
+        return []
+    out = json.loads(f.read_text())
+    lines = ["Its driving-point impedance at elbow 90 deg, ISO 10068's posture, and its transmissibility at the "
+             "extended arm, with the hand-handle interface fitted on one and scored on the other "
+             "([fidelity/impedance.md](fidelity/impedance.md)):", "",
+             "| bone density | variant | fitted to | x_h | y_h | z_h | Table 4 matched | precision | chance | p |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for label, x in out["sets"].items():
+        for v in x["variants"]:
+            iso = " | ".join(f"{v['iso'][a]['inside_band']} of 18" for a in ("x", "y", "z"))
+            t = v["table4"]
+            lines.append(f"| {label} | {v['name']} | {v['fitted_to']} | {iso} | {t['matched']} of 54 | "
+                         f"{chance_cells(t)} |")
+    return lines + ["", "(|Z| inside ISO 10068's range, of its 18 one-third-octave bands.)", "",
+                    "![impedance along z_h](fidelity/impedance_z.png)", ""]
 
 
 def write_report(results: str | Path = "results") -> Path:

@@ -1,0 +1,146 @@
+"""The biodynamic protocol: the FE arm with the hand-handle interface fitted on one data set and scored on the
+others — ISO 10068's driving-point impedance on three axes and the first paper's Table 4 — and the file of the
+chosen set.
+
+The variants, side by side (:func:`cross_validation`):
+
+- the bonded palm, the closed loop's structure (its leave-one-out variants were fitted on Table 4; their damping
+  floor below 12 Hz is left out here, a driving point has no modes to floor): scored on ISO 10068;
+- fitted on ISO z_h + y_h (x_h through the radial interface): scored on ISO x_h and on Table 4;
+- fitted on ISO's three axes (x_h its own interface): scored on Table 4;
+- ``biodynamic``, fitted jointly (:func:`joint_fit`): the one set the project ships.
+
+Library: :mod:`handarm.analysis.fidelity.impedance` (the structure, the residuals, the least squares).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from handarm.analysis.biodynamics import iso10068_reference, reference_score
+from handarm.analysis.fidelity.impedance import (
+    AXES,
+    Arms,
+    BiodynamicSet,
+    fit_impedance,
+    impedance_scores,
+    transmissibility_rows,
+)
+from handarm.core.errors import ParameterError
+
+#: The joint fit's grid: the soft tissue's loss factor and the z_h palm tissue's spring, the two parameters the
+#: transmissibility depends on (the others are fitted on ISO 10068 at each point).
+JOINT_ETA = (0.1, 0.2, 0.3, 0.45, 0.6)
+JOINT_STIFFNESS = tuple(float(k) for k in np.geomspace(4e3, 2.2e5, 7))
+
+
+@dataclass
+class VariantScore:
+    """One variant's scores: ISO 10068 per axis, Table 4 at the extended arm, what it was fitted to."""
+
+    name: str
+    fitted_to: str
+    bset: BiodynamicSet | None
+    iso: dict[str, dict]
+    table4: dict
+    chi2: float | None = None
+    rows: list[dict] = dataclasses.field(default_factory=list, repr=False)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "fitted_to": self.fitted_to, "set": self.bset.as_dict() if self.bset else None,
+                "iso": self.iso, "table4": self.table4, "chi2_iso": self.chi2}
+
+
+def bonded_scores(arms: Arms) -> dict[str, dict]:
+    """ISO 10068 scores of the bonded palm (no interface, no soft-tissue loss)."""
+    out = {}
+    for a in AXES:
+        ref = iso10068_reference(a)
+        out[a] = reference_score(ref.frequency_hz, arms.arm_impedance(a, ref.frequency_hz, 0.0), ref)
+    return out
+
+
+def score_variant(arms: Arms, name: str, fitted_to: str, bset: BiodynamicSet | None,
+                  chi2: float | None = None) -> VariantScore:
+    """Score a set (``None``: the bonded palm) on ISO 10068's three axes and on Table 4."""
+    from handarm.analysis.fidelity.tables import table4_score
+
+    rows = transmissibility_rows(arms, bset)
+    iso = bonded_scores(arms) if bset is None else impedance_scores(arms, bset)
+    return VariantScore(name, fitted_to, bset, iso, table4_score(rows).as_dict(), chi2, rows)
+
+
+def joint_fit(arms: Arms, progress: bool = False) -> tuple[VariantScore, list[dict]]:
+    """ISO 10068 (three axes, x_h its own interface) and Table 4 together: at each point of the grid
+    (:data:`JOINT_ETA` x :data:`JOINT_STIFFNESS`) the other parameters are fitted on ISO by least squares, and the
+    point with the highest joint log likelihood ``-chi2_ISO / 2 + matched(Table 4)`` is chosen (each matched
+    resonance a likelihood ratio of e, the closed loop's weight, :mod:`handarm.analysis.fidelity.loop`)."""
+    from tqdm import tqdm
+
+    from handarm.analysis.fidelity.tables import table4_score
+
+    grid, best = [], None
+    points = [(e, k) for e in JOINT_ETA for k in JOINT_STIFFNESS]
+    for eta, k in tqdm(points, desc="joint fit", unit="point", disable=not progress):
+        fit = fit_impedance(arms, AXES, own_normal=True, eta_fixed=eta, fixed={"radial.stiffness": k})
+        t4 = table4_score(transmissibility_rows(arms, fit.bset), n_random=200)
+        logl = -fit.chi2 / 2 + t4.matched
+        grid.append({"eta_soft": eta, "radial_stiffness": k, "chi2_iso": fit.chi2, "table4_matched": t4.matched,
+                     "table4_n_model": t4.n_model, "log_likelihood": logl})
+        if best is None or logl > best[0]:
+            best = (logl, fit)
+    fit = best[1]
+    return score_variant(arms, "biodynamic", "ISO 10068 x_h, y_h, z_h + Table 4 (joint)", fit.bset,
+                         fit.chi2), grid
+
+
+def cross_validation(arms: Arms, progress: bool = False) -> dict:
+    """The variants side by side (module docstring): the bonded palm (the closed loop's structure, fitted on
+    Table 4), fitted on ISO z_h + y_h (x_h and Table 4 held out), on ISO's three axes (Table 4 held out), and
+    jointly (:func:`joint_fit`)."""
+    zy = fit_impedance(arms, ("z", "y"))
+    xyz = fit_impedance(arms, AXES, own_normal=True)
+    joint, grid = joint_fit(arms, progress)
+    variants = [score_variant(arms, "bonded palm", "Table 4 (the closed loop's leave-one-out structure)", None),
+                score_variant(arms, "iso_zy", "ISO 10068 z_h + y_h", zy.bset, zy.chi2),
+                score_variant(arms, "iso_xyz", "ISO 10068 x_h, y_h, z_h", xyz.bset, xyz.chi2), joint]
+    return {"variants": variants, "joint_grid": grid}
+
+
+def biodynamic_toml(name: str, params, bset: BiodynamicSet, *, mesh_size: float, fitted_to: str, note: str) -> str:
+    """The file of a biodynamic set: the FE arm's parameters (as a parameter file), the mesh it was fitted on, and
+    the loss factor and interfaces (``[biodynamic]``; read by :func:`load_biodynamic`)."""
+    def table(head: str, d: dict) -> list[str]:
+        return [f"[{head}]", *(f"{k} = {v!r}" for k, v in d.items()), ""]
+
+    d = bset.as_dict()
+    lines = [f"# {note}", "", "[biodynamic]", f"fitted_to = {fitted_to!r}".replace("'", '"'),
+             f"mesh_size = {mesh_size!r}", f"eta_soft = {d['eta_soft']!r}", ""]
+    for slot in ("radial", "axial", "normal"):
+        if slot in d:
+            lines += table(f"biodynamic.{slot}", d[slot])
+    return params.to_toml().replace(f'name = "{params.name}"', f'name = "{name}"', 1) + "\n" + "\n".join(lines)
+
+
+def load_biodynamic(path) -> tuple[object, BiodynamicSet, float]:
+    """``(parameters, set, mesh size)`` of a biodynamic set's file; a bad entry names the file."""
+    from pathlib import Path
+
+    from handarm.core.errors import DataFileError
+    from handarm.core.io import read_toml
+    from handarm.fem.materials import parameters_of
+
+    path = Path(path)
+    data = read_toml(path, "biodynamic set file")
+    b = data.get("biodynamic")
+    if not isinstance(b, dict):
+        raise DataFileError(path, "needs a [biodynamic] table")
+    try:
+        bset = BiodynamicSet.from_dict({k: v for k, v in b.items() if k not in ("fitted_to", "mesh_size")})
+        mesh_size = float(b["mesh_size"])
+    except (ParameterError, KeyError, TypeError, ValueError) as exc:
+        raise DataFileError(path, f"[biodynamic]: {exc}") from None
+    return parameters_of(data, path, extra=("biodynamic",)), bset, mesh_size

@@ -1,0 +1,128 @@
+"""Step ``handarm impedance-fit``: the FE arm through the hand-handle interface, fitted on one of ISO 10068's
+impedance and the first paper's Table 4 and scored on the other (:mod:`handarm.analysis.fidelity.biodynamic`).
+
+Writes ``results/fidelity/impedance.json``, ``impedance.md``, ``impedance_<axis>.png`` (each variant over the
+reference range), ``biodynamic.toml`` (the shipped set) and the set's resonances at the extended arm,
+``results/transmissibility/model/biodynamic/resonances.csv``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from handarm.analysis.biodynamics import iso10068_reference
+from handarm.analysis.fidelity.biodynamic import biodynamic_toml, cross_validation
+from handarm.analysis.fidelity.impedance import AXES, Arms
+from handarm.analysis.scoring import chance_cells
+from handarm.core.io import write_csv, write_json, write_text
+from handarm.fem.materials import resolve_parameters
+from handarm.geometry.arm import STUDY_MESH_SIZE
+
+
+def impedance_fit_step(results: str | Path = "results", *, params=None, mesh_size: float = STUDY_MESH_SIZE,
+                       progress: bool = True) -> dict:
+    """Build both postures of each parameter set (:func:`parameter_sets`), run the cross-validation, write the
+    tables, figures and the ``biodynamic`` set (the anatomical set's joint fit)."""
+    t0, results = time.perf_counter(), Path(results)
+    fid, out, runs = results / "fidelity", {"mesh_size": mesh_size, "sets": {}}, {}
+    for label, p in parameter_sets(resolve_parameters(params)).items():
+        t1 = time.perf_counter()
+        arms = Arms.build(p, mesh_size=mesh_size)
+        build = time.perf_counter() - t1
+        runs[label] = (p, arms, cross_validation(arms, progress))
+        out["sets"][label] = {"parameters": p.name, "trabecular_rho": p.materials["trabecular_bone"].rho,
+                              "build_s": round(build, 1), "seconds": round(time.perf_counter() - t1, 1),
+                              "variants": [v.as_dict() for v in runs[label][2]["variants"]],
+                              "joint_grid": runs[label][2]["joint_grid"]}
+    _figures(fid, runs)
+    p, _, cv = runs[SHIPPED]
+    bio = cv["variants"][-1]
+    write_text(fid / "biodynamic.toml", biodynamic_toml("biodynamic", p, bio.bset, mesh_size=mesh_size,
+                                                        fitted_to=bio.fitted_to, note="written by handarm "
+                                                        "impedance-fit (handarm.analysis.fidelity.biodynamic)"))
+    out["seconds"] = round(time.perf_counter() - t0, 1)
+    write_csv(results / "transmissibility" / "model" / "biodynamic" / "resonances.csv", bio.rows,
+              ["location", "axis", "frequency_hz", "damping_ratio"])
+    out["summary"] = "\n".join(
+        f"{label}, {v['name']} (fitted to {v['fitted_to']}): |Z| in range " + ", ".join(
+            f"{ax}_h {v['iso'][ax]['inside_band']}/18" for ax in AXES) + f"; Table 4 {v['table4']['matched']} "
+        f"of 54, p {v['table4']['p_chance']:.3g}" for label, x in out["sets"].items() for v in x["variants"]
+    ) + f"\n-> {fid}/impedance.md"
+    write_json(fid / "impedance.json", out)
+    write_text(fid / "impedance.md", impedance_markdown(out))
+    return out
+
+
+#: The parameter set the ``biodynamic`` variant is built on (:func:`parameter_sets`).
+SHIPPED = "anatomical bone density"
+#: The anatomical trabecular density (kg/m^3): Table 2's lower bound. Marrow-filled cancellous bone is marrow
+#: (about 1000 kg/m^3) with a bone volume fraction of 10-30 % of bone tissue (about 1900-2000 kg/m^3, the
+#: cortical density of Table 2), so its apparent density is about 1100-1300 kg/m^3; 7000, Table 2's upper
+#: bound and the first paper's choice, is denser than any tissue. The lower bound is the printed value nearest.
+ANATOMICAL_TRABECULAR_RHO = 1000.0
+
+
+def parameter_sets(p) -> dict:
+    """The given set (the first paper's bone density, kept as the paper's) and the same with the trabecular
+    bone's density anatomical (:data:`ANATOMICAL_TRABECULAR_RHO`)."""
+    return {"paper bone density": p, SHIPPED: p.with_material("trabecular_bone", rho=ANATOMICAL_TRABECULAR_RHO)}
+
+
+def _figures(fid: Path, runs: dict) -> None:
+    """Per axis, every variant of every set over ISO 10068's range."""
+    from handarm.analysis.plots import impedance_overlay_figure
+
+    f = np.geomspace(10.0, 500.0, 200)
+    for a in AXES:
+        curves = {f"{v.name} ({label})": (arms.impedance(a, f, v.bset) if v.bset else arms.arm_impedance(a, f, 0.0))
+                  for label, (_, arms, cv) in runs.items() for v in cv["variants"]}
+        impedance_overlay_figure(f, curves, iso10068_reference(a), fid / f"impedance_{a}.png",
+                                 title=f"driving-point impedance along {a}_h, elbow 90 deg: ISO 10068 and the "
+                                       "variants")
+
+
+def impedance_markdown(out: dict) -> str:
+    """``impedance.md``: per variant and axis, modulus and phase bands in range, rms errors against the best
+    constant's, Table 4 with precision and chance level, what it was fitted to; then the joint grid."""
+    lines = ["# The FE arm as a biodynamic model: ISO 10068 impedance and Table 4, cross-validated", "",
+             f"{1000 * out['mesh_size']:.0f} mm mesh, the mean subject on the "
+             "compliant support (the closed loop's structure); impedance at elbow 90 deg (palm held along z_h and "
+             "y_h, x_h through the out-of-plane slab), Table 4 at the extended arm (z_h drive, palm free along "
+             "y_h). ISO ranges read as +-2 sd. Figures: [x_h](impedance_x.png), [y_h](impedance_y.png), "
+             "[z_h](impedance_z.png). The shipped set, `biodynamic` on the anatomical bone density: "
+             "[biodynamic.toml](biodynamic.toml).", ""]
+    for label, x in out["sets"].items():
+        lines += _set_markdown(label, x)
+    lines += ["", f"{out['seconds']:.0f} s on this machine."]
+    return "\n".join(lines) + "\n"
+
+
+def _set_markdown(label: str, out: dict) -> list[str]:
+    lines = [f"## Parameter set `{out['parameters']}`, {label} (trabecular bone {out['trabecular_rho']:g} kg/m^3)",
+             "", "| variant | fitted to | axis | modulus in range | phase in range | rms dB (constant) | rms deg "
+             "(constant) |", "|---|---|---|---:|---:|---:|---:|"]
+    for v in out["variants"]:
+        for a in AXES:
+            s = v["iso"][a]
+            held = "" if a[0] in v["fitted_to"].split("ISO 10068")[-1] else " (held out)"
+            lines.append(f"| {v['name']} | {v['fitted_to']} | {a}_h{held} | {s['inside_band']} of "
+                         f"{s['n_with_band']} | {s['phase_inside_band']} of {s['n_compared']} | "
+                         f"{s['rms_error_db']:.2f} ({s['constant_rms_error_db']:.2f}) | {s['rms_error_deg']:.1f} "
+                         f"({s['constant_rms_error_deg']:.1f}) |")
+    lines += ["", "Table 4 at the extended arm (54 measured ranges; chance: random lists of the same density):", "",
+              "| variant | fitted to | matched | model res. | precision | chance | p |",
+              "|---|---|---:|---:|---:|---:|---:|"]
+    for v in out["variants"]:
+        t = v["table4"]
+        lines.append(f"| {v['name']} | {v['fitted_to']} | {t['matched']} of {t['n_measured']} | {t['n_model']} | "
+                     f"{chance_cells(t)} |")
+    lines += ["", "The joint fit's grid (the other parameters fitted on ISO at each point; chosen: the highest "
+              "-chi2/2 + matched):", "", "| soft-tissue loss | z_h palm tissue (N/m) | chi2 ISO | Table 4 matched "
+              "| model res. |", "|---:|---:|---:|---:|---:|"]
+    lines += [f"| {g['eta_soft']:g} | {g['radial_stiffness']:.3g} | {g['chi2_iso']:.0f} | {g['table4_matched']} | "
+              f"{g['table4_n_model']} |" for g in out["joint_grid"]]
+    lines += ["", f"{out['seconds']:.0f} s ({out['build_s']:.0f} s to mesh and project both postures).", ""]
+    return lines

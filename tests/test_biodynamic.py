@@ -1,0 +1,103 @@
+"""The FE arm through the hand-handle interface as a biodynamic model: its fit recovers a known set, the
+interface's limits, the shipped file reads back, the joint rule, and passivity."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from handarm.analysis.biodynamics import Reference
+from handarm.analysis.fidelity import biodynamic as bd
+from handarm.analysis.fidelity.impedance import AXES, Arms, BiodynamicSet, fit_impedance
+from handarm.core.errors import DataFileError, ParameterError
+from handarm.fem.hand_interface import HandInterface
+
+F = np.array([10.0, 12.5, 16, 20, 25, 31.5, 40, 50, 63, 80, 100, 125, 160, 200, 250, 315, 400, 500])
+KNOWN = BiodynamicSet(eta_soft=0.25, radial=HandInterface(0.012, 3e4, 80.0, 0.02, 1.5e4, 30.0),
+                      axial=HandInterface(0.005, 8e3, 60.0))
+
+
+@pytest.fixture(scope="module")
+def arms(params):
+    return Arms.build(params, mesh_size=0.03)
+
+
+def synthetic(arms, axis, bset) -> Reference:
+    """A reference made by the model itself (mean and a +-25 % / +-20 deg range around it)."""
+    z = arms.impedance(axis, F, bset)
+    ph = np.degrees(np.angle(z))
+    return Reference("synthetic", F, np.abs(z), ph, np.abs(z) * 0.8, np.abs(z) * 1.25, ph - 20, ph + 20)
+
+
+def test_the_fit_recovers_a_set_that_made_its_target(arms):
+    refs = {a: synthetic(arms, a, KNOWN) for a in ("z", "y")}
+    fit = fit_impedance(arms, ("z", "y"), references=refs, start=BiodynamicSet(eta_soft=0.1))
+    assert fit.chi2 < 1e-3 * fit.n_residuals  # the target reproduced
+    assert fit.bset.eta_soft == pytest.approx(0.25, rel=0.1)
+    for a in ("z", "y"):
+        np.testing.assert_allclose(arms.impedance(a, F, fit.bset), arms.impedance(a, F, KNOWN), rtol=1e-2)
+    # a parameter held is held
+    held = fit_impedance(arms, ("z",), references=refs, fixed={"radial.stiffness": 1e4}, eta_fixed=0.2)
+    assert held.bset.radial.stiffness == pytest.approx(1e4) and held.bset.eta_soft == pytest.approx(0.2)
+    with pytest.raises(ParameterError, match="fixed"):
+        fit_impedance(arms, ("z",), fixed={"axial.stiffness": 1e4})
+
+
+def test_a_stiff_interface_bonds_the_palm_and_every_set_is_passive(arms):
+    """Through the interface each sensor's transmissibility is the bonded palm's times one factor, the palm's
+    motion per handle motion (``Z_c / (Z_c + Z_a)``, the limits tested in ``tests/test_hand_interface.py``)."""
+    f = np.geomspace(10.0, 300.0, 40)
+    stiff = HandInterface(0.0, 2.2e5, 260.0)
+    bonded = BiodynamicSet(eta_soft=0.0, radial=stiff, axial=stiff)
+    za = arms.posture_180.response(f, None, {})[0]
+    expected = stiff.impedance(2 * np.pi * f, za)[1]
+    ratio = arms.transmissibility(f, bonded) / arms.transmissibility(f, None)
+    np.testing.assert_allclose(ratio, np.repeat(expected[:, None], ratio.shape[1], axis=1), rtol=1e-9)
+    for bset in (KNOWN, bonded, dataclasses.replace(KNOWN, normal=HandInterface())):
+        for a in AXES:
+            z = arms.impedance(a, np.geomspace(10, 500, 60), bset)
+            assert np.all(z.real >= 0) and np.all(np.abs(np.degrees(np.angle(z))) <= 90 + 1e-9), a
+
+
+def test_the_joint_fit_takes_the_grid_point_of_highest_joint_likelihood(arms, monkeypatch):
+    monkeypatch.setattr(bd, "JOINT_ETA", (0.1, 0.4))
+    monkeypatch.setattr(bd, "JOINT_STIFFNESS", (1e4, 1e5))
+    best, grid = bd.joint_fit(arms)
+    assert len(grid) == 4
+    top = max(grid, key=lambda g: g["log_likelihood"])
+    assert best.bset.eta_soft == pytest.approx(top["eta_soft"])
+    assert best.bset.radial.stiffness == pytest.approx(top["radial_stiffness"])
+    assert all(g["log_likelihood"] == pytest.approx(-g["chi2_iso"] / 2 + g["table4_matched"]) for g in grid)
+    assert best.table4["n_measured"] == 54 and set(best.iso) == set(AXES)
+
+
+def test_the_shipped_file_reads_back_and_a_bad_one_is_named(tmp_path, params):
+    text = bd.biodynamic_toml("biodynamic", params, KNOWN, mesh_size=0.012, fitted_to="a test", note="test")
+    (tmp_path / "b.toml").write_text(text)
+    p, bset, size = bd.load_biodynamic(tmp_path / "b.toml")
+    assert bset == KNOWN and size == 0.012 and p.materials == params.materials
+    (tmp_path / "bad.toml").write_text(text.replace("eta_soft", "eta_sfot"))
+    with pytest.raises(DataFileError, match="eta_sfot"):
+        bd.load_biodynamic(tmp_path / "bad.toml")
+    with pytest.raises(ParameterError, match="eta_soft"):
+        BiodynamicSet(eta_soft=0.9)
+
+
+def test_the_biodynamic_models_impedance_and_power_steps_keep_the_power_identity(tmp_path, params):
+    """``handarm impedance --model fe_biodynamic_elbow90 --params SET.toml`` then ``handarm power``: the handle's
+    power is what the arm's regions and the interface absorb (within 1e-3), the palm tissue absorbs a share."""
+    import json
+
+    from handarm.steps.biodynamics import impedance_step, power_step
+
+    path = tmp_path / "set.toml"
+    path.write_text(bd.biodynamic_toml("biodynamic", params, KNOWN, mesh_size=0.03, fitted_to="a test", note="t"))
+    s = impedance_step(tmp_path, model="fe_biodynamic_elbow90", params=path, n=40)
+    assert {r["axis"] for r in s["third_octave"]} == {"x", "y", "z"}
+    p = power_step(tmp_path, model="fe_biodynamic_elbow90")
+    assert p["identity_rel_error"] < 1e-3 and p["power_share"]["palm_tissue"] > 0.01
+    assert json.loads((tmp_path / "fe_biodynamic_elbow90" / "power.json").read_text())["power_share"]
+    with pytest.raises(ParameterError, match="params"):
+        impedance_step(tmp_path, model="fe_biodynamic_elbow90", params=None, n=40)
