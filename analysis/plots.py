@@ -175,6 +175,11 @@ def impedance_figure(f_hz, impedance: dict[str, np.ndarray], path, *, title: str
         a1.errorbar(reference.frequency_hz[b], reference.modulus[b], fmt="none", ecolor=c, capsize=4,
                     yerr=[reference.modulus[b] - reference.lower[b], reference.upper[b] - reference.modulus[b]])
         a2.plot(reference.frequency_hz, reference.phase_deg, "s", mfc="none", color=c)
+    return _impedance_axes(fig, a1, a2, title, path)
+
+
+def _impedance_axes(fig, a1, a2, title: str, path) -> Path:
+    """Label, grid and save an impedance figure's modulus (``a1``) and phase (``a2``) axes."""
     a1.set_ylabel("|Z| (N s/m)")
     a2.set_ylabel("phase (deg)")
     a2.set_xlabel("frequency (Hz)")
@@ -200,16 +205,7 @@ def impedance_overlay_figure(f_hz, curves: dict[str, np.ndarray], reference, pat
     for i, (name, z) in enumerate(curves.items()):
         a1.loglog(f_hz, np.abs(z), color=f"C{i}", label=name)
         a2.semilogx(f_hz, np.degrees(np.angle(z)), color=f"C{i}")
-    a1.set_ylabel("|Z| (N s/m)")
-    a2.set_ylabel("phase (deg)")
-    a2.set_xlabel("frequency (Hz)")
-    a2.set_ylim(-100, 100)
-    a1.legend(fontsize=8)
-    a1.set_title(title)
-    for a in (a1, a2):
-        a.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    return save_figure(fig, path)
+    return _impedance_axes(fig, a1, a2, title, path)
 
 
 def absorbed_power_figure(f_hz, power: dict[str, np.ndarray], input_w, path, *, title: str = "") -> Path:

@@ -37,14 +37,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from handarm.analysis.biodynamics import Reference, iso10068_reference, reference_score
-from handarm.analysis.measurement.transmissibility import TransmissibilityCurve, resonances
 from handarm.analysis.scoring import BAND_HZ
 from handarm.core.errors import ParameterError
 from handarm.fem.driving_point import DrivingPoint, ProjectedDrive, drive_projections
 from handarm.fem.hand_interface import RANGES, HandInterface
 from handarm.fem.harmonic import default_damping
 from handarm.geometry.layout import tissue_class
-from handarm.geometry.sensors import CHANNEL_PROBES, channel_parts
+from handarm.geometry.sensors import CHANNEL_PROBES
 
 #: The tissue classes the soft-tissue loss factor acts on.
 SOFT_TISSUE = ("muscle", "joint", "trunk")
@@ -152,18 +151,12 @@ class Arms:
 
 
 def transmissibility_rows(arms: Arms, bset: BiodynamicSet | None, n: int = 2000) -> list[dict]:
-    """The resonances of the transmissibility per channel, picked as measured peaks are
-    (:func:`handarm.analysis.measurement.transmissibility.resonances`): rows ``location, axis, frequency_hz,
-    damping_ratio``."""
+    """The resonances of the transmissibility per channel at the extended arm
+    (:func:`handarm.analysis.fidelity.tables.curve_resonances`)."""
+    from handarm.analysis.fidelity.tables import curve_resonances
+
     f = np.geomspace(*BAND_HZ, n)
-    T = arms.transmissibility(f, bset)
-    rows = []
-    for i, ch in enumerate(CHANNEL_PROBES):
-        location, axis = channel_parts(ch)
-        for r in resonances(TransmissibilityCurve(f, T[:, i], np.ones(f.size), ch)):
-            rows.append({"location": location, "axis": axis, "frequency_hz": r["frequency_hz"],
-                         "damping_ratio": r["damping_ratio"]})
-    return rows
+    return curve_resonances(f, arms.transmissibility(f, bset))
 
 
 def band_residuals(Z: np.ndarray, ref: Reference) -> np.ndarray:

@@ -54,6 +54,13 @@ def model_resonances(model, params, condition: str, *, grip: str = "held", dampi
     f = np.geomspace(*BAND_HZ, n)
     T = arm.transmissibility(Modification(masses=dict(masses or {}), mounts=dict(mounts or {}),
                                           segment_mounts=tuple(segment_mounts), fingers=tuple(fingers)), f)
+    return curve_resonances(f, T)
+
+
+def curve_resonances(f: np.ndarray, T: np.ndarray) -> list[dict]:
+    """The resonances of ``(n_f, 6)`` transmissibility curves at the measured channels
+    (:data:`~handarm.geometry.sensors.CHANNEL_PROBES`' order), picked by the rule that picks measured peaks: rows
+    ``location, axis, frequency_hz, damping_ratio``."""
     rows = []
     for i, ch in enumerate(CHANNEL_PROBES):
         location, axis = channel_parts(ch)
