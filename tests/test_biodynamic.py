@@ -71,6 +71,12 @@ def test_the_joint_fit_takes_the_grid_point_of_highest_joint_likelihood(arms, mo
     assert best.bset.radial.stiffness == pytest.approx(top["radial_stiffness"])
     assert all(g["log_likelihood"] == pytest.approx(-g["chi2_iso"] / 2 + g["table4_matched"]) for g in grid)
     assert best.table4["n_measured"] == 54 and set(best.iso) == set(AXES)
+    # each structure element removed in turn and its evidence weighed with the BIC penalty
+    ev = bd.structure_evidence(arms, best)
+    assert len(ev) == 3 and all(e["chi2_without"] >= e["chi2_with"] - 1e-6 for e in ev)
+    for e in ev:
+        assert e["gain"] == pytest.approx((e["chi2_without"] - e["chi2_with"]) / 2 - e["parameters"] / 2 * np.log(108))
+        assert e["asked_for"] == (e["gain"] >= bd.EVIDENCE)
 
 
 def test_the_shipped_file_reads_back_and_a_bad_one_is_named(tmp_path, params):

@@ -97,6 +97,33 @@ def joint_fit(arms: Arms, progress: bool = False) -> tuple[VariantScore, list[di
                          fit.chi2), grid
 
 
+#: The evidence a structure element needs: the closed loop's rule (a log-likelihood gain of 2, a Bayes factor of
+#: e^2), here after a BIC penalty of ``ln(n) / 2`` per parameter (Schwarz 1978; n the residuals).
+EVIDENCE = 2.0
+
+
+def structure_evidence(arms: Arms, chosen: VariantScore) -> list[dict]:
+    """Does ISO 10068 ask for each element of the chosen structure? Each is removed in turn (the rest fitted again on
+    ISO's three axes, the grid's loss factor and z_h spring held) and its gain ``(chi2_without - chi2_with) / 2 -
+    (k_removed / 2) ln n`` set against :data:`EVIDENCE`."""
+    b = chosen.bset
+    held = {"eta_fixed": b.eta_soft, "fixed": {"radial.stiffness": b.radial.stiffness}}
+    without = {
+        "the fingers' path (3 interfaces x mass, spring, dashpot)": (9, fit_impedance(
+            arms, AXES, own_normal=True, **held | {"fixed": held["fixed"] | {f"{s}.finger_mass": 0.0 for s in (
+                "radial", "axial", "normal")}})),
+        "x_h's own interface (x_h takes z_h's)": (6, fit_impedance(arms, AXES, **held)),
+        "the soft tissue's hysteretic loss": (1, fit_impedance(arms, AXES, own_normal=True, eta_fixed=0.0,
+                                                             fixed=held["fixed"])),
+    }
+    rows = []
+    for what, (k, fit) in without.items():
+        gain = (fit.chi2 - chosen.chi2) / 2 - k / 2 * np.log(fit.n_residuals)
+        rows.append({"element": what, "parameters": k, "chi2_without": fit.chi2, "chi2_with": chosen.chi2,
+                     "gain": float(gain), "asked_for": bool(gain >= EVIDENCE)})
+    return rows
+
+
 def cross_validation(arms: Arms, progress: bool = False) -> dict:
     """The variants side by side (module docstring): the bonded palm (the closed loop's structure, fitted on
     Table 4), fitted on ISO z_h + y_h (x_h and Table 4 held out), on ISO's three axes (Table 4 held out), and
@@ -107,7 +134,7 @@ def cross_validation(arms: Arms, progress: bool = False) -> dict:
     variants = [score_variant(arms, "bonded palm", "Table 4 (the closed loop's leave-one-out structure)", None),
                 score_variant(arms, "iso_zy", "ISO 10068 z_h + y_h", zy.bset, zy.chi2),
                 score_variant(arms, "iso_xyz", "ISO 10068 x_h, y_h, z_h", xyz.bset, xyz.chi2), joint]
-    return {"variants": variants, "joint_grid": grid}
+    return {"variants": variants, "joint_grid": grid, "evidence": structure_evidence(arms, joint)}
 
 
 def biodynamic_toml(name: str, params, bset: BiodynamicSet, *, mesh_size: float, fitted_to: str, note: str) -> str:

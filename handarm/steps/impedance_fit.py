@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from handarm.analysis.biodynamics import iso10068_reference
-from handarm.analysis.fidelity.biodynamic import biodynamic_toml, cross_validation
+from handarm.analysis.fidelity.biodynamic import EVIDENCE, biodynamic_toml, cross_validation
 from handarm.analysis.fidelity.impedance import AXES, Arms
 from handarm.analysis.scoring import chance_cells
 from handarm.core.io import write_csv, write_json, write_text
@@ -36,7 +36,7 @@ def impedance_fit_step(results: str | Path = "results", *, params=None, mesh_siz
         out["sets"][label] = {"parameters": p.name, "trabecular_rho": p.materials["trabecular_bone"].rho,
                               "build_s": round(build, 1), "seconds": round(time.perf_counter() - t1, 1),
                               "variants": [v.as_dict() for v in runs[label][2]["variants"]],
-                              "joint_grid": runs[label][2]["joint_grid"]}
+                              "joint_grid": runs[label][2]["joint_grid"], "evidence": runs[label][2]["evidence"]}
     _figures(fid, runs)
     p, _, cv = runs[SHIPPED]
     bio = cv["variants"][-1]
@@ -124,5 +124,11 @@ def _set_markdown(label: str, out: dict) -> list[str]:
               "| model res. |", "|---:|---:|---:|---:|---:|"]
     lines += [f"| {g['eta_soft']:g} | {g['radial_stiffness']:.3g} | {g['chi2_iso']:.0f} | {g['table4_matched']} | "
               f"{g['table4_n_model']} |" for g in out["joint_grid"]]
+    lines += ["", f"Does ISO 10068 ask for each element of the joint set's structure? Each removed in turn, the rest "
+              f"fitted again (gain: chi2 difference / 2 less ln(n) / 2 per parameter; asked for at >= "
+              f"{EVIDENCE:g}):", "", "| element | parameters | chi2 without | chi2 with | gain | asked for |",
+              "|---|---:|---:|---:|---:|---|"]
+    lines += [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
+              f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]]
     lines += ["", f"{out['seconds']:.0f} s ({out['build_s']:.0f} s to mesh and project both postures).", ""]
     return lines
