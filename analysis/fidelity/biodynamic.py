@@ -105,7 +105,8 @@ EVIDENCE = 2.0
 def structure_evidence(arms: Arms, chosen: VariantScore) -> list[dict]:
     """Does ISO 10068 ask for each element of the chosen structure? Each is removed in turn (the rest fitted again on
     ISO's three axes, the grid's loss factor and z_h spring held) and its gain ``(chi2_without - chi2_with) / 2 -
-    (k_removed / 2) ln n`` set against :data:`EVIDENCE`."""
+    (k_removed / 2) ln n`` set against :data:`EVIDENCE`; ``chi2_with`` is the better of the chosen fit and the full
+    structure fitted again from the nested fit's set."""
     b = chosen.bset
     held = {"eta_fixed": b.eta_soft, "fixed": {"radial.stiffness": b.radial.stiffness}}
     without = {
@@ -118,8 +119,13 @@ def structure_evidence(arms: Arms, chosen: VariantScore) -> list[dict]:
     }
     rows = []
     for what, (k, fit) in without.items():
-        gain = (fit.chi2 - chosen.chi2) / 2 - k / 2 * np.log(fit.n_residuals)
-        rows.append({"element": what, "parameters": k, "chi2_without": fit.chi2, "chi2_with": chosen.chi2,
+        # the nested fit's set is a point of the full structure: the full fit started there too, the better kept
+        # (least squares is local: a nested fit can land lower than the full one's first optimum)
+        start = dataclasses.replace(fit.bset, eta_soft=b.eta_soft, normal=fit.bset.normal or fit.bset.radial)
+        again = fit_impedance(arms, AXES, own_normal=True, start=start, **held).chi2
+        with_chi2 = min(chosen.chi2, again)
+        gain = (fit.chi2 - with_chi2) / 2 - k / 2 * np.log(fit.n_residuals)
+        rows.append({"element": what, "parameters": k, "chi2_without": fit.chi2, "chi2_with": with_chi2,
                      "gain": float(gain), "asked_for": bool(gain >= EVIDENCE)})
     return rows
 
