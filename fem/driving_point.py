@@ -37,6 +37,7 @@ Solvers
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -174,11 +175,10 @@ def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor
         psi_full = np.zeros(N)
         psi_full[Fi], psi_full[b] = em.psi, part.r
         Kl = sp.csr_matrix(K_loss)
-        V0 = np.hstack(cols)
-        load = np.asarray(Kl[Fi][:, Fi] @ V0)
+        Kl_FF = Kl[Fi][:, Fi]
+        first = em.lu.solve(np.asarray(Kl_FF @ np.hstack(cols)))
         cols.append(em.lu.solve(np.asarray(Kl @ psi_full)[Fi])[:, None])
-        first = em.lu.solve(load)
-        cols += [first, em.lu.solve(np.asarray(Kl[Fi][:, Fi] @ first))]  # and its second order
+        cols += [first, em.lu.solve(np.asarray(Kl_FF @ first))]  # and its second order
     for C in t.dashpots.values():  # static attachment vectors of every DOF a dashpot touches
         C = sp.csr_matrix(C)
         touched = np.unique(C.nonzero()[0])
@@ -216,10 +216,8 @@ class ProjectedDrive:
         if f.size and f.max() > self.frequency_max_hz * (1 + 1e-9):
             raise ParameterError("frequencies", f"{f.max():g} Hz lies above the basis's {self.frequency_max_hz:g}")
         t = _terms(damping, eta, {}, 0)
-        K = sum(k for k, _ in self.regions.values())
-        M = sum(m for _, m in self.regions.values())
+        K, M, C_d = self._totals
         K_eta = t.lossy({r: k for r, (k, _) in self.regions.items()})
-        C_d = sum(self.dashpots.values(), np.zeros_like(K))
         c = np.zeros((f.size, K.shape[0]), complex)
         force = np.empty(f.size, complex)
         for i, w in enumerate(2 * np.pi * f):
@@ -228,6 +226,12 @@ class ProjectedDrive:
             c[i, 1:] = np.linalg.solve(D[1:, 1:], -D[1:, 0])
             force[i] = D[0] @ c[i]
         return force, c
+
+    @functools.cached_property
+    def _totals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The projected total stiffness, mass and dashpot matrices (fixed once projected)."""
+        K = sum(k for k, _ in self.regions.values())
+        return K, sum(m for _, m in self.regions.values()), sum(self.dashpots.values(), np.zeros_like(K))
 
     def impedance(self, f_hz, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
         """``Z = F / v`` (N s/m) on ``f_hz``."""
@@ -247,6 +251,27 @@ def _project(W: np.ndarray, parts, t: _Terms, axis: str, fmax: float, outputs=No
     return ProjectedDrive(axis, fmax, {k: (project(K, W), project(M, W)) for k, (K, M) in parts.items()},
                           {k: project(C, W) for k, C in t.dashpots.items()},
                           {name: W[dof].copy() for name, dof in (outputs or {}).items()})
+
+
+def _require_clamped(grip: str) -> None:
+    if grip == "contact":
+        raise ParameterError("grip", "the driving point is the palm clamped in the handle (held or free_y); with "
+                             "the compliant contact the handle force is the springs' (handarm.fem.contact)")
+
+
+def _regions(model, params):
+    """Each region's stiffness and mass under ``params`` (region -> (K_r, M_r), full DOFs) and their totals."""
+    unit = model.unit_matrices(params)
+    E, rho = model.weights(params)
+    parts = {r: (E[i] * unit.K_region(i), rho[i] * unit.M_region(i)) for i, r in enumerate(model.region_names)}
+    return (parts, *unit.combine(E, rho))
+
+
+def _partition(model, condition: str, grip: str, axis: str) -> PalmPartition:
+    """The prescribed and free DOFs of a drive: the grip's out of plane (x_h), the palm edge in plane."""
+    if axis not in DRIVE_AXES:
+        return model.grip_partition(condition)
+    return palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis])
 
 
 def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip: str = "held",
@@ -274,31 +299,25 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
     f = np.asarray(f_hz, float).ravel()
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("frequencies", "must be a non-empty array of positive frequencies")
-    if grip == "contact":
-        raise ParameterError("grip", "the driving point is the palm clamped in the handle (held or free_y); with "
-                             "the compliant contact the handle force is the springs' (handarm.fem.contact)")
+    _require_clamped(grip)
     known = getattr(model, "drive_axes", DRIVE_AXES)
     for axis in axes:
         if axis not in known:
             raise ParameterError("axis", f"unknown drive axis {axis!r} for this model; known: {', '.join(known)}")
     if solver not in SOLVERS:
         raise ParameterError("solver", f"unknown solver {solver!r}; known: {', '.join(SOLVERS)}")
-    unit = model.unit_matrices(params)
-    E, rho = model.weights(params)
-    parts = {r: (E[i] * unit.K_region(i), rho[i] * unit.M_region(i)) for i, r in enumerate(model.region_names)}
+    parts, K, M = _regions(model, params)
     t = _terms(damping, eta, dashpots, model.basis.N)
-    K, M = unit.combine(E, rho)
+    proportional = len({t.loss(r) for r in parts}) == 1  # one loss factor everywhere: the real modes are exact
+    K_loss = None if proportional else t.lossy({r: Kj for r, (Kj, _) in parts.items()})
     w, cache, out = 2 * np.pi * f, {}, {}
     for axis in axes:
-        part = (model.grip_partition(condition) if axis not in DRIVE_AXES else
-                palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis]))
+        part = _partition(model, condition, grip, axis)
         if solver == "direct":
             force, c, proj = _direct(model, K, M, parts, part, t, f)
             Cw = t.dashpots
         else:
-            proportional = len({t.loss(r) for r in parts}) == 1  # one loss factor everywhere: real modes exact
-            W = _ritz_basis(K, M, part, t, float(f.max()), cutoff_factor, n_krylov, cache,
-                            None if proportional else t.lossy({r: Kj for r, (Kj, _) in parts.items()}))
+            W = _ritz_basis(K, M, part, t, float(f.max()), cutoff_factor, n_krylov, cache, K_loss)
             pd = _project(W, parts, t, axis, float(f.max()))
             force, c = pd.solve(f, t.rayleigh, t.eta)
             proj, Cw = pd.regions, pd.dashpots
@@ -319,17 +338,12 @@ def drive_projections(model, params, condition: str, fmax_hz: float, *, axes=DRI
     response` gives (e.g. the sensor channels); ``lossy``: the regions that will share one loss factor (the basis
     holds the first-order corrections of their complex modulus, so any common loss factor of theirs is evaluated
     accurately; another split of losses is first-order only)."""
-    if grip == "contact":
-        raise ParameterError("grip", "the driving point is the palm clamped in the handle (held or free_y)")
-    unit = model.unit_matrices(params)
-    E, rho = model.weights(params)
-    parts = {r: (E[i] * unit.K_region(i), rho[i] * unit.M_region(i)) for i, r in enumerate(model.region_names)}
-    K, M = unit.combine(E, rho)
+    _require_clamped(grip)
+    parts, K, M = _regions(model, params)
     t, cache, out = _terms(None, 0.0, {}, model.basis.N), {}, {}
+    K_loss = sum((parts[r][0] for r in lossy), sp.csr_matrix(K.shape)) if lossy else None
     for axis in axes:
-        part = (model.grip_partition(condition) if axis not in DRIVE_AXES else
-                palm_partition(model, condition, grip, direction=model.layout.hand_axes()[axis]))
-        K_loss = sum((parts[r][0] for r in lossy), sp.csr_matrix(K.shape)) if lossy else None
+        part = _partition(model, condition, grip, axis)
         W = _ritz_basis(K, M, part, t, float(fmax_hz), cutoff_factor, n_krylov, cache, K_loss)
         out[axis] = _project(W, parts, t, axis, float(fmax_hz), outputs)
     return out

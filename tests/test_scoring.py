@@ -78,7 +78,7 @@ def test_table5_measured_values_are_table4_means_and_score_by_their_location():
     """Each of Table 5's 21 measured values is the mean of exactly one Table 4 row (11 wrist, 4 elbow, 6 shoulder),
     so Table 5 is scored out of sample per location: a value at the wrist counts only against wrist resonances,
     both axes merged within 1 %, and a list at the wrong location matches nothing."""
-    from handarm.analysis.fidelity.protocol import table5_by_location
+    from handarm.analysis.fidelity.pooling import table5_by_location
     from handarm.core.reference import table4_measured, table5_column, table5_sources
 
     src = table5_sources()
@@ -114,7 +114,7 @@ def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precis
                      "variants": {MEASUREMENT: {k: (v.as_dict() if hasattr(v, "as_dict") else v)
                                                 for k, v in d.items()}}})
     assert "precision 0.41 only" in text and "21 of the 51 distinct" in text
-    from handarm.analysis.fidelity.protocol import table5_ceiling
+    from handarm.analysis.fidelity.pooling import table5_ceiling
 
     c = table5_ceiling()  # as loop.md scores Table 5: merged, and each value against its own location
     assert c["pooled"]["matched"] == c["by_location"]["matched"] == 21
@@ -124,7 +124,7 @@ def test_the_measurement_scored_as_a_model_is_the_ceiling_and_caps_table5_precis
 def test_scores_without_the_excitations_edge_leave_out_the_ranges_below_it():
     """The experiment excited 2.5-2500 Hz: the five Table 4 ranges starting at 2.3 Hz (and Table 5's 2.6 Hz, the
     wrist's z_h mean) are left out, and a model resonance below 2.5 Hz no longer counts."""
-    from handarm.analysis.fidelity.protocol import in_excitation
+    from handarm.analysis.fidelity.pooling import in_excitation
     from handarm.analysis.fidelity.tables import (
         EXCITATION_HZ,
         table4_in_excitation,

@@ -12,6 +12,7 @@
 - :mod:`~handarm.analysis.fidelity.posture`: the posture hypothesis (elbow angles, chosen on two locations and
   scored on the third);
 - :mod:`~handarm.analysis.fidelity.out_of_plane`: the out-of-plane (x_h) hypothesis, as an upper bound;
+- :mod:`~handarm.analysis.fidelity.pooling`: the splits' held-out scores, pooled and by location;
 - :mod:`~handarm.analysis.fidelity.hypotheses`: the hypotheses and in-sample scans run around the loop;
 - :mod:`~handarm.analysis.fidelity.result`: the protocol's typed settings and result;
 - :mod:`~handarm.analysis.fidelity.impedance`: the FE arm through the hand-handle interface, scored on ISO 10068's

@@ -16,11 +16,11 @@ Library: :mod:`handarm.analysis.fidelity.impedance` (the structure, the residual
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
-from handarm.analysis.biodynamics import iso10068_reference, reference_score
 from handarm.analysis.fidelity.impedance import (
     AXES,
     Arms,
@@ -48,29 +48,23 @@ class VariantScore:
     table4: dict
     chi2: float | None = None
     rows: list[dict] = dataclasses.field(default_factory=list, repr=False)
+    #: the ISO 10068 axes it was fitted on (the others held out)
+    fitted_axes: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
-        return {"name": self.name, "fitted_to": self.fitted_to, "set": self.bset.as_dict() if self.bset else None,
-                "iso": self.iso, "table4": self.table4, "chi2_iso": self.chi2}
-
-
-def bonded_scores(arms: Arms) -> dict[str, dict]:
-    """ISO 10068 scores of the bonded palm (no interface, no soft-tissue loss)."""
-    out = {}
-    for a in AXES:
-        ref = iso10068_reference(a)
-        out[a] = reference_score(ref.frequency_hz, arms.arm_impedance(a, ref.frequency_hz, 0.0), ref)
-    return out
+        return {"name": self.name, "fitted_to": self.fitted_to, "fitted_axes": list(self.fitted_axes),
+                "set": self.bset.as_dict() if self.bset else None, "iso": self.iso, "table4": self.table4,
+                "chi2_iso": self.chi2}
 
 
 def score_variant(arms: Arms, name: str, fitted_to: str, bset: BiodynamicSet | None,
-                  chi2: float | None = None) -> VariantScore:
+                  chi2: float | None = None, fitted_axes: tuple[str, ...] = ()) -> VariantScore:
     """Score a set (``None``: the bonded palm) on ISO 10068's three axes and on Table 4."""
     from handarm.analysis.fidelity.tables import table4_score
 
     rows = transmissibility_rows(arms, bset)
-    iso = bonded_scores(arms) if bset is None else impedance_scores(arms, bset)
-    return VariantScore(name, fitted_to, bset, iso, table4_score(rows).as_dict(), chi2, rows)
+    return VariantScore(name, fitted_to, bset, impedance_scores(arms, bset), table4_score(rows).as_dict(), chi2, rows,
+                        fitted_axes)
 
 
 def joint_fit(arms: Arms, progress: bool = False) -> tuple[VariantScore, list[dict]]:
@@ -93,8 +87,8 @@ def joint_fit(arms: Arms, progress: bool = False) -> tuple[VariantScore, list[di
         if best is None or logl > best[0]:
             best = (logl, fit)
     fit = best[1]
-    return score_variant(arms, "biodynamic", "ISO 10068 x_h, y_h, z_h + Table 4 (joint)", fit.bset,
-                         fit.chi2), grid
+    return score_variant(arms, "biodynamic", "ISO 10068 x_h, y_h, z_h + Table 4 (joint)", fit.bset, fit.chi2,
+                         AXES), grid
 
 
 #: The evidence a structure element needs: the closed loop's rule (a log-likelihood gain of 2, a Bayes factor of
@@ -138,8 +132,8 @@ def cross_validation(arms: Arms, progress: bool = False) -> dict:
     xyz = fit_impedance(arms, AXES, own_normal=True)
     joint, grid = joint_fit(arms, progress)
     variants = [score_variant(arms, "bonded palm", "Table 4 (the closed loop's leave-one-out structure)", None),
-                score_variant(arms, "iso_zy", "ISO 10068 z_h + y_h", zy.bset, zy.chi2),
-                score_variant(arms, "iso_xyz", "ISO 10068 x_h, y_h, z_h", xyz.bset, xyz.chi2), joint]
+                score_variant(arms, "iso_zy", "ISO 10068 z_h + y_h", zy.bset, zy.chi2, zy.fitted_on),
+                score_variant(arms, "iso_xyz", "ISO 10068 x_h, y_h, z_h", xyz.bset, xyz.chi2, xyz.fitted_on), joint]
     return {"variants": variants, "joint_grid": grid, "evidence": structure_evidence(arms, joint)}
 
 
@@ -150,7 +144,7 @@ def biodynamic_toml(name: str, params, bset: BiodynamicSet, *, mesh_size: float,
         return [f"[{head}]", *(f"{k} = {v!r}" for k, v in d.items()), ""]
 
     d = bset.as_dict()
-    lines = [f"# {note}", "", "[biodynamic]", f"fitted_to = {fitted_to!r}".replace("'", '"'),
+    lines = [f"# {note}", "", "[biodynamic]", f"fitted_to = {json.dumps(fitted_to)}",  # a TOML basic string
              f"mesh_size = {mesh_size!r}", f"eta_soft = {d['eta_soft']!r}", ""]
     for slot in ("radial", "axial", "normal"):
         if slot in d:

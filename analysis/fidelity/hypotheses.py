@@ -14,8 +14,8 @@ import time
 from handarm.analysis.diagnosis.next_step import REFERENCE_NAME, next_step, next_step_by_group, reference_modes
 from handarm.analysis.fidelity import loop as fl
 from handarm.analysis.fidelity import out_of_plane as oop
+from handarm.analysis.fidelity.pooling import held_out, oma_rows, pooled_leave_one_out
 from handarm.analysis.fidelity.posture import ANGLES_DEG, leave_one_location_out, posture_rows
-from handarm.analysis.fidelity.protocol import held_out, oma_rows, pooled_leave_one_out
 from handarm.analysis.fidelity.result import CAP_SCAN, SplitResult
 from handarm.fem.harmonic import damping_floor_and_cap, default_damping, floored_damping
 from handarm.fem.plate import PlateArm

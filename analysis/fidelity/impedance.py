@@ -37,9 +37,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from handarm.analysis.biodynamics import Reference, iso10068_reference, reference_score
+from handarm.analysis.fidelity.tables import curve_resonances
 from handarm.analysis.scoring import BAND_HZ
 from handarm.core.errors import ParameterError
-from handarm.fem.driving_point import DrivingPoint, ProjectedDrive, drive_projections
+from handarm.fem.driving_point import ProjectedDrive, drive_projections
 from handarm.fem.hand_interface import RANGES, HandInterface
 from handarm.fem.harmonic import default_damping
 from handarm.geometry.layout import tissue_class
@@ -93,11 +94,16 @@ class BiodynamicSet:
         return cls(float(d.get("eta_soft", 0.0)), **ifaces)
 
 
-def soft_loss(model, eta: float) -> dict[str, float]:
-    """Region -> loss factor: ``eta`` on the soft tissue's regions of ``model``, none elsewhere (the bones, and the
-    support's and contact's springs, which are no layout regions)."""
+def soft_regions(model) -> tuple[str, ...]:
+    """The soft tissue's regions of ``model`` (not the bones, nor the support's and contact's springs, which are no
+    layout regions); ``model`` an :class:`~handarm.fem.model.ArmModel` or its :class:`~handarm.fem.plate.PlateArm`."""
     regions = model.layout.by_name if hasattr(model, "layout") else model.model.layout.by_name
-    return {r: eta for r in model.region_names if r in regions and tissue_class(regions[r]) in SOFT_TISSUE}
+    return tuple(r for r in model.region_names if r in regions and tissue_class(regions[r]) in SOFT_TISSUE)
+
+
+def soft_loss(model, eta: float) -> dict[str, float]:
+    """Region -> loss factor: ``eta`` on the soft tissue's regions of ``model`` (:func:`soft_regions`)."""
+    return dict.fromkeys(soft_regions(model), eta)
 
 
 @dataclass
@@ -106,8 +112,8 @@ class Arms:
 
     posture_90: Mapping[str, ProjectedDrive]
     posture_180: ProjectedDrive
-    loss_90: Mapping[str, dict[str, float]]
-    loss_180: dict[str, float]
+    soft_90: Mapping[str, tuple[str, ...]]
+    soft_180: tuple[str, ...]
 
     @classmethod
     def build(cls, params, *, subject="mean", mesh_size: float, condition: str = "shoulder_motion") -> Arms:
@@ -120,31 +126,34 @@ class Arms:
         m90 = ArmModel.of_subject(s, elbow_angle_deg=90.0, mesh_size=mesh_size, support=True)
         plate = PlateArm(m90)
         m180 = ArmModel.of_subject(s, elbow_angle_deg=180.0, mesh_size=mesh_size, support=True)
-        loss = {"x": soft_loss(plate, 1.0), "y": soft_loss(m90, 1.0), "z": soft_loss(m90, 1.0)}
-        kw = {"cutoff_factor": CUTOFF_FACTOR, "lossy": tuple(loss["z"])}
+        soft = {"x": soft_regions(plate), "y": soft_regions(m90), "z": soft_regions(m90)}
+        kw = {"cutoff_factor": CUTOFF_FACTOR, "lossy": soft["z"]}
         fmax = max(BAND_HZ[1], 500.0)
         p90 = dict(drive_projections(m90, params, condition, fmax, **kw))
         p90 |= drive_projections(plate, params, condition, fmax, axes=("x",), **kw)
         outputs = {ch: int(m180.sensor_dofs[probe][comp]) for ch, (probe, comp) in CHANNEL_PROBES.items()}
         p180 = drive_projections(m180, params, condition, fmax, axes=("z",), grip="free_y", outputs=outputs,
                                  **kw)["z"]
-        return cls(p90, p180, loss, soft_loss(m180, 1.0))
+        return cls(p90, p180, soft, soft_regions(m180))
 
     def arm_impedance(self, axis: str, f_hz, eta: float) -> np.ndarray:
         """The bonded palm's impedance along ``axis`` at elbow 90 deg with the soft tissue's loss ``eta``."""
-        return self.posture_90[axis].impedance(f_hz, default_damping(), {r: eta * v for r, v in
-                                                                         self.loss_90[axis].items()})
+        return self.posture_90[axis].impedance(f_hz, default_damping(), dict.fromkeys(self.soft_90[axis], eta))
 
-    def impedance(self, axis: str, f_hz, bset: BiodynamicSet) -> np.ndarray:
-        """The handle's impedance along ``axis`` (elbow 90 deg) through the interface."""
+    def impedance(self, axis: str, f_hz, bset: BiodynamicSet | None, arm: np.ndarray | None = None) -> np.ndarray:
+        """The handle's impedance along ``axis`` (elbow 90 deg) through the interface (``None``: the bonded palm,
+        no soft-tissue loss); ``arm``: the bonded palm's impedance at the set's loss, when the caller has it."""
         f = np.asarray(f_hz, float)
-        return bset.interface(axis).impedance(2 * np.pi * f, self.arm_impedance(axis, f, bset.eta_soft))[0]
+        if bset is None:
+            return self.arm_impedance(axis, f, 0.0)
+        arm = self.arm_impedance(axis, f, bset.eta_soft) if arm is None else arm
+        return bset.interface(axis).impedance(2 * np.pi * f, arm)[0]
 
     def transmissibility(self, f_hz, bset: BiodynamicSet | None) -> np.ndarray:
         """``(n_f, 6)`` handle-to-sensor transmissibility at elbow 180 deg (z_h drive; ``None``: bonded palm)."""
         f = np.asarray(f_hz, float)
         eta = bset.eta_soft if bset else 0.0
-        za, t = self.posture_180.response(f, default_damping(), {r: eta * v for r, v in self.loss_180.items()})
+        za, t = self.posture_180.response(f, default_damping(), dict.fromkeys(self.soft_180, eta))
         if bset is None:
             return t
         return t * bset.radial.impedance(2 * np.pi * f, za)[1][:, None]
@@ -153,8 +162,6 @@ class Arms:
 def transmissibility_rows(arms: Arms, bset: BiodynamicSet | None, n: int = 2000) -> list[dict]:
     """The resonances of the transmissibility per channel at the extended arm
     (:func:`handarm.analysis.fidelity.tables.curve_resonances`)."""
-    from handarm.analysis.fidelity.tables import curve_resonances
-
     f = np.geomspace(*BAND_HZ, n)
     return curve_resonances(f, arms.transmissibility(f, bset))
 
@@ -237,18 +244,16 @@ def fit_impedance(arms: Arms, axes: tuple[str, ...], *, own_normal: bool = False
     for i, v in held.items():
         x0[i], lo[i], hi[i] = v, v - 1e-12 * max(1.0, abs(v)), v + 1e-12 * max(1.0, abs(v))
     x0 = np.clip(x0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
-    arm = {a: {} for a in axes}  # the bonded arm's impedance depends on the loss factor only: cached by it
+    arm: dict = {}  # the bonded palm's impedance depends on the loss factor only: cached by it, per axis
 
     def res(x):
         bset = _decode(x, slots, start)
         out = []
         for a in axes:
-            f = refs[a].frequency_hz
-            key = round(bset.eta_soft, 12)
-            if key not in arm[a]:
-                arm[a][key] = arms.arm_impedance(a, f, bset.eta_soft)
-            Z = bset.interface(a).impedance(2 * np.pi * f, arm[a][key])[0]
-            out.append(band_residuals(Z, refs[a]))
+            f, key = refs[a].frequency_hz, (a, round(bset.eta_soft, 12))
+            if key not in arm:
+                arm[key] = arms.arm_impedance(a, f, bset.eta_soft)
+            out.append(band_residuals(arms.impedance(a, f, bset, arm[key]), refs[a]))
         return np.concatenate(out)
 
     sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
@@ -257,23 +262,11 @@ def fit_impedance(arms: Arms, axes: tuple[str, ...], *, own_normal: bool = False
     return ImpedanceFit(best, tuple(axes), float(r @ r), int(r.size), int(sol.x.size - len(held)))
 
 
-def impedance_scores(arms: Arms, bset: BiodynamicSet) -> dict[str, dict]:
-    """Per ISO axis: modulus and phase bands in range, rms dB and deg errors, the best constant's (the floor)."""
+def impedance_scores(arms: Arms, bset: BiodynamicSet | None) -> dict[str, dict]:
+    """Per ISO axis: modulus and phase bands in range, rms dB and deg errors, the best constant's (the floor);
+    ``None``: the bonded palm."""
     out = {}
     for a in AXES:
         ref = iso10068_reference(a)
         out[a] = reference_score(ref.frequency_hz, arms.impedance(a, ref.frequency_hz, bset), ref)
     return out
-
-
-def passive(arms: Arms, bset: BiodynamicSet, f_hz) -> bool:
-    """``Re Z >= 0`` and ``|phase| <= 90 deg`` on every axis (a passive driving point)."""
-    return all(np.all(arms.impedance(a, f_hz, bset).real >= -1e-9) for a in AXES)
-
-
-def driving_point_through(dp: DrivingPoint, bset: BiodynamicSet) -> DrivingPoint:
-    """An FE driving point (the bonded palm, :func:`handarm.fem.driving_point.driving_point`) through the set's
-    interface of its axis (:func:`handarm.fem.hand_interface.with_interface`)."""
-    from handarm.fem.hand_interface import with_interface
-
-    return with_interface(dp, bset.interface(dp.axis))

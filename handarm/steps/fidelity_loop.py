@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from handarm.analysis.fidelity.protocol import oma_rows, pooled_rows, run_loop
+from handarm.analysis.fidelity.pooling import oma_rows, pooled_rows
+from handarm.analysis.fidelity.protocol import run_loop
 from handarm.analysis.fidelity.result import LoopResult, LoopSettings
 from handarm.analysis.fidelity.tables import paper_table4, table4_ranges
 from handarm.core.io import prune, write_json, write_text

@@ -77,8 +77,8 @@ def _figures(fid: Path, runs: dict) -> None:
 
     f = np.geomspace(10.0, 500.0, 200)
     for a in AXES:
-        curves = {f"{v.name} ({label})": (arms.impedance(a, f, v.bset) if v.bset else arms.arm_impedance(a, f, 0.0))
-                  for label, (_, arms, cv) in runs.items() for v in cv["variants"]}
+        curves = {f"{v.name} ({label})": arms.impedance(a, f, v.bset) for label, (_, arms, cv) in runs.items()
+                  for v in cv["variants"]}
         impedance_overlay_figure(f, curves, iso10068_reference(a), fid / f"impedance_{a}.png",
                                  title=f"driving-point impedance along {a}_h, elbow 90 deg: ISO 10068 and the "
                                        "variants")
@@ -107,7 +107,7 @@ def _set_markdown(label: str, out: dict) -> list[str]:
     for v in out["variants"]:
         for a in AXES:
             s = v["iso"][a]
-            held = "" if a[0] in v["fitted_to"].split("ISO 10068")[-1] else " (held out)"
+            held = "" if a in v["fitted_axes"] else " (held out)"
             lines.append(f"| {v['name']} | {v['fitted_to']} | {a}_h{held} | {s['inside_band']} of "
                          f"{s['n_with_band']} | {s['phase_inside_band']} of {s['n_compared']} | "
                          f"{s['rms_error_db']:.2f} ({s['constant_rms_error_db']:.2f}) | {s['rms_error_deg']:.1f} "
