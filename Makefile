@@ -1,6 +1,11 @@
-# handarm pipeline: mesh -> calibrate -> modal -> images -> harmonic -> glove -> oma-check -> diagnose-table5 ->
-# convergence -> fidelity -> biodynamics -> report (each step calls the CLI; make skips up-to-date steps).
-# Every step writes its outputs atomically, so an interrupted run leaves no half-written file behind.
+# handarm pipeline. The main job (`make results`): mesh -> calibrate -> modal -> images -> harmonic -> glove ->
+# biodynamics (impedance, power) -> fidelity (the shipped variants) -> report. The research protocols (`make
+# research`): the closed loop on the measured tables and its observed variants, the impedance fit, the OMA check,
+# the Table 5 diagnosis and the mesh convergence; their committed outputs are read by the report, and `make
+# research` writes them anew, then the main job and the report. Each step calls the CLI; make skips up-to-date
+# steps; every step writes its outputs atomically, so an interrupted run leaves no half-written file behind.
+# Every FE step asks results/cache/ (not in git, safe to delete) for the modes of a system solved before by any
+# step or run (handarm.fem.solutions: keyed by the matrices and the FE code, never stale).
 PY      ?= .venv/bin/python
 HANDARM ?= .venv/bin/handarm
 SUBJECT ?= mean
@@ -16,10 +21,15 @@ M := results/mesh/arm.msh
 .deps.mk: .venv/.installed $(SRC)
 	$(HANDARM) deps --out $@
 
-.PHONY: all results install test lint bench studies mesh convergence fidelity biodynamics impedance-fit calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
+.PHONY: all results research install test lint bench studies mesh convergence fidelity biodynamics impedance-fit calibrate modal images harmonic glove lab oma-check diagnosis diagnosis-table5 report clean
 
 all: results
 results: report
+RESEARCH := results/fidelity/loop.json results/fidelity/observed.json results/fidelity/impedance.json \
+	results/oma/verification/summary.json results/diagnosis/table5/report.md results/verification/mesh_convergence.json
+research: $(RESEARCH) $(STEP_report)
+	$(MAKE) results
+	$(HANDARM) report --results results
 
 install: .venv/.installed
 .venv/.installed: pyproject.toml
@@ -83,8 +93,9 @@ results/oma/default/modes.csv: $(LAB)/truth.json results/transmissibility/defaul
 
 # Fidelity: every variant and the paper's FE columns scored against Tables 4 and 5, with chance levels.
 fidelity: results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json
-# The built-in variants and the loop's variant files, on the pipeline mesh (~8 min).
-results/fidelity/score.json: $(M) $(P) results/fidelity/loop.json $(STEP_fidelity)
+# The built-in variants and the shipped variant files (written by the loop, `make research`), on the pipeline mesh.
+VARIANTS := $(wildcard results/fidelity/variants/*.toml)
+results/fidelity/score.json: $(M) $(P) $(VARIANTS) $(STEP_fidelity)
 	$(HANDARM) fidelity --mesh $(M) --params $(P) --variants results/fidelity/variants --out results/fidelity
 # The closed loop on the measured tables, scored out of sample (~4 min; 12 mm mesh, reduced arm, full-FE check, the
 # out-of-plane test).
@@ -119,7 +130,6 @@ BIO := results/fidelity/biodynamic.toml
 impedance-fit: results/fidelity/impedance.json
 results/fidelity/impedance.json: $(P) $(STEP_impedance_fit)
 	$(HANDARM) impedance-fit --params $(P) --results results
-$(BIO): results/fidelity/impedance.json
 results/biodynamics/fe_biodynamic_elbow90/impedance.json: $(BIO)
 .PRECIOUS: results/biodynamics/%/impedance.json
 results/biodynamics/%/power.json: results/biodynamics/%/impedance.json $(STEP_power)
@@ -134,12 +144,13 @@ results/studies/%/report.md: studies/%.toml .venv/.installed $(STEP_study)
 	$(HANDARM) study $< --out results/studies
 
 report: results/REPORT.md
-results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/fidelity/impedance.json results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/diagnosis/table5/report.md results/oma/verification/summary.json results/verification/mesh_convergence.json results/fidelity/score.json results/fidelity/loop.json results/fidelity/observed.json $(STEP_report)
+# The report of the main job's outputs; it reads the research outputs as committed (`make research` remakes them).
+results/REPORT.md: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json) results/modal/shoulder_motion/mode_08.png results/harmonic/table5_comparison.md results/glove/assessment.md results/fidelity/score.json $(STEP_report)
 	$(HANDARM) report --results results
 
 test: .venv/.installed
 	.venv/bin/ruff check .
-	PYVISTA_OFF_SCREEN=true .venv/bin/python -m pytest -q
+	PYVISTA_OFF_SCREEN=true .venv/bin/python -m pytest -q -n 2 --dist loadfile
 
 lint: .venv/.installed
 	.venv/bin/ruff check .

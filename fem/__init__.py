@@ -5,7 +5,8 @@ The FE arm:
 - :mod:`~handarm.fem.materials` (documented ranges, named parameter sets), :mod:`~handarm.fem.conditions` (the two
   boundary conditions), :mod:`~handarm.fem.model` (unit region matrices, sensors, loads), :mod:`~handarm.fem.system`
   (one linear second-order system type);
-- :mod:`~handarm.fem.modal` (eigsh and what each mode is), :mod:`~handarm.fem.harmonic` (Rayleigh damping, direct
+- :mod:`~handarm.fem.modal` (eigsh and what each mode is), :mod:`~handarm.fem.solutions` (one stored
+  eigensolution per system, shared by every step and run), :mod:`~handarm.fem.harmonic` (Rayleigh damping, direct
   and modal FRFs), :mod:`~handarm.fem.base_excitation` (the handle moving the palm);
 - the hand, body and sensors beyond the paper: :mod:`~handarm.fem.contact` (the palm on compliant tissue),
   :mod:`~handarm.fem.finger` (the fingers around the handle), :mod:`~handarm.fem.support` (the pelvis on a

@@ -74,10 +74,11 @@ class Topology:
         return v, h
 
     @cached_property
-    def _pattern(self) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]]]:
+    def _pattern(self) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]], np.ndarray, np.ndarray]:
         """The parameter-free part of :meth:`assemble`, built once: each connection's elongation coefficients
-        ``d`` (connection, n) and handle coefficient ``dh`` (elongation ``= d . x + dh z_h``), and the
-        ``(diagonal index, mass parameter)`` pairs of the mass matrix. (The particle swarm and the diagnosis
+        ``d`` (connection, n) and handle coefficient ``dh`` (elongation ``= d . x + dh z_h``), the
+        ``(diagonal index, mass parameter)`` pairs of the mass matrix, each connection's ``d d^T`` (connection,
+        n * n) and ``dh d`` (connection, n). (The particle swarm and the diagnosis
         assemble the same topology tens of thousands of times.)"""
         d = np.zeros((len(self.connections), len(self.dofs)))
         dh = np.zeros(len(self.connections))
@@ -86,7 +87,7 @@ class Topology:
             d[j], dh[j] = va - vb, ha - hb
         masses = [(i, dof.inertia) for i, dof in enumerate(self.dofs)]
         masses += [(self.names.index(dof), extra) for extra, dof in self.attached.items()]
-        return d, dh, masses
+        return d, dh, masses, (d[:, :, None] * d[:, None, :]).reshape(len(d), -1), dh[:, None] * d
 
     def assemble(self, values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                                 np.ndarray]:
@@ -94,20 +95,20 @@ class Topology:
 
         The equations are ``M x'' + C x' + K x = fk z_h + fc z_h'`` for handle displacement ``z_h``.
         """
-        P = max(np.shape(v)[0] if np.ndim(v) else 1 for v in values.values())  # broadcast_to checks the rest
+        P = max(np.shape(v)[0] if np.ndim(v) else 1 for v in values.values())  # assignment checks the rest
         n = len(self.dofs)
-        d, dh, masses = self._pattern
+        _, _, masses, outer, load = self._pattern
         M = np.zeros((P, n, n))
         for i, name in masses:
             M[:, i, i] += np.asarray(values[name], float)
-        k = np.column_stack([np.broadcast_to(np.asarray(values[con.k], float), (P,)) for con in self.connections])
-        c = np.column_stack([np.broadcast_to(np.asarray(values[con.c], float), (P,)) for con in self.connections])
-        outer = d[:, :, None] * d[:, None, :]  # (connection, n, n)
-        K = np.einsum("pj,jab->pab", k, outer)
-        C = np.einsum("pj,jab->pab", c, outer)
-        fk = -k @ (dh[:, None] * d)
-        fc = -c @ (dh[:, None] * d)
-        return M, K, C, fk, fc
+        J = len(self.connections)
+        k, c = np.empty((P, J)), np.empty((P, J))
+        try:
+            for j, con in enumerate(self.connections):  # a scalar or a (P,) array per connection
+                k[:, j], c[:, j] = values[con.k], values[con.c]
+        except ValueError as exc:
+            raise ParameterError("values", f"parameter arrays must share one length {P}: {exc}") from None
+        return M, (k @ outer).reshape(P, n, n), (c @ outer).reshape(P, n, n), -k @ load, -c @ load
 
     def output_matrix(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         """Rows reading each output (n_out, n) and their handle coefficient (n_out,)."""

@@ -24,6 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from handarm.core.errors import ParameterError
+from handarm.fem import solutions
 from handarm.fem.system import LinearSystem
 
 
@@ -129,15 +130,27 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     if small and sp.issparse(K):
         K, M = K.toarray(), M.toarray()
     sigma = -((2 * np.pi * shift_hz) ** 2)
-    if sp.issparse(K):
-        v0 = np.ones(system.n) / np.sqrt(system.n)
-        factor = shifted_factor(system, shift_hz) if factor is None else factor
-        lam, phi = spla.eigsh(K, k=int(n_modes), M=M, sigma=sigma, which="LM", v0=v0, tol=tol,
-                              OPinv=spla.LinearOperator(K.shape, matvec=factor.solve, dtype=float))
-    else:
+    if not sp.issparse(K):
         lam, phi = sla.eigh(K, M)
-        lam, phi = lam[:n_modes], phi[:, :n_modes]
-    return _normalised(K, M, lam, phi)
+        return _normalised(K, M, lam[:n_modes], phi[:, :n_modes])
+    key = solutions.system_key(K, M, shift_hz=shift_hz, tol=tol, factorisation=FACTORISATION)
+    hit = solutions.lookup(key)
+    if hit is not None and hit[0].size >= n_modes:
+        solutions.count(hit=True)
+        return _first(Modes(*hit), int(n_modes))
+    v0 = np.ones(system.n) / np.sqrt(system.n)
+    factor = shifted_factor(system, shift_hz) if factor is None else factor
+    lam, phi = spla.eigsh(K, k=int(n_modes), M=M, sigma=sigma, which="LM", v0=v0, tol=tol,
+                          OPinv=spla.LinearOperator(K.shape, matvec=factor.solve, dtype=float))
+    modes = _normalised(K, M, lam, phi)
+    solutions.count(hit=False)
+    solutions.store(key, modes.eigenvalues, modes.shapes, modes.residuals)
+    return _first(modes, len(modes))
+
+
+def _first(modes: Modes, n: int) -> Modes:
+    """The first ``n`` modes as new arrays (a stored solution is never handed out to be changed in place)."""
+    return Modes(np.array(modes.eigenvalues[:n]), np.array(modes.shapes[:, :n]), np.array(modes.residuals[:n]))
 
 
 def _normalised(K, M, lam: np.ndarray, phi: np.ndarray) -> Modes:
@@ -194,6 +207,15 @@ def modes_up_to(system: LinearSystem, f_cut_hz: float, *, start: int = 20) -> Mo
     (one ARPACK solve per round: fewer rounds halve the time of a cut-off far above the first modes)."""
     top = system.n if system.n <= 200 else system.n - 2
     k = min(start, top)
+    if sp.issparse(system.K) and system.n > 200:  # a stored solution that reaches the cut-off serves it
+        hit = solutions.lookup(solutions.system_key(system.K, system.M, shift_hz=SHIFT_HZ, tol=1e-10,
+                                                    factorisation=FACTORISATION))
+        if hit is not None:
+            f = np.sqrt(np.maximum(hit[0], 0.0)) / (2 * np.pi)
+            if f[-1] >= f_cut_hz:
+                solutions.count(hit=True)
+                return _first(Modes(*hit), min(f.size, int(np.searchsorted(f, f_cut_hz)) + 1))
+            k = min(max(k, f.size), top)
     while True:
         modes = modal_analysis(system, k)
         f_last = modes.frequencies_hz[-1]

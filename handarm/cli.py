@@ -15,6 +15,7 @@ from pathlib import Path
 
 from handarm.analysis.scoring import score_line
 from handarm.core.errors import HandarmError, ParameterError
+from handarm.fem import solutions
 from handarm.fem.conditions import CONDITIONS
 from handarm.geometry.arm import CONVERGENCE_SIZES, MESH_SIZE, STUDY_MESH_SIZE
 
@@ -63,8 +64,7 @@ def _fidelity(a):
 def _fidelity_loop(a):
     from handarm.steps.fidelity_loop import fidelity_loop_step
 
-    result = fidelity_loop_step(a.out, params=a.params)
-    for x in result.splits:
+    for x in fidelity_loop_step(a.out, params=a.params).splits:
         print(score_line(f"{x.split} (fit {x.fit}, held out {x.score_on})", x.held_out_after))
 
 
@@ -106,8 +106,7 @@ def _modal(a):
 def _images(a):
     from handarm.steps.modal import images_step
 
-    for p in images_step(a.modal, n_images=a.n_images):
-        print(p)
+    print("\n".join(str(p) for p in images_step(a.modal, n_images=a.n_images)))
 
 
 def _harmonic(a):
@@ -373,9 +372,10 @@ COMMANDS = (
 )
 
 
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="handarm", description=__doc__)
+    parser.add_argument("--cache", metavar="DIR", help="stored eigensolutions, shared by every step and run "
+                        "(default $HANDARM_CACHE, else results/cache; 'off': solve each time); delete at will")
     sub = parser.add_subparsers(dest="command", required=True)
     for c in COMMANDS:
         p = sub.add_parser(c.name, help=c.help)
@@ -387,6 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    os.environ[solutions.ENV] = args.cache or os.environ.get(solutions.ENV) or "results/cache"
     try:
         args.func(args)
     except HandarmError as exc:

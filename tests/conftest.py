@@ -3,10 +3,32 @@
 from __future__ import annotations
 
 import os
+import tempfile
 
 import pytest
 
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # Two test processes on two cores: one BLAS / OpenMP thread each, set before numpy loads (oversubscribed
+    # threads made the suite twice as slow as one process with two threads).
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+# Solved modes are shared between the tests and the test processes through one folder per run (never the
+# repository's results/cache, which a command run in-process would otherwise pick): handarm.fem.solutions.
+# The first process (the controller under xdist) makes the folder; the workers inherit its environment.
+if not os.environ.get("HANDARM_TEST_CACHE"):
+    os.environ["HANDARM_TEST_CACHE"] = tempfile.mkdtemp(prefix="handarm-cache-")
+    _OWN_CACHE = os.environ["HANDARM_TEST_CACHE"]
+else:
+    _OWN_CACHE = None
+os.environ["HANDARM_CACHE"] = os.environ["HANDARM_TEST_CACHE"]
+
+
+def pytest_unconfigure(config):
+    if _OWN_CACHE and not os.environ.get("PYTEST_XDIST_WORKER"):
+        import shutil
+
+        shutil.rmtree(_OWN_CACHE, ignore_errors=True)
 
 COARSE = 0.015
 

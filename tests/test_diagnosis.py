@@ -157,7 +157,7 @@ def glove_study(tmp_path_factory):
     kinds = ("none", "mount", "upstream", "upstream2", "absorber", "wobble", "pair", "strap")
     summary = diagnose_study_step(out, n_fe=0, n_glove=len(kinds), seed=11, lab_kw={"duration_s": 15.0},
                                   glove_kinds=kinds,
-                                  settings=DiagnosisSettings(nperseg=4096), progress=False, workers=2)
+                                  settings=DiagnosisSettings(nperseg=4096), progress=False, workers=1)
     return summary["glove"], out
 
 

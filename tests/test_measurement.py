@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.signal as ss
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from handarm.analysis.measurement import format as mio
 from handarm.analysis.measurement.oma import OMASettings, oma_arma
@@ -36,6 +38,33 @@ def test_roundtrip(tmp_path, ext):
         assert r.meta["anthropometry"] == {"hand_length": 0.19, "weight": 81.5}
     for c in REQUIRED_CHANNELS:
         np.testing.assert_allclose(r.channels[c], m.channels[c], rtol=1e-6, atol=1e-8)
+
+
+def test_the_csv_reads_back_at_the_laboratorys_rate_and_duration(tmp_path):
+    """6400 Hz for 30 s (the virtual laboratory's record) and 12 Hz for 20 min: write -> read gives the rate, the
+    length and the values back (the time column written at 9 digits was judged not uniform)."""
+    for fs, seconds in ((6400.0, 30.0), (12.0, 1200.0)):
+        n = int(fs * seconds)
+        m = mio.Measurement(fs, {"a.z": np.sin(np.arange(n) * 0.37), "b.y": np.cos(np.arange(n) * 0.11)})
+        r = mio.read(mio.write(m, tmp_path / f"m{fs:g}.csv"))
+        assert r.fs_hz == pytest.approx(fs, rel=1e-9) and r.n_samples == n
+        np.testing.assert_allclose(r.channels["a.z"], m.channels["a.z"], rtol=1e-8, atol=1e-9)
+
+
+@given(fs=st.floats(1.0, 51_200.0), seconds=st.floats(0.01, 3600.0), start=st.floats(0.0, 1.0))
+@settings(max_examples=150, deadline=None)
+def test_the_written_time_column_is_judged_uniform_at_any_rate_and_duration(fs, seconds, start):
+    """The written time column, read back, at any rate from 1 Hz to 51.2 kHz and any record up to an hour: the
+    last 400 samples of the record stand for it (the check is the same at every offset; a whole hour at 51.2 kHz
+    is 184 million rows); a sample dropped from it is refused."""
+    n = max(int(fs * seconds), 2)
+    k = np.arange(max(n - 400, 0), n) + int(start * 3)
+    t = np.array([float(f"{x:.17g}") for x in k / fs])  # the writer's format, parsed as the reader parses it
+    if t.size < 5:  # a record of a few samples: nothing to drop from
+        return
+    assert mio.time_column_rate(t, "m.csv") == pytest.approx(fs, rel=1e-9)
+    with pytest.raises(DataFileError, match="not uniform"):
+        mio.time_column_rate(np.delete(t, t.size // 2), "m.csv")
 
 
 def test_bad_files(tmp_path):

@@ -159,7 +159,10 @@ def write(m: Measurement, path: str | Path) -> Path:
                 for k, v in meta.items():
                     fh.write(f"# {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}\n")
                 fh.write(",".join(["time_s", *names]) + "\n")
-                np.savetxt(fh, np.column_stack([t, *[m.channels[n] for n in names]]), delimiter=",", fmt="%.9g")
+                # the time column with every digit of a float (%.17g round-trips it exactly): at %.9g an hour at
+                # 51.2 kHz would round t by half a sample; the channels keep 9 significant digits
+                np.savetxt(fh, np.column_stack([t, *[m.channels[n] for n in names]]), delimiter=",",
+                           fmt=["%.17g"] + ["%.9g"] * len(names))
         elif suffix == ".npz":
             with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, fs_hz=m.fs_hz, meta=json.dumps(meta), **m.channels)
@@ -344,13 +347,7 @@ def _read_csv(path: Path) -> Measurement:
     fs = meta.pop("fs_hz", None)
     fs = _number(fs, path, "fs_hz") if fs not in (None, "") else None
     if "time_s" in cols:
-        t = cols.pop("time_s")
-        if t.size < 2:
-            raise DataFileError(path, "too few samples")
-        dt = np.diff(t)
-        if not np.all(np.isfinite(dt)) or np.any(dt <= 0) or np.ptp(dt) > 1e-6 * abs(dt.mean()) + 1e-12:
-            raise DataFileError(path, "time column 'time_s' is not uniform")
-        fs_t = 1.0 / dt.mean()
+        fs_t = time_column_rate(cols.pop("time_s"), path)
         if fs is not None and not abs(fs_t / fs - 1) <= 1e-4:
             raise DataFileError(path, f"fs_hz {fs} disagrees with the time column ({fs_t:.6g} Hz)")
         fs = fs or fs_t
@@ -360,6 +357,24 @@ def _read_csv(path: Path) -> Measurement:
     _numeric_meta(meta, path)
     chans, si = _convert(cols, units, src)
     return Measurement(fs, chans, meta, src, si)
+
+
+#: How far a sample's time may lie from a uniform clock, as a fraction of the sample interval: far above the
+#: rounding of a printed time column (9 significant digits at 30 s and 6400 Hz: 3e-4 of a sample), far below a
+#: dropped or repeated sample (1).
+TIME_TOLERANCE = 0.02
+
+
+def time_column_rate(t: np.ndarray, path) -> float:
+    """The sampling rate of a ``time_s`` column, judged uniform when every time lies within
+    :data:`TIME_TOLERANCE` of a sample interval of the straight line through its first and last values."""
+    if t.size < 2:
+        raise DataFileError(path, "too few samples")
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    if not np.all(np.isfinite(t)) or not dt > 0 or np.any(np.diff(t) <= 0) or \
+            np.max(np.abs(t - (t[0] + dt * np.arange(t.size)))) > TIME_TOLERANCE * dt:
+        raise DataFileError(path, "time column 'time_s' is not uniform (a dropped, repeated or shifted sample)")
+    return 1.0 / dt
 
 
 def _numeric_meta(meta: dict, path) -> None:
