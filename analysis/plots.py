@@ -35,11 +35,15 @@ def stability_figure(result, path, title: str = "", reference=(), reference_labe
         a2.errorbar(m["frequency_hz"], 100 * m["damping_ratio"], yerr=100 * m["damping_std"], fmt="s", color="C3")
     band = (result.settings["fmin"], result.settings["fmax"])
     method = result.settings.get("method", "arma")
+    given = result.settings.get("order_rule") == "user"
+    order = f"orders 1..{result.settings['p_max']} given" if given else f"BIC order {result.best_order}"
     a1.set(xlim=band, xlabel="frequency (Hz)",
            ylabel="AR order p" if method == "arma" else f"order p (state order {result.settings['channels']} p)",
-           title=f"{method} stability diagram {title} (BIC order {result.best_order})"
+           title=f"{method} stability diagram {title} ({order})"
            + (f"\nred: OMA modes, dashed: {reference_label}" if len(reference) else ""))
-    a2.set(xlim=band, ylim=(0, 100 * result.settings["zeta_max"]), xlabel="frequency (Hz)",
+    # the damping axis scaled to the modes (1-5 % modes are not squashed at the bottom of 0-50 %)
+    top = max([m["damping_ratio"] + m["damping_std"] for m in result.modes], default=result.settings["zeta_max"])
+    a2.set(xlim=band, ylim=(0, 100 * min(result.settings["zeta_max"], 2.0 * top)), xlabel="frequency (Hz)",
            ylabel="damping ratio (%)", title="damping of stable poles; modes (red) with std")
     for a in (a1, a2):
         a.grid(alpha=0.3)

@@ -155,8 +155,8 @@ def _oma(a):
     out = a.out or f"results/oma/{_name(a.data)}"
     s = oma_step(a.data, out, settings=settings, channels=a.channels, methods=methods, rep_tol=a.rep_tol,
                  subject_tol=a.subject_tol)
-    print(oma_lines(s))
-    print(f"-> {out}")
+    print(oma_lines(s), f"-> {out}", sep="\n")
+    sys.stderr.write("".join(f"warning: {w}\n" for w in s["warnings"]))
 
 
 def _oma_check(a):
@@ -310,7 +310,7 @@ COMMANDS = (
             "analysis/measurement/oma.py)"),
         arg("--rep-tol", type=float, default=0.02, help="relative tolerance grouping a subject's repetitions"),
         arg("--subject-tol", type=float, default=0.10, help="relative tolerance grouping subjects' modes"),
-        arg("--out", default=None))),
+        arg("--out", default=None, help="output folder (default results/oma/<name of the data>)"))),
     Command("oma-check", "OMA-ARMA on FE virtual-lab data scored against the FE modes (lab side)", _oma_check, (
         arg("--out", default="results/oma/verification"),
         arg("--noise", type=float, default=0.05, help="sensor noise, relative rms"),

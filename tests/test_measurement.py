@@ -278,3 +278,16 @@ def test_oma_on_fe_virtual_lab_finds_the_separated_modes(arm_model, params):
     spurious = [f for f, z in found
                 if not ((np.abs(f / f_fe - 1) <= 0.01) & (np.abs(z / z_fe - 1) <= 0.30)).any()]
     assert len(spurious) <= 600.0 / 100.0, spurious
+
+
+def test_the_format_documents_example_runs(capsys):
+    """docs/measurement-format.md's example (a building, not a hand-arm) reads as it says."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "measurement-format.md").read_text()
+    block = re.search(r"```python\n(.*?)```", doc, re.S).group(1)
+    exec(compile(block, "measurement-format.md", "exec"), {})
+    first, peak = capsys.readouterr().out.strip().splitlines()
+    assert first == "20.0 ['floor1.x', 'floor2.x', 'floor3.x'] m displacement"
+    assert float(peak) == pytest.approx(1e-3, rel=1e-3)

@@ -121,7 +121,29 @@ def test_any_channels_low_frequencies_displacement_single_file(tmp_path, capsys)
     modes = _rows(out / "modes.csv")
     assert len(modes) == 3 and f"{len(modes)} modes" in printed
     np.testing.assert_allclose([r["frequency_hz"] for r in modes], rec.frequency_hz, rtol=2e-3)
-    assert (out / "per_file" / "tower.csv").exists() and (out / "stability.png").exists()
+    assert (out / "stability.png").exists()
+    assert not (out / "per_file").exists() and not (out / "modes_per_measurement.csv").exists()  # one table
+    assert summary["warnings"] == []  # a band given, an order found below the cap, no mode at the edge
+
+
+def test_a_run_without_a_band_or_at_the_order_cap_warns_on_stderr_and_in_the_summary(tmp_path, capsys):
+    """No --fmin/--fmax on a non-hand-arm record: the default band is said; a mode at the band's edge is said;
+    with --order given the printed line says the orders were given, not a BIC order."""
+    path, rec = _building(tmp_path, "tower", duration=600.0)
+    out = tmp_path / "oma"
+    assert main(["oma", str(path), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert any(w.startswith("tower.csv: no band given") for w in summary["warnings"])
+    assert "warning: tower.csv: no band given" in err
+    edge = rec.frequency_hz[-1] * 1.04  # the highest mode 4 % below the band's top
+    assert main(["oma", str(path), "--fmin", "0.05", "--fmax", f"{edge:g}", "--order", "12", "--out",
+                 str(tmp_path / "edge")]) == 0
+    printed = capsys.readouterr()
+    assert "orders 1..12 (given)" in printed.out
+    summary = json.loads((tmp_path / "edge" / "summary.json").read_text())
+    assert not any("no band given" in w for w in summary["warnings"])
+    assert any("band's edge" in w for w in summary["warnings"]), summary["warnings"]
 
 
 def _rows(path):
@@ -149,7 +171,7 @@ def test_single_file_never_merges_close_modes(tmp_path):
     np.testing.assert_allclose([r["frequency_hz"] for r in modes], rec.frequency_hz, rtol=2e-3)
 
 
-def test_five_channels_several_subjects_and_both_methods(tmp_path):
+def test_five_channels_several_subjects_and_both_methods(tmp_path, capsys):
     """Two subjects x two repetitions of a 5-channel record: per-subject and overall modes; ARMA vs SSI-cov."""
     for subj, scale in (("s1", 1.0), ("s2", 1.03)):
         for rep in (0, 1):
@@ -163,8 +185,11 @@ def test_five_channels_several_subjects_and_both_methods(tmp_path):
         overall = _rows(out / method / "modes.csv")
         assert len(overall) == 5 and all(r["n_files"] == 2 for r in overall)
         assert len(list((out / method / "per_file").glob("*.csv"))) == 4
-    pairs = [r for r in _rows(out / "comparison.csv") if r["frequency_rel_diff"] == r["frequency_rel_diff"]]
+    rows = _rows(out / "comparison.csv")
+    pairs = [r for r in rows if r["frequency_rel_diff"] == r["frequency_rel_diff"]]
     assert len(pairs) >= 16 and max(abs(r["frequency_rel_diff"]) for r in pairs) < 0.005
+    # a mode found by one method only is said once on stderr, for each unpaired row
+    assert capsys.readouterr().err.count("only\n") == len(rows) - len(pairs)
 
 
 def test_channel_and_unit_errors_name_the_file_and_what_was_expected(tmp_path, capsys):

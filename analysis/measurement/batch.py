@@ -25,13 +25,14 @@ HAND_ARM_FMAX_HZ = 600.0
 @dataclass
 class BatchResult:
     """Per method: every file's modes (rows with ``file`` and ``subject``), the last file's result (its stability
-    diagram), and the seconds spent; the channels and their quantities."""
+    diagram), the seconds spent and each file's warnings; the channels and their quantities."""
 
     channels: list[str]
     quantities: dict[str, str]
     rows: dict[str, list[dict]] = field(default_factory=dict)
     last: dict[str, tuple[OMAResult, str]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
+    warnings: dict[str, list[str]] = field(default_factory=dict)
 
 
 def identify_files(files: list[Path], settings: OMASettings, methods: tuple[str, ...],
@@ -56,4 +57,5 @@ def identify_files(files: list[Path], settings: OMASettings, methods: tuple[str,
                                                                                     "subject": subj}
                                  for md in r.modes]
             out.last[method] = (r, path.stem)
+            out.warnings.setdefault(method, []).extend(f"{path.name}: {w}" for w in r.settings["warnings"])
     return out

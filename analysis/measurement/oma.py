@@ -206,7 +206,31 @@ def identify(y: np.ndarray, fs: float, settings: OMASettings | None = None, *, p
                           f"max({ORDER_FLOOR}, ceil({ORDER_MARGIN} p_BIC)), p_BIC of orders 1..{p_layout}",
                           "min_poles": min_poles, "channels": d,
                           "order_criterion": "BIC = log det(Sigma_e) + p d^2 log(N) / N"}
+    used["warnings"] = identification_warnings(s, used, p_layout, modes)
     return OMAResult(fs_a, np.arange(1, p_max + 1), poles, stable, modes, aic, p_bic, used)
+
+
+#: A mode within this fraction of the band's edge is reported as at the edge (its poles may lie partly outside).
+EDGE_FRACTION = 0.05
+
+
+def identification_warnings(s: OMASettings, used: dict, p_searched: int, modes: list[dict]) -> list[str]:
+    """What a user should know about a run: no band given, the BIC order at the top of the orders searched (the
+    record may ask for more than the cap), modes at the band's edge."""
+    out = []
+    if s.fmin is None and s.fmax is None:
+        out.append(f"no band given: {used['fmin']:.3g}-{used['fmax']:.3g} Hz by default (20 cycles of the record to "
+                   "0.4 fs); give --fmin and --fmax for the band of interest")
+    if not s.p_max and used["p_bic"] >= 0.8 * p_searched:
+        out.append(f"the BIC order ({used['p_bic']}) lies at the top of the orders searched (1..{p_searched}, the "
+                   f"cap {ORDER_CAP} or N / (10 d)): give --order, a narrower band or a longer record")
+    lo, hi = used["fmin"], used["fmax"]
+    edge = [m["frequency_hz"] for m in modes
+            if m["frequency_hz"] < lo * (1 + EDGE_FRACTION) or m["frequency_hz"] > hi * (1 - EDGE_FRACTION)]
+    if edge:
+        out.append(f"mode(s) at {', '.join(f'{f:.4g}' for f in edge)} Hz within {100 * EDGE_FRACTION:g} % of the "
+                   f"band's edge ({lo:.3g}-{hi:.3g} Hz): widen the band to see them whole")
+    return out
 
 
 def _factorise(y: np.ndarray, s: OMASettings, q: int):

@@ -27,6 +27,7 @@ def ssi_cov_poles(y: np.ndarray, fs: float, p_max: int, zeta_max: float):
     """Poles of diagram orders 1..p_max (state orders d..d p_max) and the mode shape of pole j at order index k."""
     from pyoma2.algorithms import SSI, SSIRunParams
     from pyoma2.setup import SingleSetup
+    from threadpoolctl import threadpool_limits
 
     d = y.shape[1]
     params = SSIRunParams(br=p_max + 1, method="cov", ordmin=0, ordmax=d * p_max, step=d, calc_unc=False,
@@ -36,8 +37,10 @@ def ssi_cov_poles(y: np.ndarray, fs: float, p_max: int, zeta_max: float):
     setup.add_algorithms(algorithm)
     level = logging.getLogger("pyoma2").level
     logging.getLogger("pyoma2").setLevel(logging.WARNING)
-    try:
-        setup.run_by_name("ssi_cov")
+    try:  # one BLAS thread: pyOMA-2 solves one small eigenproblem per order, which threads only slow down (a
+        # 222 x 222 eig measured 3.2 s on a busy 2-core machine multithreaded, 0.06 s on one thread)
+        with threadpool_limits(limits=1, user_api="blas"):
+            setup.run_by_name("ssi_cov")
     finally:
         logging.getLogger("pyoma2").setLevel(level)
     res = algorithm.result

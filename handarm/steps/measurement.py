@@ -75,8 +75,12 @@ def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | N
         folder = out_dir if len(methods) == 1 else out_dir / method
         result["methods"][method] = _write_method(folder, method, batch, files, rep_tol, subject_tol)
     if len(methods) == 2:
-        write_csv(out_dir / "comparison.csv", compare_methods(rows[methods[0]], rows[methods[1]], methods),
-                  COMPARISON_COLUMNS)
+        pairs = compare_methods(rows[methods[0]], rows[methods[1]], methods)
+        write_csv(out_dir / "comparison.csv", pairs, COMPARISON_COLUMNS)
+        result["warnings"] = [f"{r['file']}: a mode at {np.nanmax([r['frequency_a_hz'], r['frequency_b_hz']]):.4g} Hz "
+                              f"found by {methods[0] if np.isnan(r['frequency_b_hz']) else methods[1]} only"
+                              for r in pairs if np.isnan(r["frequency_a_hz"]) or np.isnan(r["frequency_b_hz"])]
+    result["warnings"] = [w for m in result["methods"].values() for w in m["warnings"]] + result.get("warnings", [])
     result["seconds"] = time.perf_counter() - t0
     return result
 
@@ -87,10 +91,11 @@ def oma_lines(s: dict) -> str:
     for method, m in s["methods"].items():
         used = m["settings_last_file"]
         per_file = ", ".join(f"{k}: {v}" for k, v in list(m["modes_per_file"].items())[:6])
+        order = "given" if used["order_rule"] == "user" else f"BIC order {used['p_bic']}"
         out.append(f"{method}: {m['modes']} modes{' over ' + str(m['files']) + ' files' if m['files'] > 1 else ''} "
                    f"({per_file}{', ...' if m['files'] > 6 else ''}) in {used['fmin']:.3g}-{used['fmax']:.3g} Hz, "
                    f"{len(m['channels'])} channels, decimation {used['decimate']}, orders 1..{used['p_max']} "
-                   f"(BIC order {used['p_bic']}), {m['seconds']:.1f} s")
+                   f"({order}), {m['seconds']:.1f} s")
     return "\n".join(out)
 
 
@@ -99,19 +104,21 @@ def _write_method(folder: Path, method: str, batch, files: list[Path], rep_tol: 
     from handarm.analysis.plots import stability_figure
 
     rows = batch.rows[method]
-    for path in files:
-        write_csv(folder / "per_file" / f"{path.stem}.csv", [r for r in rows if r["file"] == path.name], MODE_COLUMNS)
-    write_csv(folder / "modes_per_measurement.csv", rows, ["file", "subject", *MODE_COLUMNS])
     overall, per_subject = aggregate_modes(rows, rep_tol=rep_tol, subject_tol=subject_tol)
     write_csv(folder / "modes.csv", overall, GROUP_COLUMNS if len(files) > 1 else MODE_COLUMNS + ["n_files"])
-    if len(files) > 1:
+    if len(files) > 1:  # one file: modes.csv is its table (the per-file tables would repeat it)
+        for path in files:
+            write_csv(folder / "per_file" / f"{path.stem}.csv", [r for r in rows if r["file"] == path.name],
+                      MODE_COLUMNS)
+        write_csv(folder / "modes_per_measurement.csv", rows, ["file", "subject", *MODE_COLUMNS])
         write_csv(folder / "modes_per_subject.csv", per_subject, ["subject", *GROUP_COLUMNS])
     r, stem = batch.last[method]
     stability_figure(r, folder / "stability.png", title=f"({stem})")
     per_file = {p.name: sum(x["file"] == p.name for x in rows) for p in files}
     summary = {"method": method, "files": len(files), "modes": len(overall), "modes_per_file": per_file,
                "channels": batch.channels, "quantities": batch.quantities, "seconds": batch.seconds[method],
-               "settings_last_file": r.settings, "rep_tol": rep_tol, "subject_tol": subject_tol}
+               "settings_last_file": r.settings, "rep_tol": rep_tol, "subject_tol": subject_tol,
+               "warnings": batch.warnings.get(method, [])}
     write_json(folder / "summary.json", summary)
     return summary
 
