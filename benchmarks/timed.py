@@ -18,7 +18,8 @@ if __name__ == "__main__":
     solutions.enable(True)  # the benchmarks package turns the store off; here HANDARM_CACHE decides
     t0 = time.perf_counter()
     status = main(sys.argv[1:])
-    line = {"command": " ".join(sys.argv[1:3]), "seconds": time.perf_counter() - t0}
+    words = [a for a in sys.argv[1:] if not a.startswith(("results/", "core/"))]  # the command and its options
+    line = {"command": " ".join(words)[:80], "seconds": time.perf_counter() - t0}
     with open(os.environ["HANDARM_TIMING_LOG"], "a") as fh:
         fh.write(json.dumps(line) + "\n")
     sys.exit(status)
