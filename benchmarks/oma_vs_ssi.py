@@ -5,11 +5,16 @@ floor acceleration, 30 min at 100 Hz, 2 % sensor noise (:func:`handarm.lab.ambie
 the whole :func:`~handarm.analysis.measurement.oma.identify` call with ``fmax = 6 Hz`` (decimation by 4 to 25 Hz,
 the default order rule, the shared stabilisation rule): ``baseline_s`` is SSI-cov (pyOMA-2), ``handarm_s``
 OMA-ARMA. ``max_rel_error``: the largest relative frequency difference of the modes both find (paired within
-2 %). Also recorded: both estimators' largest errors against the true frequencies and damping ratios.
+2 %). Also recorded: both estimators' largest errors against the true frequencies and damping ratios, and
+``pyoma2_direct_s``: pyOMA-2's own recipe on the same record (its ``decimate_data`` by the same factor, then
+``SSI(method="cov", br=50, ordmax=50)`` as in its examples, on one BLAS thread), the speed handarm's SSI-cov is held
+to; handarm runs the state orders up to d p_max instead (module docstring of
+:mod:`handarm.analysis.measurement.ssi`).
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 
@@ -31,6 +36,22 @@ def _errors(modes: list[dict], f_true: np.ndarray, z_true: np.ndarray) -> tuple[
     return ef, ez, found
 
 
+def _pyoma2_direct(y: np.ndarray, fs: float, q: int) -> float:
+    """Seconds of pyOMA-2's own SSI-cov recipe on ``y`` decimated by ``q``."""
+    from pyoma2.algorithms import SSI, SSIRunParams
+    from pyoma2.setup import SingleSetup
+    from threadpoolctl import threadpool_limits
+
+    logging.getLogger("pyoma2").setLevel(logging.WARNING)
+    t0 = time.perf_counter()
+    with threadpool_limits(limits=1, user_api="blas"):
+        setup = SingleSetup(y.copy(), fs=fs)
+        setup.decimate_data(q=q)
+        setup.add_algorithms(SSI(name="ssicov", run_params=SSIRunParams(br=50, method="cov", ordmax=50)))
+        setup.run_by_name("ssicov")
+    return time.perf_counter() - t0
+
+
 def run(out: str | Path = "results/bench/oma_vs_ssi.json") -> dict:
     M, K = chain([1.0e5] * 6, [2.0e7] * 6)
     rec = ambient_record(M, K, [0.01, 0.015, 0.02, 0.02, 0.025, 0.03], fs=100.0, duration_s=1800.0,
@@ -42,6 +63,7 @@ def run(out: str | Path = "results/bench/oma_vs_ssi.json") -> dict:
     t0 = time.perf_counter()
     ssi = identify(rec.y, rec.fs_hz, settings.replace(method="ssi-cov"))
     baseline_s = time.perf_counter() - t0
+    direct_s = _pyoma2_direct(rec.y, rec.fs_hz, int(ssi.settings["decimate"]))
     fa = np.array([m["frequency_hz"] for m in arma.modes])
     fs_ = np.array([m["frequency_hz"] for m in ssi.modes])
     diffs = [abs(f / fs_[np.argmin(np.abs(fs_ - f))] - 1) for f in fa if fs_.size]
@@ -51,6 +73,7 @@ def run(out: str | Path = "results/bench/oma_vs_ssi.json") -> dict:
     result = {"name": "oma_vs_ssi", "baseline_s": baseline_s, "handarm_s": handarm_s,
               "speedup": baseline_s / handarm_s, "max_rel_error": float(max(common)) if common else float("nan"),
               "modes_in_common": len(common), "true_modes": int(rec.frequency_hz.size),
+              "pyoma2_direct_s": direct_s, "ssi_cov_over_pyoma2_direct": baseline_s / direct_s,
               "arma": {"modes": len(arma.modes), "true_found": na, "max_frequency_error": ea,
                        "max_damping_error": za, "p_max": arma.settings["p_max"]},
               "ssi_cov": {"modes": len(ssi.modes), "true_found": ns, "max_frequency_error": es,
