@@ -33,6 +33,9 @@ from handarm.core.errors import ParameterError
 
 #: The joint fit's grid: the soft tissue's loss factor and the z_h palm tissue's spring, the two parameters the
 #: transmissibility depends on (the others are fitted on ISO 10068 at each point).
+#: The joint variant's name: its file ``results/fidelity/biodynamic.toml`` and its resonances'
+#: folder ``results/transmissibility/model/biodynamic/`` (which the fidelity step keeps).
+NAME = "biodynamic"
 JOINT_ETA = (0.1, 0.2, 0.3, 0.45, 0.6)
 JOINT_STIFFNESS = tuple(float(k) for k in np.geomspace(4e3, 2.2e5, 7))
 
@@ -87,7 +90,7 @@ def joint_fit(arms: Arms, progress: bool = False) -> tuple[VariantScore, list[di
         if best is None or logl > best[0]:
             best = (logl, fit)
     fit = best[1]
-    return score_variant(arms, "biodynamic", "ISO 10068 x_h, y_h, z_h + Table 4 (joint)", fit.bset, fit.chi2,
+    return score_variant(arms, NAME, "ISO 10068 x_h, y_h, z_h + Table 4 (joint)", fit.bset, fit.chi2,
                          AXES), grid
 
 

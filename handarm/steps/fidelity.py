@@ -13,6 +13,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from handarm.analysis.fidelity.biodynamic import NAME as BIODYNAMIC
 from handarm.analysis.fidelity.tables import (
     BAND_HZ,
     measured_as_model,
@@ -84,7 +85,8 @@ def fidelity_step(mesh="results/mesh/arm.msh", out_dir="results/fidelity", *, pa
         write_csv(Path(model_dir) / v.name / "resonances.csv", rows,
                   ["location", "axis", "frequency_hz", "damping_ratio"])
         variants[f"handarm {v.name}"] = scores(rows, v.fitted_to + (f" ({v.note})" if v.note else ""))
-    prune(model_dir, {v.name for v in todo}, "*/")  # an earlier run's variants, no longer scored
+    # an earlier run's variants, no longer scored (the biodynamic variant's are written by impedance-fit)
+    prune(model_dir, {v.name for v in todo} | {BIODYNAMIC}, "*/")
     for condition, column in (("shoulder_motion", "paper_fe_shoulder_motion_hz"),
                               ("fixed_shoulder", "paper_fe_fixed_shoulder_hz")):
         variants[f"paper FE {condition}"] = scores(

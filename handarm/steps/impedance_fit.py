@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from handarm.analysis.biodynamics import iso10068_reference
-from handarm.analysis.fidelity.biodynamic import EVIDENCE, biodynamic_toml, cross_validation
+from handarm.analysis.fidelity.biodynamic import EVIDENCE, NAME, biodynamic_toml, cross_validation
 from handarm.analysis.fidelity.impedance import AXES, Arms
 from handarm.analysis.scoring import chance_cells
 from handarm.core.io import write_csv, write_json, write_text
@@ -40,11 +40,11 @@ def impedance_fit_step(results: str | Path = "results", *, params=None, mesh_siz
     _figures(fid, runs)
     p, _, cv = runs[SHIPPED]
     bio = cv["variants"][-1]
-    write_text(fid / "biodynamic.toml", biodynamic_toml("biodynamic", p, bio.bset, mesh_size=mesh_size,
+    write_text(fid / f"{NAME}.toml", biodynamic_toml(NAME, p, bio.bset, mesh_size=mesh_size,
                                                         fitted_to=bio.fitted_to, note="written by handarm "
                                                         "impedance-fit (handarm.analysis.fidelity.biodynamic)"))
     out["seconds"] = round(time.perf_counter() - t0, 1)
-    write_csv(results / "transmissibility" / "model" / "biodynamic" / "resonances.csv", bio.rows,
+    write_csv(results / "transmissibility" / "model" / NAME / "resonances.csv", bio.rows,
               ["location", "axis", "frequency_hz", "damping_ratio"])
     out["summary"] = "\n".join(
         f"{label}, {v['name']} (fitted to {v['fitted_to']}): |Z| in range " + ", ".join(
