@@ -80,7 +80,7 @@ LAB := results/virtual_lab/default
 LAB_ORDER ?= 60
 lab: results/oma/default/modes.csv
 
-# OMA-ARMA scored against the FE modes that made the data (~1 min, part of `results`).
+# OMA-ARMA scored against the FE modes that made the data (~0.5 min, part of `research`).
 oma-check: results/oma/verification/summary.json
 results/oma/verification/summary.json: $(P) $(STEP_oma_check)
 	$(HANDARM) oma-check --params $(P) --out results/oma/verification
@@ -105,7 +105,7 @@ results/fidelity/loop.json: $(P) $(STEP_fidelity_loop)
 results/fidelity/observed.json: results/fidelity/loop.json $(STEP_fidelity_observed)
 	$(HANDARM) fidelity-observed --variants results/fidelity/variants --out results/fidelity
 
-# Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `results`), and the blind
+# Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `research`), and the blind
 # study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about 35 min on
 # 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
 # seed 7's cases, so the study scores them on draws they were not set on.
