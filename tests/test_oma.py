@@ -220,3 +220,18 @@ def test_units_roundtrip_per_channel(tmp_path):
     for ext in ("csv", "npz", "uff"):
         r = mio.read(mio.write(m, tmp_path / f"u.{ext}"))
         assert r.quantity("a") == "acceleration" and r.quantity("b") == "velocity", ext
+
+
+def test_ssi_cov_shows_labelled_progress_and_none_when_asked_not_to(capsys):
+    """pyOMA-2's loops over the orders carry handarm's labels with progress on, and print nothing with it off."""
+    from handarm.analysis.measurement.ssi import PHASES
+    from handarm.lab.ambient import ambient_record, chain
+
+    M, K = chain([1.0] * 2, [4e3] * 2)
+    rec = ambient_record(M, K, 0.02, fs=50.0, duration_s=120.0, quantity="acceleration", noise=0.02, seed=1)
+    s = OMASettings(method="ssi-cov", fmin=1.0, fmax=15.0, p_max=8)
+    identify(rec.y, rec.fs_hz, s, progress=True)
+    err = capsys.readouterr().err
+    assert all(label in err for label in PHASES), err[-500:]
+    identify(rec.y, rec.fs_hz, s, progress=False)
+    assert not any(label in capsys.readouterr().err for label in PHASES)

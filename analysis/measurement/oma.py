@@ -195,7 +195,7 @@ def identify(y: np.ndarray, fs: float, settings: OMASettings | None = None, *, p
     else:
         from handarm.analysis.measurement.ssi import ssi_cov_poles
 
-        poles, shape = ssi_cov_poles(y, fs_a, p_max, s.zeta_max)
+        poles, shape = ssi_cov_poles(y, fs_a, p_max, s.zeta_max, progress=progress)
     shape = shape if d > 1 else None
     stable = stable_poles(poles, s, shape, (fmin, fmax))
     min_poles = s.min_poles or max(3, int(0.2 * p_max))

@@ -17,14 +17,36 @@ estimators.
 from __future__ import annotations
 
 import logging
+from contextlib import contextmanager
 
 import numpy as np
 
 from handarm.analysis.measurement.stability import Poles
 
+#: The labels of pyOMA-2's two loops over the state orders, in the order it runs them.
+PHASES = ("SSI-cov (pyOMA-2): state matrix per order", "SSI-cov (pyOMA-2): modal parameters per order")
 
-def ssi_cov_poles(y: np.ndarray, fs: float, p_max: int, zeta_max: float):
-    """Poles of diagram orders 1..p_max (state orders d..d p_max) and the mode shape of pole j at order index k."""
+
+@contextmanager
+def _labelled_phases(progress: bool):
+    """pyOMA-2's progress bars with labels (its own are unlabelled), or none: its ``trange`` replaced while it
+    runs (``pyoma2.functions.ssi.trange``, the loops named in :data:`PHASES`)."""
+    import pyoma2.functions.ssi as ssi
+    from tqdm import trange
+
+    labels = iter(PHASES)
+    original = ssi.trange
+    ssi.trange = lambda *a, **k: trange(*a, desc=next(labels, "SSI-cov (pyOMA-2)"), disable=not progress,
+                                        leave=False, **k)
+    try:
+        yield
+    finally:
+        ssi.trange = original
+
+
+def ssi_cov_poles(y: np.ndarray, fs: float, p_max: int, zeta_max: float, *, progress: bool = False):
+    """Poles of diagram orders 1..p_max (state orders d..d p_max) and the mode shape of pole j at order index k;
+    ``progress``: labelled bars for pyOMA-2's loops over the orders."""
     from pyoma2.algorithms import SSI, SSIRunParams
     from pyoma2.setup import SingleSetup
     from threadpoolctl import threadpool_limits
@@ -39,7 +61,7 @@ def ssi_cov_poles(y: np.ndarray, fs: float, p_max: int, zeta_max: float):
     logging.getLogger("pyoma2").setLevel(logging.WARNING)
     try:  # one BLAS thread: pyOMA-2 solves one small eigenproblem per order, which threads only slow down (a
         # 222 x 222 eig measured 3.2 s on a busy 2-core machine multithreaded, 0.06 s on one thread)
-        with threadpool_limits(limits=1, user_api="blas"):
+        with threadpool_limits(limits=1, user_api="blas"), _labelled_phases(progress):
             setup.run_by_name("ssi_cov")
     finally:
         logging.getLogger("pyoma2").setLevel(level)
