@@ -17,7 +17,6 @@ with more modes).
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import shutil
@@ -29,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handarm.core.io import write_json
+from handarm.core.io import read_csv, write_json
 
 ROOT = Path(__file__).resolve().parent.parent
 KEEP_OUT = {".venv", ".git", "cache", "__pycache__", ".pytest_cache", ".ruff_cache"}
@@ -53,14 +52,9 @@ def _run(tree: Path, cache: str, log: Path) -> tuple[float, list[dict]]:
 
 def _numbers(tree: Path) -> dict[str, np.ndarray]:
     out = {}
-    for f in sorted((tree / "results" / "modal").glob("*/modes.csv")):
-        with open(f) as fh:
-            out[str(f.relative_to(tree))] = np.array([float(r["frequency_hz"]) for r in csv.DictReader(fh)])
-    for f in sorted((tree / "results" / "biodynamics").glob("*/impedance.csv")):
-        with open(f) as fh:
-            rows = list(csv.DictReader(fh))
-        cols = [c for c in rows[0] if c.startswith("abs") or c.endswith("_abs") or "modulus" in c]
-        out[str(f.relative_to(tree))] = np.array([[float(r[c]) for c in cols] for r in rows], float)
+    for pattern, column in (("modal/*/modes.csv", "frequency_hz"), ("biodynamics/*/impedance.csv", "modulus_ns_per_m")):
+        for f in sorted((tree / "results").glob(pattern)):
+            out[str(f.relative_to(tree))] = np.array([float(r[column]) for r in read_csv(f)])
     return out
 
 

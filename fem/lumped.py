@@ -74,12 +74,12 @@ class Topology:
         return v, h
 
     @cached_property
-    def _pattern(self) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]], np.ndarray, np.ndarray]:
-        """The parameter-free part of :meth:`assemble`, built once: each connection's elongation coefficients
-        ``d`` (connection, n) and handle coefficient ``dh`` (elongation ``= d . x + dh z_h``), the
+    def _pattern(self) -> tuple[list[tuple[int, str]], np.ndarray, np.ndarray]:
+        """The parameter-free part of :meth:`assemble`, built once from each connection's elongation coefficients
+        ``d`` (connection, n) and handle coefficient ``dh`` (elongation ``= d . x + dh z_h``): the
         ``(diagonal index, mass parameter)`` pairs of the mass matrix, each connection's ``d d^T`` (connection,
-        n * n) and ``dh d`` (connection, n). (The particle swarm and the diagnosis
-        assemble the same topology tens of thousands of times.)"""
+        n * n) and ``dh d`` (connection, n). (The particle swarm and the diagnosis assemble the same topology tens
+        of thousands of times.)"""
         d = np.zeros((len(self.connections), len(self.dofs)))
         dh = np.zeros(len(self.connections))
         for j, con in enumerate(self.connections):
@@ -87,7 +87,7 @@ class Topology:
             d[j], dh[j] = va - vb, ha - hb
         masses = [(i, dof.inertia) for i, dof in enumerate(self.dofs)]
         masses += [(self.names.index(dof), extra) for extra, dof in self.attached.items()]
-        return d, dh, masses, (d[:, :, None] * d[:, None, :]).reshape(len(d), -1), dh[:, None] * d
+        return masses, (d[:, :, None] * d[:, None, :]).reshape(len(d), -1), dh[:, None] * d
 
     def assemble(self, values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                                 np.ndarray]:
@@ -97,7 +97,7 @@ class Topology:
         """
         P = max(np.shape(v)[0] if np.ndim(v) else 1 for v in values.values())  # assignment checks the rest
         n = len(self.dofs)
-        _, _, masses, outer, load = self._pattern
+        masses, outer, load = self._pattern
         M = np.zeros((P, n, n))
         for i, name in masses:
             M[:, i, i] += np.asarray(values[name], float)

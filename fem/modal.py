@@ -91,6 +91,8 @@ def factorise(A, method: str | None = None):
 
 #: The shift of every eigensolution: ``sigma = -(2 pi SHIFT_HZ)^2`` (module docstring).
 SHIFT_HZ = 0.5
+#: ARPACK's relative tolerance by default.
+TOL = 1e-10
 
 
 def shifted_factor(system: LinearSystem, shift_hz: float = SHIFT_HZ):
@@ -100,7 +102,7 @@ def shifted_factor(system: LinearSystem, shift_hz: float = SHIFT_HZ):
 
 
 def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float = SHIFT_HZ,
-                   tol: float = 1e-10, factor=None) -> Modes:
+                   tol: float = TOL, factor=None) -> Modes:
     """First ``n_modes`` modes of ``system``.
 
     Parameters
@@ -133,11 +135,9 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     if not sp.issparse(K):
         lam, phi = sla.eigh(K, M)
         return _normalised(K, M, lam[:n_modes], phi[:, :n_modes])
-    key = solutions.system_key(K, M, shift_hz=shift_hz, tol=tol, factorisation=FACTORISATION)
-    hit = solutions.lookup(key)
-    if hit is not None and hit[0].size >= n_modes:
-        solutions.count(hit=True)
-        return _first(Modes(*hit), int(n_modes))
+    key, stored = _stored(system, shift_hz, tol)
+    if stored is not None and len(stored) >= n_modes:
+        return _served(stored, int(n_modes))
     v0 = np.ones(system.n) / np.sqrt(system.n)
     factor = shifted_factor(system, shift_hz) if factor is None else factor
     lam, phi = spla.eigsh(K, k=int(n_modes), M=M, sigma=sigma, which="LM", v0=v0, tol=tol,
@@ -146,6 +146,19 @@ def modal_analysis(system: LinearSystem, n_modes: int = 20, *, shift_hz: float =
     solutions.count(hit=False)
     solutions.store(key, modes.eigenvalues, modes.shapes, modes.residuals)
     return _first(modes, len(modes))
+
+
+def _stored(system: LinearSystem, shift_hz: float, tol: float) -> tuple[str, Modes | None]:
+    """The store's key of ``system`` at ``shift_hz`` and ``tol``, and what it holds (:mod:`handarm.fem.solutions`)."""
+    key = solutions.system_key(system.K, system.M, shift_hz=shift_hz, tol=tol, factorisation=FACTORISATION)
+    hit = solutions.lookup(key)
+    return key, None if hit is None else Modes(*hit)
+
+
+def _served(stored: Modes, n: int) -> Modes:
+    """The first ``n`` stored modes, counted as served."""
+    solutions.count(hit=True)
+    return _first(stored, n)
 
 
 def _first(modes: Modes, n: int) -> Modes:
@@ -208,13 +221,11 @@ def modes_up_to(system: LinearSystem, f_cut_hz: float, *, start: int = 20) -> Mo
     top = system.n if system.n <= 200 else system.n - 2
     k = min(start, top)
     if sp.issparse(system.K) and system.n > 200:  # a stored solution that reaches the cut-off serves it
-        hit = solutions.lookup(solutions.system_key(system.K, system.M, shift_hz=SHIFT_HZ, tol=1e-10,
-                                                    factorisation=FACTORISATION))
-        if hit is not None:
-            f = np.sqrt(np.maximum(hit[0], 0.0)) / (2 * np.pi)
+        _, stored = _stored(system, SHIFT_HZ, TOL)
+        if stored is not None:
+            f = stored.frequencies_hz
             if f[-1] >= f_cut_hz:
-                solutions.count(hit=True)
-                return _first(Modes(*hit), min(f.size, int(np.searchsorted(f, f_cut_hz)) + 1))
+                return _served(stored, min(f.size, int(np.searchsorted(f, f_cut_hz)) + 1))
             k = min(max(k, f.size), top)
     while True:
         modes = modal_analysis(system, k)

@@ -25,7 +25,7 @@ os.environ["HANDARM_CACHE"] = os.environ["HANDARM_TEST_CACHE"]
 
 
 def pytest_unconfigure(config):
-    if _OWN_CACHE and not os.environ.get("PYTEST_XDIST_WORKER"):
+    if _OWN_CACHE:  # the process that made it (workers inherit the folder, so theirs is None)
         import shutil
 
         shutil.rmtree(_OWN_CACHE, ignore_errors=True)

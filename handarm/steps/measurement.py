@@ -74,13 +74,13 @@ def oma_step(data: str | Path, out_dir: str | Path, *, settings: OMASettings | N
     for method in methods:
         folder = out_dir if len(methods) == 1 else out_dir / method
         result["methods"][method] = _write_method(folder, method, batch, files, rep_tol, subject_tol)
+    result["warnings"] = [w for m in result["methods"].values() for w in m["warnings"]]
     if len(methods) == 2:
         pairs = compare_methods(rows[methods[0]], rows[methods[1]], methods)
         write_csv(out_dir / "comparison.csv", pairs, COMPARISON_COLUMNS)
-        result["warnings"] = [f"{r['file']}: a mode at {np.nanmax([r['frequency_a_hz'], r['frequency_b_hz']]):.4g} Hz "
-                              f"found by {methods[0] if np.isnan(r['frequency_b_hz']) else methods[1]} only"
-                              for r in pairs if np.isnan(r["frequency_a_hz"]) or np.isnan(r["frequency_b_hz"])]
-    result["warnings"] = [w for m in result["methods"].values() for w in m["warnings"]] + result.get("warnings", [])
+        result["warnings"] += [f"{r['file']}: a mode at {np.nanmax([r['frequency_a_hz'], r['frequency_b_hz']]):.4g} "
+                               f"Hz found by {methods[0] if np.isnan(r['frequency_b_hz']) else methods[1]} only"
+                               for r in pairs if np.isnan(r["frequency_a_hz"]) or np.isnan(r["frequency_b_hz"])]
     result["seconds"] = time.perf_counter() - t0
     return result
 
