@@ -15,13 +15,15 @@ from handarm.core.errors import DataFileError, ParameterError
 from handarm.fem.hand_interface import HandInterface
 
 F = np.array([10.0, 12.5, 16, 20, 25, 31.5, 40, 50, 63, 80, 100, 125, 160, 200, 250, 315, 400, 500])
+#: The population spread of the tests' sets (the arms are built for it: the shipped 0.2 needs a larger basis).
+SD = 0.15
 KNOWN = BiodynamicSet(eta_soft=0.25, radial=HandInterface(0.012, 3e4, 80.0, 0.02, 1.5e4, 30.0),
                       axial=HandInterface(0.005, 8e3, 60.0))
 
 
 @pytest.fixture(scope="module")
 def arms(params):
-    return Arms.build(params, mesh_size=0.03)
+    return Arms.build(params, mesh_size=0.03, sd_max=SD)
 
 
 def synthetic(arms, axis, bset) -> Reference:
@@ -55,28 +57,53 @@ def test_a_stiff_interface_bonds_the_palm_and_every_set_is_passive(arms):
     expected = stiff.impedance(2 * np.pi * f, za)[1]
     ratio = arms.transmissibility(f, bonded) / arms.transmissibility(f, None)
     np.testing.assert_allclose(ratio, np.repeat(expected[:, None], ratio.shape[1], axis=1), rtol=1e-9)
-    for bset in (KNOWN, bonded, dataclasses.replace(KNOWN, normal=HandInterface())):
+    for bset in (KNOWN, bonded, dataclasses.replace(KNOWN, normal=HandInterface()),
+                 dataclasses.replace(KNOWN, population_sd=SD)):
         for a in AXES:
             z = arms.impedance(a, np.geomspace(10, 500, 60), bset)
             assert np.all(z.real >= 0) and np.all(np.abs(np.degrees(np.angle(z))) <= 90 + 1e-9), a
 
 
-def test_the_joint_fit_takes_the_grid_point_of_highest_joint_likelihood(arms, monkeypatch):
-    monkeypatch.setattr(bd, "JOINT_ETA", (0.1, 0.4))
-    monkeypatch.setattr(bd, "JOINT_STIFFNESS", (1e4, 1e5))
-    best, grid = bd.joint_fit(arms)
-    assert len(grid) == 4
-    top = max(grid, key=lambda g: g["log_likelihood"])
-    assert best.bset.eta_soft == pytest.approx(top["eta_soft"])
+def test_the_joint_fit_takes_the_loss_factor_table_4_asks_for_and_the_rest_from_iso(arms, monkeypatch):
+    """The loss factor with the most Table 4 resonances matched (a tie to the lower ISO chi2), the interfaces
+    fitted on ISO's mean with the population of the documented spread; each structure element weighed."""
+    monkeypatch.setattr(bd, "JOINT_ETA", (0.0, 0.15, 0.25))
+    monkeypatch.setattr(bd, "POPULATION_SD", SD)
+    fits = bd.loss_grid(arms)
+    assert [f.bset.eta_soft for f in fits] == [0.0, 0.15, 0.25]  # held exactly
+    best, grid = bd.joint_fit(arms, fits=fits)
+    assert len(grid) == 3 and [g["eligible"] for g in grid] == [False, True, True]  # 0: no tissue's loss
+    top = max((g for g in grid if g["eligible"]), key=lambda g: (g["table4_matched"], -g["chi2_iso"]))
+    assert best.bset.eta_soft == pytest.approx(top["eta_soft"]) and best.chi2 == pytest.approx(top["chi2_iso"])
     assert best.bset.radial.stiffness == pytest.approx(top["radial_stiffness"])
-    assert all(g["log_likelihood"] == pytest.approx(-g["chi2_iso"] / 2 + g["table4_matched"]) for g in grid)
+    assert best.bset.population_sd == bd.POPULATION_SD
     assert best.table4["n_measured"] == 54 and set(best.iso) == set(AXES)
+    assert best.table4["matched"] == top["table4_matched"]  # Table 4 scores the subject's own resonances
     # each structure element removed in turn and its evidence weighed with the BIC penalty
-    ev = bd.structure_evidence(arms, best)
-    assert len(ev) == 3 and all(e["chi2_without"] >= e["chi2_with"] - 1e-6 for e in ev)
+    ev = bd.structure_evidence(arms, best, fits)
+    assert len(ev) == 4 and all(e["chi2_without"] >= e["chi2_with"] - 1e-6 for e in ev)
+    assert ev[-1]["chi2_without"] == pytest.approx(fits[0].chi2)  # the loss row: ISO's own grid
+    assert ev[-1]["chi2_with"] == pytest.approx(min(f.chi2 for f in fits))
+    monkeypatch.setattr(bd, "TISSUE_ETA", (0.7, 0.8))
+    with pytest.raises(ParameterError, match="JOINT_ETA"):
+        bd.joint_fit(arms, fits=fits)
     for e in ev:
         assert e["gain"] == pytest.approx((e["chi2_without"] - e["chi2_with"]) / 2 - e["parameters"] / 2 * np.log(108))
         assert e["asked_for"] == (e["gain"] >= bd.EVIDENCE)
+
+
+def test_the_population_mean_is_the_geometric_mean_of_the_scaled_subjects(arms):
+    """The set's impedance with a population is ``exp(E[ln(s Z(f / s))])`` of the subject's
+    (:mod:`handarm.analysis.fidelity.population`), on each axis; Table 4's transmissibility is the subject's."""
+    from handarm.analysis.fidelity.population import members
+
+    bset = dataclasses.replace(KNOWN, population_sd=SD)
+    scales, w = members(SD)
+    for a in AXES:
+        subject = np.array([np.log(s * arms.impedance(a, F / s, bset.subject)) for s in scales])
+        np.testing.assert_allclose(arms.impedance(a, F, bset), np.exp(w @ subject), rtol=1e-10)
+    f = np.geomspace(5.0, 300.0, 30)
+    np.testing.assert_allclose(arms.transmissibility(f, bset), arms.transmissibility(f, KNOWN), rtol=1e-12)
 
 
 def test_the_shipped_file_reads_back_and_a_bad_one_is_named(tmp_path, params):
@@ -96,12 +123,20 @@ def test_the_biodynamic_models_impedance_and_power_steps_keep_the_power_identity
     power is what the arm's regions and the interface absorb (within 1e-3), the palm tissue absorbs a share."""
     import json
 
+    from handarm.core.io import read_csv
     from handarm.steps.biodynamics import impedance_step, power_step
 
     path = tmp_path / "set.toml"
-    path.write_text(bd.biodynamic_toml("biodynamic", params, KNOWN, mesh_size=0.03, fitted_to="a test", note="t"))
+    bset = dataclasses.replace(KNOWN, population_sd=SD)
+    path.write_text(bd.biodynamic_toml("biodynamic", params, bset, mesh_size=0.03, fitted_to="a test", note="t"))
     s = impedance_step(tmp_path, model="fe_biodynamic_elbow90", params=path, n=40)
     assert {r["axis"] for r in s["third_octave"]} == {"x", "y", "z"}
+    # the curves are the population's, the subject's beside them (its power the one the identity holds for)
+    out = tmp_path / "fe_biodynamic_elbow90"
+    mean, subject = (np.array([float(r["modulus_ns_per_m"]) for r in read_csv(out / name)])
+                     for name in ("impedance.csv", "impedance_subject.csv"))
+    assert mean.shape == subject.shape and not np.allclose(mean, subject, rtol=1e-3)
+    assert "population" in s["curves"]
     p = power_step(tmp_path, model="fe_biodynamic_elbow90")
     assert p["identity_rel_error"] < 1e-3 and p["power_share"]["palm_tissue"] > 0.01
     assert json.loads((tmp_path / "fe_biodynamic_elbow90" / "power.json").read_text())["power_share"]

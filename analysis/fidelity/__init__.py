@@ -16,5 +16,6 @@
 - :mod:`~handarm.analysis.fidelity.hypotheses`: the hypotheses and in-sample scans run around the loop;
 - :mod:`~handarm.analysis.fidelity.result`: the protocol's typed settings and result;
 - :mod:`~handarm.analysis.fidelity.impedance`: the FE arm through the hand-handle interface, scored on ISO 10068's
-  impedance and on Table 4; :mod:`~handarm.analysis.fidelity.biodynamic`: its cross-validation and the set it ships.
+  impedance and on Table 4; :mod:`~handarm.analysis.fidelity.population`: the population ISO 10068's curve is a
+  mean over; :mod:`~handarm.analysis.fidelity.biodynamic`: its cross-validation and the set it ships.
 """

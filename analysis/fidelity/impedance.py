@@ -13,7 +13,11 @@ parameters) with two additions that a bonded palm lacks:
   the cylindrical handle, whose axis is y_h (``axial``) — an assumption the cross-validation tests;
 - **a hysteretic loss factor of the soft tissue** (muscle, joints, trunk; a complex modulus ``E (1 + i eta)``):
   a loss that does not grow with frequency as Rayleigh's stiffness term does, nor explode at low frequency as its
-  mass term does. Soft tissue's loss factor is about 0.1-0.3 (``docs/assumptions.md``); the fit's range is 0-0.6.
+  mass term does. Soft tissue's loss factor is about 0.1-0.3 (``docs/assumptions.md``); the fit's range is 0-0.6;
+- **the population the standard averages** (:mod:`handarm.analysis.fidelity.population`): ISO 10068's curve is a
+  mean over people, so the model's impedance compared with it is the mean over members whose natural frequencies
+  scatter about the subject's (``population_sd``, the spread of ``ln s``; 0: the subject alone). Table 4 lists
+  each subject's resonances (ranges over six subjects), so the transmissibility is the subject's own.
 
 The impedance is the standard's posture (elbow 90 deg, palm held along z_h and y_h; x_h through the out-of-plane
 slab, :mod:`handarm.fem.plate`); the transmissibility is the first paper's (elbow 180 deg, the handle driving along
@@ -37,6 +41,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from handarm.analysis.biodynamics import Reference, iso10068_reference, reference_score
+from handarm.analysis.fidelity.population import SD_MAX, max_scale_factor, member_frequencies, population_mean
 from handarm.analysis.fidelity.tables import curve_resonances
 from handarm.analysis.scoring import BAND_HZ
 from handarm.core.errors import ParameterError
@@ -59,17 +64,21 @@ CUTOFF_FACTOR = 1.5
 
 @dataclass(frozen=True)
 class BiodynamicSet:
-    """The parameters the fit adds to the FE arm: the soft tissue's loss factor and the interfaces."""
+    """The parameters the fit adds to the FE arm: the soft tissue's loss factor, the interfaces, and the spread of
+    the population a reference impedance averages (module docstring)."""
 
     eta_soft: float = 0.0
     radial: HandInterface = HandInterface()
     axial: HandInterface = HandInterface()
     normal: HandInterface | None = None
+    population_sd: float = 0.0
 
     def __post_init__(self) -> None:
         if not ETA_RANGE[0] <= self.eta_soft <= ETA_RANGE[1]:
             raise ParameterError("eta_soft", f"must be in [{ETA_RANGE[0]:g}, {ETA_RANGE[1]:g}], got "
                                              f"{self.eta_soft!r}")
+        if not 0.0 <= self.population_sd <= SD_MAX:
+            raise ParameterError("population_sd", f"must be in [0, {SD_MAX:g}], got {self.population_sd!r}")
 
     def interface(self, axis: str) -> HandInterface:
         """The interface of a hand axis: ``axial`` for y_h, ``radial`` for z_h (and x_h without ``normal``)."""
@@ -78,12 +87,18 @@ class BiodynamicSet:
         return self.axial if axis == "y" else (self.normal or self.radial) if axis == "x" else self.radial
 
     def as_dict(self) -> dict:
-        out = {"eta_soft": self.eta_soft, "radial": self.radial.as_dict(), "axial": self.axial.as_dict()}
+        out = {"eta_soft": self.eta_soft, "population_sd": self.population_sd, "radial": self.radial.as_dict(),
+               "axial": self.axial.as_dict()}
         return out | ({"normal": self.normal.as_dict()} if self.normal else {})
+
+    @property
+    def subject(self) -> BiodynamicSet:
+        """The same set for the subject alone (no population average)."""
+        return dataclasses.replace(self, population_sd=0.0)
 
     @classmethod
     def from_dict(cls, d: Mapping) -> BiodynamicSet:
-        known = {"eta_soft", "radial", "axial", "normal"}
+        known = {"eta_soft", "population_sd", "radial", "axial", "normal"}
         extra = sorted(set(d) - known)
         if extra:
             raise ParameterError(extra[0], f"not a field of the biodynamic set; known: {', '.join(sorted(known))}")
@@ -91,7 +106,7 @@ class BiodynamicSet:
             ifaces = {k: HandInterface(**d[k]) for k in ("radial", "axial", "normal") if d.get(k)}
         except TypeError as exc:
             raise ParameterError("interface", str(exc)) from None
-        return cls(float(d.get("eta_soft", 0.0)), **ifaces)
+        return cls(float(d.get("eta_soft", 0.0)), population_sd=float(d.get("population_sd", 0.0)), **ifaces)
 
 
 def soft_regions(model) -> tuple[str, ...]:
@@ -116,8 +131,10 @@ class Arms:
     soft_180: tuple[str, ...]
 
     @classmethod
-    def build(cls, params, *, subject="mean", mesh_size: float, condition: str = "shoulder_motion") -> Arms:
-        """Mesh both postures of ``subject`` and project their drives (the only costly part)."""
+    def build(cls, params, *, subject="mean", mesh_size: float, condition: str = "shoulder_motion",
+              sd_max: float = SD_MAX) -> Arms:
+        """Mesh both postures of ``subject`` and project their drives (the only costly part); the standard's
+        posture for populations up to spread ``sd_max`` (its members ask for frequencies above the band)."""
         from handarm.fem.model import ArmModel
         from handarm.fem.plate import PlateArm
         from handarm.geometry.anthropometry import resolve_subject
@@ -129,8 +146,9 @@ class Arms:
         soft = {"x": soft_regions(plate), "y": soft_regions(m90), "z": soft_regions(m90)}
         kw = {"cutoff_factor": CUTOFF_FACTOR, "lossy": soft["z"]}
         fmax = max(BAND_HZ[1], 500.0)
-        p90 = dict(drive_projections(m90, params, condition, fmax, **kw))
-        p90 |= drive_projections(plate, params, condition, fmax, axes=("x",), **kw)
+        f90 = 500.0 * max_scale_factor(sd_max)  # the population's members reach up to f / s_min
+        p90 = dict(drive_projections(m90, params, condition, f90, **kw))
+        p90 |= drive_projections(plate, params, condition, f90, axes=("x",), **kw)
         outputs = {ch: int(m180.sensor_dofs[probe][comp]) for ch, (probe, comp) in CHANNEL_PROBES.items()}
         p180 = drive_projections(m180, params, condition, fmax, axes=("z",), grip="free_y", outputs=outputs,
                                  **kw)["z"]
@@ -141,17 +159,24 @@ class Arms:
         return self.posture_90[axis].impedance(f_hz, default_damping(), dict.fromkeys(self.soft_90[axis], eta))
 
     def impedance(self, axis: str, f_hz, bset: BiodynamicSet | None, arm: np.ndarray | None = None) -> np.ndarray:
-        """The handle's impedance along ``axis`` (elbow 90 deg) through the interface (``None``: the bonded palm,
-        no soft-tissue loss); ``arm``: the bonded palm's impedance at the set's loss, when the caller has it."""
+        """The handle's impedance along ``axis`` (elbow 90 deg) through the interface, the mean over the set's
+        population (``None``: the bonded palm, no soft-tissue loss, the subject); ``arm``: the bonded palm's
+        impedance at the set's loss on the members' frequencies
+        (:func:`~handarm.analysis.fidelity.population.member_frequencies`), when the caller has it."""
         f = np.asarray(f_hz, float)
         if bset is None:
             return self.arm_impedance(axis, f, 0.0)
-        arm = self.arm_impedance(axis, f, bset.eta_soft) if arm is None else arm
-        return bset.interface(axis).impedance(2 * np.pi * f, arm)[0]
+        iface = bset.interface(axis)
+
+        def subject(fs):
+            za = self.arm_impedance(axis, fs, bset.eta_soft) if arm is None else arm
+            return iface.impedance(2 * np.pi * fs, za)[0]
+
+        return population_mean(f, subject, bset.population_sd)
 
     def transmissibility(self, f_hz, bset: BiodynamicSet | None) -> np.ndarray:
         """``(n_f, 6)`` handle-to-sensor transmissibility at elbow 180 deg (z_h drive; ``None``: bonded palm)."""
-        f = np.asarray(f_hz, float)
+        f = np.asarray(f_hz, float)  # the subject's own: Table 4 lists each subject's resonances
         eta = bset.eta_soft if bset else 0.0
         za, t = self.posture_180.response(f, default_damping(), dict.fromkeys(self.soft_180, eta))
         if bset is None:
@@ -252,19 +277,21 @@ def fit_impedance(arms: Arms, axes: tuple[str, ...], *, own_normal: bool = False
         for a in axes:
             f, key = refs[a].frequency_hz, (a, round(bset.eta_soft, 12))
             if key not in arm:
-                arm[key] = arms.arm_impedance(a, f, bset.eta_soft)
+                arm[key] = arms.arm_impedance(a, member_frequencies(f, bset.population_sd), bset.eta_soft)
             out.append(band_residuals(arms.impedance(a, f, bset, arm[key]), refs[a]))
         return np.concatenate(out)
 
     sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
     best = _decode(sol.x, slots, start)
+    if eta_fixed is not None:  # held exactly, not within the bounds' 1e-12 around it
+        best = dataclasses.replace(best, eta_soft=float(eta_fixed))
     r = res(sol.x)
     return ImpedanceFit(best, tuple(axes), float(r @ r), int(r.size), int(sol.x.size - len(held)))
 
 
 def impedance_scores(arms: Arms, bset: BiodynamicSet | None) -> dict[str, dict]:
     """Per ISO axis: modulus and phase bands in range, rms dB and deg errors, the best constant's (the floor);
-    ``None``: the bonded palm."""
+    ``None``: the bonded palm; a set's population mean (its ``subject`` for the subject alone)."""
     out = {}
     for a in AXES:
         ref = iso10068_reference(a)

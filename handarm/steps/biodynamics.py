@@ -12,6 +12,7 @@ glove-hand-arm lumped model, z_h only). ``impedance`` writes the driving-point c
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import time
@@ -89,8 +90,9 @@ def _arm(mesh, elbow: float, subject: str, mesh_size: float):
         f"{subject} subject, elbow {elbow:g} deg, {1000 * mesh_size:g} mm (in memory)"
 
 
-def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tuple[dict, dict, dict, dict]:
-    """Force per axis, power and strain energy per part (z_h drive), and the part -> segment/tissue maps."""
+def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tuple[dict, dict, dict, dict, dict]:
+    """Force per axis, power and strain energy per part (z_h drive), the part -> segment/tissue maps, and the force
+    per axis of the population a biodynamic set averages (empty for every other model)."""
     kind, what, elbow = parse_model(name)
     if kind == "glove":
         from handarm.fem.glove_arm import driving_point
@@ -100,13 +102,14 @@ def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tup
         force, power = driving_point(f, glove=what)
         return {"z": force}, power, {}, {"source": "glove-hand-arm lumped model (second paper)", "parameters":
                                          "Table 3", "segment": {k: k for k in power}, "tissue": {},
-                                         "order": list(power)}
+                                         "order": list(power)}, {}
     from handarm.fem.driving_point import driving_point, driving_points
     from handarm.fem.materials import resolve_parameters
     from handarm.fem.plate import PlateArm
 
+    population = {}
     if kind == "biodynamic":
-        dps, model, source, p = _biodynamic(params, f, elbow, subject)
+        dps, population, model, source, p = _biodynamic(params, f, elbow, subject)
     else:
         model, source = _arm(mesh, elbow, subject, mesh_size)
         p = resolve_parameters(params)
@@ -118,14 +121,25 @@ def _solve(name: str, f: np.ndarray, *, mesh, params, subject, mesh_size) -> tup
     meta = {"source": source, "parameters": p.name, "n_dofs": int(model.basis.N),
             "segment": {r: s for r, (s, _) in parts.items()}, "tissue": {r: t for r, (_, t) in parts.items()},
             "order": ["palm_tissue", "fingers", *SEGMENTS, *TISSUE_CLASSES, "interface"]}
-    return {a: d.force for a, d in dps.items()}, dict(dps["z"].power), dict(dps["z"].strain_energy), meta
+    return {a: d.force for a, d in dps.items()}, dict(dps["z"].power), dict(dps["z"].strain_energy), meta, population
+
+
+def _sliced(d, i: np.ndarray):
+    """A driving point on the frequencies ``d.frequencies_hz[i]``."""
+    return dataclasses.replace(d, frequencies_hz=d.frequencies_hz[i], force=d.force[i],
+                               power={k: v[i] for k, v in d.power.items()},
+                               strain_energy={k: v[i] for k, v in d.strain_energy.items()})
 
 
 def _biodynamic(params, f, elbow: float, subject: str):
     """The ``biodynamic`` set's driving points (its file is ``params``): the arm on its support with the soft
-    tissue's loss, through the hand-handle interface of each axis (:mod:`handarm.analysis.fidelity.impedance`)."""
+    tissue's loss, through the hand-handle interface of each axis (:mod:`handarm.analysis.fidelity.impedance`);
+    the subject's, and the force per axis of the population the set averages
+    (:mod:`handarm.analysis.fidelity.population`; empty for a set of the subject alone). Both come from one solve
+    on the union of the subject's frequencies and the members'."""
     from handarm.analysis.fidelity.biodynamic import load_biodynamic
     from handarm.analysis.fidelity.impedance import CUTOFF_FACTOR, soft_loss
+    from handarm.analysis.fidelity.population import member_frequencies, population_mean
     from handarm.fem.driving_point import driving_point, driving_points
     from handarm.fem.hand_interface import with_interface
     from handarm.fem.model import ArmModel
@@ -139,10 +153,20 @@ def _biodynamic(params, f, elbow: float, subject: str):
     model = ArmModel.of_subject(resolve_subject(subject), elbow_angle_deg=elbow, mesh_size=size, support=True)
     plate = PlateArm(model)
     kw = {"cutoff_factor": CUTOFF_FACTOR}
-    dps = driving_points(model, p, "shoulder_motion", f, eta=soft_loss(model, bset.eta_soft), **kw)
-    dps["x"] = driving_point(plate, p, "shoulder_motion", f, axis="x", eta=soft_loss(plate, bset.eta_soft), **kw)
+    sd = bset.population_sd
+    fm = member_frequencies(f, sd)
+    f_all = np.unique(np.r_[f, fm])
+    dps = driving_points(model, p, "shoulder_motion", f_all, eta=soft_loss(model, bset.eta_soft), **kw)
+    dps["x"] = driving_point(plate, p, "shoulder_motion", f_all, axis="x", eta=soft_loss(plate, bset.eta_soft),
+                             **kw)
+    dps = {a: with_interface(d, bset.interface(a)) for a, d in dps.items()}
     source = f"{subject} subject, elbow {elbow:g} deg, {1000 * size:g} mm, on the support, through the interface"
-    return {a: with_interface(d, bset.interface(a)) for a, d in dps.items()}, model, source, p
+    mine, theirs = np.searchsorted(f_all, f), np.searchsorted(f_all, fm)
+    population = {} if sd == 0 else {a: 2j * np.pi * f * population_mean(f, lambda _, d=d: d.impedance[theirs], sd)
+                                     for a, d in dps.items()}
+    if population:
+        source += f", ISO's population mean (spread {sd:g})"
+    return {a: _sliced(d, mine) for a, d in dps.items()}, population, model, source, p
 
 
 def _curve_rows(f, forces, quantity) -> list[dict]:
@@ -165,10 +189,16 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
     out = Path(out_root) / model
     f, _, _ = _grid(n)
     t0 = time.perf_counter()
-    forces, power, energy, meta = _solve(model, f, mesh=mesh, params=params, subject=subject, mesh_size=mesh_size)
+    forces, power, energy, meta, population = _solve(model, f, mesh=mesh, params=params, subject=subject,
+                                                     mesh_size=mesh_size)
     seconds = time.perf_counter() - t0
-    Z, third = write_curves(out, f, forces, power, energy, meta)
+    if population:  # the curves are the population's (ISO's reference is one), the power the subject's
+        write_csv(out / "impedance_subject.csv", _curve_rows(f, forces, "impedance"),
+                  ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
+    Z, third = write_curves(out, f, population or forces, power, energy, meta, npz_forces=forces)
     summary = {"model": model, **{k: meta[k] for k in ("source", "parameters") if k in meta},
+               "curves": "the population mean (ISO 10068's reference is one); impedance_subject.csv and the "
+                         "power: the subject" if population else "the subject",
                "band_hz": list(ISO10068_BAND_HZ), "seconds": round(seconds, 2), "third_octave": third,
                # where |Z| peaks per axis (the rule that picks a model curve's resonances): what studies report
                "modulus_peaks_hz": {a: [round(r.frequency_hz, 1) for r in find_resonances(f, np.abs(z))]
@@ -187,9 +217,11 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
     return summary
 
 
-def write_curves(out: Path, f: np.ndarray, forces: dict, power: dict, energy: dict, meta: dict):
+def write_curves(out: Path, f: np.ndarray, forces: dict, power: dict, energy: dict, meta: dict, *,
+                 npz_forces: dict | None = None):
     """The impedance and apparent-mass curves, their one-third-octave values and the solved powers
-    (``driving_point.npz``, for :func:`power_step`); returns the impedance per axis and the band rows."""
+    (``driving_point.npz``, for :func:`power_step`, with ``npz_forces`` when the powers' forces are not the curves'
+    own); returns the impedance per axis and the band rows."""
     write_csv(out / "impedance.csv", _curve_rows(f, forces, "impedance"),
               ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
     write_csv(out / "apparent_mass.csv", _curve_rows(f, forces, "apparent_mass"),
@@ -202,7 +234,7 @@ def write_curves(out: Path, f: np.ndarray, forces: dict, power: dict, energy: di
              for a in Z for fn, fe, z in zip(nominal, exact, interpolate(f, Z[a], exact))]
     write_csv(out / "impedance_third_octave.csv", third)
     with atomic_path(out / "driving_point.npz") as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, frequency_hz=f, **{f"force_{a}": v for a, v in forces.items()},
+        np.savez_compressed(fh, frequency_hz=f, **{f"force_{a}": v for a, v in (npz_forces or forces).items()},
                             **{f"power:{k}": v for k, v in power.items()},
                             **{f"energy:{k}": v for k, v in energy.items()}, meta=json.dumps(meta))
     return Z, third

@@ -32,11 +32,11 @@ def impedance_fit_step(results: str | Path = "results", *, params=None, mesh_siz
         t1 = time.perf_counter()
         arms = Arms.build(p, mesh_size=mesh_size)
         build = time.perf_counter() - t1
-        runs[label] = (p, arms, cross_validation(arms, progress))
+        runs[label] = (p, arms, cross_validation(arms, progress, checks=label == SHIPPED))
         out["sets"][label] = {"parameters": p.name, "trabecular_rho": p.materials["trabecular_bone"].rho,
                               "build_s": round(build, 1), "seconds": round(time.perf_counter() - t1, 1),
                               "variants": [v.as_dict() for v in runs[label][2]["variants"]],
-                              "joint_grid": runs[label][2]["joint_grid"], "evidence": runs[label][2]["evidence"]}
+                              **{k: v for k, v in runs[label][2].items() if k != "variants"}}
     _figures(fid, runs)
     p, _, cv = runs[SHIPPED]
     bio = cv["variants"][-1]
@@ -100,18 +100,26 @@ def impedance_markdown(out: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _iso_cells(s: dict) -> str:
+    return (f"{s['inside_band']} of {s['n_with_band']} | {s['phase_inside_band']} of {s['n_compared']} | "
+            f"{s['rms_error_db']:.2f} ({s['constant_rms_error_db']:.2f}) | {s['rms_error_deg']:.1f} "
+            f"({s['constant_rms_error_deg']:.1f}) |")
+
+
 def _set_markdown(label: str, out: dict) -> list[str]:
     lines = [f"## Parameter set `{out['parameters']}`, {label} (trabecular bone {out['trabecular_rho']:g} kg/m^3)",
              "", "| variant | fitted to | axis | modulus in range | phase in range | rms dB (constant) | rms deg "
              "(constant) |", "|---|---|---|---:|---:|---:|---:|"]
     for v in out["variants"]:
         for a in AXES:
-            s = v["iso"][a]
             held = "" if a in v["fitted_axes"] else " (held out)"
-            lines.append(f"| {v['name']} | {v['fitted_to']} | {a}_h{held} | {s['inside_band']} of "
-                         f"{s['n_with_band']} | {s['phase_inside_band']} of {s['n_compared']} | "
-                         f"{s['rms_error_db']:.2f} ({s['constant_rms_error_db']:.2f}) | {s['rms_error_deg']:.1f} "
-                         f"({s['constant_rms_error_deg']:.1f}) |")
+            lines.append(f"| {v['name']} | {v['fitted_to']} | {a}_h{held} | {_iso_cells(v['iso'][a])}")
+    if "subject" in out:
+        lines += ["", f"The same set for the mean subject alone (`{out['variants'][-1]['name']}` without the "
+                  "population average; its absorbed power and Table 4 resonances are this subject's):", "",
+                  "| axis | modulus in range | phase in range | rms dB (constant) | rms deg (constant) |",
+                  "|---|---:|---:|---:|---:|"]
+        lines += [f"| {a}_h | {_iso_cells(s)}" for a, s in out["subject"].items()]
     lines += ["", "Table 4 at the extended arm (54 measured ranges; chance: random lists of the same density):", "",
               "| variant | fitted to | matched | model res. | precision | chance | p |",
               "|---|---|---:|---:|---:|---:|---:|"]
@@ -119,16 +127,27 @@ def _set_markdown(label: str, out: dict) -> list[str]:
         t = v["table4"]
         lines.append(f"| {v['name']} | {v['fitted_to']} | {t['matched']} of {t['n_measured']} | {t['n_model']} | "
                      f"{chance_cells(t)} |")
-    lines += ["", "The joint fit's grid (the other parameters fitted on ISO at each point; chosen: the highest "
-              "-chi2/2 + matched):", "", "| soft-tissue loss | z_h palm tissue (N/m) | chi2 ISO | Table 4 matched "
-              "| model res. |", "|---:|---:|---:|---:|---:|"]
-    lines += [f"| {g['eta_soft']:g} | {g['radial_stiffness']:.3g} | {g['chi2_iso']:.0f} | {g['table4_matched']} | "
-              f"{g['table4_n_model']} |" for g in out["joint_grid"]]
-    lines += ["", f"Does ISO 10068 ask for each element of the joint set's structure? Each removed in turn, the rest "
-              f"fitted again (gain: chi2 difference / 2 less ln(n) / 2 per parameter; asked for at >= "
-              f"{EVIDENCE:g}):", "", "| element | parameters | chi2 without | chi2 with | gain | asked for |",
-              "|---|---:|---:|---:|---:|---|"]
-    lines += [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
-              f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]]
+    lines += ["", "The loss grid (the interfaces fitted on ISO's mean at each loss factor, the population's spread "
+              "held). `biodynamic`: the most Table 4 resonances matched among the loss factors in soft tissue's "
+              "documented range (eligible), a tie to the lower chi2; iso_xyz: the lowest chi2 over all:", "",
+              "| soft-tissue loss | eligible | z_h palm tissue (N/m, fitted) | chi2 ISO | Table 4 matched | model res. "
+              "| p |", "|---:|---|---:|---:|---:|---:|---:|"]
+    lines += [f"| {g['eta_soft']:g} | {'yes' if g.get('eligible') else 'no'} | {g['radial_stiffness']:.3g} | "
+              f"{g['chi2_iso']:.0f} | {g['table4_matched']} | {g['table4_n_model']} | {g['table4_p_chance']:.3f} |"
+              for g in out["joint_grid"]]
+    if "spread" in out:
+        lines += ["", "The population's spread (sd of ln s, the members' frequency scale) against ISO's range "
+                  "widths, the chosen loss factor held and the interfaces fitted again (chi2 of the widths: the log "
+                  "ratio of the members' sd to the range's, over 0.35; 54 modulus and 54 phase widths):", "",
+                  "| spread | chi2 ISO mean | chi2 ISO widths | chosen |", "|---:|---:|---:|---|"]
+        lines += [f"| {r['population_sd']:g} | {r['chi2_mean']:.0f} | {r['chi2_widths']:.0f} | "
+                  f"{'yes' if r['chosen'] else ''} |" for r in out["spread"]]
+    if "evidence" in out:
+        lines += ["", f"Does ISO 10068 ask for each element of the joint set's structure? Each removed in turn, the "
+                  f"rest fitted again (gain: chi2 difference / 2 less ln(n) / 2 per parameter; asked for at >= "
+                  f"{EVIDENCE:g}):", "", "| element | parameters | chi2 without | chi2 with | gain | asked for |",
+                  "|---|---:|---:|---:|---:|---|"]
+        lines += [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
+                  f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]]
     lines += ["", f"{out['seconds']:.0f} s ({out['build_s']:.0f} s to mesh and project both postures).", ""]
     return lines
