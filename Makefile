@@ -124,7 +124,7 @@ GOST := core/data/gost_12_4_094_table23_impedance_yh.csv
 biodynamics: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json)
 results/biodynamics/%/impedance.json: $(M) $(P) $(STEP_impedance) $(GOST)
 	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,$(if $(findstring biodynamic,$*),--params $(BIO),--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE)) --reference $(GOST)) --out results/biodynamics
-# The FE arm through the hand-handle interface, fitted on ISO 10068 and Table 4 and scored on the other (~5 min):
+# The FE arm through the hand-handle interface, fitted on ISO 10068 and Table 4 and scored on the other (~10 min alone on 2 cores):
 # results/fidelity/impedance.md, the shipped set biodynamic.toml (its impedance and power: fe_biodynamic_elbow90).
 BIO := results/fidelity/biodynamic.toml
 impedance-fit: results/fidelity/impedance.json

@@ -142,3 +142,21 @@ def test_the_biodynamic_models_impedance_and_power_steps_keep_the_power_identity
     assert json.loads((tmp_path / "fe_biodynamic_elbow90" / "power.json").read_text())["power_share"]
     with pytest.raises(ParameterError, match="params"):
         impedance_step(tmp_path, model="fe_biodynamic_elbow90", params=None, n=40)
+
+
+def test_the_impedance_fit_reports_whether_a_set_keeps_table_3s_characteristic_modes(params):
+    """The paper's own set keeps the first paper's three characteristic modes with the shoulder fixed (Table 3:
+    the rigid rotation along y_h first, no z_h mode below 20 Hz, an elbow-joint mode among the first three); the
+    report's line says what each condition's flags say."""
+    from handarm.steps.impedance_fit import impedance_markdown, table3_characters
+
+    chars = table3_characters(params, 0.03)
+    assert [c["condition"] for c in chars] == ["shoulder_motion", "fixed_shoulder"]
+    fixed = chars[1]
+    assert fixed["kept"] and fixed["rigid_rotation"] and fixed["modes"][0]["frequency_hz"] < 20.0
+    one = {"parameters": "p", "trabecular_rho": 1.0, "variants": [], "joint_grid": [], "characters": chars,
+           "seconds": 1.0, "build_s": 1.0}
+    text = impedance_markdown({"mesh_size": 0.03, "sets": {"a test": one}, "seconds": 1.0})
+    line = next(x for x in text.splitlines() if "characteristic modes" in x)
+    for c in chars:
+        assert f"{c['condition']} {'kept' if c['kept'] else 'not kept'}" in line

@@ -34,6 +34,7 @@ def impedance_fit_step(results: str | Path = "results", *, params=None, mesh_siz
         build = time.perf_counter() - t1
         runs[label] = (p, arms, cross_validation(arms, progress, checks=label == SHIPPED))
         out["sets"][label] = {"parameters": p.name, "trabecular_rho": p.materials["trabecular_bone"].rho,
+                              "characters": table3_characters(p, mesh_size),
                               "build_s": round(build, 1), "seconds": round(time.perf_counter() - t1, 1),
                               "variants": [v.as_dict() for v in runs[label][2]["variants"]],
                               **{k: v for k, v in runs[label][2].items() if k != "variants"}}
@@ -54,6 +55,18 @@ def impedance_fit_step(results: str | Path = "results", *, params=None, mesh_siz
     write_json(fid / "impedance.json", out)
     write_text(fid / "impedance.md", impedance_markdown(out))
     return out
+
+
+def table3_characters(p, mesh_size: float) -> list[dict]:
+    """Whether a parameter set keeps the first paper's three characteristic modes (Table 3) at the extended arm on
+    its support, in both conditions (:func:`handarm.analysis.fidelity.protocol.characters`): the modes are the
+    arm's, which neither the interface nor the loss changes."""
+    from handarm.analysis.fidelity.protocol import characters
+    from handarm.fem.model import ArmModel
+    from handarm.geometry.anthropometry import resolve_subject
+
+    model = ArmModel.of_subject(resolve_subject("mean"), elbow_angle_deg=180.0, mesh_size=mesh_size, support=True)
+    return characters({"model": model}, p)
 
 
 #: The parameter set the ``biodynamic`` variant is built on (:func:`parameter_sets`).
@@ -98,6 +111,10 @@ def impedance_markdown(out: dict) -> str:
         lines += _set_markdown(label, x)
     lines += ["", f"{out['seconds']:.0f} s on this machine."]
     return "\n".join(lines) + "\n"
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "no"
 
 
 def _iso_cells(s: dict) -> str:
@@ -149,5 +166,12 @@ def _set_markdown(label: str, out: dict) -> list[str]:
                   "|---|---:|---:|---:|---:|---|"]
         lines += [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
                   f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]]
+    if "characters" in out:
+        lines += ["", "The first paper's three characteristic modes (Table 3) at the extended arm on its support, this "
+                  "set's parameters (the interface and the loss do not change them): " + "; ".join(
+                      f"{c['condition']} {'kept' if c['kept'] else 'not kept'} (rigid rotation along y_h first: "
+                      f"{_yes(c['rigid_rotation'])}, sway: {_yes(c['sway'])}, elbow-joint mode among the first "
+                      f"three: {_yes(c['elbow'])}; " + ", ".join(f"{m['frequency_hz']:.1f}" for m in c["modes"])
+                      + " Hz)" for c in out["characters"]) + "."]
     lines += ["", f"{out['seconds']:.0f} s ({out['build_s']:.0f} s to mesh and project both postures).", ""]
     return lines
