@@ -3,13 +3,13 @@ natural frequencies scatter about the modelled subject's.
 
 Problem
 -------
-ISO 10068:2012 Annex A gives, per one-third-octave band, the mean modulus and phase of the hand-arm's impedance
-and a range: values pooled over subjects and data sets (its 1998 predecessor's reference was synthesised from
-several studies' data, Rakheja et al., J. Sound Vib. 249, 2002). A single subject's curve has resonance peaks at
-that subject's frequencies; averaged over people whose peaks lie at other frequencies the peaks flatten. A model of
-one person compared with the mean of many has to produce that flatness by itself, and a fit then buys it with tissue
-loss the person does not have: the first paper's measured transmissibility (Table 4) shows resonance peaks in each
-subject that a loss factor of 0.6 removes.
+ISO 10068:2012 Annex A gives, per one-third-octave band, the mean modulus and phase of the male hand-arm's
+impedance and a range: values over many subjects (the data sets behind them were not read here; that the range is
+the population's spread, +-2 sd, is this project's reading, ``docs/assumptions.md``). A single subject's curve has
+resonance peaks at that subject's frequencies; averaged over people whose peaks lie at other frequencies the peaks
+flatten. A model of one person compared with the mean of many has to produce that flatness by itself, and a fit
+then buys it with tissue loss the person does not have: the first paper's measured transmissibility (Table 4) shows
+resonance peaks in each subject that a loss factor of 0.6 removes.
 
 Population
 ----------
