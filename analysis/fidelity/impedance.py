@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from handarm.analysis.biodynamics import Reference, iso10068_reference, reference_score
-from handarm.analysis.fidelity.population import SD_MAX, max_scale_factor, member_frequencies, population_mean
+from handarm.analysis.fidelity.population import SD_MAX, max_scale_factor, mean_of_members, member_frequencies
 from handarm.analysis.fidelity.tables import curve_resonances
 from handarm.analysis.scoring import BAND_HZ
 from handarm.core.errors import ParameterError
@@ -166,13 +166,9 @@ class Arms:
         f = np.asarray(f_hz, float)
         if bset is None:
             return self.arm_impedance(axis, f, 0.0)
-        iface = bset.interface(axis)
-
-        def subject(fs):
-            za = self.arm_impedance(axis, fs, bset.eta_soft) if arm is None else arm
-            return iface.impedance(2 * np.pi * fs, za)[0]
-
-        return population_mean(f, subject, bset.population_sd)
+        fm = member_frequencies(f, bset.population_sd)
+        arm = self.arm_impedance(axis, fm, bset.eta_soft) if arm is None else arm
+        return mean_of_members(f, bset.interface(axis).impedance(2 * np.pi * fm, arm)[0], bset.population_sd)
 
     def transmissibility(self, f_hz, bset: BiodynamicSet | None) -> np.ndarray:
         """``(n_f, 6)`` handle-to-sensor transmissibility at elbow 180 deg (z_h drive; ``None``: bonded palm)."""

@@ -73,16 +73,26 @@ def member_log_impedance(f_hz, impedance: Callable[[np.ndarray], np.ndarray],
                          sd: float) -> tuple[np.ndarray, np.ndarray]:
     """``(ln Z_s(f), weights)``, shape ``(n_members, n_f)``; ``impedance(f')`` is the subject's impedance.
     The subject's frequencies of all members are asked for in one call (one solve on a projected basis)."""
-    f = np.asarray(f_hz, float)
+    return _logs(f_hz, impedance(member_frequencies(f_hz, sd)), sd)
+
+
+def _logs(f_hz, z_members, sd: float) -> tuple[np.ndarray, np.ndarray]:
     scales, weights = members(sd)
-    z = np.asarray(impedance(member_frequencies(f, sd))).reshape(scales.size, f.size)
+    z = np.asarray(z_members).reshape(scales.size, np.size(f_hz))
     return np.log(scales[:, None] * z), weights
 
 
-def population_mean(f_hz, impedance: Callable[[np.ndarray], np.ndarray], sd: float) -> np.ndarray:
-    """The population's mean impedance ``exp(E[ln Z_s])`` on ``f_hz`` (module docstring)."""
-    logs, w = member_log_impedance(f_hz, impedance, sd)
+def mean_of_members(f_hz, z_members: np.ndarray, sd: float) -> np.ndarray:
+    """The population's mean impedance ``exp(E[ln Z_s])`` on ``f_hz`` from the subject's impedance already
+    solved on :func:`member_frequencies` ``(f_hz, sd)``."""
+    logs, w = _logs(f_hz, z_members, sd)
     return np.exp(w @ logs)
+
+
+def population_mean(f_hz, impedance: Callable[[np.ndarray], np.ndarray], sd: float) -> np.ndarray:
+    """The population's mean impedance ``exp(E[ln Z_s])`` on ``f_hz`` (module docstring); ``impedance(f')`` is the
+    subject's."""
+    return mean_of_members(f_hz, impedance(member_frequencies(f_hz, sd)), sd)
 
 
 def spread(f_hz, impedance: Callable[[np.ndarray], np.ndarray], sd: float) -> tuple[np.ndarray, np.ndarray]:

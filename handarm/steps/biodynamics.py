@@ -139,7 +139,7 @@ def _biodynamic(params, f, elbow: float, subject: str):
     on the union of the subject's frequencies and the members'."""
     from handarm.analysis.fidelity.biodynamic import load_biodynamic
     from handarm.analysis.fidelity.impedance import CUTOFF_FACTOR, soft_loss
-    from handarm.analysis.fidelity.population import member_frequencies, population_mean
+    from handarm.analysis.fidelity.population import mean_of_members, member_frequencies
     from handarm.fem.driving_point import driving_point, driving_points
     from handarm.fem.hand_interface import with_interface
     from handarm.fem.model import ArmModel
@@ -162,7 +162,7 @@ def _biodynamic(params, f, elbow: float, subject: str):
     dps = {a: with_interface(d, bset.interface(a)) for a, d in dps.items()}
     source = f"{subject} subject, elbow {elbow:g} deg, {1000 * size:g} mm, on the support, through the interface"
     mine, theirs = np.searchsorted(f_all, f), np.searchsorted(f_all, fm)
-    population = {} if sd == 0 else {a: 2j * np.pi * f * population_mean(f, lambda _, d=d: d.impedance[theirs], sd)
+    population = {} if sd == 0 else {a: 2j * np.pi * f * mean_of_members(f, d.impedance[theirs], sd)
                                      for a, d in dps.items()}
     if population:
         source += f", ISO's population mean (spread {sd:g})"
@@ -193,8 +193,7 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
                                                      mesh_size=mesh_size)
     seconds = time.perf_counter() - t0
     if population:  # the curves are the population's (ISO's reference is one), the power the subject's
-        write_csv(out / "impedance_subject.csv", _curve_rows(f, forces, "impedance"),
-                  ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
+        _write_impedance(out / "impedance_subject.csv", f, forces)
     Z, third = write_curves(out, f, population or forces, power, energy, meta, npz_forces=forces)
     summary = {"model": model, **{k: meta[k] for k in ("source", "parameters") if k in meta},
                "curves": "the population mean (ISO 10068's reference is one); impedance_subject.csv and the "
@@ -217,13 +216,16 @@ def impedance_step(out_root="results/biodynamics", *, model: str, mesh="results/
     return summary
 
 
+def _write_impedance(path: Path, f: np.ndarray, forces: dict) -> None:
+    write_csv(path, _curve_rows(f, forces, "impedance"), ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
+
+
 def write_curves(out: Path, f: np.ndarray, forces: dict, power: dict, energy: dict, meta: dict, *,
                  npz_forces: dict | None = None):
     """The impedance and apparent-mass curves, their one-third-octave values and the solved powers
     (``driving_point.npz``, for :func:`power_step`, with ``npz_forces`` when the powers' forces are not the curves'
     own); returns the impedance per axis and the band rows."""
-    write_csv(out / "impedance.csv", _curve_rows(f, forces, "impedance"),
-              ["frequency_hz", "axis", "modulus_ns_per_m", "phase_deg"])
+    _write_impedance(out / "impedance.csv", f, forces)
     write_csv(out / "apparent_mass.csv", _curve_rows(f, forces, "apparent_mass"),
               ["frequency_hz", "axis", "modulus_kg", "phase_deg"])
     w = 2 * np.pi * f
