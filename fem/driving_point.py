@@ -31,8 +31,9 @@ Solvers
   ``F``, ``r`` on ``b``) and ``V`` = the normal modes of the ``F`` partition up to ``cutoff_factor x fmax``, the
   Krylov vectors of the inertial load ``K_FF^-1 L, (K_FF^-1 M_FF) K_FF^-1 L, ...`` (modal truncation
   augmentation, as in :mod:`handarm.fem.harmonic`) and the static attachment vectors of the dashpot DOFs. The
-  projected region matrices make every frequency a dense solve of a few dozen unknowns, and the power identity
-  holds exactly on the projection too (``F = psi^T D W c``). Within 0.5 % of ``direct`` (tests).
+  projected region matrices leave a dense quadratic pencil of a few hundred unknowns, swept over all frequencies
+  by one eigensolution of its linearisation (:mod:`handarm.fem.quadratic`), and the power identity holds exactly
+  on the projection too (``F = psi^T D W c``). Within 0.5 % of ``direct`` (tests).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from handarm.core.errors import ParameterError
 from handarm.fem.base_excitation import PalmPartition, enforced_motion, palm_partition
 from handarm.fem.harmonic import default_damping
 from handarm.fem.modal import modes_up_to
+from handarm.fem.quadratic import Sweep, direct
 from handarm.fem.reduced_modal import project
 from handarm.fem.system import LinearSystem, Rayleigh
 
@@ -56,6 +58,12 @@ from handarm.fem.system import LinearSystem, Rayleigh
 #: (:class:`~handarm.fem.plate.PlateArm`) is driven along x_h, its ``drive_axes``.
 DRIVE_AXES = ("z", "y")
 SOLVERS = ("modal", "direct")
+#: Fewer frequencies than this, or than half the basis, are solved one by one (then the cheaper); more use the
+#: drive's eigen-sweep of the damping model (:class:`~handarm.fem.quadratic.Sweep`, built on the first such request
+#: and kept). One path per request size, whatever was asked before: the same call gives the same numbers.
+SWEEP_MIN = 8
+#: Eigen-sweeps a projected drive keeps (a loss-factor grid of the biodynamic protocol, visited twice, fits).
+SWEEPS_KEPT = 10
 
 
 @dataclass(frozen=True)
@@ -133,8 +141,14 @@ def _terms(damping, eta, dashpots, n) -> _Terms:
 
 
 def _quad(c: np.ndarray, A) -> np.ndarray:
-    """``c_f^H A c_f`` (real part) for each row ``c_f`` of ``c``."""
-    return np.einsum("fi,fi->f", c.conj(), np.asarray(c @ A.T)).real
+    """``c_f^H A c_f`` (real part) for each row ``c_f`` of ``c``. ``A`` is real symmetric (a region's stiffness or
+    mass, a dashpot), so the real and imaginary parts of ``c`` contribute apart: two real products, not one complex
+    (half the work)."""
+    if sp.issparse(A):
+        return np.einsum("fi,fi->f", c.conj(), np.asarray(c @ A.T)).real
+    x = np.concatenate([c.real, c.imag])
+    q = np.einsum("fi,fi->f", x, x @ A)
+    return q[: c.shape[0]] + q[c.shape[0]:]
 
 
 def _direct(model, K, M, parts, part: PalmPartition, t: _Terms, f: np.ndarray):
@@ -199,7 +213,8 @@ def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor
 @dataclass(frozen=True)
 class ProjectedDrive:
     """One drive's arm on its Ritz basis ``W = [psi, V]``: the region and dashpot matrices projected once, so that a
-    new damping model (Rayleigh, loss factors, dashpots' sizes) costs dense solves of a few dozen unknowns.
+    new damping model (Rayleigh, loss factors, dashpots' sizes) costs one dense eigensolution of a few hundred
+    unknowns for the whole sweep (:class:`handarm.fem.quadratic.Sweep`, kept per damping model).
 
     ``regions``: region -> (K_w, M_w); ``dashpots``: name -> C_w (dense, on the basis); ``outputs``: the basis's
     rows at named DOFs (:meth:`response`)."""
@@ -209,6 +224,8 @@ class ProjectedDrive:
     regions: Mapping[str, tuple[np.ndarray, np.ndarray]]
     dashpots: Mapping[str, np.ndarray]
     outputs: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: damping model -> its :class:`~handarm.fem.quadratic.Sweep`, the most recent last (:data:`SWEEPS_KEPT`)
+    _sweeps: dict = field(default_factory=dict, repr=False, compare=False)
 
     def solve(self, f_hz, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
         """Force per unit handle displacement and the reduced coordinates ``c = [1, q]`` on ``f_hz``."""
@@ -218,13 +235,23 @@ class ProjectedDrive:
         t = _terms(damping, eta, {}, 0)
         K, M, C_d = self._totals
         K_eta = t.lossy({r: k for r, (k, _) in self.regions.items()})
-        c = np.zeros((f.size, K.shape[0]), complex)
-        force = np.empty(f.size, complex)
-        for i, w in enumerate(2 * np.pi * f):
-            D = t.dynamic(w, K, M, C_d, K_eta)
-            c[i, 0] = 1.0
-            c[i, 1:] = np.linalg.solve(D[1:, 1:], -D[1:, 0])
-            force[i] = D[0] @ c[i]
+        # D(w) = A0 + w A1 + w^2 A2 (_Terms.dynamic): one eigensolution sweeps every frequency (handarm.fem.quadratic),
+        # kept per damping model, so that a fit asking the same damped arm for new frequencies only multiplies
+        a, b = t.rayleigh.alpha, t.rayleigh.beta
+        A = (K + 1j * K_eta, 1j * (b * K + a * M + C_d), -M.astype(complex))
+        inner, load = tuple(X[1:, 1:] for X in A), tuple(-X[1:, 0] for X in A)
+        w = 2 * np.pi * f
+        c = np.ones((f.size, K.shape[0]), complex)
+        if f.size < max(SWEEP_MIN, K.shape[0] // 2):
+            c[:, 1:] = direct(inner, load, w)
+        else:
+            key = (a, b, tuple(sorted(t.eta.items())))
+            kept = self._sweeps.pop(key, None) or Sweep.of(inner, load)
+            self._sweeps[key] = kept
+            while len(self._sweeps) > SWEEPS_KEPT:
+                self._sweeps.pop(next(iter(self._sweeps)))
+            c[:, 1:] = kept.solve(w)
+        force = c @ A[0][0] + w * (c @ A[1][0]) + w**2 * (c @ A[2][0])
         return force, c
 
     @functools.cached_property
@@ -322,9 +349,10 @@ def driving_points(model, params, condition: str, f_hz, *, axes=DRIVE_AXES, grip
             force, c = pd.solve(f, t.rayleigh, t.eta)
             proj, Cw = pd.regions, pd.dashpots
         scale = 2 / w**4  # peak displacement amplitude 1 -> unit rms acceleration
-        power = {r: scale * t.region_power(w, _quad(c, Kj), _quad(c, Mj), r) for r, (Kj, Mj) in proj.items()}
+        uKu = {r: _quad(c, Kj) for r, (Kj, _) in proj.items()}
+        power = {r: scale * t.region_power(w, uKu[r], _quad(c, Mj), r) for r, (_, Mj) in proj.items()}
         power.update({f"dashpot:{k}": scale * 0.5 * w**2 * _quad(c, C) for k, C in Cw.items()})
-        energy = {r: scale * 0.25 * _quad(c, Kj) for r, (Kj, _) in proj.items()}
+        energy = {r: scale * 0.25 * uKu[r] for r in proj}
         out[axis] = DrivingPoint(f, axis, force, power, energy)
     return out
 

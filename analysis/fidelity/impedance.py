@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -60,6 +60,8 @@ AXES = ("x", "y", "z")
 #: The drives' normal modes up to this many times 500 Hz (with the loss corrections in the basis: within 1e-2 of a
 #: direct complex solve at the soft tissue's loss factors, ``tests/test_biodynamic.py``).
 CUTOFF_FACTOR = 1.5
+#: Bonded-palm impedance curves an :class:`Arms` keeps (a few KB each).
+ARM_KEPT = 4096
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,8 @@ class Arms:
     posture_180: ProjectedDrive
     soft_90: Mapping[str, tuple[str, ...]]
     soft_180: tuple[str, ...]
+    #: (axis, loss factor, frequencies) -> the bonded palm's impedance: what every fit at one loss factor asks for
+    _arm: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, params, *, subject="mean", mesh_size: float, condition: str = "shoulder_motion",
@@ -155,8 +159,18 @@ class Arms:
         return cls(p90, p180, soft, soft_regions(m180))
 
     def arm_impedance(self, axis: str, f_hz, eta: float) -> np.ndarray:
-        """The bonded palm's impedance along ``axis`` at elbow 90 deg with the soft tissue's loss ``eta``."""
-        return self.posture_90[axis].impedance(f_hz, default_damping(), dict.fromkeys(self.soft_90[axis], eta))
+        """The bonded palm's impedance along ``axis`` at elbow 90 deg with the soft tissue's loss ``eta`` (kept:
+        the protocol's fits ask for ISO's bands at each loss factor of its grid again and again; a read-only
+        array)."""
+        f = np.ascontiguousarray(f_hz, float)
+        key = (axis, float(eta), f.tobytes())
+        if key not in self._arm:
+            z = self.posture_90[axis].impedance(f, default_damping(), dict.fromkeys(self.soft_90[axis], eta))
+            z.flags.writeable = False
+            self._arm[key] = z
+            while len(self._arm) > ARM_KEPT:
+                self._arm.pop(next(iter(self._arm)))
+        return self._arm[key]
 
     def impedance(self, axis: str, f_hz, bset: BiodynamicSet | None, arm: np.ndarray | None = None) -> np.ndarray:
         """The handle's impedance along ``axis`` (elbow 90 deg) through the interface, the mean over the set's

@@ -32,6 +32,7 @@ members' scatter of log-modulus and phase per band with the reference range's (r
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -47,6 +48,17 @@ SD_MAX = 0.25
 SPREAD_UNCERTAINTY = 0.35
 
 
+@functools.cache
+def _nodes() -> tuple[np.ndarray, np.ndarray]:
+    """The standard normal's Gauss-Hermite points and weights (summing to 1), computed once: a fit asks for them at
+    every evaluation."""
+    x, w = np.polynomial.hermite_e.hermegauss(NODES)
+    x.flags.writeable = False
+    w = w / w.sum()
+    w.flags.writeable = False
+    return x, w
+
+
 def members(sd: float) -> tuple[np.ndarray, np.ndarray]:
     """``(scales, weights)`` of the population of spread ``sd`` (module docstring): ``NODES`` points, weights
     summing to 1; ``sd = 0`` gives the subject alone."""
@@ -54,8 +66,8 @@ def members(sd: float) -> tuple[np.ndarray, np.ndarray]:
         raise ParameterError("population_sd", f"must be in [0, {SD_MAX:g}], got {sd!r}")
     if sd == 0.0:
         return np.ones(1), np.ones(1)
-    x, w = np.polynomial.hermite_e.hermegauss(NODES)
-    return np.exp(sd * x), w / w.sum()
+    x, w = _nodes()
+    return np.exp(sd * x), w
 
 
 def max_scale_factor(sd: float = SD_MAX) -> float:
