@@ -16,7 +16,8 @@ The FE arm:
   :mod:`~handarm.fem.reduced_basis` (its solved base model), :mod:`~handarm.fem.reduced_modal` (natural
   frequencies on the basis);
 - :mod:`~handarm.fem.driving_point` (impedance, apparent mass and absorbed power per region; a hysteretic loss
-  per region), :mod:`~handarm.fem.hand_interface` (the skin, palm and finger tissue between handle and arm),
+  per region), :mod:`~handarm.fem.quadratic` (a damped pencil's frequency sweep by one eigensolution),
+  :mod:`~handarm.fem.hand_interface` (the skin, palm and finger tissue between handle and arm),
   :mod:`~handarm.fem.variant` (a model variant's file), :mod:`~handarm.fem.probes` (corresponding points between
   arms), :mod:`~handarm.fem.beam` (reference beam theory for verification).
 

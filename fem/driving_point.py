@@ -232,20 +232,14 @@ class ProjectedDrive:
         f = np.asarray(f_hz, float)
         if f.size and f.max() > self.frequency_max_hz * (1 + 1e-9):
             raise ParameterError("frequencies", f"{f.max():g} Hz lies above the basis's {self.frequency_max_hz:g}")
-        t = _terms(damping, eta, {}, 0)
-        K, M, C_d = self._totals
-        K_eta = t.lossy({r: k for r, (k, _) in self.regions.items()})
-        # D(w) = A0 + w A1 + w^2 A2 (_Terms.dynamic): one eigensolution sweeps every frequency (handarm.fem.quadratic),
-        # kept per damping model, so that a fit asking the same damped arm for new frequencies only multiplies
-        a, b = t.rayleigh.alpha, t.rayleigh.beta
-        A = (K + 1j * K_eta, 1j * (b * K + a * M + C_d), -M.astype(complex))
+        key, A = self.pencil(damping, eta)
         inner, load = tuple(X[1:, 1:] for X in A), tuple(-X[1:, 0] for X in A)
         w = 2 * np.pi * f
-        c = np.ones((f.size, K.shape[0]), complex)
-        if f.size < max(SWEEP_MIN, K.shape[0] // 2):
+        n = A[0].shape[0]
+        c = np.ones((f.size, n), complex)
+        if f.size < max(SWEEP_MIN, n // 2):
             c[:, 1:] = direct(inner, load, w)
-        else:
-            key = (a, b, tuple(sorted(t.eta.items())))
+        else:  # one eigensolution sweeps every frequency, kept per damping model: a fit asks for one again and again
             kept = self._sweeps.pop(key, None) or Sweep.of(inner, load)
             self._sweeps[key] = kept
             while len(self._sweeps) > SWEEPS_KEPT:
@@ -253,6 +247,17 @@ class ProjectedDrive:
             c[:, 1:] = kept.solve(w)
         force = c @ A[0][0] + w * (c @ A[1][0]) + w**2 * (c @ A[2][0])
         return force, c
+
+    def pencil(self, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
+        """The damping model's key and ``(A0, A1, A2)`` of ``D(w) = A0 + w A1 + w^2 A2`` on the basis
+        (:meth:`_Terms.dynamic`: ``A0 = K + i K_eta``, ``A1 = i C``, ``A2 = -M``); the first coordinate is the
+        prescribed palm motion, the rest are solved (:mod:`handarm.fem.quadratic`)."""
+        t = _terms(damping, eta, {}, 0)
+        K, M, C_d = self._totals
+        K_eta = t.lossy({r: k for r, (k, _) in self.regions.items()})
+        a, b = t.rayleigh.alpha, t.rayleigh.beta
+        key = (a, b, tuple(sorted(t.eta.items())))
+        return key, (K + 1j * K_eta, 1j * (b * K + a * M + C_d), -M.astype(complex))
 
     @functools.cached_property
     def _totals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
