@@ -9,7 +9,9 @@ OMA-ARMA. ``max_rel_error``: the largest relative frequency difference of the mo
 ``pyoma2_direct_s``: pyOMA-2's own recipe on the same record (its ``decimate_data`` by the same factor, then
 ``SSI(method="cov", br=50, ordmax=50)`` as in its examples, on one BLAS thread), the speed handarm's SSI-cov is held
 to; handarm runs the state orders up to d p_max instead (module docstring of
-:mod:`handarm.analysis.measurement.ssi`).
+:mod:`handarm.analysis.measurement.ssi`). ``ssi_cov_pyoma2_call_s``: the pyOMA-2 call inside handarm's SSI-cov run
+alone; the rest of that run is the shared order rule (the AR regression's BIC) and the stabilisation. pyOMA-2 is
+imported before any clock starts.
 """
 
 from __future__ import annotations
@@ -57,12 +59,31 @@ def run(out: str | Path = "results/bench/oma_vs_ssi.json") -> dict:
     rec = ambient_record(M, K, [0.01, 0.015, 0.02, 0.02, 0.025, 0.03], fs=100.0, duration_s=1800.0,
                          quantity="acceleration", noise=0.02, seed=3)
     settings = OMASettings(fmax=6.0)
+    import pyoma2.algorithms  # noqa: F401  (imported before the clock starts: ~1 s that neither run should carry)
+    import pyoma2.setup  # noqa: F401
+
+    from handarm.analysis.measurement import ssi as ssi_module
+
     t0 = time.perf_counter()
     arma = identify(rec.y, rec.fs_hz, settings.replace(method="arma"))
     handarm_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    ssi = identify(rec.y, rec.fs_hz, settings.replace(method="ssi-cov"))
-    baseline_s = time.perf_counter() - t0
+    call = {"s": 0.0}
+    poles = ssi_module.ssi_cov_poles
+
+    def timed_poles(*a, **k):  # the pyOMA-2 call inside handarm's SSI-cov, timed apart from the order rule
+        t = time.perf_counter()
+        try:
+            return poles(*a, **k)
+        finally:
+            call["s"] += time.perf_counter() - t
+
+    ssi_module.ssi_cov_poles = timed_poles
+    try:
+        t0 = time.perf_counter()
+        ssi = identify(rec.y, rec.fs_hz, settings.replace(method="ssi-cov"))
+        baseline_s = time.perf_counter() - t0
+    finally:
+        ssi_module.ssi_cov_poles = poles
     direct_s = _pyoma2_direct(rec.y, rec.fs_hz, int(ssi.settings["decimate"]))
     fa = np.array([m["frequency_hz"] for m in arma.modes])
     fs_ = np.array([m["frequency_hz"] for m in ssi.modes])
@@ -74,6 +95,7 @@ def run(out: str | Path = "results/bench/oma_vs_ssi.json") -> dict:
               "speedup": baseline_s / handarm_s, "max_rel_error": float(max(common)) if common else float("nan"),
               "modes_in_common": len(common), "true_modes": int(rec.frequency_hz.size),
               "pyoma2_direct_s": direct_s, "ssi_cov_over_pyoma2_direct": baseline_s / direct_s,
+              "ssi_cov_pyoma2_call_s": call["s"], "ssi_cov_call_over_pyoma2_direct": call["s"] / direct_s,
               "arma": {"modes": len(arma.modes), "true_found": na, "max_frequency_error": ea,
                        "max_damping_error": za, "p_max": arma.settings["p_max"]},
               "ssi_cov": {"modes": len(ssi.modes), "true_found": ns, "max_frequency_error": es,
