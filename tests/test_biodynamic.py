@@ -160,3 +160,23 @@ def test_the_impedance_fit_reports_whether_a_set_keeps_table_3s_characteristic_m
     line = next(x for x in text.splitlines() if "characteristic modes" in x)
     for c in chars:
         assert f"{c['condition']} {'kept' if c['kept'] else 'not kept'}" in line
+
+
+def test_parameter_rows_say_which_interface_parameters_sit_at_a_documented_bound():
+    """The shipped set's report lists each interface parameter against its range: at the lower or upper bound when
+    the fit put it there, a mass at 0 as the element absent, a fingers' spring without a fingers' mass unused."""
+    from handarm.analysis.fidelity.impedance import parameter_rows
+    from handarm.fem.hand_interface import RANGES
+
+    lo_k, hi_k = RANGES["stiffness"]
+    bset = BiodynamicSet(eta_soft=0.1, radial=HandInterface(0.012, hi_k * (1 - 1e-6), 80.0, 0.02, 1.5e4, 30.0),
+                         axial=HandInterface(0.0, lo_k, 60.0))
+    rows = {(r["interface"], r["parameter"]): r for r in parameter_rows(bset)}
+    assert len(rows) == 2 * 6  # no x_h interface of its own
+    assert rows["radial", "stiffness"]["at"] == "upper" and rows["radial", "stiffness"]["note"] == ""
+    assert rows["radial", "skin_mass"]["at"] == "" and rows["radial", "finger_stiffness"]["note"] == ""
+    assert rows["axial", "stiffness"]["at"] == "lower"
+    assert rows["axial", "skin_mass"]["at"] == "lower" and rows["axial", "skin_mass"]["note"] == "absent"
+    assert rows["axial", "finger_stiffness"]["note"] == "unused"  # finger_mass 0: no fingers' path
+    assert rows["axial", "damping"]["at"] == "" and rows["axial", "damping"]["serves"] == "y_h"
+    assert {r["low"] for r in rows.values() if r["parameter"] == "stiffness"} == {lo_k}

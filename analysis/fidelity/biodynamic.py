@@ -34,6 +34,7 @@ from handarm.analysis.fidelity.impedance import (
     BiodynamicSet,
     fit_impedance,
     impedance_scores,
+    parameter_rows,
     transmissibility_rows,
 )
 from handarm.core.errors import ParameterError
@@ -205,7 +206,8 @@ def cross_validation(arms: Arms, progress: bool = False, *, checks: bool = True)
     """The variants side by side (module docstring): the bonded palm (the closed loop's structure, fitted on
     Table 4), fitted on ISO z_h + y_h (x_h and Table 4 held out), on ISO's three axes (Table 4 held out), and
     jointly (:func:`joint_fit`), each ISO variant at ISO's own choice of the loss on the grid; with ``checks``, the
-    structure's evidence, the population's spread check and the joint set's subject alone."""
+    structure's evidence, the population's spread check, the joint set's subject alone and its interface
+    parameters against their documented ranges (:func:`~handarm.analysis.fidelity.impedance.parameter_rows`)."""
     zy = iso_choice(loss_grid(arms, ("z", "y"), progress))
     fits = loss_grid(arms, progress=progress)
     xyz = iso_choice(fits)
@@ -216,7 +218,7 @@ def cross_validation(arms: Arms, progress: bool = False, *, checks: bool = True)
     out = {"variants": variants, "joint_grid": grid}
     if checks:
         out |= {"evidence": structure_evidence(arms, joint, fits), "spread": spread_check(arms, joint),
-                "subject": impedance_scores(arms, joint.bset.subject)}
+                "subject": impedance_scores(arms, joint.bset.subject), "bounds": parameter_rows(joint.bset)}
     return out
 
 

@@ -220,6 +220,33 @@ def _bounds(name: str) -> tuple[float, float]:
     return (np.log(lo), np.log(hi)) if name in _LOG else (lo, hi)
 
 
+#: The hand axes each interface serves (:meth:`BiodynamicSet.interface`).
+SERVES = {"radial": "z_h (x_h without its own)", "axial": "y_h", "normal": "x_h"}
+
+
+def parameter_rows(bset: BiodynamicSet) -> list[dict]:
+    """Each interface parameter of ``bset`` against its documented range (:data:`~handarm.fem.hand_interface.
+    RANGES`, twice the sources' span so that a fit there says so): ``at`` is ``"lower"``, ``"upper"`` or ``""``
+    (within 1e-3 of the range in the fit's coordinates, logarithmic for stiffness and damping). A mass at its
+    lower bound 0 is the element left out (``"absent"``), and a fingers' spring and dashpot without a fingers'
+    mass do nothing (``"unused"``)."""
+    rows = []
+    for slot in ("radial", "axial", "normal"):
+        iface = getattr(bset, slot)
+        if iface is None:
+            continue
+        no_fingers = iface.finger_mass <= 1e-9
+        for name in _FIELDS:
+            v, (lo, hi) = float(getattr(iface, name)), RANGES[name]
+            x, (a, b) = (np.log(v) if name in _LOG else v), _bounds(name)
+            at = "lower" if abs(x - a) <= 1e-3 * (b - a) else "upper" if abs(x - b) <= 1e-3 * (b - a) else ""
+            note = ("unused" if no_fingers and name in ("finger_stiffness", "finger_damping")
+                    else "absent" if at == "lower" and lo == 0.0 else "")
+            rows.append({"interface": slot, "serves": SERVES[slot], "parameter": name, "value": v, "low": lo,
+                         "high": hi, "at": at, "note": note})
+    return rows
+
+
 def _encode(bset: BiodynamicSet, slots: tuple[str, ...]) -> np.ndarray:
     x = [bset.eta_soft]
     for slot in slots:

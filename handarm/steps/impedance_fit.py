@@ -166,6 +166,16 @@ def _set_markdown(label: str, out: dict) -> list[str]:
                   "|---|---:|---:|---:|---:|---|"]
         lines += [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
                   f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]]
+    if "bounds" in out:
+        at = [r for r in out["bounds"] if r["at"] and not r["note"]]
+        lines += ["", f"The joint set's interface parameters against their documented ranges (twice the sources' "
+                  f"span, `handarm.fem.hand_interface.RANGES`): {len(at)} of "
+                  f"{sum(not r['note'] for r in out['bounds'])} in use sit at a bound, where the data ask for a "
+                  "value the sources do not support (absent: a mass at 0, the element left out; unused: a fingers' "
+                  "spring and dashpot without a fingers' mass):", "",
+                  "| interface | serves | parameter | value | range | at a bound |", "|---|---|---|---:|---|---|"]
+        lines += [f"| {r['interface']} | {r['serves']} | {r['parameter']} | {r['value']:.3g} | {r['low']:g}-"
+                  f"{r['high']:g} | {r['note'] or r['at'] or 'no'} |" for r in out["bounds"]]
     if "characters" in out:
         lines += ["", "The first paper's three characteristic modes (Table 3) at the extended arm on its support, this "
                   "set's parameters (the interface and the loss do not change them): " + "; ".join(
