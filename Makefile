@@ -116,7 +116,7 @@ diagnosis: results/diagnosis/study.md
 results/diagnosis/study.md: .venv/.installed $(STEP_diagnose_study)
 	$(HANDARM) diagnose-study --out results/diagnosis --workers 2 --seed 8
 
-# Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~5 min): the FE arm in
+# Biodynamics: driving-point impedance, apparent mass, absorbed power, derived weightings (~2-3 min): the FE arm in
 # both conditions at elbow 90 deg (the ISO 10068 posture, scored against GOST 12.4.094 Table 23) and 180 deg (the
 # pipeline's mesh), and the glove-hand-arm model bare and with the Air1 glove.
 BIO_MODELS := fe_shoulder_motion_elbow90 fe_fixed_shoulder_elbow90 fe_shoulder_motion_elbow180 fe_fixed_shoulder_elbow180 fe_biodynamic_elbow90 glove_bare glove_air1
@@ -124,7 +124,7 @@ GOST := core/data/gost_12_4_094_table23_impedance_yh.csv
 biodynamics: $(foreach m,$(BIO_MODELS),results/biodynamics/$(m)/power.json)
 results/biodynamics/%/impedance.json: $(M) $(P) $(STEP_impedance) $(GOST)
 	$(HANDARM) impedance --model $* $(if $(findstring glove,$*),,$(if $(findstring biodynamic,$*),--params $(BIO),--mesh $(M) --params $(P) --mesh-size $(MESH_SIZE)) --reference $(GOST)) --out results/biodynamics
-# The FE arm through the hand-handle interface, fitted on ISO 10068 and Table 4 and scored on the other (~10 min alone on 2 cores):
+# The FE arm through the hand-handle interface, fitted on ISO 10068 and Table 4 and scored on the other (~6 min alone on 2 cores on a warm solution store, ~10 min cold):
 # results/fidelity/impedance.md, the shipped set biodynamic.toml (its impedance and power: fe_biodynamic_elbow90).
 BIO := results/fidelity/biodynamic.toml
 impedance-fit: results/fidelity/impedance.json
