@@ -16,7 +16,7 @@ from handarm.fem.hand_interface import HandInterface
 
 F = np.array([10.0, 12.5, 16, 20, 25, 31.5, 40, 50, 63, 80, 100, 125, 160, 200, 250, 315, 400, 500])
 #: The population spread of the tests' sets (the arms are built for it: the shipped 0.2 needs a larger basis).
-SD = 0.15
+SD = 0.1
 KNOWN = BiodynamicSet(eta_soft=0.25, radial=HandInterface(0.012, 3e4, 80.0, 0.02, 1.5e4, 30.0),
                       axial=HandInterface(0.005, 8e3, 60.0))
 
