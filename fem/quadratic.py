@@ -8,18 +8,18 @@ on frequency has the dynamic stiffness of a quadratic matrix polynomial,
 
 and a driving point or a base excitation loads it with ``b(w) = b0 + w b1 + w^2 b2``. Its first companion
 linearisation (Tisseur & Meerbergen, "The quadratic eigenvalue problem", SIAM Review 43, 2001, section 3.4) turns
-``Q(w) x = b(w)`` into ``(w I - C) z = [0; A2^-1 b(w)]`` with ``z = [x; w x]`` and
+``Q(w) x = b(w)`` into ``(w I - L) z = [0; A2^-1 b(w)]`` with ``z = [x; w x]`` and
 
-    C = [[0, I], [-A2^-1 A0, -A2^-1 A1]],
+    L = [[0, I], [-A2^-1 A0, -A2^-1 A1]],
 
-so one eigendecomposition ``C = V diag(lam) V^-1`` gives every frequency as
+so one eigendecomposition ``L = V diag(lam) V^-1`` gives every frequency as
 ``x(w) = V_top diag(1 / (w - lam)) V^-1 [0; A2^-1 b(w)]``: a product per frequency, not a factorisation. The
 polynomial is first scaled (Fan, Lin & Van Dooren, SIAM J. Matrix Anal. Appl. 26, 2004: ``w = gamma mu``,
 ``gamma = sqrt(|A0| / |A2|)``) so that stiffness and inertia weigh alike in the eigenproblem.
 
 The eigendecomposition is exact in exact arithmetic; in floating point its error grows with the condition of
-``V`` (close or defective eigenvalues). :func:`sweep` therefore checks its answer against direct solves at a few
-frequencies and falls back to one solve per frequency when they disagree beyond :data:`CHECK_RTOL`.
+``V`` (close or defective eigenvalues). :meth:`Sweep.solve` therefore checks its answer against direct solves at a
+few frequencies and falls back to one solve per frequency when they disagree beyond :data:`CHECK_RTOL`.
 """
 
 from __future__ import annotations
@@ -66,11 +66,11 @@ class Sweep:
         S0, S1, S2 = delta * A[0], delta * gamma * A[1], delta * gamma**2 * A[2]
         n = S0.shape[0]
         lu = sla.lu_factor(S2, check_finite=False)
-        C = np.zeros((2 * n, 2 * n), complex)
-        C[:n, n:] = np.eye(n)
-        C[n:, :n] = -sla.lu_solve(lu, S0, check_finite=False)
-        C[n:, n:] = -sla.lu_solve(lu, S1, check_finite=False)
-        lam, V = sla.eig(C, check_finite=False, overwrite_a=True)
+        L = np.zeros((2 * n, 2 * n), complex)
+        L[:n, n:] = np.eye(n)
+        L[n:, :n] = -sla.lu_solve(lu, S0, check_finite=False)
+        L[n:, n:] = -sla.lu_solve(lu, S1, check_finite=False)
+        lam, V = sla.eig(L, check_finite=False, overwrite_a=True)
         rhs = np.zeros((2 * n, 3), complex)  # b(w) = delta (b0 + gamma mu b1 + gamma^2 mu^2 b2) on the scaled mu
         rhs[n:] = sla.lu_solve(lu, delta * np.column_stack([b[0], gamma * b[1], gamma**2 * b[2]]),
                                check_finite=False)
