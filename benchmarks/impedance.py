@@ -18,7 +18,7 @@ from handarm.analysis.fidelity.impedance import AXES, CUTOFF_FACTOR, soft_region
 from handarm.analysis.fidelity.population import max_scale_factor, member_frequencies
 from handarm.core.io import write_json
 from handarm.fem import quadratic
-from handarm.fem.driving_point import drive_projections
+from handarm.fem.driving_point import drive_projections, driven
 from handarm.fem.harmonic import default_damping
 from handarm.fem.materials import resolve_parameters
 from handarm.fem.model import ArmModel
@@ -47,12 +47,7 @@ def run(params: str | Path = "results/calibration/parameters.toml", out: str | P
 
     def curves(solve) -> dict[str, np.ndarray]:
         """``Z = F / v`` per axis with ``solve(A, b, w)`` for the solved coordinates (as ``ProjectedDrive.solve``)."""
-        out = {}
-        for a, A in pencils.items():
-            c = np.ones((w.size, A[0].shape[0]), complex)
-            c[:, 1:] = solve(tuple(X[1:, 1:] for X in A), tuple(-X[1:, 0] for X in A), w)
-            out[a] = (c @ A[0][0] + w * (c @ A[1][0]) + w**2 * (c @ A[2][0])) / (1j * w)
-        return out
+        return {a: driven(A, w, solve)[0] / (1j * w) for a, A in pencils.items()}
 
     t0 = time.perf_counter()
     fast = curves(lambda A, b, w: quadratic.Sweep.of(A, b).solve(w))

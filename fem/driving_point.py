@@ -210,6 +210,16 @@ def _ritz_basis(K, M, part: PalmPartition, t: _Terms, fmax: float, cutoff_factor
     return W
 
 
+def driven(A: tuple[np.ndarray, ...], w: np.ndarray, solve) -> tuple[np.ndarray, np.ndarray]:
+    """Force per unit palm displacement and the coordinates ``c = [1, q]`` of a projected drive's pencil ``A``
+    (:meth:`ProjectedDrive.pencil`; its first coordinate the prescribed palm motion) at ``w`` (rad/s), the rest
+    solved by ``solve(A_inner, b, w)`` (:func:`~handarm.fem.quadratic.direct` or a
+    :class:`~handarm.fem.quadratic.Sweep`'s)."""
+    c = np.ones((w.size, A[0].shape[0]), complex)
+    c[:, 1:] = solve(tuple(X[1:, 1:] for X in A), tuple(-X[1:, 0] for X in A), w)
+    return c @ A[0][0] + w * (c @ A[1][0]) + w**2 * (c @ A[2][0]), c
+
+
 @dataclass(frozen=True)
 class ProjectedDrive:
     """One drive's arm on its Ritz basis ``W = [psi, V]``: the region and dashpot matrices projected once, so that a
@@ -233,20 +243,17 @@ class ProjectedDrive:
         if f.size and f.max() > self.frequency_max_hz * (1 + 1e-9):
             raise ParameterError("frequencies", f"{f.max():g} Hz lies above the basis's {self.frequency_max_hz:g}")
         key, A = self.pencil(damping, eta)
-        inner, load = tuple(X[1:, 1:] for X in A), tuple(-X[1:, 0] for X in A)
-        w = 2 * np.pi * f
-        n = A[0].shape[0]
-        c = np.ones((f.size, n), complex)
-        if f.size < max(SWEEP_MIN, n // 2):
-            c[:, 1:] = direct(inner, load, w)
-        else:  # one eigensolution sweeps every frequency, kept per damping model: a fit asks for one again and again
-            kept = self._sweeps.pop(key, None) or Sweep.of(inner, load)
-            self._sweeps[key] = kept
+        if f.size < max(SWEEP_MIN, A[0].shape[0] // 2):
+            return driven(A, 2 * np.pi * f, direct)
+
+        def kept(inner, load, w):  # one eigensolution per damping model, kept: a fit asks for one again and again
+            sweep = self._sweeps.pop(key, None) or Sweep.of(inner, load)
+            self._sweeps[key] = sweep
             while len(self._sweeps) > SWEEPS_KEPT:
                 self._sweeps.pop(next(iter(self._sweeps)))
-            c[:, 1:] = kept.solve(w)
-        force = c @ A[0][0] + w * (c @ A[1][0]) + w**2 * (c @ A[2][0])
-        return force, c
+            return sweep.solve(w)
+
+        return driven(A, 2 * np.pi * f, kept)
 
     def pencil(self, damping: Rayleigh | None = None, eta: float | Mapping[str, float] = 0.0):
         """The damping model's key and ``(A0, A1, A2)`` of ``D(w) = A0 + w A1 + w^2 A2`` on the basis

@@ -123,6 +123,11 @@ def _iso_cells(s: dict) -> str:
             f"({s['constant_rms_error_deg']:.1f}) |")
 
 
+def _table(intro: str, header: str, align: str, rows: list[str]) -> list[str]:
+    """A markdown table after a blank line and its introducing sentence."""
+    return ["", intro, "", header, align, *rows]
+
+
 def _set_markdown(label: str, out: dict) -> list[str]:
     lines = [f"## Parameter set `{out['parameters']}`, {label} (trabecular bone {out['trabecular_rho']:g} kg/m^3)",
              "", "| variant | fitted to | axis | modulus in range | phase in range | rms dB (constant) | rms deg "
@@ -132,50 +137,47 @@ def _set_markdown(label: str, out: dict) -> list[str]:
             held = "" if a in v["fitted_axes"] else " (held out)"
             lines.append(f"| {v['name']} | {v['fitted_to']} | {a}_h{held} | {_iso_cells(v['iso'][a])}")
     if "subject" in out:
-        lines += ["", f"The same set for the mean subject alone (`{out['variants'][-1]['name']}` without the "
-                  "population average; its absorbed power and Table 4 resonances are this subject's):", "",
-                  "| axis | modulus in range | phase in range | rms dB (constant) | rms deg (constant) |",
-                  "|---|---:|---:|---:|---:|"]
-        lines += [f"| {a}_h | {_iso_cells(s)}" for a, s in out["subject"].items()]
-    lines += ["", "Table 4 at the extended arm (54 measured ranges; chance: random lists of the same density):", "",
-              "| variant | fitted to | matched | model res. | precision | chance | p |",
-              "|---|---|---:|---:|---:|---:|---:|"]
-    for v in out["variants"]:
-        t = v["table4"]
-        lines.append(f"| {v['name']} | {v['fitted_to']} | {t['matched']} of {t['n_measured']} | {t['n_model']} | "
-                     f"{chance_cells(t)} |")
-    lines += ["", "The loss grid (the interfaces fitted on ISO's mean at each loss factor, the population's spread "
-              "held). `biodynamic`: the most Table 4 resonances matched among the loss factors in soft tissue's "
-              "documented range (eligible), a tie to the lower chi2; iso_xyz: the lowest chi2 over all:", "",
-              "| soft-tissue loss | eligible | z_h palm tissue (N/m, fitted) | chi2 ISO | Table 4 matched | model res. "
-              "| p |", "|---:|---|---:|---:|---:|---:|---:|"]
-    lines += [f"| {g['eta_soft']:g} | {'yes' if g.get('eligible') else 'no'} | {g['radial_stiffness']:.3g} | "
-              f"{g['chi2_iso']:.0f} | {g['table4_matched']} | {g['table4_n_model']} | {g['table4_p_chance']:.3f} |"
-              for g in out["joint_grid"]]
+        lines += _table(f"The same set for the mean subject alone (`{out['variants'][-1]['name']}` without the "
+                        "population average; its absorbed power and Table 4 resonances are this subject's):",
+                        "| axis | modulus in range | phase in range | rms dB (constant) | rms deg (constant) |",
+                        "|---|---:|---:|---:|---:|", [f"| {a}_h | {_iso_cells(s)}" for a, s in out["subject"].items()])
+    lines += _table("Table 4 at the extended arm (54 measured ranges; chance: random lists of the same density):",
+                    "| variant | fitted to | matched | model res. | precision | chance | p |",
+                    "|---|---|---:|---:|---:|---:|---:|",
+                    [f"| {v['name']} | {v['fitted_to']} | {t['matched']} of {t['n_measured']} | {t['n_model']} | "
+                     f"{chance_cells(t)} |" for v in out["variants"] for t in (v["table4"],)])
+    lines += _table("The loss grid (the interfaces fitted on ISO's mean at each loss factor, the population's spread "
+                    "held). `biodynamic`: the most Table 4 resonances matched among the loss factors in soft tissue's "
+                    "documented range (eligible), a tie to the lower chi2; iso_xyz: the lowest chi2 over all:",
+                    "| soft-tissue loss | eligible | z_h palm tissue (N/m, fitted) | chi2 ISO | Table 4 matched | "
+                    "model res. | p |", "|---:|---|---:|---:|---:|---:|---:|",
+                    [f"| {g['eta_soft']:g} | {'yes' if g.get('eligible') else 'no'} | {g['radial_stiffness']:.3g} | "
+                     f"{g['chi2_iso']:.0f} | {g['table4_matched']} | {g['table4_n_model']} | "
+                     f"{g['table4_p_chance']:.3f} |" for g in out["joint_grid"]])
     if "spread" in out:
-        lines += ["", "The population's spread (sd of ln s, the members' frequency scale) against ISO's range "
-                  "widths, the chosen loss factor held and the interfaces fitted again (chi2 of the widths: the log "
-                  "ratio of the members' sd to the range's, over 0.35; 54 modulus and 54 phase widths):", "",
-                  "| spread | chi2 ISO mean | chi2 ISO widths | chosen |", "|---:|---:|---:|---|"]
-        lines += [f"| {r['population_sd']:g} | {r['chi2_mean']:.0f} | {r['chi2_widths']:.0f} | "
-                  f"{'yes' if r['chosen'] else ''} |" for r in out["spread"]]
+        lines += _table("The population's spread (sd of ln s, the members' frequency scale) against ISO's range "
+                        "widths, the chosen loss factor held and the interfaces fitted again (chi2 of the widths: the "
+                        "log ratio of the members' sd to the range's, over 0.35; 54 modulus and 54 phase widths):",
+                        "| spread | chi2 ISO mean | chi2 ISO widths | chosen |", "|---:|---:|---:|---|",
+                        [f"| {r['population_sd']:g} | {r['chi2_mean']:.0f} | {r['chi2_widths']:.0f} | "
+                         f"{'yes' if r['chosen'] else ''} |" for r in out["spread"]])
     if "evidence" in out:
-        lines += ["", f"Does ISO 10068 ask for each element of the joint set's structure? Each removed in turn, the "
-                  f"rest fitted again (gain: chi2 difference / 2 less ln(n) / 2 per parameter; asked for at >= "
-                  f"{EVIDENCE:g}):", "", "| element | parameters | chi2 without | chi2 with | gain | asked for |",
-                  "|---|---:|---:|---:|---:|---|"]
-        lines += [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
-                  f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]]
+        lines += _table(f"Does ISO 10068 ask for each element of the joint set's structure? Each removed in turn, "
+                        f"the rest fitted again (gain: chi2 difference / 2 less ln(n) / 2 per parameter; asked for at "
+                        f">= {EVIDENCE:g}):", "| element | parameters | chi2 without | chi2 with | gain | asked for |",
+                        "|---|---:|---:|---:|---:|---|",
+                        [f"| {e['element']} | {e['parameters']} | {e['chi2_without']:.0f} | {e['chi2_with']:.0f} | "
+                         f"{e['gain']:+.1f} | {'yes' if e['asked_for'] else 'no'} |" for e in out["evidence"]])
     if "bounds" in out:
         at = [r for r in out["bounds"] if r["at"] and not r["note"]]
-        lines += ["", f"The joint set's interface parameters against their documented ranges (twice the sources' "
-                  f"span, `handarm.fem.hand_interface.RANGES`): {len(at)} of "
-                  f"{sum(not r['note'] for r in out['bounds'])} in use sit at a bound, where the data ask for a "
-                  "value the sources do not support (absent: a mass at 0, the element left out; unused: a fingers' "
-                  "spring and dashpot without a fingers' mass):", "",
-                  "| interface | serves | parameter | value | range | at a bound |", "|---|---|---|---:|---|---|"]
-        lines += [f"| {r['interface']} | {r['serves']} | {r['parameter']} | {r['value']:.3g} | {r['low']:g}-"
-                  f"{r['high']:g} | {r['note'] or r['at'] or 'no'} |" for r in out["bounds"]]
+        lines += _table(f"The joint set's interface parameters against their documented ranges (twice the "
+                        f"sources' span, `handarm.fem.hand_interface.RANGES`): {len(at)} of "
+                        f"{sum(not r['note'] for r in out['bounds'])} in use sit at a bound, where the data ask for a "
+                        "value the sources do not support (absent: a mass at 0, the element left out; unused: a "
+                        "fingers' spring and dashpot without a fingers' mass):",
+                        "| interface | serves | parameter | value | range | at a bound |", "|---|---|---|---:|---|---|",
+                        [f"| {r['interface']} | {r['serves']} | {r['parameter']} | {r['value']:.3g} | {r['low']:g}-"
+                         f"{r['high']:g} | {r['note'] or r['at'] or 'no'} |" for r in out["bounds"]])
     if "characters" in out:
         lines += ["", "The first paper's three characteristic modes (Table 3) at the extended arm on its support, this "
                   "set's parameters (the interface and the loss do not change them): " + "; ".join(
