@@ -16,8 +16,10 @@ Effects drawn (seeded), per family:
   the analyst starts from the fixed-shoulder model, the first paper's situation); a mounted sensor with its mass
   (``mount``, below) at wrist/elbow/shoulder; a mass of 0.05-0.15 kg at 25-75 % of the forearm or upper arm, on
   its axis (``segment_mass``) or, form-mismatched, spread over a 4-6 cm band like a watch or cuff (``watch``);
-  and, outside the library, a sensor misaligned by 15-30 degrees and a geometry change (``geometry``: the
-  forearm or upper arm 8-12 % shorter or longer than the subject's recorded length, the lab meshing its own arm).
+  a sensor turned in its mount (``misaligned``) by 8-35 degrees either way at wrist/elbow/shoulder (the library's
+  ``orientation``, a fault of the measurement's description); and, outside the library, a geometry change
+  (``geometry``: the forearm or upper arm 8-12 % shorter or longer than the subject's recorded length, the lab
+  meshing its own arm).
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
   palm or wrist; strap 40-300 Hz at palm/wrist/elbow/shoulder; joint spring x0.4-0.6 or x1.8-3 (wrist, elbow,
   shoulder); and, outside the library, a mass-spring absorber (0.05-0.15 kg, 30-150 Hz) at the wrist or palm;
@@ -118,7 +120,7 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
                                             value=float(rng.uniform(0.88, 0.92) if rng.random() < 0.5
                                                         else rng.uniform(1.08, 1.12))),
                  "misaligned": lambda: Effect("misaligned", pick(("wrist", "elbow", "shoulder")),
-                                              float(rng.uniform(15, 30)))}[kind]()]
+                                              float(rng.choice((-1.0, 1.0)) * rng.uniform(8, 35)))}[kind]()]
     return [{"glove": lambda: Effect("glove", value=float(rng.uniform(0.7, 1.4))),
              "point_mass": lambda: Effect("point_mass", pick(tuple(SEGMENT_DOF)), float(rng.uniform(0.01, 0.06))),
              "strap": lambda: strap(("palm", "wrist", "elbow", "shoulder")),

@@ -40,7 +40,9 @@ def expected_label(family: str, effects: list[Effect], analysis_condition: str =
         labels = [expected_label(family, [e], analysis_condition) for e in effects]
         return "outside" if "outside" in labels else "+".join(sorted(labels))
     e = effects[0]
-    if e.kind in ("misaligned", "absorber", "spring", "dashpot", "geometry"):
+    if e.kind == "misaligned":
+        return f"orientation@{e.location}"
+    if e.kind in ("absorber", "spring", "dashpot", "geometry"):
         return "outside"
     if e.kind == "upstream":
         return "upstream"
@@ -81,6 +83,9 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     pos = [c.get("position") for c in result["claimed"] if c["effect"] == expected and "position" in c]
     position_error = abs(pos[0] - effects[0].position) if pos and effects and effects[0].kind == "segment_mass" \
         else None
+    # where a turned sensor was named, how far its fitted angle is from the lab's (degrees)
+    ang = [c.get("angle_deg") for c in result["claimed"] if c["effect"] == expected and "angle_deg" in c]
+    angle_error = abs(ang[0] - effects[0].value) if ang and effects and effects[0].kind == "misaligned" else None
     before, after = result["excess_before"], result["excess_after"]
     detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
                                   if condition == "fixed_shoulder" else [])
@@ -99,7 +104,8 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
             "error_before": before, "error_after": after,
             "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"],
-            "position_error": position_error}
+            "position_error": position_error, "angle_error_deg": angle_error,
+            "localised_at": (result.get("localisation") or {}).get("where")}
 
 
 def tally(rows: list[dict]) -> dict:

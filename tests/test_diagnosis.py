@@ -198,14 +198,14 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
 
 @pytest.fixture(scope="module")
 def fe_case_study(tmp_path_factory):
-    """Five FE cases on a coarse mesh: none, a mounted sensor with its mass, a mass between the sensors, joint
-    stiffness, and the shoulder's mobility (the lab's free shoulder diagnosed from the fixed-shoulder model, the
-    first paper's situation)."""
+    """Six FE cases on a coarse mesh: none, a mounted sensor with its mass, a mass between the sensors, joint
+    stiffness, the shoulder's mobility (the lab's free shoulder diagnosed from the fixed-shoulder model, the
+    first paper's situation) and a sensor turned in its mount."""
     from handarm.steps.lab import diagnose_study_step
 
     out = tmp_path_factory.mktemp("fe_study")
-    summary = diagnose_study_step(out, n_fe=5, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
-                                  fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder"),
+    summary = diagnose_study_step(out, n_fe=6, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+                                  fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder", "misaligned"),
                                   fe_kw={"f_modes": 800.0, "family": {"f_basis": 800.0}},
                                   settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=1)
     return summary["fe"], out
@@ -213,13 +213,21 @@ def fe_case_study(tmp_path_factory):
 
 def test_fe_study_cases(fe_case_study):
     s, out = fe_case_study
-    assert s["cases"] == 5 and s["with_library_effect"] == 4
-    assert s["right_effect_and_location"] == 4, (out / "study.md").read_text()
+    assert s["cases"] == 6 and s["with_library_effect"] == 5
+    assert s["right_effect_and_location"] == 5, (out / "study.md").read_text()
     assert s["no_effect_false_claims"] == 0
-    assert s["error_halved"] == 4
+    assert s["error_halved"] == 5
     cases = {c["kind"]: c for c in json.loads((out / "study.json").read_text())["cases"]}
     # the mass between the sensors is found on its segment, within a tenth of the segment of where it sits
     assert cases["segment_mass"]["position_error"] < 0.1
+    # the turned sensor: its angle within a degree, the residual localised at it (the base fitted to the other
+    # sensors is at noise there), and the verdict names a bench check, not an effect on the arm; an effect on
+    # the arm itself (a stiffer joint) is localised nowhere
+    turned = cases["misaligned"]
+    assert turned["angle_error_deg"] < 1.0
+    assert turned["localised_at"] == turned["truth"].split("@")[1]
+    assert "check its mount" in turned["verdict_text"] and "measurement's description" in turned["verdict_text"]
+    assert cases["joint"]["localised_at"] == "spread" and "check" not in cases["joint"]["verdict_text"]
 
 
 def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarray:
@@ -364,3 +372,54 @@ def test_candidate_fits_in_two_processes_give_the_serial_diagnosis(tmp_path):
     assert runs[0].verdict == runs[1].verdict and runs[0].stop == runs[1].stop
     with pytest.raises(ParameterError, match="workers"):
         DiagnosisSettings(workers=0)
+
+
+def test_a_turned_sensor_mixes_its_own_two_channels_as_the_lab_turns_it(fixed_family):
+    """``orientation@<location>``: the lab's turned accelerometer (:mod:`handarm.lab.experiment`) reads
+    ``(c z + s y, -s z + c y)``; the candidate reads the model the same way, leaves every other channel as it was,
+    and turning back by the same angle gives the model's own reading."""
+    from handarm.analysis.diagnosis.family import turned
+
+    fam = fixed_family
+    cands = {c.label: c for c in fam.candidates()}
+    assert {"orientation@wrist", "orientation@elbow", "orientation@shoulder"} <= set(cands)
+    f = np.linspace(5.0, 400.0, 60)
+    base = fam.predict(fam.base_x0, [], f)
+    T = fam.predict(fam.base_x0, [(cands["orientation@elbow"], np.array([20.0]))], f)
+    iz, iy = fam.channels.index("elbow.z"), fam.channels.index("elbow.y")
+    c, s = np.cos(np.radians(20.0)), np.sin(np.radians(20.0))
+    np.testing.assert_allclose(T[:, iz], c * base[:, iz] + s * base[:, iy], rtol=1e-12)
+    np.testing.assert_allclose(T[:, iy], -s * base[:, iz] + c * base[:, iy], rtol=1e-12)
+    others = [i for i in range(len(fam.channels)) if i not in (iz, iy)]
+    np.testing.assert_array_equal(T[:, others], base[:, others])
+    np.testing.assert_allclose(turned(T.copy(), fam.channels, "elbow", -20.0), base, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("effect, where", [(Effect("strap", "elbow", f_hz=120.0, zeta=0.1), "elbow"),
+                                           (Effect("point_mass", "wrist", 0.05), "spread"),
+                                           (None, "noise")])
+def test_the_residual_is_localised_at_a_faulty_sensor_and_nowhere_for_an_effect_on_the_arm(effect, where):
+    """Leave one location out (:mod:`handarm.analysis.diagnosis.localise`): a strap resonance filters one
+    sensor's channel only, so the base fitted to the others is at noise and that sensor is named; a mass on the
+    wrist changes every channel, so no location's removal helps ("spread"); the lab's own model is noise."""
+    from handarm.analysis.diagnosis.localise import localise
+    from handarm.analysis.diagnosis.loop import fit_effects
+    from handarm.fem.glove_arm import SEGMENT_DOF
+    from handarm.lab.lumped import lumped_base_model, lumped_with_effects
+
+    fam = GloveFamily()
+    effects = [effect] if effect is not None else []
+    top, v = lumped_with_effects(fam.top, fam.bare, [e for e in effects if e.kind != "strap"], SEGMENT_DOF)
+    pr = lumped_base_model(top, v, outputs=list(fam.top.outputs))
+    ms = [measure(pr, duration_s=15.0, snr_db=30, seed=s, channel_map={o: f"{o}.z" for o in pr.outputs},
+                  effects=[e for e in effects if e.kind == "strap"], method="periodic") for s in (1, 2, 3)]
+    obs = observe(ms, channels=fam.channels, nperseg=4096)
+    full = fit_effects(obs, fam, [])
+    loc = localise(obs, fam, full, lambda o, f: fit_effects(o, f, []), 0.01)
+    assert loc.where == where, loc.rows
+    if where == "elbow":
+        row = next(r for r in loc.rows if r["held_out"] == "elbow")
+        # the base over every channel spread the elbow's misfit onto channels the strap never touched
+        spread_before = max(v for k, v in loc.rows[0]["channels"].items() if not k.startswith("elbow"))
+        spread_after = max(v for k, v in row["channels"].items() if not k.startswith("elbow"))
+        assert spread_after < 2.0 < spread_before and loc.base_x is not None

@@ -37,6 +37,10 @@ Statistics
   FE family's 0.8, the glove family's 0.5, set on blind studies): those are claimed and what is left is stated;
   else "unexplained" (the candidates and what they would have reduced are shown, nothing is attributed) or "no
   effect" when the base model's residual is noise.
+- **Localisation.** Before the steps, the base model is fitted without each sensor location in turn
+  (:mod:`~handarm.analysis.diagnosis.localise`): the residual is *at* a location when leaving it out brings the
+  other channels to noise while its own fail; the first step then screens on the base fitted to the agreeing
+  channels. A fault of the measurement's description (``orientation``) is named in the verdict as a bench check.
 - **Stopping.** The stepping ends when the residual passes the noise test, when no candidate has the evidence,
   or once later steps can no longer change the claims (:func:`~handarm.analysis.diagnosis.verdict.settled`); the
   report says which.
@@ -49,6 +53,7 @@ Where each part lives
   :mod:`~handarm.analysis.diagnosis.glove_family`;
 - :mod:`~handarm.analysis.diagnosis.loop`: the fits and the evidence, step by step (:func:`diagnose`), in this
   process or in forked workers;
+- :mod:`~handarm.analysis.diagnosis.localise`: where the base model's residual is (leave one location out);
 - :mod:`~handarm.analysis.diagnosis.verdict`: the graded verdict and the rule that ends the stepping;
 - :mod:`~handarm.analysis.diagnosis.frequencies`: the same loop on published frequency lists;
 - :mod:`~handarm.analysis.diagnosis.summary`: the result as a JSON-ready summary;

@@ -95,6 +95,47 @@ def mount_candidate(location: str) -> Candidate:
                      "sensor on a compliant mount with its mass (strap/skin resonance, reaction on the arm)")
 
 
+#: A sensor turned in its mount by more than this is a swapped or mislabelled channel pair, not a turn (degrees).
+MAX_TURN_DEG = 45.0
+#: Effects that say the measurement's description is wrong (where the sensor is, how it points), not the arm:
+#: a verdict names them as something to check on the bench (:func:`bench_check`).
+METADATA_FAMILIES = ("orientation",)
+
+
+def orientation_candidate(location: str) -> Candidate:
+    """The sensor at ``location`` turned in its mount by ``angle_deg`` in the y_h-z_h plane: it reads
+    ``(cos a T_z + sin a T_y, -sin a T_z + cos a T_y)`` instead of ``(T_z, T_y)``; no other channel changes.
+
+    Why: a strap-mounted accelerometer on a rounded limb turns when the strap slips or the skin moves; the
+    measured axes are meant to be the hand's (ISO 5349-1:2001's coordinate system), and ISO 5349-2:2001 warns
+    that the transducer's mounting changes what it reads. Prior: a turn within +-:data:`MAX_TURN_DEG`
+    (assumption: beyond it the two channels are better read as swapped or mislabelled, a fault this candidate
+    does not describe); starts at +-10 and +-30 degrees so a turn of either sign is found by the screening fit.
+    """
+    return Candidate("orientation", location, ("angle_deg",), (0.0,), (-MAX_TURN_DEG,), (MAX_TURN_DEG,),
+                     ((-30.0,), (-10.0,), (10.0,), (30.0,)), "sensor turned in its mount (y_h-z_h plane)")
+
+
+def turned(T: np.ndarray, channels: tuple[str, ...], location: str, angle_deg: float) -> np.ndarray:
+    """``T`` (frequencies x channels) as read by the sensor at ``location`` turned by ``angle_deg`` (in place)."""
+    iz, iy = channels.index(f"{location}.z"), channels.index(f"{location}.y")
+    c, s = np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))
+    T[:, iz], T[:, iy] = c * T[:, iz] + s * T[:, iy], -s * T[:, iz] + c * T[:, iy]
+    return T
+
+
+def bench_check(claim: dict) -> str | None:
+    """What a claimed measurement-description effect asks the user to check on the bench (``None`` for an effect
+    on the arm)."""
+    family, _, location = claim["effect"].partition("@")
+    if family == "orientation":
+        sd = claim.get("angle_deg_sd")
+        spread = f" +- {sd:.2g}" if sd is not None else ""
+        return (f"the {location} sensor reads as turned by {claim['angle_deg']:.1f}{spread} degrees in the "
+                "y_h-z_h plane: check its mount and axes on the bench")
+    return None
+
+
 def physical(c: Candidate, x, sd) -> dict:
     out = {"effect": c.label}
     for name, v, s in zip(c.names, np.asarray(x, float), np.asarray(sd, float)):

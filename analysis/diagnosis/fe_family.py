@@ -19,7 +19,10 @@ FE family (:class:`FEFamily`; the reduced arm of :mod:`handarm.fem.reduced`)
     - ``stiffening@<palm|forearm|upper_arm>_muscle``: modulus factor of one muscle region (grip and push
       force stiffen the contracted muscles; Adewusi et al. 2010, Aldien et al. 2006);
     - ``tissue_damping``: a constant loss factor added to every mode (hysteretic, frequency-independent tissue
-      loss instead of Rayleigh's frequency-dependent one).
+      loss instead of Rayleigh's frequency-dependent one);
+    - ``orientation@<wrist|elbow|shoulder>``: the sensor turned in its mount in the y_h-z_h plane (degrees,
+      :func:`~handarm.analysis.diagnosis.family.orientation_candidate`): a fault of the measurement's description,
+      not of the arm, named as a bench check.
 """
 
 from __future__ import annotations
@@ -31,7 +34,9 @@ from handarm.analysis.diagnosis.family import (
     Candidate,
     compatible,
     mount_candidate,
+    orientation_candidate,
     physical,
+    turned,
     upstream_candidate,
 )
 from handarm.fem.harmonic import default_damping
@@ -42,7 +47,7 @@ from handarm.fem.reduced_basis import BasisData
 from handarm.fem.system import Rayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.segments import SEGMENT_JOINTS, from_nearest_joint, segment_axis
-from handarm.geometry.sensors import CHANNEL_PROBES, LOCATIONS
+from handarm.geometry.sensors import CHANNEL_PROBES, LOCATIONS, RESPONSE_LOCATIONS
 
 
 class FEFamily:
@@ -98,6 +103,7 @@ class FEFamily:
                 for r in MUSCLE_REGIONS]
         out.append(Candidate("tissue_damping", "", ("eta",), (0.02,), (0.0,), (0.5,),
                              description="constant loss factor on every mode"))
+        out += [orientation_candidate(loc) for loc in RESPONSE_LOCATIONS]
         return out
 
     compatible = staticmethod(compatible)
@@ -148,6 +154,9 @@ class FEFamily:
                 for i, ch in enumerate(self.channels):
                     if c.family == "upstream" or ch.startswith(c.location + "."):
                         T[:, i] *= tf
+        for c, x in effects:  # last: a turned sensor reads its location's (filtered) motion along turned axes
+            if c.family == "orientation":
+                turned(T, self.channels, c.location, float(x[0]))
         return T
 
     def frequencies(self, effects, n_max: int = 60) -> np.ndarray:

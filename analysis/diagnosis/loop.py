@@ -14,6 +14,7 @@ from scipy.optimize import least_squares
 from tqdm import tqdm
 
 from handarm.analysis.diagnosis.family import Candidate, Family
+from handarm.analysis.diagnosis.localise import Localisation, localise
 from handarm.analysis.diagnosis.observation import (
     ALPHA,
     Observation,
@@ -187,6 +188,7 @@ class Diagnosis:
     settings: DiagnosisSettings | None = None
     grade: str = "unexplained"  # one of GRADES
     stop: str = "max_effects"  # why the stepping ended: noise, evidence, candidates, settled or max_effects
+    localisation: Localisation | None = None  # where the base model's residual is (localise module)
 
 
 def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | None = None, *,
@@ -205,26 +207,33 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
         # parameter tweak that absorbs reduced-model error can look like evidence
         obs = dataclasses.replace(obs, var=obs.var + (eps * np.abs(obs.H)) ** 2)
     with _Fitter(obs, family, s.workers) as fitter:
-        base, steps, fits, accepted, ranking, stop = _step(fitter, obs, family, s, progress)
+        base, steps, fits, accepted, ranking, stop, where = _step(fitter, obs, family, s, progress)
     claimed, text, explained, grade, final = verdict(family, fits, accepted, steps, s.alpha, obs.n_data,
                                                          getattr(family, "mostly", MOSTLY)
                                                          if s.mostly is None else s.mostly)
     return Diagnosis(obs, family.name, base, steps, final, claimed, text, explained, ranking,
                      error_per_channel(obs, base.predicted), error_per_channel(obs, final.predicted),
                      residual_map(obs, base.predicted), residual_map(obs, final.predicted),
-                     time.perf_counter() - t0, s, grade, stop)
+                     time.perf_counter() - t0, s, grade, stop, where)
 
 
 def _step(fitter, obs, family, s, progress):
-    """The base fit, then one accepted effect per step while the evidence asks for them; returns the base fit,
-    the steps, the fit after each accepted effect, the accepted candidates, the rankings and why it stopped."""
+    """The base fit, where its residual is, then one accepted effect per step while the evidence asks for them;
+    returns the base fit, the steps, the fit after each accepted effect, the accepted candidates, the rankings, why
+    it stopped and the localisation.
+
+    When the residual sits at one location, the first step screens its candidates on the base fitted to the
+    other locations' channels (those that agree) instead of the base over every channel, which has absorbed part
+    of that location's misfit, and refits the best from that base too."""
     (base, _), = fitter.map([([], {})])
+    where = localise(obs, family, base, lambda o, fam: _timed_fit([], {}, o, fam)[0], s.alpha)
     current, accepted, steps, ranking, fits = base, [], [], [], [base]
     stop = "max_effects"
     for _ in range(s.max_effects):
         cands = [c for c in family.candidates() if c.label not in {a.label for a in accepted}
                  and family.compatible(c, accepted)]
-        joint, table = _rank(fitter, obs, family, cands, accepted, current, s.n_joint, progress)
+        local = where.base_x if not accepted else None
+        joint, table = _rank(fitter, obs, family, cands, accepted, current, s.n_joint, progress, local)
         ranking.append(table)
         if not joint:
             stop = "candidates"
@@ -248,17 +257,20 @@ def _step(fitter, obs, family, s, progress):
         if s.settle and settled([excess(f, obs.n_data) for f in fits]):
             stop = "settled"
             break
-    return base, steps, fits, accepted, ranking, stop
+    return base, steps, fits, accepted, ranking, stop, where
 
 
-def _rank(fitter, obs, family, cands, accepted, current, n_joint, progress):
-    """One step's candidates: each alone on the current fit (base and accepted effects fixed), then the best
-    ``n_joint`` refitted jointly with the base parameters and every accepted effect from two starts; returns the
-    joint fits sorted by BIC and the step's table."""
+def _rank(fitter, obs, family, cands, accepted, current, n_joint, progress, local_base=None):
+    """One step's candidates: each alone on the current fit (base and accepted effects fixed; the base fitted to
+    the agreeing channels, ``local_base``, when given), then the best ``n_joint`` refitted jointly with the base
+    parameters and every accepted effect from two starts (three with ``local_base``); returns the joint fits
+    sorted by BIC and the step's table."""
     prev_x = [x for _, x in current.effects]
-    bar = tqdm(total=len(cands) + 2 * min(n_joint, len(cands)), desc=f"step {len(accepted) + 1}: candidates",
+    screen = current.base_x if local_base is None else local_base
+    bases = (current.base_x, family.base_x0) + (() if local_base is None else (local_base,))
+    bar = tqdm(total=len(cands) + len(bases) * min(n_joint, len(cands)), desc=f"step {len(accepted) + 1}: candidates",
                disable=not progress, leave=False, unit="fit")
-    done = fitter.map([(accepted + [c], {"base_x0": current.base_x, "fit_base": False, "fixed_x": prev_x})
+    done = fitter.map([(accepted + [c], {"base_x0": screen, "fit_base": False, "fixed_x": prev_x})
                        for c in cands], bar)
     seconds = {c.label: sec for c, (_, sec) in zip(cands, done)}
     quick = sorted(((fit.bic, c, fit) for c, (fit, _) in zip(cands, done)), key=lambda t: t[0])
@@ -266,10 +278,10 @@ def _rank(fitter, obs, family, cands, accepted, current, n_joint, progress):
     # part of the effect and sit in a poor basin)
     top = quick[:n_joint]
     tries = fitter.map([(accepted + [c], {"base_x0": b, "prior_x": [x for _, x in fit.effects], "max_nfev": 200})
-                        for _, c, fit in top for b in (current.base_x, family.base_x0)], bar)
+                        for _, c, fit in top for b in bases], bar)
     joint = []
     for i, (_, c, _) in enumerate(top):
-        pair = tries[2 * i:2 * i + 2]
+        pair = tries[len(bases) * i:len(bases) * (i + 1)]
         seconds[c.label] += sum(sec for _, sec in pair)
         j = min((f for f, _ in pair), key=lambda t: t.chi2)
         joint.append((j.bic, c, j))

@@ -26,7 +26,8 @@ def summarise(d: Diagnosis, family) -> dict:
             "unmatched_resonances_after": unmatched_resonances(d, d.final),
             "steps": d.steps, "ranking": d.ranking, "residual_before": d.residual_before,
             "residual_after": d.residual_after, "n_repetitions": d.observation.n_reps,
-            "kappa": d.observation.kappa, "n_data": d.observation.n_data, "stop": d.stop, "seconds": d.seconds}
+            "kappa": d.observation.kappa, "n_data": d.observation.n_data, "stop": d.stop, "seconds": d.seconds,
+            "localisation": d.localisation.summary() if d.localisation is not None else None}
 
 
 def unmatched_resonances(d: Diagnosis, fit=None, tol: float = 0.05) -> list[dict]:

@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from handarm.analysis.diagnosis.family import bench_check
+
 if TYPE_CHECKING:
     from handarm.analysis.diagnosis.loop import Fit
 
@@ -44,6 +46,15 @@ def settled(excesses: list[float]) -> bool:
     return bool(frozen and left > last)
 
 
+def _described(claims: list[dict]) -> tuple[list[dict], str]:
+    """The claims with their bench check (a fault in the measurement's description, not in the arm) and the
+    sentence the verdict adds for them."""
+    checks = [bench_check(c) for c in claims]
+    out = [{**c, "bench_check": b} if b else c for c, b in zip(claims, checks)]
+    named = [b for b in checks if b]
+    return out, ("; a fault in the measurement's description, not in the arm: " + "; ".join(named)) if named else ""
+
+
 def verdict(family, fits: list[Fit], accepted, steps, alpha, n_data: int,
              mostly: float = MOSTLY) -> tuple[list[dict], str, bool, str, Fit]:
     """The graded verdict (``fits``: the base fit, then the fit after each accepted effect).
@@ -58,8 +69,9 @@ def verdict(family, fits: list[Fit], accepted, steps, alpha, n_data: int,
     base, current = fits[0], fits[-1]
     names = " + ".join(c.label for c in accepted)
     if accepted and current.p_noise >= alpha:
-        return current.physical(family), (f"explained: the residual is traced to {names}; what is left passes the "
-                                          f"noise test (p = {current.p_noise:.2f})"), True, "explained", current
+        claims, bench = _described(current.physical(family))
+        return claims, (f"explained: the residual is traced to {names}; what is left passes the noise test "
+                        f"(p = {current.p_noise:.2f}){bench}"), True, "explained", current
     if not accepted and base.p_noise >= alpha:
         return [], f"no effect: the base model's residual is what noise explains (p = {base.p_noise:.2f})", True, \
             "no_effect", base
@@ -72,10 +84,11 @@ def verdict(family, fits: list[Fit], accepted, steps, alpha, n_data: int,
         claimed = " + ".join(c.label for c in accepted[:k])
         rest = f"; the later steps ({', '.join(c.label for c in accepted[k:])}) remove less and are not claimed" \
             if k < len(accepted) else ""
-        return fit.physical(family), (
+        claims, bench = _described(fit.physical(family))
+        return claims, (
             f"mostly explained: {claimed} removes {100 * (1 - e1 / e0):.0f} % of the error in excess of noise "
             f"({e0:.1f} -> {e1:.1f} noise sds); what is left ({e1:.1f} noise sds, residual p = {fit.p_noise:.2g}) "
-            f"is a model-form mismatch or an effect outside the library{rest}"), False, "mostly_explained", fit
+            f"is a model-form mismatch or an effect outside the library{rest}{bench}"), False, "mostly_explained", fit
     tried = ", ".join(s["candidate"] for s in steps) or "none"
     return [], ("unexplained: no library candidate brings the residual down to the noise level "
                 f"(best tried: {tried}; p = {current.p_noise:.2g} after); no effect is attributed"), False, \

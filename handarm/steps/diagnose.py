@@ -72,6 +72,39 @@ STOPS = {"noise": "The stepping ended because the residual passed the noise test
          "max_effects": "The stepping ended at the most effects allowed (`max_effects`)."}
 
 
+#: What the localisation says, as the report says it.
+WHERE = {"noise": "The base model's residual is noise: there is nothing to localise.",
+         "spread": "No single sensor location holds the residual: with any one location left out, the base model "
+                   "still fails the noise test on the others. An effect on the arm itself (or several faults) "
+                   "is the first thing to look for."}
+
+
+def localisation_markdown(d: Diagnosis) -> list[str]:
+    """The report's section "where the residual is": the base model fitted without each location in turn."""
+    loc = d.localisation
+    if loc is None:
+        return []
+    lines = ["### Where the residual is", ""]
+    if loc.where in WHERE:
+        lines += [WHERE[loc.where], ""]
+    else:
+        lines += [f"**The residual sits at the {loc.where} sensor**: with its channels left out, the base model "
+                  f"fitted to the other locations passes the noise test there, while the {loc.where} channels "
+                  "fail it. The first step screens its candidates on that base (the channels that agree).", ""]
+    rows = [r for r in loc.rows if r["held_out"]]
+    if not rows:
+        return lines
+    channels = list(rows[0]["channels"])
+    lines += ["Mean square / noise per channel (1 = noise) under the base fitted to every channel and without each "
+              "location; p (noise) of the fitted channels:", "",
+              "| base fitted without | p (noise), fitted channels | " + " | ".join(channels) + " |",
+              "|---|---:|" + "---:|" * len(channels)]
+    for r in loc.rows:
+        lines.append(f"| {r['held_out'] or '(none: every channel)'} | {r['p_noise_fitted']:.2g} | "
+                     + " | ".join(f"{r['channels'][c]:.3g}" for c in channels) + " |")
+    return lines + [""]
+
+
 def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict | None = None) -> str:
     o = d.observation
     lines = [f"# {title}", "", f"**Verdict: {d.verdict}.**", ""]
@@ -92,6 +125,7 @@ def markdown(d: Diagnosis, family, title: str = "Diagnosis", parameter_set: dict
         lines += [f"- **{b['parameter']} = {b['value']:.4g} sits at its {b['bound']} bound**: the fit wanted to go "
                   "further, so the base model uses it to make up for something it lacks (or the bound is too "
                   "tight); read its value as a symptom, not a measurement.", ""]
+    lines += localisation_markdown(d)
     lines += ["| channel | band (Hz) | mean square / noise | p (noise) | rel. error |", "|---|---|---:|---:|---:|"]
     for r in d.residual_before:
         flag = " **" if r["p_noise"] < 0.01 else ""
