@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from handarm.core.errors import ParameterError
 from handarm.fem.contact import CONTACT_REGIONS
@@ -51,10 +52,13 @@ from handarm.fem.materials import Parameters
 from handarm.fem.mount import Mount, couple_modal
 from handarm.fem.reduced_basis import F_DERIVATIVE_HZ, N_STATIONS, BasisData, orthonormal, project_region
 from handarm.fem.system import Rayleigh
+from handarm.geometry.segments import SENSOR_SEGMENT, sensor_line, shift_range
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
 
 #: Eigensolutions a reduced arm keeps (the structural modifications evaluated last).
 EIG_CACHE = 8
+#: Spacing of the points a moved sensor is read between (m).
+LINE_STEP_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -71,7 +75,9 @@ class Modification:
     with that segment in ``segments``); ``segment_mounts``: ``(segment, fraction, Mount)``, a mass on a spring at a
     point of a segment's bone axis (soft tissue wobbling on the bone; no sensor reads it); ``fingers``:
     :class:`~handarm.fem.finger.Finger` s between the handle and the palm's distal edge (the arm must be built with
-    ``fingers=True``).
+    ``fingers=True``); ``sensor_shifts``: location -> metres, the sensor there read at a point moved that far along
+    its segment (+ towards the proximal end, :func:`handarm.geometry.segments.sensor_line`; the arm must be built
+    with ``sensor_lines=True``).
     """
 
     E_factor: dict[str, float] = field(default_factory=dict)
@@ -85,6 +91,7 @@ class Modification:
     segment_masses: tuple[tuple[str, float, float], ...] = ()
     segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
     fingers: tuple[Finger, ...] = ()
+    sensor_shifts: dict[str, float] = field(default_factory=dict)
 
     def key(self) -> tuple:
         """Every field in a hashable form (what a cache of evaluations keys on: two modifications with equal keys
@@ -109,12 +116,20 @@ class ReducedArm:
         Segments a mass or a sprung mass may sit on: their station vectors join the basis.
     fingers
         Whether fingers may act on the palm's distal edge: the edge's static attachment vectors join the basis.
+    sensor_lines
+        Whether a response sensor may be read away from its recorded point: the basis and the quasi-static motion
+        are kept at points :data:`LINE_STEP_M` apart along each sensor's segment
+        (:func:`~handarm.geometry.segments.sensor_line`, within :func:`~handarm.geometry.segments.shift_range`);
+        reading needs no basis vector (the modes and the static inertial vector are global), and linear
+        interpolation between points 1 mm apart of the piecewise-linear FE field errs only within 1 mm of an
+        element edge.
     """
 
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
-                 segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ, fingers: bool = False):
+                 segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ, fingers: bool = False,
+                 sensor_lines: bool = False):
         self.data, self.damping, self.condition = data, damping, data.condition
-        self._built_with = (tuple(regions), tuple(segments), f_derivative, fingers)
+        self._built_with = (tuple(regions), tuple(segments), f_derivative, fingers, sensor_lines)
         model = data.model
         for reg in regions:
             if reg not in model.regions:
@@ -166,6 +181,16 @@ class ReducedArm:
         W = edge_average(model) if fingers else None
         self.edge_Q, self.edge_psi = (None, None) if W is None else (W.T @ Qfull, W.T @ psifull)
         self.handle_axis = np.asarray(model.layout.hand_axes()["z"], float)
+        # each response sensor's line along its segment: shifts (m), basis rows (2, n, nQ), quasi-static (2, n)
+        self.lines: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        for loc in SENSOR_SEGMENT if sensor_lines else ():
+            lo, hi = shift_range(model.layout, loc)
+            # a point at 0, the recorded sensor's own node: no shift reads exactly what the unmoved sensor reads
+            shifts = np.concatenate([np.linspace(lo, 0.0, max(int(round(-lo / LINE_STEP_M)), 1) + 1)[:-1],
+                                     np.linspace(0.0, hi, max(int(round(hi / LINE_STEP_M)), 1) + 1)])
+            P = sp.csr_matrix(model.basis.probes(sensor_line(model.layout, loc, shifts).T))
+            self.lines[loc] = (shifts, np.asarray(P @ Qfull).reshape(2, shifts.size, -1),
+                               np.asarray(P @ psifull).reshape(2, shifts.size))
         self._eig_cache: dict = {}
 
     def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None,
@@ -188,9 +213,9 @@ class ReducedArm:
         ``tests/test_support.py`` asks for < 1e-4 at 2.4x)."""
         d = self.data
         data = BasisData(d.model, self.scaled_parameters(E_factor), d.condition, d.f_basis, grip=d.grip)
-        regions, segments, f_derivative, fingers = self._built_with
+        regions, segments, f_derivative, fingers, lines = self._built_with
         return ReducedArm(data, self.damping, regions=regions, segments=segments, f_derivative=f_derivative,
-                          fingers=fingers)
+                          fingers=fingers, sensor_lines=lines)
 
     def _segment_rows(self, segment: str, fraction: float) -> tuple[np.ndarray, np.ndarray]:
         """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at ``fraction`` along ``segment``."""
@@ -204,6 +229,29 @@ class ReducedArm:
         t = x - i
         Q, p = self.station_Q[segment], self.station_psi[segment]
         return (1 - t) * Q[:, i] + t * Q[:, i + 1], (1 - t) * p[:, i] + t * p[:, i + 1]
+
+    def _outputs(self, shifts: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        """Basis rows and quasi-static motion of the output channels, the shifted sensors read on their lines."""
+        if not shifts:
+            return self.Qs, self.psi_s
+        Qs, psi_s = self.Qs.copy(), self.psi_s.copy()
+        for loc, shift in shifts.items():
+            if loc not in self.lines:
+                raise ParameterError("sensor_shifts", f"no sensor line at {loc!r} (build the arm with "
+                                     f"sensor_lines=True; lines: {list(self.lines)})")
+            s, Q, p = self.lines[loc]
+            if not s[0] - 1e-12 <= shift <= s[-1] + 1e-12:
+                raise ParameterError("sensor_shifts", f"the {loc} sensor can move {s[0]:.4f} to {s[-1]:.4f} m "
+                                     f"along its segment, got {shift}")
+            x = np.interp(shift, s, np.arange(s.size))
+            i = min(int(x), s.size - 2)
+            t = x - i
+            for j, (probe, comp) in enumerate(CHANNEL_PROBES.values()):
+                if probe == LOCATION_PROBES[loc]:
+                    Qs[j] = (1 - t) * Q[comp, i] + t * Q[comp, i + 1]
+                    psi_s[j] = (1 - t) * p[comp, i] + t * p[comp, i + 1]
+        return Qs, psi_s
+
     def region_factor_array(self, factors: dict[str, float], name: str) -> np.ndarray:
         out = np.ones(len(self.regions))
         for reg, v in factors.items():
@@ -283,8 +331,9 @@ class ReducedArm:
             return -(R[:, :m] + 1j * w[:, None] * R[:, m:2 * m] - (w**2)[:, None] * R[:, 2 * m:])
 
         n = phi.shape[0]
-        phi_o = self.Qs[:, :n] @ phi
-        T = self.psi_s[None] + modal(phi_o)
+        Qs, psi_s = self._outputs(mod.sensor_shifts)
+        phi_o = Qs[:, :n] @ phi
+        T = psi_s[None] + modal(phi_o)
         if not (mod.mounts or mod.segment_mounts or mod.fingers):
             return T
         return self._mounted(T, mod, phi, phi_o, inv, modal, f_hz)

@@ -55,6 +55,36 @@ def segment_points(layout: Layout, segment: str, fractions) -> np.ndarray:
     return a[None] + f[:, None] * (b - a)[None]
 
 
+#: The segment each response sensor sits on: the layout puts the wrist sensor in the forearm's tissue next to the
+#: wrist and the elbow and shoulder sensors in the upper arm's next to its ends (:mod:`handarm.geometry.layout`).
+SENSOR_SEGMENT = {"wrist": "forearm", "elbow": "upper_arm", "shoulder": "upper_arm"}
+#: How far a strapped sensor may sit from where the measurement's description puts it, along its segment (m).
+#: Assumption: a strap placed by eye over a bony landmark (styloid, epicondyle, acromion) lands within a few
+#: centimetres of it; 4 cm either way.
+SENSOR_SHIFT_M = 0.04
+
+
+def sensor_line(layout: Layout, location: str, shifts_m) -> np.ndarray:
+    """``(n, 2)`` points of the sensor at ``location`` moved by ``shifts_m`` (m, + towards the proximal end) along
+    its segment's axis, at the recorded sensor's depth in the tissue (the line through it parallel to the axis)."""
+    if location not in SENSOR_SEGMENT:
+        raise ParameterError("location", f"no response sensor at {location!r}; known: {', '.join(SENSOR_SEGMENT)}")
+    a, b = segment_axis(layout, SENSOR_SEGMENT[location])
+    d = (b - a) / np.linalg.norm(b - a)
+    p0 = np.asarray(layout.sensors[probe_name(location, "m")], float)
+    return p0[None] + np.atleast_1d(np.asarray(shifts_m, float))[:, None] * d[None]
+
+
+def shift_range(layout: Layout, location: str, limit: float = SENSOR_SHIFT_M, margin: float = 0.01) -> tuple:
+    """The shifts (m) the sensor at ``location`` can take within ``limit`` while staying on its segment, ``margin``
+    from either end of its axis (a sensor moved past the end of its segment would sit on a joint: another
+    description fault, not a shift)."""
+    a, b = segment_axis(layout, SENSOR_SEGMENT[location])
+    length = float(np.linalg.norm(b - a))
+    s0 = float((np.asarray(layout.sensors[probe_name(location, "m")], float) - a) @ ((b - a) / length))
+    return max(-limit, margin - s0), min(limit, length - margin - s0)
+
+
 def from_nearest_joint(layout: Layout, segment: str, fraction: float) -> tuple[str, float]:
     """The joint nearest a point at ``fraction`` along ``segment`` and the distance to it along the axis (m)."""
     a, b = segment_axis(layout, segment)

@@ -17,7 +17,10 @@ Effects drawn (seeded), per family:
   (``mount``, below) at wrist/elbow/shoulder; a mass of 0.05-0.15 kg at 25-75 % of the forearm or upper arm, on
   its axis (``segment_mass``) or, form-mismatched, spread over a 4-6 cm band like a watch or cuff (``watch``);
   a sensor turned in its mount (``misaligned``) by 8-35 degrees either way at wrist/elbow/shoulder (the library's
-  ``orientation``, a fault of the measurement's description); and, outside the library, a geometry change
+  ``orientation``, a fault of the measurement's description); a sensor 1.5-5.5 cm from where the files place it
+  along its segment (``position``: towards the elbow for the wrist sensor, the shoulder for the elbow sensor,
+  the elbow for the shoulder sensor, where the segment has room; the library's prior is 4 cm, so some draws lie
+  outside it); and, outside the library, a geometry change
   (``geometry``: the forearm or upper arm 8-12 % shorter or longer than the subject's recorded length, the lab
   meshing its own arm).
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
@@ -66,7 +69,7 @@ from handarm.lab.lumped import lumped_base_model, lumped_with_effects
 from handarm.lab.scoring import FORM_MISMATCH, score_case, tally
 
 FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder", "upstream",
-            "upstream2", "mount", "segment_mass", "watch", "geometry")
+            "upstream2", "mount", "segment_mass", "watch", "geometry", "position")
 GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair",
                "wobble")
 
@@ -119,6 +122,11 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
                  "geometry": lambda: Effect("geometry", region=pick(("forearm_length", "upper_arm_length")),
                                             value=float(rng.uniform(0.88, 0.92) if rng.random() < 0.5
                                                         else rng.uniform(1.08, 1.12))),
+                 # the side with room on the segment: the wrist and elbow sensors sit near their segment's distal
+                 # end, the shoulder sensor near its proximal end (handarm.geometry.segments.shift_range)
+                 "position": lambda: (lambda loc: Effect("position", loc, float(
+                     (-1.0 if loc == "shoulder" else 1.0) * rng.uniform(0.015, 0.055))))(
+                     pick(("wrist", "elbow", "shoulder"))),
                  "misaligned": lambda: Effect("misaligned", pick(("wrist", "elbow", "shoulder")),
                                               float(rng.choice((-1.0, 1.0)) * rng.uniform(8, 35)))}[kind]()]
     return [{"glove": lambda: Effect("glove", value=float(rng.uniform(0.7, 1.4))),

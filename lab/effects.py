@@ -22,6 +22,8 @@ Kinds (:class:`Effect`):
   (fraction along its axis from the distal end, :mod:`handarm.geometry.segments`): a point mass on the axis when
   ``width`` is 0, else spread evenly over the mesh vertices of the segment's cross-section band ``width`` m wide
   (a watch or a cuff: a form the library's point candidate does not have);
+- ``position`` (FE): the sensor at ``location`` sits ``value`` m from where the files say, along its segment (+
+  towards the proximal end, :func:`handarm.geometry.segments.sensor_line`): its channels read the FE field there;
 - ``geometry`` (FE, in the study's lab): one Table 1 dimension ``region`` (e.g. ``forearm_length``) times
   ``value``; the lab meshes that arm while the files record the subject's own dimensions;
 - ``upstream``: a resonance between the recorded handle and the arm (handle, fixture or excitation path): every
@@ -44,7 +46,7 @@ from handarm.core.errors import ParameterError
 from handarm.geometry.sensors import LOCATION_PROBES
 
 EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove",
-                "mount", "upstream", "segment_mass", "geometry")
+                "mount", "upstream", "segment_mass", "geometry", "position")
 #: Effects that act on the sensor signals, not on the structure.
 SIGNAL_EFFECTS = ("strap", "misaligned", "upstream")
 

@@ -27,7 +27,7 @@ from handarm.fem.modal import Modes, modes_up_to
 from handarm.fem.mount import Mount, augment
 from handarm.fem.reduced_basis import F_BASIS_HZ
 from handarm.fem.system import LinearSystem
-from handarm.geometry.segments import segment_axis, segment_points
+from handarm.geometry.segments import segment_axis, segment_points, sensor_line
 from handarm.geometry.sensors import CHANNEL_PROBES
 from handarm.lab.effects import probe_of
 from handarm.lab.pole_residue import PoleResidue
@@ -117,17 +117,12 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     CFF = Cx[free][:, free]
     if Cx.nnz:
         modes = _with_attachments(modes, em.KFF, em.MFF, lu, CFF)
-    index = em.part.index(K.shape[0])
-    read_probe = {probe_of(loc): dofs for loc, dofs in read.items()}
-    rows = np.array([index[read_probe.get(probe, model.sensor_dofs[probe])[comp]]
-                     for probe, comp in CHANNEL_PROBES.values()])
-    if (rows < 0).any():
-        raise ParameterError("condition", "a sensor is clamped")
+    Rf, Rp = _reading(model, em.part, K.shape[0], read, effects)
     w = modes.omega
     zeta = damping.zeta_omega(w) + eta / 2
     gamma = modes.shapes.T @ em.L
-    phi_s = modes.shapes[rows]  # (n_out, n_modes)
-    D = em.psi[rows] - phi_s @ gamma
+    phi_s = Rf @ modes.shapes  # (n_out, n_modes)
+    D = Rf @ em.psi + Rp @ r - phi_s @ gamma
     Sv = None
     if Cx.nnz == 0:
         # -Gamma s (s + alpha) / (s^2 + 2 zeta w s + w^2) = -Gamma + -Gamma ((alpha - 2 zeta w) s - w^2) / (...)
@@ -138,10 +133,37 @@ def fe_base_model(model, params, condition: str = "shoulder_motion", damping=Non
     else:
         c_psi = CFF @ em.psi + Cx[free][:, palm] @ r  # dashpot forces of the quasi-static motion
         mu, R = _nonproportional(w, zeta, gamma, phi_s, modes.shapes, CFF, c_psi, damping.alpha)
-        Sv = lu.solve(c_psi)[rows] - phi_s @ ((modes.shapes.T @ c_psi) / w**2)
+        Sv = Rf @ lu.solve(c_psi) - phi_s @ ((modes.shapes.T @ c_psi) / w**2)
     # Mode-acceleration residual: the static response to the inertial load minus the kept modes' share.
-    S = lu.solve(em.L)[rows] - phi_s @ (gamma / w**2)
+    S = Rf @ lu.solve(em.L) - phi_s @ (gamma / w**2)
     return PoleResidue(mu, R, D, tuple(CHANNEL_PROBES), S, damping.alpha, damping.beta, Sv)
+
+
+def _reading(model, part, n_dofs: int, read: dict, effects) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """What each output channel reads, as rows on the free and on the prescribed palm DOFs: its sensor DOF, a
+    mounted sensor's mass DOF, or, for a ``position`` effect, the FE interpolation at the sensor's point moved
+    along its segment (:func:`handarm.geometry.segments.sensor_line`)."""
+    read_probe = {probe_of(loc): dofs for loc, dofs in read.items()}
+    moved = {probe_of(e.location): e for e in effects if e.kind == "position"}
+    rows, cols, vals = [], [], []
+    for j, (probe, comp) in enumerate(CHANNEL_PROBES.values()):
+        if probe in moved:
+            if probe in read_probe:
+                raise ParameterError("effect.location", f"a moved sensor at {probe} cannot also be on a mount")
+            e = moved[probe]
+            P = sp.csr_matrix(model.basis.probes(sensor_line(model.layout, e.location, [e.value]).T))[comp]
+            rows += [j] * P.nnz
+            cols += list(P.indices)
+            vals += list(P.data)
+        else:
+            rows.append(j)
+            cols.append(read_probe.get(probe, model.sensor_dofs[probe])[comp])
+            vals.append(1.0)
+    R = sp.csr_matrix((vals, (rows, cols)), shape=(len(CHANNEL_PROBES), n_dofs))
+    held = np.setdiff1d(np.arange(n_dofs), np.concatenate([part.free, part.palm]))
+    if abs(R[:, held]).sum() > 0:
+        raise ParameterError("condition", "a sensor is clamped")
+    return R[:, part.free], R[:, part.palm]
 
 
 def _with_attachments(modes, KFF, MFF, lu, CFF):

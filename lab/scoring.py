@@ -42,6 +42,8 @@ def expected_label(family: str, effects: list[Effect], analysis_condition: str =
     e = effects[0]
     if e.kind == "misaligned":
         return f"orientation@{e.location}"
+    if e.kind == "position":
+        return f"position@{e.location}"
     if e.kind in ("absorber", "spring", "dashpot", "geometry"):
         return "outside"
     if e.kind == "upstream":
@@ -86,6 +88,9 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     # where a turned sensor was named, how far its fitted angle is from the lab's (degrees)
     ang = [c.get("angle_deg") for c in result["claimed"] if c["effect"] == expected and "angle_deg" in c]
     angle_error = abs(ang[0] - effects[0].value) if ang and effects and effects[0].kind == "misaligned" else None
+    # where a moved sensor was named, how far its fitted place is from the lab's (cm)
+    sh = [c.get("shift_m") for c in result["claimed"] if c["effect"] == expected and "shift_m" in c]
+    shift_error = 100 * abs(sh[0] - effects[0].value) if sh and effects and effects[0].kind == "position" else None
     before, after = result["excess_before"], result["excess_after"]
     detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
                                   if condition == "fixed_shoulder" else [])
@@ -104,7 +109,7 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
             "error_before": before, "error_after": after,
             "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"],
-            "position_error": position_error, "angle_error_deg": angle_error,
+            "position_error": position_error, "angle_error_deg": angle_error, "shift_error_cm": shift_error,
             "localised_at": (result.get("localisation") or {}).get("where")}
 
 

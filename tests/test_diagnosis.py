@@ -198,14 +198,15 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
 
 @pytest.fixture(scope="module")
 def fe_case_study(tmp_path_factory):
-    """Six FE cases on a coarse mesh: none, a mounted sensor with its mass, a mass between the sensors, joint
+    """Seven FE cases on a coarse mesh: none, a mounted sensor with its mass, a mass between the sensors, joint
     stiffness, the shoulder's mobility (the lab's free shoulder diagnosed from the fixed-shoulder model, the
-    first paper's situation) and a sensor turned in its mount."""
+    first paper's situation), a sensor turned in its mount and a sensor away from its recorded place."""
     from handarm.steps.lab import diagnose_study_step
 
     out = tmp_path_factory.mktemp("fe_study")
-    summary = diagnose_study_step(out, n_fe=6, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
-                                  fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder", "misaligned"),
+    summary = diagnose_study_step(out, n_fe=7, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+                                  fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder", "misaligned",
+                                            "position"),
                                   fe_kw={"f_modes": 800.0, "family": {"f_basis": 800.0}},
                                   settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=1)
     return summary["fe"], out
@@ -213,10 +214,10 @@ def fe_case_study(tmp_path_factory):
 
 def test_fe_study_cases(fe_case_study):
     s, out = fe_case_study
-    assert s["cases"] == 6 and s["with_library_effect"] == 5
-    assert s["right_effect_and_location"] == 5, (out / "study.md").read_text()
+    assert s["cases"] == 7 and s["with_library_effect"] == 6
+    assert s["right_effect_and_location"] == 6, (out / "study.md").read_text()
     assert s["no_effect_false_claims"] == 0
-    assert s["error_halved"] == 5
+    assert s["error_halved"] == 6
     cases = {c["kind"]: c for c in json.loads((out / "study.json").read_text())["cases"]}
     # the mass between the sensors is found on its segment, within a tenth of the segment of where it sits
     assert cases["segment_mass"]["position_error"] < 0.1
@@ -228,6 +229,9 @@ def test_fe_study_cases(fe_case_study):
     assert turned["localised_at"] == turned["truth"].split("@")[1]
     assert "check its mount" in turned["verdict_text"] and "measurement's description" in turned["verdict_text"]
     assert cases["joint"]["localised_at"] == "spread" and "check" not in cases["joint"]["verdict_text"]
+    moved = cases["position"]  # the moved sensor: its place within 5 mm, named as a bench check
+    assert moved["shift_error_cm"] < 0.5 and moved["localised_at"] == moved["truth"].split("@")[1]
+    assert "check where it sits" in moved["verdict_text"]
 
 
 def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarray:
@@ -423,3 +427,32 @@ def test_the_residual_is_localised_at_a_faulty_sensor_and_nowhere_for_an_effect_
         spread_before = max(v for k, v in loc.rows[0]["channels"].items() if not k.startswith("elbow"))
         spread_after = max(v for k, v in row["channels"].items() if not k.startswith("elbow"))
         assert spread_after < 2.0 < spread_before and loc.base_x is not None
+
+
+def test_a_moved_sensor_reads_the_fe_field_where_it_sits(fixed_family, arm_model, params):
+    """``position@<location>``: the reduced arm's sensor lines give the lab's FE reading at the moved point
+    (:func:`handarm.lab.fe.fe_base_model` with a ``position`` effect: the FE interpolation there), and a move of
+    3 cm changes the channel by far more than that agreement."""
+    from handarm.fem.reduced import Modification
+    from handarm.lab.fe import fe_base_model
+
+    arm = fixed_family.arm()
+    f = np.linspace(5.0, 400.0, 300)
+    base = arm.transmissibility(Modification(), f)
+    for shift in (0.03, -0.01):
+        pr = fe_base_model(arm_model, params, "fixed_shoulder", effects=[Effect("position", "wrist", shift)],
+                           f_modes=800.0)
+        lab = pr.frf(f)
+        red = arm.transmissibility(Modification(sensor_shifts={"wrist": shift}), f)
+        err = np.abs(red - lab).max(axis=0) / np.abs(lab).max(axis=0)
+        unmoved = np.abs(base - fe_base_model(arm_model, params, "fixed_shoulder", f_modes=800.0).frf(f)).max(axis=0) \
+            / np.abs(base).max(axis=0)
+        # the moved wrist reads as well as the unmoved one does (this coarse basis to 800 Hz and the lab's modes
+        # differ by up to 1.5e-2 of wrist.y's peak, 1e-3 elsewhere)
+        assert err[:2].max() < 1.5 * unmoved[:2].max(), (err, unmoved)
+        np.testing.assert_allclose(err[2:], unmoved[2:], rtol=1e-3)
+        np.testing.assert_array_equal(red[:, 2:], base[:, 2:])  # the other sensors untouched
+        change = np.abs(red - base).max(axis=0) / np.abs(base).max(axis=0)
+        assert change[:2].max() > 5 * err[:2].max()  # a 1 cm move: 14 % of wrist.y's peak
+    with pytest.raises(ParameterError, match="sensor_shifts"):
+        arm.transmissibility(Modification(sensor_shifts={"wrist": 0.2}), f)

@@ -41,9 +41,10 @@ Statistics
   (:mod:`~handarm.analysis.diagnosis.localise`): the residual is *at* a location when leaving it out brings the
   other channels to noise while its own fail; the first step then screens on the base fitted to the agreeing
   channels. A fault of the measurement's description (``orientation``) is named in the verdict as a bench check.
-- **Stopping.** The stepping ends when the residual passes the noise test, when no candidate has the evidence,
-  or once later steps can no longer change the claims (:func:`~handarm.analysis.diagnosis.verdict.settled`); the
-  report says which.
+- **Stopping.** No step is taken when the base model's residual passes the noise test (a candidate could then
+  only fit the model's own numerical error). The stepping ends when the residual passes the noise test, when no
+  candidate has the evidence, or once later steps can no longer change the claims
+  (:func:`~handarm.analysis.diagnosis.verdict.settled`); the report says which.
 
 Where each part lives
 ---------------------

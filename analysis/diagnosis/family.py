@@ -99,7 +99,7 @@ def mount_candidate(location: str) -> Candidate:
 MAX_TURN_DEG = 45.0
 #: Effects that say the measurement's description is wrong (where the sensor is, how it points), not the arm:
 #: a verdict names them as something to check on the bench (:func:`bench_check`).
-METADATA_FAMILIES = ("orientation",)
+METADATA_FAMILIES = ("orientation", "position")
 
 
 def orientation_candidate(location: str) -> Candidate:
@@ -133,6 +133,11 @@ def bench_check(claim: dict) -> str | None:
         spread = f" +- {sd:.2g}" if sd is not None else ""
         return (f"the {location} sensor reads as turned by {claim['angle_deg']:.1f}{spread} degrees in the "
                 "y_h-z_h plane: check its mount and axes on the bench")
+    if family == "position":
+        sd = claim.get("shift_cm_sd")
+        spread = f" +- {sd:.2g}" if sd is not None else ""
+        return (f"the {location} sensor reads as {abs(claim['shift_cm']):.1f}{spread} cm towards the "
+                f"{claim['towards']} from where the files place it: check where it sits on the bench")
     return None
 
 

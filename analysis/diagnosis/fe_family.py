@@ -22,7 +22,11 @@ FE family (:class:`FEFamily`; the reduced arm of :mod:`handarm.fem.reduced`)
       loss instead of Rayleigh's frequency-dependent one);
     - ``orientation@<wrist|elbow|shoulder>``: the sensor turned in its mount in the y_h-z_h plane (degrees,
       :func:`~handarm.analysis.diagnosis.family.orientation_candidate`): a fault of the measurement's description,
-      not of the arm, named as a bench check.
+      not of the arm, named as a bench check;
+    - ``position@<wrist|elbow|shoulder>``: the sensor sits up to :data:`~handarm.geometry.segments.SENSOR_SHIFT_M`
+      (4 cm) from where the files place it, along its segment (within the segment,
+      :func:`~handarm.geometry.segments.shift_range`): its channels read the FE field there (the reduced arm's
+      sensor lines); a description fault too, reported in cm towards the nearer joint.
 """
 
 from __future__ import annotations
@@ -46,7 +50,13 @@ from handarm.fem.reduced import Modification, ReducedArm
 from handarm.fem.reduced_basis import BasisData
 from handarm.fem.system import Rayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
-from handarm.geometry.segments import SEGMENT_JOINTS, from_nearest_joint, segment_axis
+from handarm.geometry.segments import (
+    SEGMENT_JOINTS,
+    SENSOR_SEGMENT,
+    from_nearest_joint,
+    segment_axis,
+    shift_range,
+)
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATIONS, RESPONSE_LOCATIONS
 
 
@@ -80,7 +90,7 @@ class FEFamily:
         key = (frozenset(regions), frozenset(segments))
         if key not in self._arms:
             self._arms[key] = ReducedArm(self.data, self.damping, regions=tuple(sorted(key[0])),
-                                         segments=tuple(sorted(key[1])))
+                                         segments=tuple(sorted(key[1])), sensor_lines=True)
         return self._arms[key]
 
     def candidates(self) -> list[Candidate]:
@@ -104,12 +114,21 @@ class FEFamily:
         out.append(Candidate("tissue_damping", "", ("eta",), (0.02,), (0.0,), (0.5,),
                              description="constant loss factor on every mode"))
         out += [orientation_candidate(loc) for loc in RESPONSE_LOCATIONS]
+        for loc in RESPONSE_LOCATIONS:
+            lo, hi = shift_range(self.model.layout, loc)
+            starts = tuple((s,) for s in (-0.03, -0.01, 0.01, 0.03) if lo < s < hi)
+            out.append(Candidate("position", loc, ("shift_m",), (0.0,), (lo,), (hi,), starts,
+                                 "sensor away from its recorded place along its segment"))
         return out
 
     compatible = staticmethod(compatible)
 
     def physical(self, c: Candidate, x, sd) -> dict:
         out = physical(c, x, sd)
+        if c.family == "position":  # how far, towards which joint, as a user would measure it on the arm
+            distal, proximal = SEGMENT_JOINTS[SENSOR_SEGMENT[c.location]]
+            out.update({"shift_cm": 100 * out["shift_m"], "towards": proximal if x[0] >= 0 else distal,
+                        "shift_cm_sd": None if out["shift_m_sd"] is None else 100 * out["shift_m_sd"]})
         if c.family == "segment_mass":  # where on the limb: cm from the nearest joint, as a user would measure
             joint, d = from_nearest_joint(self.model.layout, c.location, float(np.clip(x[1], 0.0, 1.0)))
             a, b = segment_axis(self.model.layout, c.location)
@@ -123,7 +142,8 @@ class FEFamily:
         """Regions needing derivative vectors, segments needing station vectors and the structural part of a
         :class:`Modification`."""
         regions, segments = [], []
-        kw = {"E_factor": {}, "masses": {}, "motion": False, "mounts": {}, "segment_masses": ()}
+        kw = {"E_factor": {}, "masses": {}, "motion": False, "mounts": {}, "segment_masses": (),
+              "sensor_shifts": {}}
         for c, x in effects:
             if c.family == "shoulder_mobility":
                 kw["motion"] = True
@@ -136,6 +156,8 @@ class FEFamily:
                 kw["E_factor"][c.location] = float(np.exp(x[0]))
             elif c.family == "strap" and float(x[0]) >= MIN_MOUNT_KG:
                 kw["mounts"][c.location] = Mount(float(x[0]), float(np.exp(x[1])), float(np.exp(x[2])))
+            elif c.family == "position":
+                kw["sensor_shifts"][c.location] = float(x[0])
             elif c.family == "segment_mass":
                 segments.append(c.location)
                 kw["segment_masses"] += ((c.location, float(np.clip(x[1], 0.0, 1.0)), float(x[0])),)
@@ -163,6 +185,6 @@ class FEFamily:
         """Natural frequencies (Hz) of the arm with effects (damping, straps and the mounts' own resonances left
         out: they are sensor effects, not the arm's)."""
         regions, segments, kw = self._structure(effects)
-        kw["mounts"] = {}
+        kw["mounts"], kw["sensor_shifts"] = {}, {}
         f, _ = self.arm(regions, segments).modes(Modification(**kw))
         return f[:n_max]

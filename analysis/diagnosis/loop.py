@@ -218,7 +218,8 @@ def diagnose(obs: Observation, family: Family, settings: DiagnosisSettings | Non
 
 
 def _step(fitter, obs, family, s, progress):
-    """The base fit, where its residual is, then one accepted effect per step while the evidence asks for them;
+    """The base fit, where its residual is, then (unless the base residual is noise already) one accepted effect per
+    step while the evidence asks for them;
     returns the base fit, the steps, the fit after each accepted effect, the accepted candidates, the rankings, why
     it stopped and the localisation.
 
@@ -228,6 +229,10 @@ def _step(fitter, obs, family, s, progress):
     (base, _), = fitter.map([([], {})])
     where = localise(obs, family, base, lambda o, fam: _timed_fit([], {}, o, fam)[0], s.alpha)
     current, accepted, steps, ranking, fits = base, [], [], [], [base]
+    if base.p_noise >= s.alpha:
+        # nothing to explain: a step could only fit the model's own numerical error (a sensor moved by 0.2 mm
+        # gained 35 in BIC on a coarse-mesh lab case with no effect at all, its base residual at p = 1)
+        return base, steps, fits, accepted, ranking, "noise", where
     stop = "max_effects"
     for _ in range(s.max_effects):
         cands = [c for c in family.candidates() if c.label not in {a.label for a in accepted}
