@@ -52,7 +52,7 @@ from handarm.fem.materials import Parameters
 from handarm.fem.mount import Mount, couple_modal
 from handarm.fem.reduced_basis import F_DERIVATIVE_HZ, N_STATIONS, BasisData, orthonormal, project_region
 from handarm.fem.system import Rayleigh
-from handarm.geometry.segments import SENSOR_SEGMENT, sensor_line, shift_range
+from handarm.geometry.segments import SENSOR_SEGMENT, sensor_line, shift_range, skin_point
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
 
 #: Eigensolutions a reduced arm keeps (the structural modifications evaluated last).
@@ -77,7 +77,9 @@ class Modification:
     :class:`~handarm.fem.finger.Finger` s between the handle and the palm's distal edge (the arm must be built with
     ``fingers=True``); ``sensor_shifts``: location -> metres, the sensor there read at a point moved that far along
     its segment (+ towards the proximal end, :func:`handarm.geometry.segments.sensor_line`; the arm must be built
-    with ``sensor_lines=True``).
+    with ``sensor_lines=True``); ``skin_masses``: ``(segment, along, across, kg)`` point masses anywhere in a
+    segment's area (:func:`handarm.geometry.segments.skin_point`; the arm must be built with that segment in
+    ``skins``).
     """
 
     E_factor: dict[str, float] = field(default_factory=dict)
@@ -92,6 +94,7 @@ class Modification:
     segment_mounts: tuple[tuple[str, float, Mount], ...] = ()
     fingers: tuple[Finger, ...] = ()
     sensor_shifts: dict[str, float] = field(default_factory=dict)
+    skin_masses: tuple[tuple[str, float, float, float], ...] = ()
 
     def key(self) -> tuple:
         """Every field in a hashable form (what a cache of evaluations keys on: two modifications with equal keys
@@ -123,13 +126,17 @@ class ReducedArm:
         reading needs no basis vector (the modes and the static inertial vector are global), and linear
         interpolation between points 1 mm apart of the piecewise-linear FE field errs only within 1 mm of an
         element edge.
+    skins
+        Segments a mass may sit on anywhere in their area: static attachment vectors at a grid of points over the
+        area (:meth:`~handarm.fem.reduced_basis.BasisData.skin_vectors`) join the basis, and the basis rows of the
+        segment's DOFs are kept, so a mass is read at its exact point (the FE interpolation there).
     """
 
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
                  segments: tuple[str, ...] = (), f_derivative: float = F_DERIVATIVE_HZ, fingers: bool = False,
-                 sensor_lines: bool = False):
+                 sensor_lines: bool = False, skins: tuple[str, ...] = ()):
         self.data, self.damping, self.condition = data, damping, data.condition
-        self._built_with = (tuple(regions), tuple(segments), f_derivative, fingers, sensor_lines)
+        self._built_with = (tuple(regions), tuple(segments), f_derivative, fingers, sensor_lines, tuple(skins))
         model = data.model
         for reg in regions:
             if reg not in model.regions:
@@ -140,6 +147,7 @@ class ReducedArm:
         first += [data.derivative_vectors(data.condition, reg, f_derivative) for reg in regions
                   if reg != "trunk" or data.condition == "shoulder_motion"]
         first += [data.station_vectors(data.condition, seg) for seg in segments]
+        first += [data.skin_vectors(data.condition, seg) for seg in skins]
         first += [data.edge_vectors(data.condition)] if fingers else []
         if data.condition == "fixed_shoulder":
             mb = data.blocks["shoulder_motion"]
@@ -147,6 +155,7 @@ class ReducedArm:
             second[0][:, -1] -= self.psi  # the extra static motion when the shoulder moves
             second += [data.derivative_vectors("shoulder_motion", reg, f_derivative) for reg in regions]
             second += [data.station_vectors("shoulder_motion", seg) for seg in segments]
+            second += [data.skin_vectors("shoulder_motion", seg) for seg in skins]
             second += [data.edge_vectors("shoulder_motion")] if fingers else []
             Q, self.n_fixed = orthonormal(np.column_stack(first + second), n_first=sum(b.shape[1] for b in first))
         else:
@@ -191,6 +200,14 @@ class ReducedArm:
             P = sp.csr_matrix(model.basis.probes(sensor_line(model.layout, loc, shifts).T))
             self.lines[loc] = (shifts, np.asarray(P @ Qfull).reshape(2, shifts.size, -1),
                                np.asarray(P @ psifull).reshape(2, shifts.size))
+        # each skin segment's DOFs (those of every element of its regions) with their basis rows and quasi-static
+        # motion
+        self.skin_rows: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        for seg in skins:
+            names = [n for n, r in model.regions.items() if r.segment == seg and n in model.mesh.subdomains]
+            elements = np.concatenate([model.mesh.subdomains[n] for n in names])
+            dofs = np.unique(model.basis.element_dofs[:, elements])
+            self.skin_rows[seg] = (dofs, Qfull[dofs], psifull[dofs])
         self._eig_cache: dict = {}
 
     def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None,
@@ -213,9 +230,9 @@ class ReducedArm:
         ``tests/test_support.py`` asks for < 1e-4 at 2.4x)."""
         d = self.data
         data = BasisData(d.model, self.scaled_parameters(E_factor), d.condition, d.f_basis, grip=d.grip)
-        regions, segments, f_derivative, fingers, lines = self._built_with
+        regions, segments, f_derivative, fingers, lines, skins = self._built_with
         return ReducedArm(data, self.damping, regions=regions, segments=segments, f_derivative=f_derivative,
-                          fingers=fingers, sensor_lines=lines)
+                          fingers=fingers, sensor_lines=lines, skins=skins)
 
     def _segment_rows(self, segment: str, fraction: float) -> tuple[np.ndarray, np.ndarray]:
         """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at ``fraction`` along ``segment``."""
@@ -229,6 +246,20 @@ class ReducedArm:
         t = x - i
         Q, p = self.station_Q[segment], self.station_psi[segment]
         return (1 - t) * Q[:, i] + t * Q[:, i + 1], (1 - t) * p[:, i] + t * p[:, i + 1]
+
+    def _skin_rows(self, segment: str, along: float, across: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at a point of ``segment``'s area (x, then y)."""
+        if segment not in self.skin_rows:
+            raise ParameterError("skin_masses", f"segment {segment!r} is not in this reduced arm's skins "
+                                 f"{list(self.skin_rows)}")
+        dofs, Q, p = self.skin_rows[segment]
+        P = sp.csr_matrix(self.data.model.basis.probes(skin_point(self.data.model.layout, segment, along,
+                                                                  across)[:, None]))
+        cols = np.searchsorted(dofs, P.indices)
+        if (cols >= dofs.size).any() or (dofs[np.minimum(cols, dofs.size - 1)] != P.indices).any():
+            raise ParameterError("skin_masses", f"the point {along}, {across} of the {segment} is not in its area")
+        Ps = sp.csr_matrix((P.data, cols, P.indptr), shape=(2, dofs.size))
+        return np.asarray(Ps @ Q), np.asarray(Ps @ p)
 
     def _outputs(self, shifts: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
         """Basis rows and quasi-static motion of the output channels, the shifted sensors read on their lines."""
@@ -279,6 +310,10 @@ class ReducedArm:
             q, p = self._segment_rows(segment, float(fraction))
             M += kg * q.T @ q
             mv += kg * q.T @ p
+        for segment, along, across, kg in mod.skin_masses:
+            q, p = self._skin_rows(segment, float(along), float(across))
+            M += kg * q.T @ q
+            mv += kg * q.T @ p
         if mod.motion and self.condition != "fixed_shoulder":
             raise ParameterError("motion", "shoulder motion is already in a shoulder_motion base model")
         n = self.Q.shape[1] if mod.motion else self.n_fixed
@@ -290,7 +325,7 @@ class ReducedArm:
         Rayleigh parameters, a finite-difference Jacobian column of one) reuses the last few solutions."""
         key = (tuple(sorted(mod.E_factor.items())), tuple(sorted(mod.rho_factor.items())),
                tuple(sorted(mod.masses.items())), tuple(sorted(mod.springs.items())), mod.motion,
-               tuple(mod.segment_masses))  # mounts and fingers are coupled after the eigensolution
+               tuple(mod.segment_masses), tuple(mod.skin_masses))  # mounts, fingers: after the eigensolution
         hit = self._eig_cache.pop(key, None)
         if hit is None:
             K, M, kv, mv = self.pencil(mod)

@@ -18,7 +18,7 @@ from handarm.fem.materials import Parameters
 from handarm.fem.modal import modes_up_to
 from handarm.fem.model import ArmModel
 from handarm.fem.system import LinearSystem
-from handarm.geometry.segments import segment_points
+from handarm.geometry.segments import segment_points, skin_point
 from handarm.geometry.sensors import LOCATION_PROBES
 
 #: Modes kept in a Ritz basis or a pole-residue model (Hz): three times the 500 Hz analysis band, so that the
@@ -29,6 +29,9 @@ F_DERIVATIVE_HZ = 700.0
 #: Points along a segment's axis where a segment mass is read (linear interpolation between them: 41 points put
 #: them 6 mm apart on the forearm), and every how many of them an attachment vector joins the basis.
 N_STATIONS, STATION_STRIDE = 41, 5
+#: Where a mass on a segment's skin (anywhere in its area) has its static attachment vectors: fractions along the
+#: segment's tissue and across it (:func:`handarm.geometry.segments.skin_point`).
+SKIN_ALONG, SKIN_ACROSS = (0.05, 0.2, 0.35, 0.5, 0.65, 0.8, 0.95), (-0.9, 0.0, 0.9)
 
 def orthonormal(V: np.ndarray, n_first: int | None = None, tol: float = 1e-8) -> tuple[np.ndarray, int]:
     """Orthonormal basis of span(V) keeping the order of the columns (pivot-free QR; dependent columns dropped).
@@ -100,7 +103,7 @@ class BasisData:
             self.blocks[cond] = _Block(f, em.lu, modes.shapes, modes.frequencies_hz, em.psi, np.array(att).T)
         # Per-region unit matrices restricted to their non-zero entries (cheap products with the basis).
         self.region_K, self.region_M = model.unit_matrices(params).restricted()
-        self._stations: dict[str, sp.csr_matrix] = {}
+        self._stations: dict = {}
         self._derivatives: dict[tuple, np.ndarray] = {}
 
     def embed(self, cond: str, x: np.ndarray) -> np.ndarray:
@@ -122,6 +125,20 @@ class BasisData:
         P = self.stations(segment)
         rows = [k + N_STATIONS * c for c in (0, 1) for k in range(0, N_STATIONS, STATION_STRIDE)]
         return self.embed(cond, b.lu.solve(P[rows][:, b.free].T.toarray()))
+
+    def skin_points(self, segment: str) -> sp.csr_matrix:
+        """Rows reading x then y at the :data:`SKIN_ALONG` x :data:`SKIN_ACROSS` points of ``segment``'s area."""
+        key = ("skin", segment)
+        if key not in self._stations:
+            pts = np.array([skin_point(self.model.layout, segment, a, c) for a in SKIN_ALONG for c in SKIN_ACROSS])
+            self._stations[key] = sp.csr_matrix(self.model.basis.probes(pts.T))
+        return self._stations[key]
+
+    def skin_vectors(self, cond: str, segment: str) -> np.ndarray:
+        """Static responses to unit forces at the points of :meth:`skin_points`: a mass anywhere in the segment's
+        area between them is then represented (nearly) exactly in the static limit."""
+        b = self.blocks[cond]
+        return self.embed(cond, b.lu.solve(self.skin_points(segment)[:, b.free].T.toarray()))
 
     def edge_vectors(self, cond: str) -> np.ndarray:
         """Static responses to a uniform traction along x and along y on the palm's distal edge (where fingers act,

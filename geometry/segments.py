@@ -55,6 +55,57 @@ def segment_points(layout: Layout, segment: str, fractions) -> np.ndarray:
     return a[None] + f[:, None] * (b - a)[None]
 
 
+def _outline(layout: Layout, segment: str) -> np.ndarray:
+    poly = next((r.polygon for r in layout.regions if r.name == f"{segment}_muscle"), None)
+    if poly is None:
+        raise ParameterError("segment", f"the layout has no {segment}_muscle region")
+    return np.asarray(poly, float)
+
+
+def _crossings(poly: np.ndarray, point: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+    """The nearest crossings ``t < 0 < t'`` of the line ``point + t direction`` with the polygon's edges."""
+    lo, hi = -np.inf, np.inf
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        e = b - a
+        den = direction[0] * (-e[1]) + direction[1] * e[0]  # solve point + t direction = a + u e
+        if abs(den) < 1e-15:
+            continue
+        d = a - point
+        t, u = (d[0] * (-e[1]) + d[1] * e[0]) / den, (direction[0] * d[1] - direction[1] * d[0]) / den
+        if 0.0 <= u <= 1.0:
+            lo, hi = (max(lo, t), hi) if t < 0 else (lo, min(hi, t))
+    return lo, hi
+
+
+#: How far along a segment's tissue a mass on its skin may sit (fractions of the outline's extent along the
+#: axis; the ends are the joints' bands).
+ALONG_RANGE = (0.05, 0.95)
+#: How far across a mass on the skin may sit, as a fraction of the way from the axis line to the outline (the
+#: skin at +-1; 0.9 keeps the point inside the tissue's outermost elements).
+ACROSS_MAX = 0.9
+
+
+def skin_point(layout: Layout, segment: str, along: float, across: float) -> np.ndarray:
+    """A point anywhere in ``segment``'s area, not only on its axis: ``along`` (0 distal to 1 proximal) of the
+    extent of its tissue outline (the ``<segment>_muscle`` polygon) along its axis, then ``across`` (-1 to 1) of
+    the way from the axis line to the outline along the axis's left (+) or right (-) normal (in the plane model,
+    across the segment is ``y_h``). The hand's axis runs from the palm sensor to the wrist sensor, so for the palm
+    the outline's extent, not the axis's, keeps the point on the palm."""
+    if not ALONG_RANGE[0] <= along <= ALONG_RANGE[1] or abs(across) > 1.0:
+        raise ParameterError("position", f"a skin point needs along in {ALONG_RANGE} and |across| <= 1, got "
+                             f"{along}, {across}")
+    a, b = segment_axis(layout, segment)
+    d = (b - a) / np.linalg.norm(b - a)
+    n = np.array([-d[1], d[0]])
+    poly = _outline(layout, segment)
+    s = (poly - a) @ d
+    p = a + (s.min() + along * (s.max() - s.min())) * d
+    minus, plus = _crossings(poly, p, n)
+    if not (np.isfinite(minus) and np.isfinite(plus)):
+        raise ParameterError("position", f"the line across the {segment} at {along} leaves its tissue outline")
+    return p + across * (plus if across >= 0 else -minus) * n
+
+
 #: The segment each response sensor sits on: the layout puts the wrist sensor in the forearm's tissue next to the
 #: wrist and the elbow and shoulder sensors in the upper arm's next to its ends (:mod:`handarm.geometry.layout`).
 SENSOR_SEGMENT = {"wrist": "forearm", "elbow": "upper_arm", "shoulder": "upper_arm"}

@@ -20,7 +20,9 @@ Effects drawn (seeded), per family:
   ``orientation``, a fault of the measurement's description); a sensor 1.5-5.5 cm from where the files place it
   along its segment (``position``: towards the elbow for the wrist sensor, the shoulder for the elbow sensor,
   the elbow for the shoulder sensor, where the segment has room; the library's prior is 4 cm, so some draws lie
-  outside it); and, outside the library, a geometry change
+  outside it); a mass on the skin off the axis (``skin_mass``: 20-60 g on the palm or 30-100 g on the forearm
+  or upper arm, 20-80 % along its tissue, 50-90 % of the way to its outline either side); and, outside the
+  library, a geometry change
   (``geometry``: the forearm or upper arm 8-12 % shorter or longer than the subject's recorded length, the lab
   meshing its own arm).
 - glove (bare-hand base): none; the Air1 glove with stiffness x0.7-1.4; point mass 0.01-0.06 kg on a finger,
@@ -69,7 +71,7 @@ from handarm.lab.lumped import lumped_base_model, lumped_with_effects
 from handarm.lab.scoring import FORM_MISMATCH, score_case, tally
 
 FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder", "upstream",
-            "upstream2", "mount", "segment_mass", "watch", "geometry", "position")
+            "upstream2", "mount", "segment_mass", "watch", "geometry", "position", "skin_mass")
 GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair",
                "wobble")
 
@@ -127,6 +129,11 @@ def draw_effects(rng: np.random.Generator, family: str, kind: str) -> list[Effec
                  "position": lambda: (lambda loc: Effect("position", loc, float(
                      (-1.0 if loc == "shoulder" else 1.0) * rng.uniform(0.015, 0.055))))(
                      pick(("wrist", "elbow", "shoulder"))),
+                 "skin_mass": lambda: (lambda seg: Effect(
+                     "skin_mass", seg, float(rng.uniform(0.02, 0.06) if seg == "palm" else rng.uniform(0.03, 0.10)),
+                     position=float(rng.uniform(0.2, 0.8)),
+                     across=float(rng.choice((-1.0, 1.0)) * rng.uniform(0.5, 0.9))))(
+                     pick(("palm", "forearm", "upper_arm"))),
                  "misaligned": lambda: Effect("misaligned", pick(("wrist", "elbow", "shoulder")),
                                               float(rng.choice((-1.0, 1.0)) * rng.uniform(8, 35)))}[kind]()]
     return [{"glove": lambda: Effect("glove", value=float(rng.uniform(0.7, 1.4))),

@@ -22,6 +22,10 @@ Kinds (:class:`Effect`):
   (fraction along its axis from the distal end, :mod:`handarm.geometry.segments`): a point mass on the axis when
   ``width`` is 0, else spread evenly over the mesh vertices of the segment's cross-section band ``width`` m wide
   (a watch or a cuff: a form the library's point candidate does not have);
+- ``skin_mass`` (FE): ``value`` kg anywhere in segment ``location``'s area: ``position`` along its tissue (0 distal,
+  1 proximal) and ``across`` (-1 to 1 of the way from its axis to its outline,
+  :func:`handarm.geometry.segments.skin_point`), a point mass there (a sensor's cable clip, a ring of keys on
+  the back of the hand);
 - ``position`` (FE): the sensor at ``location`` sits ``value`` m from where the files say, along its segment (+
   towards the proximal end, :func:`handarm.geometry.segments.sensor_line`): its channels read the FE field there;
 - ``geometry`` (FE, in the study's lab): one Table 1 dimension ``region`` (e.g. ``forearm_length``) times
@@ -46,7 +50,7 @@ from handarm.core.errors import ParameterError
 from handarm.geometry.sensors import LOCATION_PROBES
 
 EFFECT_KINDS = ("point_mass", "spring", "dashpot", "region", "strap", "damping", "misaligned", "absorber", "glove",
-                "mount", "upstream", "segment_mass", "geometry", "position")
+                "mount", "upstream", "segment_mass", "geometry", "position", "skin_mass")
 #: Effects that act on the sensor signals, not on the structure.
 SIGNAL_EFFECTS = ("strap", "misaligned", "upstream")
 
@@ -66,6 +70,7 @@ class Effect:
     position: float = 0.0  # segment_mass: fraction along the segment from its distal end
     width: float = 0.0  # segment_mass: band width (m); 0 = a point on the axis
     mass_ratio: float = 0.0  # two-mass upstream path: the sleeve's mass over the adaptor's (0 = two oscillators)
+    across: float = 0.0  # skin_mass: fraction of the way from the segment's axis to its outline (-1 to 1)
 
     def __post_init__(self) -> None:
         if self.kind not in EFFECT_KINDS:
@@ -76,6 +81,9 @@ class Effect:
         if self.kind == "segment_mass" and not (0 <= self.position <= 1 and self.width >= 0 and self.value > 0):
             raise ParameterError("effect.position", "a segment mass needs value > 0, position in [0, 1] and "
                                  f"width >= 0, got {self.value!r}, {self.position!r}, {self.width!r}")
+        if self.kind == "skin_mass" and not (self.value > 0 and abs(self.across) <= 1):
+            raise ParameterError("effect.across", f"a skin mass needs value > 0 and |across| <= 1, got "
+                                 f"{self.value!r}, {self.across!r}")
         if self.to and self.to == self.location:
             raise ParameterError("effect.to", f"both ends of the {self.kind} are at {self.location!r}")
 

@@ -27,7 +27,7 @@ from handarm.fem.modal import Modes, modes_up_to
 from handarm.fem.mount import Mount, augment
 from handarm.fem.reduced_basis import F_BASIS_HZ
 from handarm.fem.system import LinearSystem
-from handarm.geometry.segments import segment_axis, segment_points, sensor_line
+from handarm.geometry.segments import segment_axis, segment_points, sensor_line, skin_point
 from handarm.geometry.sensors import CHANNEL_PROBES
 from handarm.lab.effects import probe_of
 from handarm.lab.pole_residue import PoleResidue
@@ -56,6 +56,9 @@ def _with_effects(model, params, effects, damping) -> tuple[sp.csr_matrix, sp.cs
                 M[dof, dof] += e.value
         elif e.kind == "segment_mass":
             M = _add_segment_mass(model, M, e)
+        elif e.kind == "skin_mass":  # a point mass in the segment's area: consistent, m P^T P at the point
+            P = sp.csr_matrix(model.basis.probes(skin_point(model.layout, e.location, e.position, e.across)[:, None]))
+            M = (M.tocsr() + e.value * (P.T @ P)).tolil()
         elif e.kind in ("spring", "dashpot"):
             target = K if e.kind == "spring" else Cx
             a = model.sensor_dofs[probe_of(e.location)]

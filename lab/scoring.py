@@ -44,6 +44,8 @@ def expected_label(family: str, effects: list[Effect], analysis_condition: str =
         return f"orientation@{e.location}"
     if e.kind == "position":
         return f"position@{e.location}"
+    if e.kind == "skin_mass":
+        return f"skin_mass@{e.location}"
     if e.kind in ("absorber", "spring", "dashpot", "geometry"):
         return "outside"
     if e.kind == "upstream":
@@ -91,6 +93,10 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
     # where a moved sensor was named, how far its fitted place is from the lab's (cm)
     sh = [c.get("shift_m") for c in result["claimed"] if c["effect"] == expected and "shift_m" in c]
     shift_error = 100 * abs(sh[0] - effects[0].value) if sh and effects and effects[0].kind == "position" else None
+    # where a mass on the skin was named: the larger of its along and across errors (fractions)
+    sk = [(c["along"], c["across"]) for c in result["claimed"] if c["effect"] == expected and "across" in c]
+    skin_error = max(abs(sk[0][0] - effects[0].position), abs(sk[0][1] - effects[0].across)) \
+        if sk and effects and effects[0].kind == "skin_mass" else None
     before, after = result["excess_before"], result["excess_after"]
     detail = truth["effects"] or ([{"lab": "shoulder free", "analysis model": "shoulder fixed"}]
                                   if condition == "fixed_shoulder" else [])
@@ -110,6 +116,7 @@ def score_case(case_dir: str | Path, result: dict) -> dict:
             "error_before_raw": result["error_before"]["all"], "error_after_raw": result["error_after"]["all"],
             "error_reduction": float(1 - after / before) if before > 0 else 0.0, "seconds": result["seconds"],
             "position_error": position_error, "angle_error_deg": angle_error, "shift_error_cm": shift_error,
+            "skin_error": skin_error,
             "localised_at": (result.get("localisation") or {}).get("where")}
 
 

@@ -198,15 +198,16 @@ def test_glove_study_finds_library_effects_and_never_forces_an_attribution(glove
 
 @pytest.fixture(scope="module")
 def fe_case_study(tmp_path_factory):
-    """Seven FE cases on a coarse mesh: none, a mounted sensor with its mass, a mass between the sensors, joint
+    """Eight FE cases on a coarse mesh: none, a mounted sensor with its mass, a mass between the sensors, joint
     stiffness, the shoulder's mobility (the lab's free shoulder diagnosed from the fixed-shoulder model, the
-    first paper's situation), a sensor turned in its mount and a sensor away from its recorded place."""
+    first paper's situation), a sensor turned in its mount, a sensor away from its recorded place and a mass on
+    the skin off the segment's axis."""
     from handarm.steps.lab import diagnose_study_step
 
     out = tmp_path_factory.mktemp("fe_study")
-    summary = diagnose_study_step(out, n_fe=7, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
+    summary = diagnose_study_step(out, n_fe=8, n_glove=0, seed=5, mesh_size=0.02, lab_kw={"duration_s": 15.0},
                                   fe_kinds=("none", "mount", "segment_mass", "joint", "shoulder", "misaligned",
-                                            "position"),
+                                            "position", "skin_mass"),
                                   fe_kw={"f_modes": 800.0, "family": {"f_basis": 800.0}},
                                   settings=DiagnosisSettings(nperseg=4096, fmax=400.0), progress=False, workers=1)
     return summary["fe"], out
@@ -214,10 +215,10 @@ def fe_case_study(tmp_path_factory):
 
 def test_fe_study_cases(fe_case_study):
     s, out = fe_case_study
-    assert s["cases"] == 7 and s["with_library_effect"] == 6
-    assert s["right_effect_and_location"] == 6, (out / "study.md").read_text()
+    assert s["cases"] == 8 and s["with_library_effect"] == 7
+    assert s["right_effect_and_location"] == 7, (out / "study.md").read_text()
     assert s["no_effect_false_claims"] == 0
-    assert s["error_halved"] == 6
+    assert s["error_halved"] == 7
     cases = {c["kind"]: c for c in json.loads((out / "study.json").read_text())["cases"]}
     # the mass between the sensors is found on its segment, within a tenth of the segment of where it sits
     assert cases["segment_mass"]["position_error"] < 0.1
@@ -232,6 +233,8 @@ def test_fe_study_cases(fe_case_study):
     moved = cases["position"]  # the moved sensor: its place within 5 mm, named as a bench check
     assert moved["shift_error_cm"] < 0.5 and moved["localised_at"] == moved["truth"].split("@")[1]
     assert "check where it sits" in moved["verdict_text"]
+    # the mass on the skin: found on its segment (not on the axis), its place within a tenth of the area
+    assert cases["skin_mass"]["skin_error"] < 0.1 and "check" not in cases["skin_mass"]["verdict_text"]
 
 
 def _clamped_palm_frequencies(model, params, condition: str, n: int) -> np.ndarray:
@@ -427,6 +430,12 @@ def test_the_residual_is_localised_at_a_faulty_sensor_and_nowhere_for_an_effect_
         spread_before = max(v for k, v in loc.rows[0]["channels"].items() if not k.startswith("elbow"))
         spread_after = max(v for k, v in row["channels"].items() if not k.startswith("elbow"))
         assert spread_after < 2.0 < spread_before and loc.base_x is not None
+        # the whole loop: localised, the strap named, and the report says where the residual was
+        from handarm.steps.diagnose import markdown
+
+        d = diagnose(obs, fam, DiagnosisSettings(nperseg=4096))
+        assert d.localisation.where == "elbow" and [c["effect"] for c in d.claimed] == ["strap@elbow"]
+        assert "The residual sits at the elbow sensor" in markdown(d, fam)
 
 
 def test_a_moved_sensor_reads_the_fe_field_where_it_sits(fixed_family, arm_model, params):
@@ -456,3 +465,27 @@ def test_a_moved_sensor_reads_the_fe_field_where_it_sits(fixed_family, arm_model
         assert change[:2].max() > 5 * err[:2].max()  # a 1 cm move: 14 % of wrist.y's peak
     with pytest.raises(ParameterError, match="sensor_shifts"):
         arm.transmissibility(Modification(sensor_shifts={"wrist": 0.2}), f)
+
+
+def test_a_mass_anywhere_on_a_segments_skin_is_the_fe_arm_with_that_point_mass(arm_model, params):
+    """``skin_mass@<segment>``: the reduced arm with the segment's skin vectors and its exact point rows is the
+    lab's FE arm with ``m P^T P`` at that point (:func:`handarm.geometry.segments.skin_point`), off the axis too,
+    within a small share of what the mass itself changes."""
+    from handarm.fem.harmonic import default_damping
+    from handarm.fem.reduced import Modification, ReducedArm
+    from handarm.fem.reduced_basis import BasisData
+    from handarm.lab.fe import fe_base_model
+
+    data = BasisData(arm_model, params, "shoulder_motion", f_basis=800.0)
+    arm = ReducedArm(data, default_damping(), skins=("forearm",))
+    f = np.linspace(5.0, 400.0, 300)
+    base = arm.transmissibility(Modification(), f)
+    for along, across, kg in ((0.3, -0.7, 0.08), (0.6, 0.85, 0.05)):
+        lab = fe_base_model(arm_model, params, "shoulder_motion", f_modes=800.0,
+                            effects=[Effect("skin_mass", "forearm", kg, position=along, across=across)]).frf(f)
+        red = arm.transmissibility(Modification(skin_masses=(("forearm", along, across, kg),)), f)
+        err = (np.abs(red - lab).max(axis=0) / np.abs(lab).max(axis=0)).max()
+        change = (np.abs(lab - base).max(axis=0) / np.abs(lab).max(axis=0)).max()
+        assert err < 3e-3 and change > 10 * err, (err, change)
+    with pytest.raises(ParameterError, match="skins"):
+        arm.transmissibility(Modification(skin_masses=(("palm", 0.5, 0.0, 0.05),)), f)

@@ -26,7 +26,10 @@ FE family (:class:`FEFamily`; the reduced arm of :mod:`handarm.fem.reduced`)
     - ``position@<wrist|elbow|shoulder>``: the sensor sits up to :data:`~handarm.geometry.segments.SENSOR_SHIFT_M`
       (4 cm) from where the files place it, along its segment (within the segment,
       :func:`~handarm.geometry.segments.shift_range`): its channels read the FE field there (the reduced arm's
-      sensor lines); a description fault too, reported in cm towards the nearer joint.
+      sensor lines); a description fault too, reported in cm towards the nearer joint;
+    - ``skin_mass@<palm|forearm|upper_arm>``: a mass (kg) anywhere in the segment's area, along its tissue and
+      across it (:func:`~handarm.geometry.segments.skin_point`): a cable clip or a mass on the back of the hand
+      that ``segment_mass`` (on the axis) does not reach.
 """
 
 from __future__ import annotations
@@ -51,11 +54,14 @@ from handarm.fem.reduced_basis import BasisData
 from handarm.fem.system import Rayleigh
 from handarm.geometry.layout import JOINT_REGIONS, MUSCLE_REGIONS
 from handarm.geometry.segments import (
+    ACROSS_MAX,
+    ALONG_RANGE,
     SEGMENT_JOINTS,
     SENSOR_SEGMENT,
     from_nearest_joint,
     segment_axis,
     shift_range,
+    skin_point,
 )
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATIONS, RESPONSE_LOCATIONS
 
@@ -86,11 +92,12 @@ class FEFamily:
         self.base_lower = self.base_x0 - np.array([np.log(10.0), np.log(10.0), 0.1])
         self.base_upper = self.base_x0 + np.array([np.log(10.0), np.log(10.0), 0.1])
 
-    def arm(self, regions=(), segments=()):
-        key = (frozenset(regions), frozenset(segments))
+    def arm(self, regions=(), segments=(), skins=()):
+        key = (frozenset(regions), frozenset(segments), frozenset(skins))
         if key not in self._arms:
             self._arms[key] = ReducedArm(self.data, self.damping, regions=tuple(sorted(key[0])),
-                                         segments=tuple(sorted(key[1])), sensor_lines=True)
+                                         segments=tuple(sorted(key[1])), sensor_lines=True,
+                                         skins=tuple(sorted(key[2])))
         return self._arms[key]
 
     def candidates(self) -> list[Candidate]:
@@ -103,6 +110,10 @@ class FEFamily:
         out += [Candidate("segment_mass", seg, ("mass_kg", "position"), (0.03, 0.5), (0.0, 0.0), (0.5, 1.0),
                           tuple((m, p) for m in (0.03, 0.1) for p in (0.15, 0.5, 0.85)),
                           "mass on the segment's axis, position fitted") for seg in SEGMENT_JOINTS]
+        out += [Candidate("skin_mass", seg, ("mass_kg", "along", "across"), (0.03, 0.5, 0.0),
+                          (0.0, ALONG_RANGE[0], -ACROSS_MAX), (0.5, ALONG_RANGE[1], ACROSS_MAX),
+                          tuple((m, a, c) for m in (0.03, 0.1) for a in (0.2, 0.5, 0.8) for c in (-0.6, 0.6)),
+                          "mass anywhere in the segment's area, along and across") for seg in SEGMENT_JOINTS]
         out += [mount_candidate(loc) for loc in ("wrist", "elbow", "shoulder")]
         out += [upstream_candidate(), upstream_candidate(second=True)]
         out += [Candidate("joint_stiffness", j, ("log_E_factor",), (0.0,), (-np.log(10.0),), (np.log(10.0),),
@@ -129,6 +140,16 @@ class FEFamily:
             distal, proximal = SEGMENT_JOINTS[SENSOR_SEGMENT[c.location]]
             out.update({"shift_cm": 100 * out["shift_m"], "towards": proximal if x[0] >= 0 else distal,
                         "shift_cm_sd": None if out["shift_m_sd"] is None else 100 * out["shift_m_sd"]})
+        if c.family == "skin_mass":  # where on the limb: cm from the nearest joint and from the axis
+            layout = self.model.layout
+            point = skin_point(layout, c.location, float(np.clip(x[1], *ALONG_RANGE)),
+                               float(np.clip(x[2], -ACROSS_MAX, ACROSS_MAX)))
+            a, b = segment_axis(layout, c.location)
+            length = float(np.linalg.norm(b - a))
+            d = (b - a) / length
+            joint, dist = from_nearest_joint(layout, c.location, float(np.clip((point - a) @ d / length, 0, 1)))
+            out.update({"from_joint": joint, "distance_cm": 100 * dist,
+                        "off_axis_cm": 100 * float((point - a) @ np.array([-d[1], d[0]]))})
         if c.family == "segment_mass":  # where on the limb: cm from the nearest joint, as a user would measure
             joint, d = from_nearest_joint(self.model.layout, c.location, float(np.clip(x[1], 0.0, 1.0)))
             a, b = segment_axis(self.model.layout, c.location)
@@ -138,12 +159,12 @@ class FEFamily:
         return out
 
     @staticmethod
-    def _structure(effects) -> tuple[list[str], list[str], dict]:
-        """Regions needing derivative vectors, segments needing station vectors and the structural part of a
-        :class:`Modification`."""
-        regions, segments = [], []
+    def _structure(effects) -> tuple[list[str], list[str], list[str], dict]:
+        """Regions needing derivative vectors, segments needing station vectors, segments needing skin vectors and
+        the structural part of a :class:`Modification`."""
+        regions, segments, skins = [], [], []
         kw = {"E_factor": {}, "masses": {}, "motion": False, "mounts": {}, "segment_masses": (),
-              "sensor_shifts": {}}
+              "sensor_shifts": {}, "skin_masses": ()}
         for c, x in effects:
             if c.family == "shoulder_mobility":
                 kw["motion"] = True
@@ -158,18 +179,22 @@ class FEFamily:
                 kw["mounts"][c.location] = Mount(float(x[0]), float(np.exp(x[1])), float(np.exp(x[2])))
             elif c.family == "position":
                 kw["sensor_shifts"][c.location] = float(x[0])
+            elif c.family == "skin_mass":
+                skins.append(c.location)
+                kw["skin_masses"] += ((c.location, float(np.clip(x[1], *ALONG_RANGE)),
+                                       float(np.clip(x[2], -ACROSS_MAX, ACROSS_MAX)), float(x[0])),)
             elif c.family == "segment_mass":
                 segments.append(c.location)
                 kw["segment_masses"] += ((c.location, float(np.clip(x[1], 0.0, 1.0)), float(x[0])),)
-        return regions, segments, kw
+        return regions, segments, skins, kw
 
     def predict(self, base_x, effects, f_hz) -> np.ndarray:
         self.n_predictions += 1
         alpha, beta, gain = np.exp(base_x)
-        regions, segments, kw = self._structure(effects)
+        regions, segments, skins, kw = self._structure(effects)
         eta = sum(float(x[0]) for c, x in effects if c.family == "tissue_damping")
         mod = Modification(**kw, damping=Rayleigh(float(alpha), float(beta)), eta=eta)
-        T = gain * self.arm(regions, segments).transmissibility(mod, f_hz)
+        T = gain * self.arm(regions, segments, skins).transmissibility(mod, f_hz)
         for c, x in effects:
             if c.family == "upstream" or (c.family == "strap" and c.location not in mod.mounts):
                 tf = mount_transmissibility(f_hz, float(np.exp(x[-2])), float(np.exp(x[-1])))
@@ -184,7 +209,7 @@ class FEFamily:
     def frequencies(self, effects, n_max: int = 60) -> np.ndarray:
         """Natural frequencies (Hz) of the arm with effects (damping, straps and the mounts' own resonances left
         out: they are sensor effects, not the arm's)."""
-        regions, segments, kw = self._structure(effects)
+        regions, segments, skins, kw = self._structure(effects)
         kw["mounts"], kw["sensor_shifts"] = {}, {}
-        f, _ = self.arm(regions, segments).modes(Modification(**kw))
+        f, _ = self.arm(regions, segments, skins).modes(Modification(**kw))
         return f[:n_max]

@@ -12,7 +12,9 @@ of :func:`~handarm.analysis.diagnosis.observation.chi2_stats` on those channels 
 mean square under that base. The residual is **at** ``L`` when the full base fit fails the noise test, the fit
 without ``L`` passes it on the other channels, and ``L``'s own channels fail it under that base; it is **spread**
 when no location's removal brings the rest to noise. A location is a leave-one-out *sensor* location, so at least
-two locations are needed.
+two locations are needed. Where the model itself is off as well (a real arm, another mesh), no removal brings the
+rest to noise; the location whose removal lowers the other channels' mean square most is then reported as
+**leading** when it lowers it at least :data:`LEADING_RATIO` times (the first step still screens on the full base).
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ import numpy as np
 from handarm.analysis.diagnosis.observation import Observation, as_estimated, chi2_stats, fine_grid, residual
 from handarm.geometry.sensors import channel_parts
 
+#: Leaving a location out must lower the other channels' mean square this many times for it to be "leading".
+LEADING_RATIO = 2.0
+
 
 @dataclass
 class Localisation:
@@ -33,9 +38,12 @@ class Localisation:
     where: str  # a location, "spread" or "noise"
     rows: list[dict]  # one per held-out location (and "" for the fit over every channel)
     base_x: np.ndarray | None  # the base fitted to the agreeing channels when ``where`` is a location
+    leading: str = ""  # when spread: the location whose removal lowers the others' mean square most (if enough)
+    leading_ratio: float = 1.0  # by how many times
 
     def summary(self) -> dict:
-        return {"where": self.where, "rows": self.rows}
+        return {"where": self.where, "leading": self.leading, "leading_ratio": self.leading_ratio,
+                "rows": self.rows}
 
 
 class _Subset:
@@ -91,6 +99,15 @@ def localise(obs: Observation, family, full, fit, alpha: float) -> Localisation:
         rows.append(row)
         if f.p_noise >= alpha and p_out < alpha and (best is None or f.p_noise > best[0]["p_noise_fitted"]):
             best = (row, f.base_x)
+    # how many times leaving each location out lowers the other channels' mean square (under the full base: the
+    # first row's per-channel values)
+    ratios = {}
+    for r in rows[1:]:
+        others = [c for c in r["channels"] if channel_parts(c)[0] != r["held_out"]]
+        ratios[r["held_out"]] = np.mean([rows[0]["channels"][c] for c in others]) / max(
+            np.mean([r["channels"][c] for c in others]), 1e-300)
+    lead = max(ratios, key=ratios.get)
+    leading = (lead, float(ratios[lead])) if ratios[lead] >= LEADING_RATIO else ("", float(ratios[lead]))
     if best is None:
-        return Localisation("spread", rows, None)
-    return Localisation(best[0]["held_out"], rows, np.asarray(best[1]))
+        return Localisation("spread", rows, None, *leading)
+    return Localisation(best[0]["held_out"], rows, np.asarray(best[1]), *leading)

@@ -87,6 +87,9 @@ def localisation_markdown(d: Diagnosis) -> list[str]:
     lines = ["### Where the residual is", ""]
     if loc.where in WHERE:
         lines += [WHERE[loc.where], ""]
+        if loc.where == "spread" and loc.leading:
+            lines += [f"Most of it is at the **{loc.leading}** sensor: leaving it out lowers the other channels' mean "
+                      f"square {loc.leading_ratio:.1f} times; look there first, and at the model for the rest.", ""]
     else:
         lines += [f"**The residual sits at the {loc.where} sensor**: with its channels left out, the base model "
                   f"fitted to the other locations passes the noise test there, while the {loc.where} channels "
