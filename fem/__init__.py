@@ -13,8 +13,8 @@ The FE arm:
   compliant foundation), :mod:`~handarm.fem.mount` (masses on springs coupled by receptance),
   :mod:`~handarm.fem.plate` (the slab's out-of-plane motion);
 - the reduced arm: :mod:`~handarm.fem.reduced` (a fixed Ritz basis evaluating a modification),
-  :mod:`~handarm.fem.reduced_basis` (its solved base model), :mod:`~handarm.fem.reduced_modal` (natural
-  frequencies on the basis);
+  :mod:`~handarm.fem.reduced_basis` (its solved base model), :mod:`~handarm.fem.reduced_points` (its reading
+  and loading off the sensor nodes), :mod:`~handarm.fem.reduced_modal` (natural frequencies on the basis);
 - :mod:`~handarm.fem.driving_point` (impedance, apparent mass and absorbed power per region; a hysteretic loss
   per region), :mod:`~handarm.fem.quadratic` (a damped pencil's frequency sweep by one eigensolution),
   :mod:`~handarm.fem.hand_interface` (the skin, palm and finger tissue between handle and arm),

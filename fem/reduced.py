@@ -43,7 +43,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 
 from handarm.core.errors import ParameterError
 from handarm.fem.contact import CONTACT_REGIONS
@@ -51,14 +50,12 @@ from handarm.fem.finger import Finger, edge_average, palm_forces
 from handarm.fem.materials import Parameters
 from handarm.fem.mount import Mount, couple_modal
 from handarm.fem.reduced_basis import F_DERIVATIVE_HZ, N_STATIONS, BasisData, orthonormal, project_region
+from handarm.fem.reduced_points import OffNode
 from handarm.fem.system import Rayleigh
-from handarm.geometry.segments import SENSOR_SEGMENT, sensor_line, shift_range, skin_point
 from handarm.geometry.sensors import CHANNEL_PROBES, LOCATION_PROBES
 
 #: Eigensolutions a reduced arm keeps (the structural modifications evaluated last).
 EIG_CACHE = 8
-#: Spacing of the points a moved sensor is read between (m).
-LINE_STEP_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -121,15 +118,12 @@ class ReducedArm:
         Whether fingers may act on the palm's distal edge: the edge's static attachment vectors join the basis.
     sensor_lines
         Whether a response sensor may be read away from its recorded point: the basis and the quasi-static motion
-        are kept at points :data:`LINE_STEP_M` apart along each sensor's segment
-        (:func:`~handarm.geometry.segments.sensor_line`, within :func:`~handarm.geometry.segments.shift_range`);
-        reading needs no basis vector (the modes and the static inertial vector are global), and linear
-        interpolation between points 1 mm apart of the piecewise-linear FE field errs only within 1 mm of an
-        element edge.
+        are kept at points :data:`~handarm.fem.reduced_points.LINE_STEP_M` apart along each sensor's segment
+        (:mod:`handarm.fem.reduced_points`).
     skins
         Segments a mass may sit on anywhere in their area: static attachment vectors at a grid of points over the
         area (:meth:`~handarm.fem.reduced_basis.BasisData.skin_vectors`) join the basis, and the basis rows of the
-        segment's DOFs are kept, so a mass is read at its exact point (the FE interpolation there).
+        segment's DOFs are kept, so a mass is read at its exact point (:mod:`handarm.fem.reduced_points`).
     """
 
     def __init__(self, data: BasisData, damping: Rayleigh, *, regions: tuple[str, ...] = (),
@@ -190,24 +184,7 @@ class ReducedArm:
         W = edge_average(model) if fingers else None
         self.edge_Q, self.edge_psi = (None, None) if W is None else (W.T @ Qfull, W.T @ psifull)
         self.handle_axis = np.asarray(model.layout.hand_axes()["z"], float)
-        # each response sensor's line along its segment: shifts (m), basis rows (2, n, nQ), quasi-static (2, n)
-        self.lines: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        for loc in SENSOR_SEGMENT if sensor_lines else ():
-            lo, hi = shift_range(model.layout, loc)
-            # a point at 0, the recorded sensor's own node: no shift reads exactly what the unmoved sensor reads
-            shifts = np.concatenate([np.linspace(lo, 0.0, max(int(round(-lo / LINE_STEP_M)), 1) + 1)[:-1],
-                                     np.linspace(0.0, hi, max(int(round(hi / LINE_STEP_M)), 1) + 1)])
-            P = sp.csr_matrix(model.basis.probes(sensor_line(model.layout, loc, shifts).T))
-            self.lines[loc] = (shifts, np.asarray(P @ Qfull).reshape(2, shifts.size, -1),
-                               np.asarray(P @ psifull).reshape(2, shifts.size))
-        # each skin segment's DOFs (those of every element of its regions) with their basis rows and quasi-static
-        # motion
-        self.skin_rows: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        for seg in skins:
-            names = [n for n, r in model.regions.items() if r.segment == seg and n in model.mesh.subdomains]
-            elements = np.concatenate([model.mesh.subdomains[n] for n in names])
-            dofs = np.unique(model.basis.element_dofs[:, elements])
-            self.skin_rows[seg] = (dofs, Qfull[dofs], psifull[dofs])
+        self.off_node = OffNode(model, Qfull, psifull, sensor_lines=sensor_lines, skins=tuple(skins))
         self._eig_cache: dict = {}
 
     def scaled_parameters(self, E_factor: dict[str, float], name: str | None = None,
@@ -247,42 +224,6 @@ class ReducedArm:
         Q, p = self.station_Q[segment], self.station_psi[segment]
         return (1 - t) * Q[:, i] + t * Q[:, i + 1], (1 - t) * p[:, i] + t * p[:, i + 1]
 
-    def _skin_rows(self, segment: str, along: float, across: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(2, nQ)`` basis rows and ``(2,)`` quasi-static motion at a point of ``segment``'s area (x, then y)."""
-        if segment not in self.skin_rows:
-            raise ParameterError("skin_masses", f"segment {segment!r} is not in this reduced arm's skins "
-                                 f"{list(self.skin_rows)}")
-        dofs, Q, p = self.skin_rows[segment]
-        P = sp.csr_matrix(self.data.model.basis.probes(skin_point(self.data.model.layout, segment, along,
-                                                                  across)[:, None]))
-        cols = np.searchsorted(dofs, P.indices)
-        if (cols >= dofs.size).any() or (dofs[np.minimum(cols, dofs.size - 1)] != P.indices).any():
-            raise ParameterError("skin_masses", f"the point {along}, {across} of the {segment} is not in its area")
-        Ps = sp.csr_matrix((P.data, cols, P.indptr), shape=(2, dofs.size))
-        return np.asarray(Ps @ Q), np.asarray(Ps @ p)
-
-    def _outputs(self, shifts: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-        """Basis rows and quasi-static motion of the output channels, the shifted sensors read on their lines."""
-        if not shifts:
-            return self.Qs, self.psi_s
-        Qs, psi_s = self.Qs.copy(), self.psi_s.copy()
-        for loc, shift in shifts.items():
-            if loc not in self.lines:
-                raise ParameterError("sensor_shifts", f"no sensor line at {loc!r} (build the arm with "
-                                     f"sensor_lines=True; lines: {list(self.lines)})")
-            s, Q, p = self.lines[loc]
-            if not s[0] - 1e-12 <= shift <= s[-1] + 1e-12:
-                raise ParameterError("sensor_shifts", f"the {loc} sensor can move {s[0]:.4f} to {s[-1]:.4f} m "
-                                     f"along its segment, got {shift}")
-            x = np.interp(shift, s, np.arange(s.size))
-            i = min(int(x), s.size - 2)
-            t = x - i
-            for j, (probe, comp) in enumerate(CHANNEL_PROBES.values()):
-                if probe == LOCATION_PROBES[loc]:
-                    Qs[j] = (1 - t) * Q[comp, i] + t * Q[comp, i + 1]
-                    psi_s[j] = (1 - t) * p[comp, i] + t * p[comp, i + 1]
-        return Qs, psi_s
-
     def region_factor_array(self, factors: dict[str, float], name: str) -> np.ndarray:
         out = np.ones(len(self.regions))
         for reg, v in factors.items():
@@ -311,7 +252,7 @@ class ReducedArm:
             M += kg * q.T @ q
             mv += kg * q.T @ p
         for segment, along, across, kg in mod.skin_masses:
-            q, p = self._skin_rows(segment, float(along), float(across))
+            q, p = self.off_node.skin_rows(segment, float(along), float(across))
             M += kg * q.T @ q
             mv += kg * q.T @ p
         if mod.motion and self.condition != "fixed_shoulder":
@@ -366,7 +307,7 @@ class ReducedArm:
             return -(R[:, :m] + 1j * w[:, None] * R[:, m:2 * m] - (w**2)[:, None] * R[:, 2 * m:])
 
         n = phi.shape[0]
-        Qs, psi_s = self._outputs(mod.sensor_shifts)
+        Qs, psi_s = self.off_node.outputs(self.Qs, self.psi_s, mod.sensor_shifts)
         phi_o = Qs[:, :n] @ phi
         T = psi_s[None] + modal(phi_o)
         if not (mod.mounts or mod.segment_mounts or mod.fingers):

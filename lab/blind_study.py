@@ -72,6 +72,10 @@ from handarm.lab.scoring import FORM_MISMATCH, score_case, tally
 
 FE_KINDS = ("none", "point_mass", "strap", "joint", "stiffening", "damping", "misaligned", "shoulder", "upstream",
             "upstream2", "mount", "segment_mass", "watch", "geometry", "position", "skin_mass")
+#: The kinds whose candidates name a fault of the measurement's description or a mass off the axis: the study's
+#: first FE cases take each of them three times (every other kind once), so each is scored on at least three.
+REPEATED_FE_KINDS = ("misaligned", "position", "skin_mass")
+STUDY_FE_KINDS = FE_KINDS + REPEATED_FE_KINDS * 2
 GLOVE_KINDS = ("none", "glove", "point_mass", "strap", "joint", "absorber", "mount", "upstream", "upstream2", "pair",
                "wobble")
 
@@ -312,7 +316,7 @@ def run_case(case: Case, settings: dict) -> dict:
 
 def run_study(out_dir: str | Path, *, n_fe: int = 16, n_glove: int = 24, seed: int = 7,
               mesh_size: float = STUDY_MESH_SIZE, fe_kw: dict | None = None, lab_kw: dict | None = None,
-              settings: DiagnosisSettings | None = None, fe_kinds: tuple[str, ...] = FE_KINDS,
+              settings: DiagnosisSettings | None = None, fe_kinds: tuple[str, ...] = STUDY_FE_KINDS,
               glove_kinds: tuple[str, ...] = GLOVE_KINDS,
               progress: bool = True, workers: int | None = 1, scheduler: str | None = None) -> tuple[dict, list[dict]]:
     """Draw, simulate, diagnose blind, score: the study's summary and one scored row per case.

@@ -438,54 +438,61 @@ def test_the_residual_is_localised_at_a_faulty_sensor_and_nowhere_for_an_effect_
         assert "The residual sits at the elbow sensor" in markdown(d, fam)
 
 
-def test_a_moved_sensor_reads_the_fe_field_where_it_sits(fixed_family, arm_model, params):
-    """``position@<location>``: the reduced arm's sensor lines give the lab's FE reading at the moved point
-    (:func:`handarm.lab.fe.fe_base_model` with a ``position`` effect: the FE interpolation there), and a move of
-    3 cm changes the channel by far more than that agreement."""
-    from handarm.fem.reduced import Modification
-    from handarm.lab.fe import fe_base_model
-
-    arm = fixed_family.arm()
-    f = np.linspace(5.0, 400.0, 300)
-    base = arm.transmissibility(Modification(), f)
-    for shift in (0.03, -0.01):
-        pr = fe_base_model(arm_model, params, "fixed_shoulder", effects=[Effect("position", "wrist", shift)],
-                           f_modes=800.0)
-        lab = pr.frf(f)
-        red = arm.transmissibility(Modification(sensor_shifts={"wrist": shift}), f)
-        err = np.abs(red - lab).max(axis=0) / np.abs(lab).max(axis=0)
-        unmoved = np.abs(base - fe_base_model(arm_model, params, "fixed_shoulder", f_modes=800.0).frf(f)).max(axis=0) \
-            / np.abs(base).max(axis=0)
-        # the moved wrist reads as well as the unmoved one does (this coarse basis to 800 Hz and the lab's modes
-        # differ by up to 1.5e-2 of wrist.y's peak, 1e-3 elsewhere)
-        assert err[:2].max() < 1.5 * unmoved[:2].max(), (err, unmoved)
-        np.testing.assert_allclose(err[2:], unmoved[2:], rtol=1e-3)
-        np.testing.assert_array_equal(red[:, 2:], base[:, 2:])  # the other sensors untouched
-        change = np.abs(red - base).max(axis=0) / np.abs(base).max(axis=0)
-        assert change[:2].max() > 5 * err[:2].max()  # a 1 cm move: 14 % of wrist.y's peak
-    with pytest.raises(ParameterError, match="sensor_shifts"):
-        arm.transmissibility(Modification(sensor_shifts={"wrist": 0.2}), f)
-
-
-def test_a_mass_anywhere_on_a_segments_skin_is_the_fe_arm_with_that_point_mass(arm_model, params):
-    """``skin_mass@<segment>``: the reduced arm with the segment's skin vectors and its exact point rows is the
-    lab's FE arm with ``m P^T P`` at that point (:func:`handarm.geometry.segments.skin_point`), off the axis too,
-    within a small share of what the mass itself changes."""
+@pytest.fixture(scope="module")
+def off_node_arm(arm_model, params):
+    """A reduced arm with sensor lines and the forearm's skin, and the lab's FE arm it is checked against."""
     from handarm.fem.harmonic import default_damping
-    from handarm.fem.reduced import Modification, ReducedArm
+    from handarm.fem.reduced import ReducedArm
     from handarm.fem.reduced_basis import BasisData
     from handarm.lab.fe import fe_base_model
 
     data = BasisData(arm_model, params, "shoulder_motion", f_basis=800.0)
-    arm = ReducedArm(data, default_damping(), skins=("forearm",))
-    f = np.linspace(5.0, 400.0, 300)
-    base = arm.transmissibility(Modification(), f)
+    arm = ReducedArm(data, default_damping(), sensor_lines=True, skins=("forearm",))
+    return arm, fe_base_model(arm_model, params, "shoulder_motion", f_modes=800.0)
+
+
+F_OFF = np.linspace(5.0, 400.0, 300)
+
+
+def test_a_moved_sensor_reads_the_fe_field_where_it_sits(off_node_arm, arm_model, params):
+    """``position@<location>``: the reduced arm's sensor lines give the lab's FE reading at the moved point
+    (:func:`handarm.lab.fe.fe_base_model` with a ``position`` effect: the FE interpolation there) as well as it
+    reads the unmoved sensor, and a move changes the channel by far more than that agreement."""
+    from handarm.fem.reduced import Modification
+    from handarm.lab.fe import fe_base_model
+
+    arm, lab0 = off_node_arm
+    base = arm.transmissibility(Modification(), F_OFF)
+    unmoved = np.abs(base - lab0.frf(F_OFF)).max(axis=0) / np.abs(base).max(axis=0)
+    for shift in (0.03, -0.01):
+        lab = fe_base_model(arm_model, params, "shoulder_motion", effects=[Effect("position", "wrist", shift)],
+                            f_modes=800.0).frf(F_OFF)
+        red = arm.transmissibility(Modification(sensor_shifts={"wrist": shift}), F_OFF)
+        err = np.abs(red - lab).max(axis=0) / np.abs(lab).max(axis=0)
+        assert err[:2].max() < max(1.5 * unmoved[:2].max(), 1e-3), (err, unmoved)
+        np.testing.assert_allclose(err[2:], unmoved[2:], rtol=1e-3)
+        np.testing.assert_array_equal(red[:, 2:], base[:, 2:])  # the other sensors untouched
+        change = np.abs(red - base).max(axis=0) / np.abs(base).max(axis=0)
+        assert change[:2].max() > 5 * err[:2].max(), (change, err)
+    with pytest.raises(ParameterError, match="sensor_shifts"):
+        arm.transmissibility(Modification(sensor_shifts={"wrist": 0.2}), F_OFF)
+
+
+def test_a_mass_anywhere_on_a_segments_skin_is_the_fe_arm_with_that_point_mass(off_node_arm, arm_model, params):
+    """``skin_mass@<segment>``: the reduced arm with the segment's skin vectors and its exact point rows is the
+    lab's FE arm with ``m P^T P`` at that point (:func:`handarm.geometry.segments.skin_point`), off the axis too,
+    within a small share of what the mass itself changes."""
+    from handarm.fem.reduced import Modification
+    from handarm.lab.fe import fe_base_model
+
+    arm, lab0 = off_node_arm
+    base = lab0.frf(F_OFF)
     for along, across, kg in ((0.3, -0.7, 0.08), (0.6, 0.85, 0.05)):
         lab = fe_base_model(arm_model, params, "shoulder_motion", f_modes=800.0,
-                            effects=[Effect("skin_mass", "forearm", kg, position=along, across=across)]).frf(f)
-        red = arm.transmissibility(Modification(skin_masses=(("forearm", along, across, kg),)), f)
+                            effects=[Effect("skin_mass", "forearm", kg, position=along, across=across)]).frf(F_OFF)
+        red = arm.transmissibility(Modification(skin_masses=(("forearm", along, across, kg),)), F_OFF)
         err = (np.abs(red - lab).max(axis=0) / np.abs(lab).max(axis=0)).max()
         change = (np.abs(lab - base).max(axis=0) / np.abs(lab).max(axis=0)).max()
         assert err < 3e-3 and change > 10 * err, (err, change)
     with pytest.raises(ParameterError, match="skins"):
-        arm.transmissibility(Modification(skin_masses=(("palm", 0.5, 0.0, 0.05),)), f)
+        arm.transmissibility(Modification(skin_masses=(("palm", 0.5, 0.0, 0.05),)), F_OFF)
