@@ -85,6 +85,44 @@ def _num(v: float, digits: int) -> str:
     return "—" if not np.isfinite(v) else f"{v:.{digits}f}"
 
 
+#: The recovered value a right diagnosis of these kinds reports, and how it is scored.
+RECOVERED = {"misaligned": ("angle_error_deg", "turn angle error (deg)"),
+             "position": ("shift_error_cm", "place error along the segment (cm)"),
+             "skin_mass": ("skin_error", "place error (larger of along and across, fraction of the area)")}
+
+
+def _located_markdown(rows: list[dict]) -> list[str]:
+    """Where the residual was (the leave-one-location-out fits) per kind, and the values recovered for the
+    measurement-description faults and the masses off the axis."""
+    lines = ["", "Where the residual was, per kind (the base model fitted without each sensor location in turn: *at "
+             "the effect's location* when leaving the true effect's location out brings the others to noise, *at "
+             "another sensor* when leaving another sensor out does (a mass on the palm reads mostly at the wrist), "
+             "*spread* when no single location holds it, *noise* when the base residual is noise):", "",
+             "| family | kind | cases | at the effect's location | at another sensor | spread | noise |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    for (fam, kind) in dict.fromkeys((r["family"], r.get("kind", "")) for r in rows):
+        rs = [r for r in rows if r["family"] == fam and r.get("kind", "") == kind]
+        at = lambda r: r["truth"].split("@")[1] if "@" in r["truth"] else None  # noqa: E731
+        own = sum(r.get("localised_at") not in (None, "spread", "noise") and r.get("localised_at") == at(r)
+                  for r in rs)
+        other = sum(r.get("localised_at") not in (None, "spread", "noise") and r.get("localised_at") != at(r)
+                    for r in rs)
+        lines.append(f"| {fam} | {kind} | {len(rs)} | {own} | {other} | "
+                     f"{sum(r.get('localised_at') == 'spread' for r in rs)} | "
+                     f"{sum(r.get('localised_at') == 'noise' for r in rs)} |")
+    found = [(r, key, label) for r in rows for k, (key, label) in RECOVERED.items() if r.get("kind") == k]
+    if found:
+        lines += ["", "Values recovered for the sensor-description faults and the masses off the axis (the case's "
+                  "truth is in the last table):", "", "| case | kind | claimed | right | recovered | verdict |",
+                  "|---|---|---|---|---|---|"]
+        for r, key, label in found:
+            v = r.get(key)
+            lines.append(f"| {r['case']} | {r['kind']} | {', '.join(r['claimed']) or '-'} | "
+                         f"{'yes' if r['correct'] else '**no**'} | "
+                         f"{'-' if v is None else f'{label} {v:.3g}'} | {r['verdict']} |")
+    return lines
+
+
 def study_markdown(rows: list[dict], summary: dict, seed: int | None = None) -> str:
     from handarm.analysis.diagnosis.fe_family import FEFamily
     from handarm.analysis.diagnosis.glove_family import GloveFamily
@@ -129,6 +167,7 @@ def study_markdown(rows: list[dict], summary: dict, seed: int | None = None) -> 
         for kind, k in s["by_kind"].items():
             lines.append(f"| {fam} | {kind} | {'yes' if k['form_mismatch'] else ''} | {k['cases']} | {k['right']} | "
                          f"{k['mostly_right']} | {k['unexplained']} | {k['wrong']} |")
+    lines += _located_markdown(rows)
     lines += ["", "Errors: the model error in excess of the measurement noise, in units of the noise, "
               "`sqrt(max(chi2/n - 1, 0))` (0 = the model explains the data to the noise); the raw relative "
               "RMS transmissibility errors are the last two columns.", "",
