@@ -32,7 +32,7 @@ from handarm.fem.model import ArmModel
 from handarm.fem.reduced import Modification
 from handarm.geometry.anthropometry import subject
 from handarm.geometry.arm import STUDY_MESH_SIZE
-from handarm.lab.blind_study import Lab, plan_cases
+from handarm.lab.blind_study import STUDY_FE_KINDS, Lab, plan_cases
 from handarm.lab.effects import Effect
 from handarm.lab.fe import fe_base_model
 
@@ -88,7 +88,7 @@ def run(out: str | Path = "results/bench/diagnosis.json", mesh_size: float = STU
 def _slowest_kind(mesh_size: float, case_name: str = "fe_09") -> dict:
     """Seconds (family build included) and verdict of the seed-8 study's rubber-path case, diagnosed with the
     candidates fitted in 2 processes and in 1."""
-    case = next(c for c in plan_cases(n_fe=30, n_glove=30, seed=8) if c.name == case_name)
+    case = next(c for c in plan_cases(n_fe=48, n_glove=32, seed=8, fe_kinds=STUDY_FE_KINDS) if c.name == case_name)
     out = {"rubber_path_case": f"{case.name} ({case.kind}, seed 8 study)"}
     with tempfile.TemporaryDirectory() as tmp:
         data = Lab("fe", mesh_size=mesh_size).simulate_case(Path(tmp) / "case", list(case.effects), seed=case.seed,
