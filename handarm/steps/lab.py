@@ -110,6 +110,16 @@ def _located_markdown(rows: list[dict]) -> list[str]:
         lines.append(f"| {fam} | {kind} | {len(rs)} | {own} | {other} | "
                      f"{sum(r.get('localised_at') == 'spread' for r in rs)} | "
                      f"{sum(r.get('localised_at') == 'noise' for r in rs)} |")
+    masses = ("segment_mass", "skin_mass")
+    twin = [r for r in rows if not r["correct"] and len(r["claimed"]) == 1 and "@" in r["truth"]
+            and r["truth"].split("@")[0] in masses and r["claimed"][0].split("@")[0] in masses
+            and r["claimed"][0].split("@")[1] == r["truth"].split("@")[1]]
+    if twin:
+        lines += ["", f"Of the wrong claims, {len(twin)} ({', '.join(r['case'] for r in twin)}) name the other mass "
+                  "candidate on the true segment (`skin_mass`, a mass anywhere in the area, where the truth's form is "
+                  "`segment_mass`, a mass on the axis, or the reverse): the same mass at the same place when the "
+                  "fitted point lies on the axis (each case's `diagnosis.json` has it). The study counts only the "
+                  "form it expects."]
     found = [(r, key, label) for r in rows for k, (key, label) in RECOVERED.items() if r.get("kind") == k]
     if found:
         lines += ["", "Values recovered for the sensor-description faults and the masses off the axis (the case's "
