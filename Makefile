@@ -106,8 +106,8 @@ results/fidelity/observed.json: results/fidelity/loop.json $(STEP_fidelity_obser
 	$(HANDARM) fidelity-observed --variants results/fidelity/variants --out results/fidelity
 
 # Diagnosis: the paper's Table 5 from the fixed-shoulder model (part of `research`), and the blind
-# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about 35 min on
-# 2 cores for 30 FE + 30 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
+# study on virtual-lab sets with random undeclared effects (`make diagnosis`, not in results: about 40 min on
+# 2 cores for 48 FE + 32 glove cases; an interrupted run resumes). Seed 8: the verdict thresholds were set on
 # seed 7's cases, so the study scores them on draws they were not set on.
 diagnosis-table5: results/diagnosis/table5/report.md
 results/diagnosis/table5/report.md: $(M) $(STEP_diagnose_table5)
