@@ -56,9 +56,8 @@ def _with_effects(model, params, effects, damping) -> tuple[sp.csr_matrix, sp.cs
                 M[dof, dof] += e.value
         elif e.kind == "segment_mass":
             M = _add_segment_mass(model, M, e)
-        elif e.kind == "skin_mass":  # a point mass in the segment's area: consistent, m P^T P at the point
-            P = sp.csr_matrix(model.basis.probes(skin_point(model.layout, e.location, e.position, e.across)[:, None]))
-            M = (M.tocsr() + e.value * (P.T @ P)).tolil()
+        elif e.kind == "skin_mass":  # a point mass anywhere in the segment's area
+            M = _add_point_mass(model, M, skin_point(model.layout, e.location, e.position, e.across), e.value)
         elif e.kind in ("spring", "dashpot"):
             target = K if e.kind == "spring" else Cx
             a = model.sensor_dofs[probe_of(e.location)]
@@ -81,13 +80,19 @@ def _with_effects(model, params, effects, damping) -> tuple[sp.csr_matrix, sp.cs
     return K, M, Cx, read
 
 
+def _add_point_mass(model, M, point, kg: float):
+    """``M`` with a point mass at ``point`` (not a node): consistent, ``kg P^T P`` with ``P`` the FE interpolation
+    there."""
+    P = sp.csr_matrix(model.basis.probes(np.asarray(point, float)[:, None]))
+    return (M.tocsr() + kg * (P.T @ P)).tolil()
+
+
 def _add_segment_mass(model, M, e):
     """A point mass on the segment's axis (consistent: ``m P^T P`` with ``P`` the FE interpolation there), or
     the mass spread evenly over the vertices of the segment's regions whose axial position is in the band."""
     a, b = segment_axis(model.layout, e.location)
     if e.width == 0:
-        P = sp.csr_matrix(model.basis.probes(segment_points(model.layout, e.location, [e.position]).T))
-        return (M.tocsr() + e.value * (P.T @ P)).tolil()
+        return _add_point_mass(model, M, segment_points(model.layout, e.location, [e.position])[0], e.value)
     regions = [n for n, r in model.regions.items() if r.segment == e.location and n in model.mesh.subdomains]
     verts = np.unique(model.mesh.t[:, np.concatenate([model.mesh.subdomains[n] for n in regions])])
     L = np.linalg.norm(b - a)

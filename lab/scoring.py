@@ -26,6 +26,12 @@ VISIBLE_EXCESS = 1.0
 FORM_MISMATCH = ("upstream2", "watch", "wobble")
 
 
+#: Lab kinds a right diagnosis names as a candidate family at the effect's location, and kinds it names without one.
+AT_LOCATION = {"misaligned": "orientation", "position": "position", "skin_mass": "skin_mass", "mount": "strap",
+               "segment_mass": "segment_mass", "point_mass": "point_mass", "strap": "strap"}
+UNLOCATED = {"upstream": "upstream", "damping": "tissue_damping", "glove": "glove_layer"}
+
+
 def expected_label(family: str, effects: list[Effect], analysis_condition: str = "shoulder_motion",
                    kind: str = "") -> str:
     """What a correct diagnosis names: ``none``, a library label (several joined by ``+``), or ``outside`` (not
@@ -40,28 +46,10 @@ def expected_label(family: str, effects: list[Effect], analysis_condition: str =
         labels = [expected_label(family, [e], analysis_condition) for e in effects]
         return "outside" if "outside" in labels else "+".join(sorted(labels))
     e = effects[0]
-    if e.kind == "misaligned":
-        return f"orientation@{e.location}"
-    if e.kind == "position":
-        return f"position@{e.location}"
-    if e.kind == "skin_mass":
-        return f"skin_mass@{e.location}"
-    if e.kind in ("absorber", "spring", "dashpot", "geometry"):
-        return "outside"
-    if e.kind == "upstream":
-        return "upstream"
-    if e.kind == "mount":
-        return f"strap@{e.location}"
-    if e.kind == "segment_mass":
-        return f"segment_mass@{e.location}"
-    if e.kind == "point_mass":
-        return f"point_mass@{e.location}"
-    if e.kind == "strap":
-        return f"strap@{e.location}"
-    if e.kind == "damping":
-        return "tissue_damping"
-    if e.kind == "glove":
-        return "glove_layer"
+    if e.kind in AT_LOCATION:
+        return f"{AT_LOCATION[e.kind]}@{e.location}"
+    if e.kind in UNLOCATED:
+        return UNLOCATED[e.kind]
     if e.kind == "region":
         if family == "glove":
             return f"joint_stiffness@{e.region}"

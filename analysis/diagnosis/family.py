@@ -97,9 +97,6 @@ def mount_candidate(location: str) -> Candidate:
 
 #: A sensor turned in its mount by more than this is a swapped or mislabelled channel pair, not a turn (degrees).
 MAX_TURN_DEG = 45.0
-#: Effects that say the measurement's description is wrong (where the sensor is, how it points), not the arm:
-#: a verdict names them as something to check on the bench (:func:`bench_check`).
-METADATA_FAMILIES = ("orientation", "position")
 
 
 def orientation_candidate(location: str) -> Candidate:

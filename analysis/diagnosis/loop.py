@@ -286,9 +286,9 @@ def _rank(fitter, obs, family, cands, accepted, current, n_joint, progress, loca
                         for _, c, fit in top for b in bases], bar)
     joint = []
     for i, (_, c, _) in enumerate(top):
-        pair = tries[len(bases) * i:len(bases) * (i + 1)]
-        seconds[c.label] += sum(sec for _, sec in pair)
-        j = min((f for f, _ in pair), key=lambda t: t.chi2)
+        starts = tries[len(bases) * i:len(bases) * (i + 1)]
+        seconds[c.label] += sum(sec for _, sec in starts)
+        j = min((f for f, _ in starts), key=lambda t: t.chi2)
         joint.append((j.bic, c, j))
     bar.close()
     joint.sort(key=lambda t: t[0])
